@@ -1,0 +1,223 @@
+#include "common/image/image_io.h"
+
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <vector>
+
+#include <OpenImageIO/imageio.h>
+
+#include "common/util/atomic_file.h"
+#include "common/util/error.h"
+
+namespace vloc {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::unique_ptr<OIIO::ImageInput> OpenInput(const fs::path& path) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) throw Error(path.string() + ": no such image file");
+  auto input = OIIO::ImageInput::open(path.string());
+  if (!input) {
+    throw FormatError(path.string(), "cannot decode image (" + OIIO::geterror() + ")");
+  }
+  return input;
+}
+
+std::string Extension(const fs::path& path) {
+  std::string ext = path.extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext;
+}
+
+void WriteWithOiio(const fs::path& path, const cv::Mat& image, OIIO::TypeDesc type,
+                   int jpeg_quality) {
+  AtomicFile file(path);
+  // The plugin is chosen from the final name; the bytes go to the temporary.
+  auto output = OIIO::ImageOutput::create(path.string());
+  if (!output) throw Error(path.string() + ": no image writer for this extension");
+  OIIO::ImageSpec spec(image.cols, image.rows, image.channels(), type);
+  spec.attribute("CompressionQuality", jpeg_quality);
+  if (!output->open(file.temp_path().string(), spec)) {
+    throw Error(path.string() + ": cannot write (" + output->geterror() + ")");
+  }
+  const cv::Mat contiguous = image.isContinuous() ? image : image.clone();
+  const bool ok = output->write_image(type, contiguous.data);
+  const bool closed = output->close();
+  if (!ok || !closed) throw Error(path.string() + ": write failed (" + output->geterror() + ")");
+  file.Commit();
+}
+
+}  // namespace
+
+cv::Mat ReadImage(const fs::path& path, ColorMode mode) {
+  auto input = OpenInput(path);
+  const OIIO::ImageSpec& spec = input->spec();
+  const int channels = spec.nchannels;
+  cv::Mat raw(spec.height, spec.width, CV_8UC(channels));
+  if (!input->read_image(0, 0, 0, channels, OIIO::TypeDesc::UINT8, raw.data)) {
+    throw FormatError(path.string(), "truncated or corrupt image (" + input->geterror() + ")");
+  }
+  input->close();
+  const int colour_channels = channels >= 3 ? 3 : 1;  // drop alpha
+  cv::Mat out;
+  if (mode == ColorMode::kGray) {
+    out.create(raw.rows, raw.cols, CV_8UC1);
+    for (int y = 0; y < raw.rows; ++y) {
+      const uint8_t* src = raw.ptr<uint8_t>(y);
+      uint8_t* dst = out.ptr<uint8_t>(y);
+      for (int x = 0; x < raw.cols; ++x, src += channels) {
+        dst[x] = colour_channels == 1
+                     ? src[0]
+                     : static_cast<uint8_t>(std::lround(0.299 * src[0] + 0.587 * src[1] +
+                                                        0.114 * src[2]));
+      }
+    }
+  } else {
+    out.create(raw.rows, raw.cols, CV_8UC3);
+    for (int y = 0; y < raw.rows; ++y) {
+      const uint8_t* src = raw.ptr<uint8_t>(y);
+      uint8_t* dst = out.ptr<uint8_t>(y);
+      for (int x = 0; x < raw.cols; ++x, src += channels, dst += 3) {
+        for (int c = 0; c < 3; ++c) dst[c] = src[colour_channels == 1 ? 0 : c];
+      }
+    }
+  }
+  return out;
+}
+
+ImageSize ReadImageSize(const fs::path& path) {
+  auto input = OpenInput(path);
+  const OIIO::ImageSpec& spec = input->spec();
+  return {spec.width, spec.height, spec.nchannels};
+}
+
+void WriteImage(const fs::path& path, const cv::Mat& image, int jpeg_quality) {
+  if (image.empty()) throw Error(path.string() + ": refusing to write an empty image");
+  switch (image.type()) {
+    case CV_8UC1:
+    case CV_8UC3:
+      WriteWithOiio(path, image, OIIO::TypeDesc::UINT8, jpeg_quality);
+      return;
+    case CV_16UC1:
+      WriteWithOiio(path, image, OIIO::TypeDesc::UINT16, jpeg_quality);
+      return;
+    default:
+      throw Error(path.string() + ": unsupported image type (want 8-bit grey/RGB or 16-bit grey)");
+  }
+}
+
+std::optional<double> ExifFocalLengthPx(const fs::path& path) {
+  auto input = OpenInput(path);
+  const OIIO::ImageSpec& spec = input->spec();
+  const double max_side = std::max(spec.width, spec.height);
+  const int f35 = spec.get_int_attribute("Exif:FocalLengthIn35mmFilm", 0);
+  if (f35 > 0) return f35 / 36.0 * max_side;
+  const float f_mm = spec.get_float_attribute("Exif:FocalLength", 0.0f);
+  const float x_resolution = spec.get_float_attribute("Exif:FocalPlaneXResolution", 0.0f);
+  const int unit = spec.get_int_attribute("Exif:FocalPlaneResolutionUnit", 2);
+  const double unit_mm = unit == 3 ? 10.0 : unit == 4 ? 1.0 : unit == 5 ? 0.001 : 25.4;
+  if (f_mm > 0 && x_resolution > 0) return f_mm * x_resolution / unit_mm;
+  return std::nullopt;
+}
+
+cv::Mat ReadDepthMap(const fs::path& path, int width, int height, double png_scale) {
+  const std::string ext = Extension(path);
+  if (ext == ".depth") {
+    if (width <= 0 || height <= 0) {
+      throw Error(path.string() + ": a .depth map needs its size from the depth sensor");
+    }
+    std::error_code ec;
+    const auto size = fs::file_size(path, ec);
+    if (ec) throw Error(path.string() + ": no such depth file");
+    const auto expected = static_cast<uintmax_t>(width) * height * sizeof(float);
+    if (size != expected) {
+      throw FormatError(path.string(), "depth file has " + std::to_string(size) +
+                                           " bytes, expected " + std::to_string(expected) + " (" +
+                                           std::to_string(width) + "x" + std::to_string(height) +
+                                           " float32)");
+    }
+    cv::Mat depth(height, width, CV_32FC1);
+    std::ifstream in(path, std::ios::binary);
+    in.read(reinterpret_cast<char*>(depth.data), static_cast<std::streamsize>(expected));
+    if (!in) throw Error(path.string() + ": read failed");
+    static_assert(sizeof(float) == 4, "float32 expected");
+    for (int y = 0; y < height; ++y) {
+      float* row = depth.ptr<float>(y);
+      for (int x = 0; x < width; ++x) {
+        if (!std::isfinite(row[x]) || row[x] < 0) row[x] = 0;
+      }
+    }
+    return depth;
+  }
+  if (ext == ".png") {
+    if (!(png_scale > 0)) throw Error("depth PNG scale must be positive");
+    auto input = OpenInput(path);
+    const OIIO::ImageSpec& spec = input->spec();
+    if (spec.nchannels != 1 || spec.format != OIIO::TypeDesc::UINT16) {
+      throw FormatError(path.string(), "depth PNG must be 16-bit single channel");
+    }
+    if ((width > 0 && spec.width != width) || (height > 0 && spec.height != height)) {
+      throw FormatError(path.string(), "depth PNG is " + std::to_string(spec.width) + "x" +
+                                           std::to_string(spec.height) + ", sensor says " +
+                                           std::to_string(width) + "x" + std::to_string(height));
+    }
+    cv::Mat raw(spec.height, spec.width, CV_16UC1);
+    if (!input->read_image(0, 0, 0, 1, OIIO::TypeDesc::UINT16, raw.data)) {
+      throw FormatError(path.string(), "truncated or corrupt depth PNG");
+    }
+    cv::Mat depth;
+    raw.convertTo(depth, CV_32FC1, png_scale);
+    return depth;
+  }
+  throw Error(path.string() + ": unknown depth map extension (use .depth or .png)");
+}
+
+void WriteDepthMap(const fs::path& path, const cv::Mat& depth_m, double png_scale) {
+  if (depth_m.type() != CV_32FC1 || depth_m.empty()) {
+    throw Error(path.string() + ": depth map must be a non-empty CV_32FC1 image in metres");
+  }
+  const std::string ext = Extension(path);
+  if (ext == ".depth") {
+    cv::Mat clean = depth_m.clone();
+    for (int y = 0; y < clean.rows; ++y) {
+      float* row = clean.ptr<float>(y);
+      for (int x = 0; x < clean.cols; ++x) {
+        if (!std::isfinite(row[x]) || row[x] <= 0) row[x] = 0;
+      }
+    }
+    WriteTextFileAtomic(path, [&](std::ostream& out) {
+      out.write(reinterpret_cast<const char*>(clean.data),
+                static_cast<std::streamsize>(clean.total() * sizeof(float)));
+    });
+    return;
+  }
+  if (ext == ".png") {
+    if (!(png_scale > 0)) throw Error("depth PNG scale must be positive");
+    cv::Mat raw(depth_m.rows, depth_m.cols, CV_16UC1);
+    for (int y = 0; y < depth_m.rows; ++y) {
+      const float* src = depth_m.ptr<float>(y);
+      uint16_t* dst = raw.ptr<uint16_t>(y);
+      for (int x = 0; x < depth_m.cols; ++x) {
+        const float d = src[x];
+        if (!std::isfinite(d) || d <= 0) {
+          dst[x] = 0;
+          continue;
+        }
+        const double value = std::round(d / png_scale);
+        if (value > 65535) {
+          throw Error(path.string() + ": depth " + std::to_string(d) +
+                      " m does not fit 16 bits at scale " + std::to_string(png_scale) +
+                      " m/unit; use a coarser scale or a .depth file");
+        }
+        dst[x] = static_cast<uint16_t>(std::max(1.0, value));
+      }
+    }
+    WriteImage(path, raw);
+    return;
+  }
+  throw Error(path.string() + ": unknown depth map extension (use .depth or .png)");
+}
+
+}  // namespace vloc

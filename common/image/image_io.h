@@ -1,0 +1,51 @@
+#pragma once
+// Image and depth-map files through OpenImageIO. In memory, images are cv::Mat:
+//   colour CV_8UC3 in RGB order (not OpenCV's BGR), grey CV_8UC1, depth CV_32FC1 in metres
+//   with 0 marking "no depth". Writers are atomic (see common/util/atomic_file.h).
+//
+// Depth files (docs/FORMATS.md, "Depth maps"):
+//   *.depth  kapture's raw little-endian float32, row-major from the top-left pixel, metres;
+//            the size is not in the file and comes from the depth sensor in sensors.txt.
+//   *.png    16-bit unsigned grey; metres = value * scale (e.g. scale 0.001: millimetres);
+//            0 = no depth.
+
+#include <filesystem>
+#include <optional>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+namespace vloc {
+
+enum class ColorMode { kRgb, kGray };
+
+struct ImageSize {
+  int width = 0;
+  int height = 0;
+  int channels = 0;
+};
+
+// Reads an 8-bit image (JPEG, PNG, TIFF, ...), converting to the requested colour mode and
+// 16-bit data down to 8 bits. Throws Error naming the file if it is missing or undecodable.
+cv::Mat ReadImage(const std::filesystem::path& path, ColorMode mode = ColorMode::kRgb);
+// Header only: no pixel decoding.
+ImageSize ReadImageSize(const std::filesystem::path& path);
+// Writes CV_8UC1/CV_8UC3 (RGB) or CV_16UC1; the format follows the extension.
+void WriteImage(const std::filesystem::path& path, const cv::Mat& image, int jpeg_quality = 95);
+
+// Focal length in pixels from EXIF, if the file has enough of it: FocalLengthIn35mmFilm
+// (f_px = f35 / 36 mm * max(width, height)), else FocalLength with FocalPlaneXResolution.
+std::optional<double> ExifFocalLengthPx(const std::filesystem::path& path);
+
+// Reads a depth map (see above). For *.depth, width/height are required and the file size
+// must be width*height*4 bytes; for *.png the file's size is used and must match any
+// non-zero width/height given. Throws FormatError on mismatch.
+cv::Mat ReadDepthMap(const std::filesystem::path& path, int width = 0, int height = 0,
+                     double png_scale = 0.001);
+// Writes CV_32FC1 metres as *.depth or *.png (16-bit, value = round(depth / png_scale)).
+// Non-finite and non-positive depths are written as "no depth". Throws Error if a depth
+// does not fit 16 bits at the given scale.
+void WriteDepthMap(const std::filesystem::path& path, const cv::Mat& depth_m,
+                   double png_scale = 0.001);
+
+}  // namespace vloc

@@ -1,0 +1,173 @@
+#include "common/io/features_h5.h"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "common/util/error.h"
+#include "tests/support/temp_dir.h"
+
+namespace vloc {
+namespace {
+
+namespace fs = std::filesystem;
+
+LocalFeatures MakeFeatures(int n, int dims, float offset) {
+  LocalFeatures f;
+  f.keypoints.resize(n, 2);
+  f.descriptors.resize(dims, n);
+  f.scores.resize(n);
+  f.scales.resize(n);
+  f.orientations.resize(n);
+  for (int i = 0; i < n; ++i) {
+    f.keypoints(i, 0) = offset + i;
+    f.keypoints(i, 1) = offset + 2 * i + 0.25f;
+    f.scores[i] = 0.5f * i;
+    f.scales[i] = 1.5f + i;
+    f.orientations[i] = -0.1f * i;
+    for (int d = 0; d < dims; ++d) f.descriptors(d, i) = offset + d * 1000 + i;
+  }
+  f.image_width = 640;
+  f.image_height = 480;
+  return f;
+}
+
+TEST(FeaturesH5, LocalFeaturesRoundTripWithNestedNames) {
+  testing::TempDir dir;
+  const LocalFeatures a = MakeFeatures(7, 128, 1.0f);
+  const LocalFeatures b = MakeFeatures(3, 4, 100.0f);
+  {
+    H5File file = OpenFeatureFile(dir / "f.h5", kLocalFeaturesFormat, H5File::Mode::kCreate);
+    WriteLocalFeatures(file, "mapping/cam0/0001.jpg", a);
+    WriteLocalFeatures(file, "query/q.jpg", b);
+  }
+  const H5File file = OpenFeatureFile(dir / "f.h5", kLocalFeaturesFormat);
+  EXPECT_EQ(ListLocalFeatureImages(file),
+            (std::vector<std::string>{"mapping/cam0/0001.jpg", "query/q.jpg"}));
+  const LocalFeatures back = ReadLocalFeatures(file, "mapping/cam0/0001.jpg");
+  EXPECT_EQ(back.keypoints, a.keypoints);
+  EXPECT_EQ(back.descriptors, a.descriptors);
+  EXPECT_EQ(back.scores, a.scores);
+  EXPECT_EQ(back.scales, a.scales);
+  EXPECT_EQ(back.orientations, a.orientations);
+  EXPECT_EQ(back.image_width, 640);
+  EXPECT_EQ(back.image_height, 480);
+  EXPECT_EQ(ReadLocalFeatures(file, "query/q.jpg").descriptors.rows(), 4);
+  EXPECT_TRUE(HasLocalFeatures(file, "query/q.jpg"));
+  EXPECT_FALSE(HasLocalFeatures(file, "query/none.jpg"));
+  EXPECT_FALSE(HasLocalFeatures(file, "nothing/at/all.jpg"));
+  EXPECT_THROW(ReadLocalFeatures(file, "query/none.jpg"), FormatError);
+}
+
+TEST(FeaturesH5, EmptyFeatureSetRoundTrips) {
+  testing::TempDir dir;
+  H5File file = OpenFeatureFile(dir / "f.h5", kLocalFeaturesFormat, H5File::Mode::kCreate);
+  LocalFeatures none;
+  none.descriptors.resize(128, 0);
+  WriteLocalFeatures(file, "blank.jpg", none);
+  const LocalFeatures back = ReadLocalFeatures(file, "blank.jpg");
+  EXPECT_EQ(back.size(), 0);
+  EXPECT_EQ(back.descriptors.rows(), 128);
+}
+
+TEST(FeaturesH5, GlobalDescriptorsAndMatchesRoundTrip) {
+  testing::TempDir dir;
+  {
+    H5File g = OpenFeatureFile(dir / "g.h5", kGlobalFeaturesFormat, H5File::Mode::kCreate);
+    WriteGlobalDescriptor(g, "db/a.jpg", Eigen::VectorXf::LinSpaced(4096, -1, 1));
+    H5File m = OpenFeatureFile(dir / "m.h5", kMatchesFormat, H5File::Mode::kCreate);
+    WriteMatches(m, "query/q.jpg", "db/a.jpg", {{3, -1, 0, 2}, {0.9f, 0, 0.5f, 0.7f}});
+  }
+  const H5File g = OpenFeatureFile(dir / "g.h5", kGlobalFeaturesFormat);
+  EXPECT_EQ(ReadGlobalDescriptor(g, "db/a.jpg"), Eigen::VectorXf::LinSpaced(4096, -1, 1));
+  EXPECT_EQ(ListGlobalDescriptorImages(g), std::vector<std::string>{"db/a.jpg"});
+  const H5File m = OpenFeatureFile(dir / "m.h5", kMatchesFormat);
+  EXPECT_EQ(MatchPairKey("query/q.jpg", "db/a.jpg"), "query-q.jpg/db-a.jpg");
+  const Matches matches = ReadMatches(m, "query/q.jpg", "db/a.jpg");
+  EXPECT_EQ(matches.matches0, (std::vector<int32_t>{3, -1, 0, 2}));
+  EXPECT_EQ(matches.NumMatches(), 3);
+  EXPECT_FLOAT_EQ(matches.matching_scores0[2], 0.5f);
+  EXPECT_FALSE(HasMatches(m, "db/a.jpg", "query/q.jpg")) << "pairs are ordered";
+}
+
+TEST(FeaturesH5, RejectsWrongFormatAndFutureVersion) {
+  testing::TempDir dir;
+  { OpenFeatureFile(dir / "g.h5", kGlobalFeaturesFormat, H5File::Mode::kCreate); }
+  EXPECT_THROW(OpenFeatureFile(dir / "g.h5", kLocalFeaturesFormat), FormatError);
+  {
+    H5File file(dir / "future.h5", H5File::Mode::kCreate);
+    file.SetRootAttribute("vloc_format", std::string("vloc.local_features"));
+    file.SetRootAttribute("vloc_format_version", int64_t{2});
+  }
+  try {
+    OpenFeatureFile(dir / "future.h5", kLocalFeaturesFormat);
+    FAIL();
+  } catch (const FormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("version 2 is newer than this vloc reads (up to 1)"),
+              std::string::npos);
+  }
+  { H5File unstamped(dir / "hloc.h5", H5File::Mode::kCreate); }
+  EXPECT_NO_THROW(OpenFeatureFile(dir / "hloc.h5", kLocalFeaturesFormat)) << "hloc files carry no stamp";
+}
+
+TEST(FeaturesH5, TruncatedAndGarbageFilesAreFormatErrors) {
+  testing::TempDir dir;
+  {
+    H5File file = OpenFeatureFile(dir / "f.h5", kLocalFeaturesFormat, H5File::Mode::kCreate);
+    for (int i = 0; i < 20; ++i) WriteLocalFeatures(file, "img" + std::to_string(i), MakeFeatures(500, 128, i));
+  }
+  const auto size = fs::file_size(dir / "f.h5");
+  fs::copy_file(dir / "f.h5", dir / "truncated.h5");
+  fs::resize_file(dir / "truncated.h5", size / 2);
+  EXPECT_THROW(
+      {
+        const H5File file = OpenFeatureFile(dir / "truncated.h5", kLocalFeaturesFormat);
+        for (const std::string& name : ListLocalFeatureImages(file)) ReadLocalFeatures(file, name);
+      },
+      FormatError);
+  std::ofstream(dir / "garbage.h5") << "not hdf5 at all";
+  EXPECT_THROW(OpenFeatureFile(dir / "garbage.h5", kLocalFeaturesFormat), FormatError);
+  EXPECT_THROW(OpenFeatureFile(dir / "missing.h5", kLocalFeaturesFormat), Error);
+}
+
+TEST(FeaturesH5, InconsistentFeaturesAreRefused) {
+  testing::TempDir dir;
+  H5File file = OpenFeatureFile(dir / "f.h5", kLocalFeaturesFormat, H5File::Mode::kCreate);
+  LocalFeatures bad = MakeFeatures(5, 8, 0);
+  bad.scores.resize(4);
+  EXPECT_THROW(WriteLocalFeatures(file, "a.jpg", bad), Error);
+  EXPECT_FALSE(HasLocalFeatures(file, "a.jpg"));
+}
+
+TEST(H5ArtifactWriter, AppearsOnlyOnCommitAndResumes) {
+  testing::TempDir dir;
+  const fs::path out = dir / "features.h5";
+  {
+    H5ArtifactWriter writer(out, kLocalFeaturesFormat, /*resume=*/true);
+    WriteLocalFeatures(writer.file(), "a.jpg", MakeFeatures(5, 8, 0));
+    // "killed" here: no Commit.
+  }
+  EXPECT_FALSE(fs::exists(out));
+  EXPECT_TRUE(fs::exists(dir / "features.h5.partial"));
+  {
+    H5ArtifactWriter writer(out, kLocalFeaturesFormat, /*resume=*/true);
+    EXPECT_TRUE(HasLocalFeatures(writer.file(), "a.jpg")) << "resumed";
+    WriteLocalFeatures(writer.file(), "b.jpg", MakeFeatures(5, 8, 1));
+    writer.Commit();
+  }
+  EXPECT_TRUE(fs::exists(out));
+  EXPECT_FALSE(fs::exists(dir / "features.h5.partial"));
+  EXPECT_EQ(ListLocalFeatureImages(OpenFeatureFile(out, kLocalFeaturesFormat)).size(), 2u);
+  {
+    H5ArtifactWriter writer(out, kLocalFeaturesFormat, /*resume=*/false);
+    writer.Commit();
+  }
+  EXPECT_TRUE(ListLocalFeatureImages(OpenFeatureFile(out, kLocalFeaturesFormat)).empty()) << "overwrite";
+  // A corrupt partial file is started afresh.
+  std::ofstream(dir / "features.h5.partial") << "torn";
+  H5ArtifactWriter writer(out, kLocalFeaturesFormat, /*resume=*/true);
+  EXPECT_TRUE(ListLocalFeatureImages(writer.file()).empty());
+}
+
+}  // namespace
+}  // namespace vloc

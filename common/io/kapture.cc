@@ -1,0 +1,424 @@
+#include "common/io/kapture.h"
+
+#include <algorithm>
+#include <sstream>
+
+#include "common/io/format.h"
+#include "common/util/atomic_file.h"
+#include "common/util/error.h"
+#include "common/util/text.h"
+
+namespace vloc {
+namespace {
+
+namespace fs = std::filesystem;
+
+const char kVersionPrefix[] = "# kapture format:";
+
+fs::path SensorsDir(const fs::path& root) { return root / "sensors"; }
+
+// Reads the version line (if any) and returns the data lines split as CSV.
+class KaptureFileReader {
+ public:
+  explicit KaptureFileReader(const fs::path& path) : reader_(path) {}
+
+  // Returns the version from the first line, or "" if the first line is no version line.
+  std::string ReadVersion() {
+    std::string line;
+    if (!reader_.Next(&line)) return "";
+    const std::string trimmed = Trim(line);
+    if (StartsWith(trimmed, kVersionPrefix)) return Trim(trimmed.substr(sizeof(kVersionPrefix) - 1));
+    pending_ = trimmed.empty() || trimmed[0] == '#' ? "" : line;
+    has_pending_ = !pending_.empty();
+    return "";
+  }
+
+  bool Next(std::vector<std::string>* fields) {
+    std::string line;
+    if (has_pending_) {
+      has_pending_ = false;
+      line = pending_;
+    } else if (!reader_.NextData(&line)) {
+      return false;
+    }
+    *fields = SplitCsv(line);
+    return true;
+  }
+
+  void ExpectFields(const std::vector<std::string>& fields, size_t count, const char* syntax) {
+    if (fields.size() != count) {
+      reader_.Fail("expected " + std::to_string(count) + " fields (" + syntax + "), got " +
+                   std::to_string(fields.size()));
+    }
+  }
+
+  Rigid3d ParsePose(const std::vector<std::string>& f, size_t first) {
+    double v[7];
+    static const char* kNames[] = {"qw", "qx", "qy", "qz", "tx", "ty", "tz"};
+    for (int i = 0; i < 7; ++i) v[i] = reader_.ParseDouble(f[first + i], kNames[i]);
+    try {
+      return Rigid3d(QuaternionFromWxyz(v[0], v[1], v[2], v[3]), Eigen::Vector3d(v[4], v[5], v[6]));
+    } catch (const Error& e) {
+      reader_.Fail(e.what());
+    }
+  }
+
+  LineReader& lines() { return reader_; }
+
+ private:
+  LineReader reader_;
+  std::string pending_;
+  bool has_pending_ = false;
+};
+
+void CheckVersion(const fs::path& path, const std::string& version) {
+  if (version.empty()) {
+    throw FormatError(path.string(), 1, "missing '# kapture format: 1.1' header line");
+  }
+  if (version != "1.0" && version != "1.1") {
+    throw FormatError(path.string(), 1,
+                      "kapture format " + version +
+                          " is not supported (vloc reads 1.0 and 1.1); convert the dataset with "
+                          "kapture's upgrade tool or re-export it as 1.1");
+  }
+}
+
+std::optional<Camera> ParseCamera(KaptureFileReader& file, const std::vector<std::string>& params) {
+  if (params.size() < 3) file.lines().Fail("camera sensor needs model, width, height");
+  CameraModelId model;
+  try {
+    model = CameraModelFromName(params[0]);
+  } catch (const Error&) {
+    return std::nullopt;  // e.g. FULL_OPENCV: kept as raw params, unusable as a camera
+  }
+  const int64_t width = file.lines().ParseInt(params[1], "width");
+  const int64_t height = file.lines().ParseInt(params[2], "height");
+  std::vector<double> values;
+  for (size_t i = 3; i < params.size(); ++i) values.push_back(file.lines().ParseDouble(params[i], "camera parameter"));
+  try {
+    return Camera::Create(model, static_cast<int>(width), static_cast<int>(height), values);
+  } catch (const Error& e) {
+    file.lines().Fail(e.what());
+  }
+}
+
+void ReadSensors(const fs::path& path, Kapture* kapture) {
+  KaptureFileReader file(path);
+  const std::string version = file.ReadVersion();
+  CheckVersion(path, version);
+  kapture->version = version;
+  std::vector<std::string> f;
+  while (file.Next(&f)) {
+    if (f.size() < 3) file.ExpectFields(f, 3, "sensor_device_id, name, sensor_type, [sensor_params]+");
+    KaptureSensor sensor;
+    sensor.id = f[0];
+    sensor.name = f[1];
+    sensor.type = f[2];
+    if (sensor.id.empty()) file.lines().Fail("empty sensor_device_id");
+    sensor.params.assign(f.begin() + 3, f.end());
+    if (sensor.type == "camera" || sensor.type == "depth") sensor.camera = ParseCamera(file, sensor.params);
+    if (kapture->sensors.count(sensor.id)) file.lines().Fail("duplicate sensor '" + sensor.id + "'");
+    kapture->sensors[sensor.id] = sensor;
+  }
+}
+
+// Files other than sensors.txt: the version line is optional; if present it must be valid.
+void ReadOptionalVersion(KaptureFileReader& file, const fs::path& path) {
+  const std::string version = file.ReadVersion();
+  if (!version.empty()) CheckVersion(path, version);
+}
+
+void ReadRigs(const fs::path& path, Kapture* kapture) {
+  KaptureFileReader file(path);
+  ReadOptionalVersion(file, path);
+  std::vector<std::string> f;
+  while (file.Next(&f)) {
+    file.ExpectFields(f, 9, "rig_device_id, sensor_device_id, qw, qx, qy, qz, tx, ty, tz");
+    if (kapture->sensors.count(f[0])) file.lines().Fail("rig id '" + f[0] + "' is also a sensor id");
+    if (!kapture->sensors.count(f[1])) file.lines().Fail("rig sensor '" + f[1] + "' is not in sensors.txt");
+    kapture->rigs[f[0]][f[1]] = file.ParsePose(f, 2);
+  }
+}
+
+void ReadTrajectories(const fs::path& path, Kapture* kapture) {
+  KaptureFileReader file(path);
+  ReadOptionalVersion(file, path);
+  std::vector<std::string> f;
+  while (file.Next(&f)) {
+    file.ExpectFields(f, 9, "timestamp, device_id, qw, qx, qy, qz, tx, ty, tz");
+    const uint32_t timestamp = file.lines().ParseUint32(f[0], "timestamp");
+    if (!kapture->sensors.count(f[1]) && !kapture->rigs.count(f[1])) {
+      file.lines().Fail("device '" + f[1] + "' is neither in sensors.txt nor in rigs.txt");
+    }
+    kapture->trajectories[{timestamp, f[1]}] = file.ParsePose(f, 2);
+  }
+}
+
+void ReadRecords(const fs::path& path, const Kapture& kapture, const char* syntax,
+                 std::vector<KaptureRecord>* records) {
+  KaptureFileReader file(path);
+  ReadOptionalVersion(file, path);
+  std::vector<std::string> f;
+  while (file.Next(&f)) {
+    file.ExpectFields(f, 3, syntax);
+    KaptureRecord record;
+    record.timestamp = file.lines().ParseUint32(f[0], "timestamp");
+    record.device_id = f[1];
+    record.path = f[2];
+    if (!kapture.sensors.count(record.device_id)) {
+      file.lines().Fail("device '" + record.device_id + "' is not in sensors.txt");
+    }
+    if (record.path.empty()) file.lines().Fail("empty path");
+    records->push_back(record);
+  }
+}
+
+void ReadGnss(const fs::path& path, Kapture* kapture) {
+  KaptureFileReader file(path);
+  ReadOptionalVersion(file, path);
+  std::vector<std::string> f;
+  while (file.Next(&f)) {
+    file.ExpectFields(f, 7, "timestamp, device_id, x, y, z, utc, dop");
+    KaptureGnssRecord r;
+    r.timestamp = file.lines().ParseUint32(f[0], "timestamp");
+    r.device_id = f[1];
+    if (!kapture->sensors.count(r.device_id)) {
+      file.lines().Fail("device '" + r.device_id + "' is not in sensors.txt");
+    }
+    r.x = file.lines().ParseDouble(f[2], "x");
+    r.y = file.lines().ParseDouble(f[3], "y");
+    r.z = file.lines().ParseDouble(f[4], "z");
+    r.utc = file.lines().ParseUint32(f[5], "utc");
+    r.dop = file.lines().ParseDouble(f[6], "dop");
+    kapture->records_gnss.push_back(r);
+  }
+}
+
+std::string Join(const std::vector<std::string>& fields) {
+  std::string out;
+  for (size_t i = 0; i < fields.size(); ++i) out += (i ? ", " : "") + fields[i];
+  return out;
+}
+
+std::string PoseFields(const Rigid3d& pose) {
+  const auto q = QuaternionToWxyz(pose.rotation);
+  return Join({FormatDouble(q[0]), FormatDouble(q[1]), FormatDouble(q[2]), FormatDouble(q[3]),
+               FormatDouble(pose.translation.x()), FormatDouble(pose.translation.y()),
+               FormatDouble(pose.translation.z())});
+}
+
+void WriteKaptureFile(const fs::path& path, const char* columns,
+                      const std::vector<std::string>& lines) {
+  WriteTextFileAtomic(path, [&](std::ostream& out) {
+    out << kVersionPrefix << " 1.1\n# " << columns << "\n";
+    for (const std::string& line : lines) out << line << "\n";
+  });
+}
+
+void CheckWritable(const std::string& value, const char* what) {
+  if (value.find(',') != std::string::npos || value.find('\n') != std::string::npos) {
+    throw Error(std::string("kapture ") + what + " '" + value + "' contains a comma or newline");
+  }
+}
+
+}  // namespace
+
+fs::path RecordsDataDir(const fs::path& root) { return SensorsDir(root) / "records_data"; }
+
+Kapture ReadKapture(const fs::path& root) {
+  const fs::path dir = SensorsDir(root);
+  Kapture kapture;
+  std::error_code ec;
+  if (!fs::is_regular_file(dir / "sensors.txt", ec)) {
+    throw Error(root.string() + ": not a kapture dataset (no sensors/sensors.txt)");
+  }
+  ReadSensors(dir / "sensors.txt", &kapture);
+  if (fs::exists(dir / "rigs.txt")) ReadRigs(dir / "rigs.txt", &kapture);
+  if (fs::exists(dir / "trajectories.txt")) ReadTrajectories(dir / "trajectories.txt", &kapture);
+  if (fs::exists(dir / "records_camera.txt")) {
+    ReadRecords(dir / "records_camera.txt", kapture, "timestamp, device_id, image_path",
+                &kapture.records_camera);
+  }
+  if (fs::exists(dir / "records_depth.txt")) {
+    ReadRecords(dir / "records_depth.txt", kapture, "timestamp, device_id, depth_map_path",
+                &kapture.records_depth);
+  }
+  if (fs::exists(dir / "records_gnss.txt")) ReadGnss(dir / "records_gnss.txt", &kapture);
+  return kapture;
+}
+
+void WriteKapture(const fs::path& root, const Kapture& kapture) {
+  const fs::path dir = SensorsDir(root);
+  std::vector<std::string> lines;
+  for (const auto& [id, sensor] : kapture.sensors) {
+    CheckWritable(id, "sensor id");
+    CheckWritable(sensor.name, "sensor name");
+    std::vector<std::string> fields = {id, sensor.name, sensor.type};
+    if (sensor.camera) {
+      const Camera& c = *sensor.camera;
+      fields.push_back(c.ModelName());
+      fields.push_back(std::to_string(c.width));
+      fields.push_back(std::to_string(c.height));
+      for (double p : c.params) fields.push_back(FormatDouble(p));
+    } else {
+      fields.insert(fields.end(), sensor.params.begin(), sensor.params.end());
+    }
+    lines.push_back(Join(fields));
+  }
+  WriteKaptureFile(dir / "sensors.txt", "sensor_device_id, name, sensor_type, [sensor_params]+", lines);
+
+  if (!kapture.rigs.empty()) {
+    lines.clear();
+    for (const auto& [rig, sensors] : kapture.rigs) {
+      for (const auto& [sensor, pose] : sensors) lines.push_back(Join({rig, sensor, PoseFields(pose)}));
+    }
+    WriteKaptureFile(dir / "rigs.txt", "rig_device_id, sensor_device_id, qw, qx, qy, qz, tx, ty, tz", lines);
+  }
+  if (!kapture.trajectories.empty()) {
+    lines.clear();
+    for (const auto& [key, pose] : kapture.trajectories) {
+      lines.push_back(Join({std::to_string(key.first), key.second, PoseFields(pose)}));
+    }
+    WriteKaptureFile(dir / "trajectories.txt", "timestamp, device_id, qw, qx, qy, qz, tx, ty, tz", lines);
+  }
+  auto write_records = [&](const std::vector<KaptureRecord>& records, const char* file,
+                           const char* columns) {
+    if (records.empty()) return;
+    lines.clear();
+    for (const KaptureRecord& r : records) {
+      CheckWritable(r.path, "record path");
+      lines.push_back(Join({std::to_string(r.timestamp), r.device_id, r.path}));
+    }
+    WriteKaptureFile(dir / file, columns, lines);
+  };
+  write_records(kapture.records_camera, "records_camera.txt", "timestamp, device_id, image_path");
+  write_records(kapture.records_depth, "records_depth.txt", "timestamp, device_id, depth_map_path");
+  if (!kapture.records_gnss.empty()) {
+    lines.clear();
+    for (const KaptureGnssRecord& r : kapture.records_gnss) {
+      lines.push_back(Join({std::to_string(r.timestamp), r.device_id, FormatDouble(r.x),
+                            FormatDouble(r.y), FormatDouble(r.z), std::to_string(r.utc),
+                            FormatDouble(r.dop)}));
+    }
+    WriteKaptureFile(dir / "records_gnss.txt", "timestamp, device_id, x, y, z, utc, dop", lines);
+  }
+}
+
+std::optional<Rigid3d> Kapture::SensorFromWorld(uint32_t timestamp, const std::string& sensor_id) const {
+  auto it = trajectories.find({timestamp, sensor_id});
+  if (it != trajectories.end()) return it->second;
+  for (const auto& [rig, sensors] : rigs) {
+    auto sensor = sensors.find(sensor_id);
+    if (sensor == sensors.end()) continue;
+    auto rig_pose = trajectories.find({timestamp, rig});
+    if (rig_pose != trajectories.end()) return sensor->second * rig_pose->second;
+  }
+  return std::nullopt;
+}
+
+const KaptureRecord* Kapture::FindImage(const std::string& image_path) const {
+  for (const KaptureRecord& record : records_camera) {
+    if (record.path == image_path) return &record;
+  }
+  return nullptr;
+}
+
+const Camera& Kapture::CameraOf(const std::string& sensor_id) const {
+  auto it = sensors.find(sensor_id);
+  if (it == sensors.end()) throw Error("sensor '" + sensor_id + "' is not in sensors.txt");
+  if (!it->second.camera) {
+    throw Error("sensor '" + sensor_id + "' has no camera model vloc supports (" +
+                (it->second.params.empty() ? std::string("none") : it->second.params[0]) + ")");
+  }
+  return *it->second.camera;
+}
+
+std::string Kapture::RigOf(const std::string& sensor_id) const {
+  for (const auto& [rig, sensors] : rigs) {
+    if (sensors.count(sensor_id)) return rig;
+  }
+  return "";
+}
+
+const KaptureRecord* Kapture::DepthForImage(const KaptureRecord& image) const {
+  const std::string rig = RigOf(image.device_id);
+  for (const KaptureRecord& depth : records_depth) {
+    if (depth.timestamp != image.timestamp) continue;
+    if (depth.device_id == image.device_id || (!rig.empty() && RigOf(depth.device_id) == rig)) {
+      return &depth;
+    }
+  }
+  return nullptr;
+}
+
+const KaptureGnssRecord* Kapture::GnssForImage(const KaptureRecord& image) const {
+  const std::string rig = RigOf(image.device_id);
+  for (const KaptureGnssRecord& gnss : records_gnss) {
+    if (gnss.timestamp != image.timestamp) continue;
+    if (rig.empty() || RigOf(gnss.device_id) == rig) return &gnss;
+  }
+  return nullptr;
+}
+
+fs::path KaptureDataset::MappingRoot() const {
+  return fs::exists(root / "mapping" / "sensors") ? root / "mapping" : root;
+}
+fs::path KaptureDataset::QueryRoot() const { return root / "query"; }
+
+KaptureDataset ReadKaptureDataset(const fs::path& root) {
+  KaptureDataset dataset;
+  dataset.root = root;
+  std::error_code ec;
+  if (!fs::is_directory(root, ec)) throw Error(root.string() + ": no such dataset folder");
+  const bool split = fs::exists(root / "mapping" / "sensors");
+  if (!split && !fs::exists(root / "sensors")) {
+    throw Error(root.string() + ": not a kapture dataset (expected mapping/ and query/ kaptures, "
+                "or sensors/sensors.txt)");
+  }
+  dataset.mapping = ReadKapture(dataset.MappingRoot());
+  if (split && fs::exists(root / "query" / "sensors")) dataset.query = ReadKapture(root / "query");
+  if (fs::exists(root / "geo_origin.json")) dataset.geo_origin = ReadGeoOrigin(root / "geo_origin.json");
+  return dataset;
+}
+
+void WriteKaptureDataset(const KaptureDataset& dataset) {
+  WriteKapture(dataset.root / "mapping", dataset.mapping);
+  if (dataset.query) WriteKapture(dataset.root / "query", *dataset.query);
+  if (dataset.geo_origin) WriteGeoOrigin(dataset.root / "geo_origin.json", *dataset.geo_origin);
+}
+
+GeoOrigin ReadGeoOrigin(const fs::path& path) {
+  const nlohmann::json json = ReadJsonArtifact(path, kGeoOriginFormat);
+  try {
+    GeoOrigin origin;
+    origin.zone = json.at("utm_zone").get<int>();
+    const std::string hemisphere = json.at("hemisphere").get<std::string>();
+    if (hemisphere != "N" && hemisphere != "S") {
+      throw FormatError(path.string(), "hemisphere must be \"N\" or \"S\"");
+    }
+    origin.northern = hemisphere == "N";
+    origin.easting_m = json.at("easting_m").get<double>();
+    origin.northing_m = json.at("northing_m").get<double>();
+    origin.altitude_m = json.at("altitude_m").get<double>();
+    if (origin.zone < 1 || origin.zone > 60) throw FormatError(path.string(), "utm_zone must be 1..60");
+    return origin;
+  } catch (const nlohmann::json::exception& e) {
+    throw FormatError(path.string(), std::string("missing or invalid field (") + e.what() + ")");
+  }
+}
+
+void WriteGeoOrigin(const fs::path& path, const GeoOrigin& origin) {
+  const LatLonAlt wgs84 = Wgs84FromUtm({origin.zone, origin.northern, origin.easting_m, origin.northing_m}, origin.altitude_m);
+  WriteJsonArtifact(path, kGeoOriginFormat,
+                    {{"frame", "local = (easting - easting_m, northing - northing_m, altitude - "
+                               "altitude_m), x east, y north, z up, metres"},
+                     {"utm_zone", origin.zone},
+                     {"hemisphere", origin.northern ? "N" : "S"},
+                     {"easting_m", origin.easting_m},
+                     {"northing_m", origin.northing_m},
+                     {"altitude_m", origin.altitude_m},
+                     {"latitude_deg", wgs84.latitude_deg},
+                     {"longitude_deg", wgs84.longitude_deg}});
+}
+
+}  // namespace vloc

@@ -1,0 +1,112 @@
+#pragma once
+// kapture 1.1 datasets (https://github.com/naver/kapture, kapture_format.adoc): the sensor
+// part that localization needs — sensors.txt, rigs.txt, trajectories.txt,
+// records_camera.txt, records_depth.txt, records_gnss.txt. Other files are left alone.
+//
+// Conventions kept from the spec:
+//  - text: first line "# kapture format: 1.1" (the version is read from sensors.txt; 1.0 and
+//    1.1 are accepted), comma-separated values with spaces around commas ignored, '#' lines
+//    and blank lines skipped;
+//  - trajectories are device_from_world (world -> device, as COLMAP);
+//  - rigs.txt poses are sensor_from_rig ("from rig to sensor");
+//  - record paths are relative to <root>/sensors/records_data/ and are the image keys used by
+//    every other artifact (features, pairs, poses);
+//  - GNSS x, y, z with EPSG:4326 are longitude, latitude (degrees), altitude (metres).
+//
+// A localization dataset (KaptureDataset) is a folder with mapping/ (the database) and
+// query/ kaptures, as kapture-localization lays them out, plus vloc's geo_origin.json
+// (docs/FORMATS.md) when the world frame is geo-registered.
+
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "common/camera/camera.h"
+#include "common/geo/utm.h"
+#include "common/geometry/pose.h"
+
+namespace vloc {
+
+struct KaptureSensor {
+  std::string id;
+  std::string name;                 // may be empty
+  std::string type;                 // camera, depth, gnss, lidar, wifi, ...
+  std::vector<std::string> params;  // as in the file, after the type
+  // For camera/depth sensors whose model vloc supports (camera.h); nullopt otherwise.
+  std::optional<Camera> camera;
+};
+
+struct KaptureRecord {
+  uint32_t timestamp = 0;
+  std::string device_id;
+  std::string path;  // relative to sensors/records_data/
+};
+
+struct KaptureGnssRecord {
+  uint32_t timestamp = 0;
+  std::string device_id;
+  double x = 0, y = 0, z = 0;  // EPSG:4326: longitude deg, latitude deg, altitude m
+  uint32_t utc = 0;            // 0 if not available
+  double dop = 0;              // 0 if not available
+};
+
+using TrajectoryKey = std::pair<uint32_t, std::string>;  // (timestamp, device_id)
+
+struct Kapture {
+  std::string version = "1.1";
+  std::map<std::string, KaptureSensor> sensors;
+  std::map<std::string, std::map<std::string, Rigid3d>> rigs;  // rig -> sensor -> sensor_from_rig
+  std::map<TrajectoryKey, Rigid3d> trajectories;              // device_from_world
+  std::vector<KaptureRecord> records_camera;
+  std::vector<KaptureRecord> records_depth;
+  std::vector<KaptureGnssRecord> records_gnss;
+
+  // sensor_from_world at a timestamp: the sensor's own trajectory, or its rig's composed with
+  // the rig calibration. nullopt if neither is known.
+  std::optional<Rigid3d> SensorFromWorld(uint32_t timestamp, const std::string& sensor_id) const;
+  // The camera record for an image path, or nullptr.
+  const KaptureRecord* FindImage(const std::string& image_path) const;
+  // Camera of a sensor; throws Error if missing or of an unsupported model.
+  const Camera& CameraOf(const std::string& sensor_id) const;
+  // Rig id containing the sensor, or empty.
+  std::string RigOf(const std::string& sensor_id) const;
+  // The depth record taken with an image: same timestamp, and the depth sensor is the
+  // image's sensor or shares its rig. nullptr if none.
+  const KaptureRecord* DepthForImage(const KaptureRecord& image) const;
+  // The GNSS record at the image's timestamp from a GNSS sensor of the same rig (or any
+  // GNSS sensor if the camera has no rig). nullptr if none.
+  const KaptureGnssRecord* GnssForImage(const KaptureRecord& image) const;
+};
+
+// Reads <root>/sensors/*.txt. Throws FormatError with file and line for malformed lines,
+// unknown versions and dangling references (a record whose device is not in sensors.txt).
+Kapture ReadKapture(const std::filesystem::path& root);
+// Writes the files that have content (sensors.txt always), each atomically.
+void WriteKapture(const std::filesystem::path& root, const Kapture& kapture);
+std::filesystem::path RecordsDataDir(const std::filesystem::path& root);
+
+struct KaptureDataset {
+  std::filesystem::path root;
+  Kapture mapping;                  // the database
+  std::optional<Kapture> query;     // absent for a mapping-only dataset
+  std::optional<GeoOrigin> geo_origin;
+
+  std::filesystem::path MappingRoot() const;
+  std::filesystem::path QueryRoot() const;
+};
+
+// Reads <root>/mapping and <root>/query (if present) and <root>/geo_origin.json (if
+// present). A <root> that is itself a kapture (has sensors/) is read as mapping-only.
+KaptureDataset ReadKaptureDataset(const std::filesystem::path& root);
+// Writes <root>/mapping, <root>/query and <root>/geo_origin.json.
+void WriteKaptureDataset(const KaptureDataset& dataset);
+
+// geo_origin.json (format "vloc.geo_origin", version 1).
+GeoOrigin ReadGeoOrigin(const std::filesystem::path& path);
+void WriteGeoOrigin(const std::filesystem::path& path, const GeoOrigin& origin);
+
+}  // namespace vloc

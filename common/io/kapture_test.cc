@@ -1,0 +1,224 @@
+#include "common/io/kapture.h"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "common/util/error.h"
+#include "tests/support/temp_dir.h"
+
+namespace vloc {
+namespace {
+
+namespace fs = std::filesystem;
+
+void WriteFile(const fs::path& path, const std::string& text) {
+  fs::create_directories(path.parent_path());
+  std::ofstream(path) << text;
+}
+
+std::string ErrorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// The example lines of the kapture 1.1 specification (kapture_format.adoc).
+void WriteSpecExample(const fs::path& root) {
+  WriteFile(root / "sensors/sensors.txt",
+            "# kapture format: 1.1\n"
+            "# sensor_device_id, name, sensor_type, [sensor_params]+\n"
+            "cam01, Hero7, camera, FULL_OPENCV, 800, 600, 600, 600, 300, 300, 0.,  0.,  0.,  0.,  0.,  0.,  0.,  0.\n"
+            "depth01, kinect, camera, SIMPLE_PINHOLE, 800, 600, 600, 400, 300\n"
+            "phone0, gs9, camera, SIMPLE_RADIAL, 2988, 5312, 2770, 1494, 2656, -0.035\n"
+            "phone01wifi, , wifi\n"
+            "lidar0, , lidar\n"
+            "lidar1, , lidar\n"
+            "gps1, , gnss, EPSG:4326\n"
+            "cam02, , camera, PINHOLE, 800, 600, 600, 600, 400, 300\n");
+  WriteFile(root / "sensors/rigs.txt",
+            "# kapture format: 1.1\n"
+            "# rig_device_id, sensor_device_id, qw, qx, qy, qz, tx, ty, tz\n"
+            "rig, cam01, 1, 0, 0, 0, 0, 0, 0\n"
+            "rig, cam02, 1, 0, 0, 0, 10, 0, 0\n"
+            "rig, phone01wifi, 1, 0, 0, 0, -10, 0, 0\n");
+  WriteFile(root / "sensors/trajectories.txt",
+            "# kapture format: 1.1\n"
+            "# timestamp, device_id, qw, qx, qy, qz, tx, ty, tz\n"
+            "0000, cam01, 1, 0, 0, 0, 0, 0, 0\n"
+            "0000, cam02, 1, 0, 0, 0, 0, 0, 0\n"
+            "0001, cam01, 1, 0, 0, 0, 1, 0, 0\n"
+            "0001, cam02, 1, 0, 0, 0, 1, 0, 0\n"
+            "0002, rig, 0.7071067811865476, 0, 0.7071067811865476, 0, 1, 2, 3\n");
+  WriteFile(root / "sensors/records_camera.txt",
+            "# kapture format: 1.1\n"
+            "# timestamp, device_id, image_path\n"
+            "0000, cam01, mapping/cam_01/00001.jpg\n"
+            "0000, cam02, mapping/cam_02/00001.jpg\n"
+            "0001, cam01, mapping/cam_01/00003.jpg\n"
+            "0001, cam02, query/query003.jpg\n"
+            "0002, cam02, mapping/cam_02/00002.jpg\n");
+  WriteFile(root / "sensors/records_depth.txt",
+            "# kapture format: 1.1\n"
+            "# timestamp, device_id, depth_map_path\n"
+            "0000, depth01, mapping/cam_01/00001.depth\n");
+  WriteFile(root / "sensors/records_gnss.txt",
+            "# kapture format: 1.1\n"
+            "# timestamp, device_id, x, y, z, utc, dop\n"
+            "0000, gps1, -122.4194, 37.7749, 12.5, 1577836800, 1.5\n");
+}
+
+TEST(Kapture, ReadsSpecificationExample) {
+  testing::TempDir dir;
+  WriteSpecExample(dir.path());
+  const Kapture k = ReadKapture(dir.path());
+  EXPECT_EQ(k.version, "1.1");
+  EXPECT_EQ(k.sensors.size(), 8u);
+  EXPECT_FALSE(k.sensors.at("cam01").camera.has_value()) << "FULL_OPENCV is kept raw";
+  EXPECT_EQ(k.sensors.at("cam01").params.size(), 15u);
+  ASSERT_TRUE(k.sensors.at("phone0").camera.has_value());
+  const Camera& phone = *k.sensors.at("phone0").camera;
+  EXPECT_EQ(phone.ModelName(), "SIMPLE_RADIAL");
+  EXPECT_EQ(phone.width, 2988);
+  EXPECT_DOUBLE_EQ(phone.params[3], -0.035);
+  EXPECT_EQ(k.sensors.at("phone01wifi").name, "");
+  EXPECT_EQ(k.sensors.at("phone01wifi").type, "wifi");
+  EXPECT_EQ(k.sensors.at("gps1").params, (std::vector<std::string>{"EPSG:4326"}));
+  EXPECT_EQ(k.rigs.at("rig").size(), 3u);
+  EXPECT_EQ(k.trajectories.size(), 5u);
+  EXPECT_EQ(k.records_camera.size(), 5u);
+  EXPECT_EQ(k.records_camera[3].path, "query/query003.jpg");
+  ASSERT_EQ(k.records_gnss.size(), 1u);
+  EXPECT_DOUBLE_EQ(k.records_gnss[0].y, 37.7749);
+  EXPECT_EQ(k.records_gnss[0].utc, 1577836800u);
+  EXPECT_THROW(k.CameraOf("cam01"), Error);
+}
+
+TEST(Kapture, RigPosesComposeSensorFromRigWithRigFromWorld) {
+  testing::TempDir dir;
+  WriteSpecExample(dir.path());
+  const Kapture k = ReadKapture(dir.path());
+  // cam02 at timestamp 2 has no own trajectory: sensor_from_rig * rig_from_world.
+  const auto pose = k.SensorFromWorld(2, "cam02");
+  ASSERT_TRUE(pose.has_value());
+  const Rigid3d rig_from_world = k.trajectories.at({2, "rig"});
+  const Rigid3d expected = k.rigs.at("rig").at("cam02") * rig_from_world;
+  EXPECT_LT((pose->ToMatrix() - expected.ToMatrix()).norm(), 1e-12);
+  EXPECT_NEAR(pose->translation.x(), rig_from_world.translation.x() + 10, 1e-12);
+  EXPECT_FALSE(k.SensorFromWorld(7, "cam02").has_value());
+  EXPECT_EQ(k.RigOf("cam02"), "rig");
+}
+
+TEST(Kapture, RoundTrip) {
+  testing::TempDir dir;
+  WriteSpecExample(dir / "a");
+  const Kapture original = ReadKapture(dir / "a");
+  WriteKapture(dir / "b", original);
+  const Kapture back = ReadKapture(dir / "b");
+  EXPECT_EQ(back.sensors.size(), original.sensors.size());
+  for (const auto& [id, sensor] : original.sensors) {
+    const KaptureSensor& other = back.sensors.at(id);
+    EXPECT_EQ(other.type, sensor.type);
+    EXPECT_EQ(other.name, sensor.name);
+    EXPECT_EQ(other.camera.has_value(), sensor.camera.has_value());
+    if (sensor.camera) {
+      EXPECT_EQ(other.camera->params, sensor.camera->params);
+    }
+  }
+  ASSERT_EQ(back.trajectories.size(), original.trajectories.size());
+  for (const auto& [key, pose] : original.trajectories) {
+    EXPECT_LT((back.trajectories.at(key).ToMatrix() - pose.ToMatrix()).norm(), 1e-15);
+  }
+  EXPECT_EQ(back.records_camera.size(), original.records_camera.size());
+  EXPECT_EQ(back.records_depth[0].path, original.records_depth[0].path);
+  EXPECT_EQ(back.records_gnss[0].x, original.records_gnss[0].x);
+  EXPECT_EQ(back.rigs.at("rig").size(), 3u);
+  EXPECT_LT((back.rigs.at("rig").at("cam02").ToMatrix() - original.rigs.at("rig").at("cam02").ToMatrix()).norm(),
+            1e-15);
+  // Written files carry the version header and a column comment.
+  std::ifstream in(dir / "b/sensors/trajectories.txt");
+  std::string first;
+  std::getline(in, first);
+  EXPECT_EQ(first, "# kapture format: 1.1");
+}
+
+TEST(Kapture, MalformedLinesNameFileAndLine) {
+  testing::TempDir dir;
+  WriteSpecExample(dir.path());
+  WriteFile(dir / "sensors/trajectories.txt",
+            "# kapture format: 1.1\n# comment\n0, cam01, 1, 0, 0, 0, 0, 0, 0\n1, cam01, 1, 0, 0\n");
+  std::string error = ErrorOf([&] { ReadKapture(dir.path()); });
+  EXPECT_NE(error.find("trajectories.txt:4: expected 9 fields"), std::string::npos) << error;
+
+  WriteFile(dir / "sensors/trajectories.txt", "# kapture format: 1.1\n0, cam01, 1, 0, 0, 0, x, 0, 0\n");
+  error = ErrorOf([&] { ReadKapture(dir.path()); });
+  EXPECT_NE(error.find("trajectories.txt:2: tx: 'x' is not a finite number"), std::string::npos) << error;
+
+  WriteFile(dir / "sensors/trajectories.txt", "# kapture format: 1.1\n0, cam01, 0, 0, 0, 0, 0, 0, 0\n");
+  error = ErrorOf([&] { ReadKapture(dir.path()); });
+  EXPECT_NE(error.find("trajectories.txt:2: invalid quaternion"), std::string::npos) << error;
+}
+
+TEST(Kapture, RejectsDanglingReferences) {
+  testing::TempDir dir;
+  WriteSpecExample(dir.path());
+  WriteFile(dir / "sensors/records_camera.txt", "# kapture format: 1.1\n0, cam99, a.jpg\n");
+  const std::string error = ErrorOf([&] { ReadKapture(dir.path()); });
+  EXPECT_NE(error.find("records_camera.txt:2: device 'cam99' is not in sensors.txt"), std::string::npos)
+      << error;
+}
+
+TEST(Kapture, RejectsUnknownVersionAndMissingHeader) {
+  testing::TempDir dir;
+  WriteSpecExample(dir.path());
+  WriteFile(dir / "sensors/sensors.txt", "# kapture format: 2.0\ncam, , camera, PINHOLE, 8, 6, 5, 5, 4, 3\n");
+  std::string error = ErrorOf([&] { ReadKapture(dir.path()); });
+  EXPECT_NE(error.find("sensors.txt:1: kapture format 2.0 is not supported"), std::string::npos) << error;
+  WriteFile(dir / "sensors/sensors.txt", "cam, , camera, PINHOLE, 8, 6, 5, 5, 4, 3\n");
+  error = ErrorOf([&] { ReadKapture(dir.path()); });
+  EXPECT_NE(error.find("missing '# kapture format: 1.1'"), std::string::npos) << error;
+  EXPECT_NE(ErrorOf([&] { ReadKapture(dir / "nothing"); }).find("not a kapture dataset"), std::string::npos);
+}
+
+TEST(Kapture, InvalidCameraParametersAreLineErrors) {
+  testing::TempDir dir;
+  WriteFile(dir / "sensors/sensors.txt", "# kapture format: 1.1\ncam, , camera, PINHOLE, 8, 6, 5, 5, 4\n");
+  const std::string error = ErrorOf([&] { ReadKapture(dir.path()); });
+  EXPECT_NE(error.find("sensors.txt:2: PINHOLE takes 4 parameters, got 3"), std::string::npos) << error;
+}
+
+TEST(KaptureDataset, MappingQueryAndGeoOrigin) {
+  testing::TempDir dir;
+  KaptureDataset dataset;
+  dataset.root = dir.path();
+  KaptureSensor camera{"cam0", "car", "camera", {}, Camera::CreatePinhole(640, 480, 500, 500, 320, 240)};
+  dataset.mapping.sensors["cam0"] = camera;
+  dataset.mapping.records_camera.push_back({0, "cam0", "db/0000.jpg"});
+  dataset.mapping.trajectories[{0, "cam0"}] = Rigid3d();
+  Kapture query;
+  query.sensors["phone"] = {"phone", "", "camera", {}, Camera::CreatePinhole(320, 240, 300, 300, 160, 120)};
+  query.records_camera.push_back({5, "phone", "query/0000.jpg"});
+  dataset.query = query;
+  dataset.geo_origin = GeoOrigin::FromWgs84({37.7749, -122.4194, 0});
+  WriteKaptureDataset(dataset);
+
+  const KaptureDataset back = ReadKaptureDataset(dir.path());
+  EXPECT_EQ(back.mapping.records_camera.size(), 1u);
+  ASSERT_TRUE(back.query.has_value());
+  EXPECT_EQ(back.query->records_camera[0].path, "query/0000.jpg");
+  ASSERT_TRUE(back.geo_origin.has_value());
+  EXPECT_EQ(back.geo_origin->zone, 10);
+  EXPECT_DOUBLE_EQ(back.geo_origin->easting_m, dataset.geo_origin->easting_m);
+  EXPECT_EQ(back.MappingRoot(), dir / "mapping");
+
+  // A future geo_origin version is refused with advice.
+  std::ofstream(dir / "geo_origin.json") << R"({"format": "vloc.geo_origin", "version": 9})";
+  const std::string error = ErrorOf([&] { ReadKaptureDataset(dir.path()); });
+  EXPECT_NE(error.find("version 9 is newer than this vloc reads"), std::string::npos) << error;
+}
+
+}  // namespace
+}  // namespace vloc

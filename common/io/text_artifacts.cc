@@ -1,0 +1,210 @@
+#include "common/io/text_artifacts.h"
+
+#include <utility>
+
+#include "common/io/format.h"
+#include "common/util/error.h"
+#include "common/util/text.h"
+
+namespace vloc {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Data lines of a vloc text artifact (header checked), with their line numbers.
+template <typename Callback>
+void ForEachDataLine(const fs::path& path, const FormatId& format, Callback callback) {
+  LineReader reader(path);
+  std::string line;
+  bool first = true;
+  while (reader.Next(&line)) {
+    if (first) {
+      first = false;
+      if (CheckTextFormatHeader(path.string(), line, format)) continue;
+    }
+    const std::string trimmed = Trim(line);
+    if (trimmed.empty() || trimmed[0] == '#') continue;
+    callback(reader, SplitWhitespace(trimmed));
+  }
+}
+
+void CheckName(const std::string& name) {
+  if (name.empty() || name.find_first_of(" \t\n") != std::string::npos) {
+    throw Error("image name '" + name + "' is empty or contains whitespace");
+  }
+}
+
+}  // namespace
+
+std::vector<RetrievalPair> ReadPairs(const fs::path& path) {
+  std::vector<RetrievalPair> pairs;
+  ForEachDataLine(path, kPairsFormat, [&](const LineReader& reader, const std::vector<std::string>& f) {
+    if (f.size() != 2 && f.size() != 3) {
+      reader.Fail("expected '<query> <database> [<score>]', got " + std::to_string(f.size()) + " fields");
+    }
+    RetrievalPair pair{f[0], f[1], NAN};
+    if (f.size() == 3) pair.score = reader.ParseDouble(f[2], "score");
+    pairs.push_back(std::move(pair));
+  });
+  return pairs;
+}
+
+void WritePairs(const fs::path& path, const std::vector<RetrievalPair>& pairs) {
+  for (const RetrievalPair& p : pairs) {
+    CheckName(p.query);
+    CheckName(p.database);
+  }
+  WriteTextFileAtomic(path, [&](std::ostream& out) {
+    out << TextFormatHeader(kPairsFormat) << "\n";
+    for (const RetrievalPair& p : pairs) {
+      out << p.query << " " << p.database;
+      if (std::isfinite(p.score)) out << " " << FormatDouble(p.score);
+      out << "\n";
+    }
+  });
+}
+
+std::vector<NamedPose> ReadPoses(const fs::path& path) {
+  std::vector<NamedPose> poses;
+  ForEachDataLine(path, kPosesFormat, [&](const LineReader& reader, const std::vector<std::string>& f) {
+    if (f.size() != 8) {
+      reader.Fail("expected '<name> qw qx qy qz tx ty tz', got " + std::to_string(f.size()) + " fields");
+    }
+    double v[7];
+    static const char* kNames[] = {"qw", "qx", "qy", "qz", "tx", "ty", "tz"};
+    for (int i = 0; i < 7; ++i) v[i] = reader.ParseDouble(f[i + 1], kNames[i]);
+    try {
+      poses.push_back({f[0], Rigid3d(QuaternionFromWxyz(v[0], v[1], v[2], v[3]),
+                                     Eigen::Vector3d(v[4], v[5], v[6]))});
+    } catch (const Error& e) {
+      reader.Fail(e.what());
+    }
+  });
+  return poses;
+}
+
+void WritePoses(const fs::path& path, const std::vector<NamedPose>& poses, bool header) {
+  for (const NamedPose& p : poses) CheckName(p.name);
+  WriteTextFileAtomic(path, [&](std::ostream& out) {
+    if (header) out << TextFormatHeader(kPosesFormat) << "\n";
+    for (const NamedPose& p : poses) {
+      const auto q = QuaternionToWxyz(p.cam_from_world.rotation);
+      const Eigen::Vector3d& t = p.cam_from_world.translation;
+      out << p.name;
+      for (double v : {q[0], q[1], q[2], q[3], t.x(), t.y(), t.z()}) out << " " << FormatDouble(v);
+      out << "\n";
+    }
+  });
+}
+
+namespace {
+
+nlohmann::json JsonLinesHeader(const FormatId& format) {
+  return {{"format", std::string("vloc.") + format.name}, {"version", format.version}};
+}
+
+void CheckJsonLinesHeader(const std::string& path, const std::string& line, const FormatId& format) {
+  nlohmann::json header;
+  try {
+    header = nlohmann::json::parse(line);
+  } catch (const nlohmann::json::parse_error&) {
+    throw FormatError(path, 1, "first line is not a JSON header");
+  }
+  if (!header.is_object() || !header.contains("format") || !header["format"].is_string() ||
+      !header.contains("version") || !header["version"].is_number_integer()) {
+    throw FormatError(path, 1, "first line must be {\"format\": ..., \"version\": ...}");
+  }
+  CheckFormat(path, header["format"].get<std::string>(), header["version"].get<long>(), format);
+}
+
+}  // namespace
+
+std::vector<nlohmann::json> ReadJsonLines(const fs::path& path, const FormatId& format) {
+  LineReader reader(path);
+  std::string line;
+  if (!reader.Next(&line)) throw FormatError(path.string(), "empty file (no header line)");
+  CheckJsonLinesHeader(path.string(), line, format);
+  std::vector<nlohmann::json> records;
+  while (reader.Next(&line)) {
+    if (Trim(line).empty()) continue;
+    try {
+      records.push_back(nlohmann::json::parse(line));
+    } catch (const nlohmann::json::parse_error&) {
+      reader.Fail("malformed JSON line");
+    }
+  }
+  return records;
+}
+
+JsonLinesWriter::JsonLinesWriter(const fs::path& final_path, const FormatId& format, bool resume,
+                                 std::string key_field)
+    : final_path_(final_path), partial_path_(PartialPath(final_path)), key_field_(std::move(key_field)) {
+  std::error_code ec;
+  if (!final_path.parent_path().empty()) fs::create_directories(final_path.parent_path(), ec);
+  if (resume && !fs::exists(partial_path_) && fs::exists(final_path_)) {
+    fs::rename(final_path_, partial_path_, ec);
+  }
+  bool reuse = false;
+  if (resume && fs::exists(partial_path_)) {
+    const std::string content = ReadTextFile(partial_path_);
+    // Keep complete lines only: a killed writer may have left a torn last line.
+    const size_t keep = content.rfind('\n') == std::string::npos ? 0 : content.rfind('\n') + 1;
+    size_t start = 0;
+    bool header_ok = false;
+    std::vector<std::string> lines;
+    while (start < keep) {
+      const size_t end = content.find('\n', start);
+      lines.push_back(content.substr(start, end - start));
+      start = end + 1;
+    }
+    if (!lines.empty()) {
+      CheckJsonLinesHeader(partial_path_.string(), lines[0], format);
+      header_ok = true;
+    }
+    size_t valid_bytes = lines.empty() ? 0 : lines[0].size() + 1;
+    for (size_t i = 1; i < lines.size(); ++i) {
+      try {
+        const nlohmann::json record = nlohmann::json::parse(lines[i]);
+        if (record.contains(key_field_) && record[key_field_].is_string()) {
+          done_.insert(record[key_field_].get<std::string>());
+        }
+        valid_bytes += lines[i].size() + 1;
+      } catch (const nlohmann::json::parse_error&) {
+        break;  // everything from a corrupt line on is redone
+      }
+    }
+    if (header_ok) {
+      fs::resize_file(partial_path_, valid_bytes, ec);
+      reuse = !ec;
+    }
+  }
+  if (reuse) {
+    out_.open(partial_path_, std::ios::binary | std::ios::app);
+  } else {
+    done_.clear();
+    out_.open(partial_path_, std::ios::binary | std::ios::trunc);
+    out_ << JsonLinesHeader(format).dump() << "\n";
+  }
+  if (!out_) throw Error("cannot open " + partial_path_.string() + " for writing");
+  out_.flush();
+}
+
+void JsonLinesWriter::Append(const nlohmann::json& record) {
+  out_ << record.dump() << "\n";
+  out_.flush();
+  if (!out_) throw Error("write failed for " + partial_path_.string() + " (disk full?)");
+  if (record.contains(key_field_) && record[key_field_].is_string()) {
+    done_.insert(record[key_field_].get<std::string>());
+  }
+}
+
+void JsonLinesWriter::Commit() {
+  if (committed_) return;
+  out_.close();
+  std::error_code ec;
+  fs::rename(partial_path_, final_path_, ec);
+  if (ec) throw Error("cannot rename " + partial_path_.string() + " to " + final_path_.string());
+  committed_ = true;
+}
+
+}  // namespace vloc

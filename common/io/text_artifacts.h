@@ -1,0 +1,72 @@
+#pragma once
+// Text artifacts between stages (docs/FORMATS.md):
+//
+//   pairs / shortlists   "<query> <database> [<score>]" per line, best first per query
+//                        (hloc's pairs files have no score and are read too)
+//   poses                "<name> <qw> <qx> <qy> <qz> <tx> <ty> <tz>", cam_from_world, the
+//                        Long-Term Visual Localization benchmark's submission format
+//   query details        JSON lines: a header object, then one object per query (candidates,
+//                        inlier counts, fallback used, per-phase times)
+//
+// Text files start with "# vloc format: vloc.<name> <version>"; files without it are read as
+// foreign (hloc, the benchmark) files. Image names must not contain spaces.
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "common/geometry/pose.h"
+#include "common/io/format.h"
+#include "common/util/atomic_file.h"
+
+namespace vloc {
+
+struct RetrievalPair {
+  std::string query;
+  std::string database;
+  double score = NAN;  // NaN: no score (written as two columns)
+};
+
+struct NamedPose {
+  std::string name;
+  Rigid3d cam_from_world;
+};
+
+std::vector<RetrievalPair> ReadPairs(const std::filesystem::path& path);
+void WritePairs(const std::filesystem::path& path, const std::vector<RetrievalPair>& pairs);
+
+std::vector<NamedPose> ReadPoses(const std::filesystem::path& path);
+// `header` = false writes the bare benchmark format (for submission).
+void WritePoses(const std::filesystem::path& path, const std::vector<NamedPose>& poses,
+                bool header = true);
+
+// Reads a JSON-lines artifact: checks the header line, returns the records. A malformed line
+// is a FormatError with its line number.
+std::vector<nlohmann::json> ReadJsonLines(const std::filesystem::path& path, const FormatId& format);
+
+// Appends records to "<final>.partial", one flushed line each, and renames to the final
+// name on Commit(). With `resume`, an existing partial (or final) file is kept: complete
+// lines are read back, a torn last line is dropped, and done() lists their `key_field` values.
+class JsonLinesWriter {
+ public:
+  JsonLinesWriter(const std::filesystem::path& final_path, const FormatId& format, bool resume,
+                  std::string key_field = "name");
+  const std::set<std::string>& done() const { return done_; }
+  void Append(const nlohmann::json& record);
+  void Commit();
+
+ private:
+  std::filesystem::path final_path_;
+  std::filesystem::path partial_path_;
+  std::string key_field_;
+  std::set<std::string> done_;
+  std::ofstream out_;
+  bool committed_ = false;
+};
+
+}  // namespace vloc

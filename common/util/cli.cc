@@ -1,0 +1,84 @@
+#include "common/util/cli.h"
+
+#include <cstdio>
+#include <exception>
+
+#include "common/util/error.h"
+#include "common/util/logging.h"
+#include "common/util/version.h"
+
+namespace vloc {
+
+std::string VersionString() { return std::string("vloc ") + VLOC_VERSION + " (" + VLOC_GIT_COMMIT + ")"; }
+
+std::unique_ptr<CLI::App> MakeStageApp(const std::string& name, const std::string& description) {
+  auto app = std::make_unique<CLI::App>(description, name);
+  app->set_version_flag("--version", VersionString());
+  app->set_config("--config", "", "TOML preset (configs/); keys are long flag names");
+  app->add_option_function<std::string>(
+         "--log-level", [](const std::string& level) { SetLogLevel(ParseLogLevel(level)); },
+         "debug | info | warning | error (default: info, or $VLOC_LOG_LEVEL)")
+      ->check(CLI::IsMember({"debug", "info", "warning", "error"}));
+  app->get_formatter()->column_width(34);
+  return app;
+}
+
+int RunStage(CLI::App& app, int argc, char** argv, const std::function<int()>& run) {
+  const std::string name = app.get_name();
+  SetLogToolName(name);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e) == 0 ? kExitOk : kExitUsageError;
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e) == 0 ? kExitOk : kExitUsageError;
+  } catch (const CLI::CallForVersion& e) {
+    app.exit(e);
+    return kExitOk;
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "%s: error: %s (see --help)\n", name.c_str(), e.what());
+    return kExitUsageError;
+  } catch (const UsageError& e) {  // thrown by option callbacks such as --log-level
+    std::fprintf(stderr, "%s: error: %s\n", name.c_str(), e.what());
+    return kExitUsageError;
+  }
+  try {
+    return run();
+  } catch (const UsageError& e) {
+    std::fprintf(stderr, "%s: error: %s\n", name.c_str(), e.what());
+    return kExitUsageError;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: error: %s\n", name.c_str(), e.what());
+    return kExitRuntimeError;
+  }
+}
+
+nlohmann::json ResolvedOptions(const CLI::App& app) {
+  nlohmann::json options = nlohmann::json::object();
+  for (const CLI::Option* option : app.get_options()) {
+    if (option->get_lnames().empty()) continue;
+    const std::string name = option->get_lnames().front();
+    if (name == "help" || name == "help-all" || name == "version" || name == "config") continue;
+    std::vector<std::string> values = option->reduced_results();
+    if (values.empty() && !option->get_default_str().empty()) {
+      values.push_back(option->get_default_str());
+    }
+    if (values.empty()) {
+      options[name] = nullptr;
+    } else if (values.size() == 1 && option->get_items_expected_max() <= 1) {
+      options[name] = values.front();
+    } else {
+      options[name] = values;
+    }
+  }
+  return options;
+}
+
+void AddShardOption(CLI::App& app, Shard* shard) {
+  app.add_option_function<std::string>(
+         "--shard", [shard](const std::string& text) { *shard = Shard::Parse(text); },
+         "process shard K of N of the sorted work list (0-based), e.g. 3/8")
+      ->default_str("0/1");
+}
+
+}  // namespace vloc

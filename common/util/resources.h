@@ -1,0 +1,26 @@
+#pragma once
+// Wall-clock timing and memory use of the running process, for provenance and benchmarks.
+
+#include <chrono>
+#include <cstdint>
+
+namespace vloc {
+
+class WallTimer {
+ public:
+  WallTimer() : start_(std::chrono::steady_clock::now()) {}
+  void Restart() { start_ = std::chrono::steady_clock::now(); }
+  double Seconds() const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  }
+
+ private:
+  std::chrono::steady_clock::time_point start_;
+};
+
+// Peak resident set size of this process so far, in bytes (getrusage ru_maxrss).
+int64_t PeakRssBytes();
+// User + system CPU time of this process so far, in seconds.
+double CpuSeconds();
+
+}  // namespace vloc

@@ -1,0 +1,53 @@
+#pragma once
+// vloc-dataset-info: reads a kapture localization dataset (mapping/ + query/, or a single
+// kapture) and reports what is in it — sensors and cameras, record counts, how many images
+// have a pose, a GNSS tag and a depth map, missing files, the geo extent (WGS84 and in the
+// local metric frame) and depth coverage. The reference example of the stage skeleton
+// (common/util/cli.h): options struct + Check(), AddOptions, Run function, thin main.
+//
+// Reads:  <dataset>/{mapping,query}/sensors/*.txt, <dataset>/geo_origin.json, record files.
+// Writes: stdout (text), and with --json FILE the summary (format vloc.dataset_info 1) plus
+//         its provenance sidecar.
+
+#include <filesystem>
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "common/io/format.h"
+#include "common/io/kapture.h"
+
+namespace vloc {
+
+inline constexpr FormatId kDatasetInfoFormat{"dataset_info", 1};
+
+struct DatasetInfoOptions {
+  // Dataset root: a folder with mapping/ and query/ kaptures, or one kapture.
+  std::filesystem::path dataset;
+  // Optional JSON summary output (written atomically, with a provenance sidecar).
+  std::filesystem::path json;
+  // Check that every record's file exists under sensors/records_data/.
+  bool check_files = true;
+  // Read depth maps to measure the fraction of pixels with depth and the depth range.
+  bool depth_stats = false;
+  // With depth_stats: read at most this many depth maps per part (0 = all), evenly spread.
+  int max_depth_maps = 0;
+
+  void Check() const;
+};
+
+void AddDatasetInfoOptions(CLI::App& app, DatasetInfoOptions* options);
+
+// The summary of one kapture (mapping or query part).
+nlohmann::json SummarizeKapture(const Kapture& kapture, const std::filesystem::path& root,
+                                const std::optional<GeoOrigin>& origin,
+                                const DatasetInfoOptions& options);
+nlohmann::json SummarizeDataset(const KaptureDataset& dataset, const DatasetInfoOptions& options);
+// Human-readable rendering of SummarizeDataset's result.
+std::string FormatDatasetSummary(const nlohmann::json& summary);
+
+// Returns an exit code (error.h). Throws on fatal errors (RunStage reports them).
+int RunDatasetInfo(const DatasetInfoOptions& options, const nlohmann::json& resolved_options);
+
+}  // namespace vloc

@@ -1,0 +1,1 @@
+# Integration tests (see tests/README.md).
