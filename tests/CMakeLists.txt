@@ -1,1 +1,9 @@
-# Integration tests (see tests/README.md).
+# Integration tests: run the real binaries on tiny data made by the test itself.
+# Labels: "integration" for all of them, "smoke" for the quick end-to-end subset that the
+# README's main command runs.
+function(vloc_cli_test name script)
+  add_test(NAME ${name} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/${script} ${CMAKE_BINARY_DIR})
+  set_tests_properties(${name} PROPERTIES LABELS "integration;smoke" TIMEOUT 300)
+endfunction()
+
+vloc_cli_test(cli.dataset_info cli/dataset_info_cli_test.sh)

@@ -16,7 +16,8 @@ std::vector<Camera> AllModels() {
       // The Lund door camera (../shared/data/lund_door).
       Camera::Create(CameraModelId::kSimpleRadial, 1296, 1936, {2435.38, 648, 968, -0.0336422}),
       Camera::Create(CameraModelId::kRadial, 1024, 768, {700, 512, 384, -0.12, 0.03}),
-      Camera::Create(CameraModelId::kOpenCV, 1024, 768, {700, 705, 510, 380, -0.2, 0.05, 1e-3, -5e-4}),
+      Camera::Create(CameraModelId::kOpenCV, 1024, 768,
+                     {700, 705, 510, 380, -0.2, 0.05, 1e-3, -5e-4}),
   };
 }
 
@@ -50,7 +51,8 @@ TEST(Camera, ImgFromCamInverseOfCamFromImg) {
     for (double x = -0.5; x <= 0.5; x += 0.05) {
       for (double y = -0.4; y <= 0.4; y += 0.05) {
         const Eigen::Vector2d n(x, y);
-        EXPECT_LT((camera.CamFromImg(camera.ImgFromCam(n)) - n).norm(), 1e-12) << camera.ModelName();
+        EXPECT_LT((camera.CamFromImg(camera.ImgFromCam(n)) - n).norm(), 1e-12)
+            << camera.ModelName();
       }
     }
   }

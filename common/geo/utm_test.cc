@@ -70,7 +70,8 @@ TEST(GeoOrigin, LocalFrameIsEastNorthUpMetres) {
   // 0.356 deg here (0.58 deg east of zone 10's central meridian), so x = -111 m * sin(gamma).
   const Eigen::Vector3d north = origin.LocalFromWgs84({37.7759, -122.4194, 15.0});
   EXPECT_NEAR(north.y(), 111.0, 0.5);
-  const double gamma = std::atan(std::tan((-122.4194 + 123.0) * M_PI / 180) * std::sin(37.7754 * M_PI / 180));
+  const double gamma =
+      std::atan(std::tan((-122.4194 + 123.0) * M_PI / 180) * std::sin(37.7754 * M_PI / 180));
   EXPECT_NEAR(north.x(), -north.y() * std::sin(gamma), 0.01);
   EXPECT_DOUBLE_EQ(north.z(), 5.0);
   const LatLonAlt back = origin.Wgs84FromLocal(north);
@@ -80,8 +81,8 @@ TEST(GeoOrigin, LocalFrameIsEastNorthUpMetres) {
 }
 
 TEST(GeoOrigin, ContinuousAcrossZoneBorderAndEquator) {
-  const GeoOrigin origin = GeoOrigin::FromWgs84({0.0005, 5.999, 0});  // zone 31, north
-  const Eigen::Vector3d east = origin.LocalFromWgs84({0.0005, 6.001, 0});   // zone 32 point
+  const GeoOrigin origin = GeoOrigin::FromWgs84({0.0005, 5.999, 0});       // zone 31, north
+  const Eigen::Vector3d east = origin.LocalFromWgs84({0.0005, 6.001, 0});  // zone 32 point
   EXPECT_NEAR(east.x(), 222.6, 1.0);
   const Eigen::Vector3d south = origin.LocalFromWgs84({-0.0005, 5.999, 0});  // southern
   EXPECT_NEAR(south.y(), -110.6, 1.0);

@@ -45,7 +45,8 @@ Sim3d operator*(const Sim3d& a_from_b, const Sim3d& b_from_c) {
 Rigid3d TransformPose(const Sim3d& b_from_a, const Rigid3d& cam_from_a) {
   // x_cam' = s * (R_ca * R^T (x_b - t) / s + t_ca) = R_ca R^T x_b + s t_ca - R_ca R^T t.
   const Eigen::Quaterniond rotation = cam_from_a.rotation * b_from_a.rotation.conjugate();
-  return Rigid3d(rotation, b_from_a.scale * cam_from_a.translation - rotation * b_from_a.translation);
+  return Rigid3d(rotation,
+                 b_from_a.scale * cam_from_a.translation - rotation * b_from_a.translation);
 }
 
 Eigen::Vector3d CameraCenter(const Rigid3d& cam_from_world) {

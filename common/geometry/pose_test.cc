@@ -57,7 +57,8 @@ TEST(Pose, RotationErrorThesisFormula) {
   const Eigen::Matrix3d identity = Eigen::Matrix3d::Identity();
   for (double degrees : {0.0, 0.5, 10.0, 90.0, 179.0}) {
     const Eigen::Matrix3d r =
-        Eigen::AngleAxisd(degrees * M_PI / 180, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+        Eigen::AngleAxisd(degrees * M_PI / 180, Eigen::Vector3d(1, 2, 3).normalized())
+            .toRotationMatrix();
     EXPECT_NEAR(RotationErrorDeg(identity, r), degrees, 1e-6);
     EXPECT_NEAR(RotationErrorDeg(r, identity), degrees, 1e-6) << "symmetric";
   }

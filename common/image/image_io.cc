@@ -68,10 +68,9 @@ cv::Mat ReadImage(const fs::path& path, ColorMode mode) {
       const uint8_t* src = raw.ptr<uint8_t>(y);
       uint8_t* dst = out.ptr<uint8_t>(y);
       for (int x = 0; x < raw.cols; ++x, src += channels) {
-        dst[x] = colour_channels == 1
-                     ? src[0]
-                     : static_cast<uint8_t>(std::lround(0.299 * src[0] + 0.587 * src[1] +
-                                                        0.114 * src[2]));
+        dst[x] = colour_channels == 1 ? src[0]
+                                      : static_cast<uint8_t>(std::lround(
+                                            0.299 * src[0] + 0.587 * src[1] + 0.114 * src[2]));
       }
     }
   } else {

@@ -62,8 +62,8 @@ TEST(ImageIo, MissingAndCorruptFilesAreClearErrors) {
 TEST(ImageIo, DepthPng16BitWithScale) {
   testing::TempDir dir;
   cv::Mat depth(4, 5, CV_32FC1, cv::Scalar(2.5f));
-  depth.at<float>(1, 1) = 0;      // no depth
-  depth.at<float>(2, 3) = NAN;    // no depth
+  depth.at<float>(1, 1) = 0;    // no depth
+  depth.at<float>(2, 3) = NAN;  // no depth
   depth.at<float>(3, 4) = 7.123f;
   WriteDepthMap(dir / "d.png", depth, 0.001);
   const cv::Mat back = ReadDepthMap(dir / "d.png", 5, 4, 0.001);

@@ -48,11 +48,13 @@ void LocalFeatures::Check() const {
   if (descriptors.size() > 0 && descriptors.cols() != n) fail("descriptors", descriptors.cols());
   if (scores.size() != 0 && scores.size() != n) fail("scores", scores.size());
   if (scales.size() != 0 && scales.size() != n) fail("scales", scales.size());
-  if (orientations.size() != 0 && orientations.size() != n) fail("orientations", orientations.size());
+  if (orientations.size() != 0 && orientations.size() != n)
+    fail("orientations", orientations.size());
 }
 
 int Matches::NumMatches() const {
-  return static_cast<int>(std::count_if(matches0.begin(), matches0.end(), [](int32_t m) { return m >= 0; }));
+  return static_cast<int>(
+      std::count_if(matches0.begin(), matches0.end(), [](int32_t m) { return m >= 0; }));
 }
 
 std::string MatchPairKey(const std::string& name0, const std::string& name1) {
@@ -99,9 +101,11 @@ LocalFeatures ReadLocalFeatures(const H5File& file, const std::string& image) {
   if (file.Exists(image + "/descriptors")) {
     std::vector<float> descriptors = file.ReadFloat(image + "/descriptors", &dims);
     if (dims.size() != 2 || static_cast<Eigen::Index>(dims[1]) != n) {
-      throw FormatError(file.path(), "'" + image + "/descriptors' must be D x N with N = " + std::to_string(n));
+      throw FormatError(file.path(),
+                        "'" + image + "/descriptors' must be D x N with N = " + std::to_string(n));
     }
-    f.descriptors = Eigen::Map<DescriptorMatrix>(descriptors.data(), static_cast<Eigen::Index>(dims[0]), n);
+    f.descriptors =
+        Eigen::Map<DescriptorMatrix>(descriptors.data(), static_cast<Eigen::Index>(dims[0]), n);
   }
   if (file.Exists(image + "/scores")) f.scores = ReadVector(file, image + "/scores", n);
   if (file.Exists(image + "/scales")) f.scales = ReadVector(file, image + "/scales", n);
@@ -122,7 +126,8 @@ std::vector<std::string> ListLocalFeatureImages(const H5File& file) {
   return file.GroupsWithDataset("keypoints");
 }
 
-void WriteGlobalDescriptor(H5File& file, const std::string& image, const Eigen::VectorXf& descriptor) {
+void WriteGlobalDescriptor(H5File& file, const std::string& image,
+                           const Eigen::VectorXf& descriptor) {
   CheckName(image);
   if (descriptor.size() == 0) throw Error("empty global descriptor for '" + image + "'");
   WriteVector(file, image + "/global_descriptor", descriptor);
@@ -143,7 +148,8 @@ std::vector<std::string> ListGlobalDescriptorImages(const H5File& file) {
   return file.GroupsWithDataset("global_descriptor");
 }
 
-void WriteMatches(H5File& file, const std::string& name0, const std::string& name1, const Matches& m) {
+void WriteMatches(H5File& file, const std::string& name0, const std::string& name1,
+                  const Matches& m) {
   if (!m.matching_scores0.empty() && m.matching_scores0.size() != m.matches0.size()) {
     throw Error("matches: matching_scores0 and matches0 differ in length");
   }
@@ -151,7 +157,8 @@ void WriteMatches(H5File& file, const std::string& name0, const std::string& nam
   file.Delete(key);
   file.WriteInt32(key + "/matches0", {m.matches0.size()}, m.matches0.data());
   if (!m.matching_scores0.empty()) {
-    file.WriteFloat(key + "/matching_scores0", {m.matching_scores0.size()}, m.matching_scores0.data());
+    file.WriteFloat(key + "/matching_scores0", {m.matching_scores0.size()},
+                    m.matching_scores0.data());
   }
 }
 
@@ -166,7 +173,8 @@ Matches ReadMatches(const H5File& file, const std::string& name0, const std::str
   if (file.Exists(key + "/matching_scores0")) {
     m.matching_scores0 = file.ReadFloat(key + "/matching_scores0", &dims);
     if (m.matching_scores0.size() != m.matches0.size()) {
-      throw FormatError(file.path(), "'" + key + "': matching_scores0 and matches0 differ in length");
+      throw FormatError(file.path(),
+                        "'" + key + "': matching_scores0 and matches0 differ in length");
     }
   }
   return m;
@@ -185,7 +193,8 @@ H5ArtifactWriter::H5ArtifactWriter(const fs::path& final_path, const FormatId& f
   }
   if (resume && fs::exists(partial_path_)) {
     try {
-      file_ = std::make_unique<H5File>(OpenFeatureFile(partial_path_, format, H5File::Mode::kReadWrite));
+      file_ = std::make_unique<H5File>(
+          OpenFeatureFile(partial_path_, format, H5File::Mode::kReadWrite));
       return;
     } catch (const FormatError& e) {
       VLOC_LOG(Warning) << "cannot resume from " << partial_path_.string() << " (" << e.what()
@@ -201,7 +210,9 @@ void H5ArtifactWriter::Commit() {
   file_.reset();
   std::error_code ec;
   fs::rename(partial_path_, final_path_, ec);
-  if (ec) throw Error("cannot rename " + partial_path_.string() + " to " + final_path_.string() + ": " + ec.message());
+  if (ec)
+    throw Error("cannot rename " + partial_path_.string() + " to " + final_path_.string() + ": " +
+                ec.message());
 }
 
 }  // namespace vloc

@@ -32,11 +32,11 @@ using KeypointMatrix = Eigen::Matrix<float, Eigen::Dynamic, 2, Eigen::RowMajor>;
 using DescriptorMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
 struct LocalFeatures {
-  KeypointMatrix keypoints;     // N x 2, hloc pixel convention (see above)
-  DescriptorMatrix descriptors; // D x N, one column per keypoint
-  Eigen::VectorXf scores;       // N (may be empty)
-  Eigen::VectorXf scales;       // N or empty
-  Eigen::VectorXf orientations; // N or empty ("oris" on disk)
+  KeypointMatrix keypoints;      // N x 2, hloc pixel convention (see above)
+  DescriptorMatrix descriptors;  // D x N, one column per keypoint
+  Eigen::VectorXf scores;        // N (may be empty)
+  Eigen::VectorXf scales;        // N or empty
+  Eigen::VectorXf orientations;  // N or empty ("oris" on disk)
   int image_width = 0;
   int image_height = 0;
 
@@ -63,12 +63,14 @@ LocalFeatures ReadLocalFeatures(const H5File& file, const std::string& image);
 bool HasLocalFeatures(const H5File& file, const std::string& image);
 std::vector<std::string> ListLocalFeatureImages(const H5File& file);
 
-void WriteGlobalDescriptor(H5File& file, const std::string& image, const Eigen::VectorXf& descriptor);
+void WriteGlobalDescriptor(H5File& file, const std::string& image,
+                           const Eigen::VectorXf& descriptor);
 Eigen::VectorXf ReadGlobalDescriptor(const H5File& file, const std::string& image);
 bool HasGlobalDescriptor(const H5File& file, const std::string& image);
 std::vector<std::string> ListGlobalDescriptorImages(const H5File& file);
 
-void WriteMatches(H5File& file, const std::string& name0, const std::string& name1, const Matches& matches);
+void WriteMatches(H5File& file, const std::string& name0, const std::string& name1,
+                  const Matches& matches);
 Matches ReadMatches(const H5File& file, const std::string& name0, const std::string& name1);
 bool HasMatches(const H5File& file, const std::string& name0, const std::string& name1);
 

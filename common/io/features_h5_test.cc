@@ -107,14 +107,16 @@ TEST(FeaturesH5, RejectsWrongFormatAndFutureVersion) {
               std::string::npos);
   }
   { H5File unstamped(dir / "hloc.h5", H5File::Mode::kCreate); }
-  EXPECT_NO_THROW(OpenFeatureFile(dir / "hloc.h5", kLocalFeaturesFormat)) << "hloc files carry no stamp";
+  EXPECT_NO_THROW(OpenFeatureFile(dir / "hloc.h5", kLocalFeaturesFormat))
+      << "hloc files carry no stamp";
 }
 
 TEST(FeaturesH5, TruncatedAndGarbageFilesAreFormatErrors) {
   testing::TempDir dir;
   {
     H5File file = OpenFeatureFile(dir / "f.h5", kLocalFeaturesFormat, H5File::Mode::kCreate);
-    for (int i = 0; i < 20; ++i) WriteLocalFeatures(file, "img" + std::to_string(i), MakeFeatures(500, 128, i));
+    for (int i = 0; i < 20; ++i)
+      WriteLocalFeatures(file, "img" + std::to_string(i), MakeFeatures(500, 128, i));
   }
   const auto size = fs::file_size(dir / "f.h5");
   fs::copy_file(dir / "f.h5", dir / "truncated.h5");
@@ -162,7 +164,8 @@ TEST(H5ArtifactWriter, AppearsOnlyOnCommitAndResumes) {
     H5ArtifactWriter writer(out, kLocalFeaturesFormat, /*resume=*/false);
     writer.Commit();
   }
-  EXPECT_TRUE(ListLocalFeatureImages(OpenFeatureFile(out, kLocalFeaturesFormat)).empty()) << "overwrite";
+  EXPECT_TRUE(ListLocalFeatureImages(OpenFeatureFile(out, kLocalFeaturesFormat)).empty())
+      << "overwrite";
   // A corrupt partial file is started afresh.
   std::ofstream(dir / "features.h5.partial") << "torn";
   H5ArtifactWriter writer(out, kLocalFeaturesFormat, /*resume=*/true);

@@ -53,8 +53,10 @@ nlohmann::json ReadJsonArtifact(const std::filesystem::path& path, const FormatI
   }
   if (!json.is_object() || !json.contains("format") || !json["format"].is_string() ||
       !json.contains("version") || !json["version"].is_number_integer()) {
-    throw FormatError(path.string(), std::string("not a vloc artifact (no format/version); expected "
-                                                 "vloc.") + expected.name);
+    throw FormatError(path.string(),
+                      std::string("not a vloc artifact (no format/version); expected "
+                                  "vloc.") +
+                          expected.name);
   }
   CheckFormat(path.string(), json["format"].get<std::string>(), json["version"].get<long>(),
               expected);

@@ -40,7 +40,8 @@ class Handle {
 void Write(hid_t file, const std::string& file_path, const std::string& object_path,
            const std::vector<uint64_t>& dims, hid_t mem_type, hid_t file_type, const void* data) {
   std::vector<hsize_t> h5_dims(dims.begin(), dims.end());
-  Handle space(H5Screate_simple(static_cast<int>(h5_dims.size()), h5_dims.data(), nullptr), H5Sclose);
+  Handle space(H5Screate_simple(static_cast<int>(h5_dims.size()), h5_dims.data(), nullptr),
+               H5Sclose);
   Handle link_props(H5Pcreate(H5P_LINK_CREATE), H5Pclose);
   H5Pset_create_intermediate_group(link_props.get(), 1);
   if (H5Lexists(file, object_path.c_str(), H5P_DEFAULT) > 0) {
@@ -75,8 +76,10 @@ std::vector<T> Read(hid_t file, const std::string& file_path, const std::string&
   uint64_t count = 1;
   for (hsize_t d : h5_dims) count *= d;
   std::vector<T> data(count);
-  if (count > 0 && H5Dread(dataset.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data()) < 0) {
-    throw FormatError(file_path, "cannot read dataset '" + object_path + "' (truncated or corrupt file?)");
+  if (count > 0 &&
+      H5Dread(dataset.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data()) < 0) {
+    throw FormatError(file_path,
+                      "cannot read dataset '" + object_path + "' (truncated or corrupt file?)");
   }
   if (dims != nullptr) dims->assign(h5_dims.begin(), h5_dims.end());
   return data;
@@ -111,8 +114,9 @@ H5File::H5File(const std::filesystem::path& path, Mode mode) : path_(path.string
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) throw Error(path_ + ": no such file");
   if (H5Fis_hdf5(path_.c_str()) <= 0) {
-    throw FormatError(path_, "not a readable HDF5 file (truncated or corrupt?); delete it and rerun "
-                             "the stage that writes it");
+    throw FormatError(path_,
+                      "not a readable HDF5 file (truncated or corrupt?); delete it and rerun "
+                      "the stage that writes it");
   }
   file_ = H5Fopen(path_.c_str(), mode == Mode::kRead ? H5F_ACC_RDONLY : H5F_ACC_RDWR, H5P_DEFAULT);
   if (file_ < 0) {
@@ -167,7 +171,8 @@ void H5File::WriteInt32(const std::string& object_path, const std::vector<uint64
   Write(file_, path_, object_path, dims, H5T_NATIVE_INT32, H5T_STD_I32LE, data);
 }
 
-std::vector<float> H5File::ReadFloat(const std::string& object_path, std::vector<uint64_t>* dims) const {
+std::vector<float> H5File::ReadFloat(const std::string& object_path,
+                                     std::vector<uint64_t>* dims) const {
   std::lock_guard<std::recursive_mutex> lock(H5Mutex());
   return Read<float>(file_, path_, object_path, H5T_NATIVE_FLOAT, dims);
 }
@@ -185,8 +190,8 @@ void H5File::SetRootAttribute(const std::string& name, const std::string& value)
   H5Tset_size(type.get(), std::max<size_t>(1, value.size()));
   H5Tset_strpad(type.get(), H5T_STR_NULLPAD);
   Handle space(H5Screate(H5S_SCALAR), H5Sclose);
-  Handle attribute(H5Acreate2(file_, name.c_str(), type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT),
-                   H5Aclose);
+  Handle attribute(
+      H5Acreate2(file_, name.c_str(), type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
   if (!attribute.ok() || H5Awrite(attribute.get(), type.get(), value.c_str()) < 0) {
     throw Error(path_ + ": cannot write attribute '" + name + "'");
   }
@@ -196,8 +201,9 @@ void H5File::SetRootAttribute(const std::string& name, int64_t value) {
   std::lock_guard<std::recursive_mutex> lock(H5Mutex());
   if (H5Aexists(file_, name.c_str()) > 0) H5Adelete(file_, name.c_str());
   Handle space(H5Screate(H5S_SCALAR), H5Sclose);
-  Handle attribute(H5Acreate2(file_, name.c_str(), H5T_STD_I64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT),
-                   H5Aclose);
+  Handle attribute(
+      H5Acreate2(file_, name.c_str(), H5T_STD_I64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT),
+      H5Aclose);
   if (!attribute.ok() || H5Awrite(attribute.get(), H5T_NATIVE_INT64, &value) < 0) {
     throw Error(path_ + ": cannot write attribute '" + name + "'");
   }

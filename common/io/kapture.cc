@@ -27,7 +27,8 @@ class KaptureFileReader {
     std::string line;
     if (!reader_.Next(&line)) return "";
     const std::string trimmed = Trim(line);
-    if (StartsWith(trimmed, kVersionPrefix)) return Trim(trimmed.substr(sizeof(kVersionPrefix) - 1));
+    if (StartsWith(trimmed, kVersionPrefix))
+      return Trim(trimmed.substr(sizeof(kVersionPrefix) - 1));
     pending_ = trimmed.empty() || trimmed[0] == '#' ? "" : line;
     has_pending_ = !pending_.empty();
     return "";
@@ -94,7 +95,8 @@ std::optional<Camera> ParseCamera(KaptureFileReader& file, const std::vector<std
   const int64_t width = file.lines().ParseInt(params[1], "width");
   const int64_t height = file.lines().ParseInt(params[2], "height");
   std::vector<double> values;
-  for (size_t i = 3; i < params.size(); ++i) values.push_back(file.lines().ParseDouble(params[i], "camera parameter"));
+  for (size_t i = 3; i < params.size(); ++i)
+    values.push_back(file.lines().ParseDouble(params[i], "camera parameter"));
   try {
     return Camera::Create(model, static_cast<int>(width), static_cast<int>(height), values);
   } catch (const Error& e) {
@@ -109,15 +111,18 @@ void ReadSensors(const fs::path& path, Kapture* kapture) {
   kapture->version = version;
   std::vector<std::string> f;
   while (file.Next(&f)) {
-    if (f.size() < 3) file.ExpectFields(f, 3, "sensor_device_id, name, sensor_type, [sensor_params]+");
+    if (f.size() < 3)
+      file.ExpectFields(f, 3, "sensor_device_id, name, sensor_type, [sensor_params]+");
     KaptureSensor sensor;
     sensor.id = f[0];
     sensor.name = f[1];
     sensor.type = f[2];
     if (sensor.id.empty()) file.lines().Fail("empty sensor_device_id");
     sensor.params.assign(f.begin() + 3, f.end());
-    if (sensor.type == "camera" || sensor.type == "depth") sensor.camera = ParseCamera(file, sensor.params);
-    if (kapture->sensors.count(sensor.id)) file.lines().Fail("duplicate sensor '" + sensor.id + "'");
+    if (sensor.type == "camera" || sensor.type == "depth")
+      sensor.camera = ParseCamera(file, sensor.params);
+    if (kapture->sensors.count(sensor.id))
+      file.lines().Fail("duplicate sensor '" + sensor.id + "'");
     kapture->sensors[sensor.id] = sensor;
   }
 }
@@ -134,8 +139,10 @@ void ReadRigs(const fs::path& path, Kapture* kapture) {
   std::vector<std::string> f;
   while (file.Next(&f)) {
     file.ExpectFields(f, 9, "rig_device_id, sensor_device_id, qw, qx, qy, qz, tx, ty, tz");
-    if (kapture->sensors.count(f[0])) file.lines().Fail("rig id '" + f[0] + "' is also a sensor id");
-    if (!kapture->sensors.count(f[1])) file.lines().Fail("rig sensor '" + f[1] + "' is not in sensors.txt");
+    if (kapture->sensors.count(f[0]))
+      file.lines().Fail("rig id '" + f[0] + "' is also a sensor id");
+    if (!kapture->sensors.count(f[1]))
+      file.lines().Fail("rig sensor '" + f[1] + "' is not in sensors.txt");
     kapture->rigs[f[0]][f[1]] = file.ParsePose(f, 2);
   }
 }
@@ -265,21 +272,25 @@ void WriteKapture(const fs::path& root, const Kapture& kapture) {
     }
     lines.push_back(Join(fields));
   }
-  WriteKaptureFile(dir / "sensors.txt", "sensor_device_id, name, sensor_type, [sensor_params]+", lines);
+  WriteKaptureFile(dir / "sensors.txt", "sensor_device_id, name, sensor_type, [sensor_params]+",
+                   lines);
 
   if (!kapture.rigs.empty()) {
     lines.clear();
     for (const auto& [rig, sensors] : kapture.rigs) {
-      for (const auto& [sensor, pose] : sensors) lines.push_back(Join({rig, sensor, PoseFields(pose)}));
+      for (const auto& [sensor, pose] : sensors)
+        lines.push_back(Join({rig, sensor, PoseFields(pose)}));
     }
-    WriteKaptureFile(dir / "rigs.txt", "rig_device_id, sensor_device_id, qw, qx, qy, qz, tx, ty, tz", lines);
+    WriteKaptureFile(dir / "rigs.txt",
+                     "rig_device_id, sensor_device_id, qw, qx, qy, qz, tx, ty, tz", lines);
   }
   if (!kapture.trajectories.empty()) {
     lines.clear();
     for (const auto& [key, pose] : kapture.trajectories) {
       lines.push_back(Join({std::to_string(key.first), key.second, PoseFields(pose)}));
     }
-    WriteKaptureFile(dir / "trajectories.txt", "timestamp, device_id, qw, qx, qy, qz, tx, ty, tz", lines);
+    WriteKaptureFile(dir / "trajectories.txt", "timestamp, device_id, qw, qx, qy, qz, tx, ty, tz",
+                     lines);
   }
   auto write_records = [&](const std::vector<KaptureRecord>& records, const char* file,
                            const char* columns) {
@@ -296,15 +307,16 @@ void WriteKapture(const fs::path& root, const Kapture& kapture) {
   if (!kapture.records_gnss.empty()) {
     lines.clear();
     for (const KaptureGnssRecord& r : kapture.records_gnss) {
-      lines.push_back(Join({std::to_string(r.timestamp), r.device_id, FormatDouble(r.x),
-                            FormatDouble(r.y), FormatDouble(r.z), std::to_string(r.utc),
-                            FormatDouble(r.dop)}));
+      lines.push_back(
+          Join({std::to_string(r.timestamp), r.device_id, FormatDouble(r.x), FormatDouble(r.y),
+                FormatDouble(r.z), std::to_string(r.utc), FormatDouble(r.dop)}));
     }
     WriteKaptureFile(dir / "records_gnss.txt", "timestamp, device_id, x, y, z, utc, dop", lines);
   }
 }
 
-std::optional<Rigid3d> Kapture::SensorFromWorld(uint32_t timestamp, const std::string& sensor_id) const {
+std::optional<Rigid3d> Kapture::SensorFromWorld(uint32_t timestamp,
+                                                const std::string& sensor_id) const {
   auto it = trajectories.find({timestamp, sensor_id});
   if (it != trajectories.end()) return it->second;
   for (const auto& [rig, sensors] : rigs) {
@@ -372,12 +384,14 @@ KaptureDataset ReadKaptureDataset(const fs::path& root) {
   if (!fs::is_directory(root, ec)) throw Error(root.string() + ": no such dataset folder");
   const bool split = fs::exists(root / "mapping" / "sensors");
   if (!split && !fs::exists(root / "sensors")) {
-    throw Error(root.string() + ": not a kapture dataset (expected mapping/ and query/ kaptures, "
+    throw Error(root.string() +
+                ": not a kapture dataset (expected mapping/ and query/ kaptures, "
                 "or sensors/sensors.txt)");
   }
   dataset.mapping = ReadKapture(dataset.MappingRoot());
   if (split && fs::exists(root / "query" / "sensors")) dataset.query = ReadKapture(root / "query");
-  if (fs::exists(root / "geo_origin.json")) dataset.geo_origin = ReadGeoOrigin(root / "geo_origin.json");
+  if (fs::exists(root / "geo_origin.json"))
+    dataset.geo_origin = ReadGeoOrigin(root / "geo_origin.json");
   return dataset;
 }
 
@@ -400,7 +414,8 @@ GeoOrigin ReadGeoOrigin(const fs::path& path) {
     origin.easting_m = json.at("easting_m").get<double>();
     origin.northing_m = json.at("northing_m").get<double>();
     origin.altitude_m = json.at("altitude_m").get<double>();
-    if (origin.zone < 1 || origin.zone > 60) throw FormatError(path.string(), "utm_zone must be 1..60");
+    if (origin.zone < 1 || origin.zone > 60)
+      throw FormatError(path.string(), "utm_zone must be 1..60");
     return origin;
   } catch (const nlohmann::json::exception& e) {
     throw FormatError(path.string(), std::string("missing or invalid field (") + e.what() + ")");
@@ -408,10 +423,12 @@ GeoOrigin ReadGeoOrigin(const fs::path& path) {
 }
 
 void WriteGeoOrigin(const fs::path& path, const GeoOrigin& origin) {
-  const LatLonAlt wgs84 = Wgs84FromUtm({origin.zone, origin.northern, origin.easting_m, origin.northing_m}, origin.altitude_m);
+  const LatLonAlt wgs84 = Wgs84FromUtm(
+      {origin.zone, origin.northern, origin.easting_m, origin.northing_m}, origin.altitude_m);
   WriteJsonArtifact(path, kGeoOriginFormat,
-                    {{"frame", "local = (easting - easting_m, northing - northing_m, altitude - "
-                               "altitude_m), x east, y north, z up, metres"},
+                    {{"frame",
+                      "local = (easting - easting_m, northing - northing_m, altitude - "
+                      "altitude_m), x east, y north, z up, metres"},
                      {"utm_zone", origin.zone},
                      {"hemisphere", origin.northern ? "N" : "S"},
                      {"easting_m", origin.easting_m},

@@ -60,7 +60,7 @@ struct Kapture {
   std::string version = "1.1";
   std::map<std::string, KaptureSensor> sensors;
   std::map<std::string, std::map<std::string, Rigid3d>> rigs;  // rig -> sensor -> sensor_from_rig
-  std::map<TrajectoryKey, Rigid3d> trajectories;              // device_from_world
+  std::map<TrajectoryKey, Rigid3d> trajectories;               // device_from_world
   std::vector<KaptureRecord> records_camera;
   std::vector<KaptureRecord> records_depth;
   std::vector<KaptureGnssRecord> records_gnss;
@@ -91,8 +91,8 @@ std::filesystem::path RecordsDataDir(const std::filesystem::path& root);
 
 struct KaptureDataset {
   std::filesystem::path root;
-  Kapture mapping;                  // the database
-  std::optional<Kapture> query;     // absent for a mapping-only dataset
+  Kapture mapping;               // the database
+  std::optional<Kapture> query;  // absent for a mapping-only dataset
   std::optional<GeoOrigin> geo_origin;
 
   std::filesystem::path MappingRoot() const;

@@ -31,7 +31,8 @@ void WriteSpecExample(const fs::path& root) {
   WriteFile(root / "sensors/sensors.txt",
             "# kapture format: 1.1\n"
             "# sensor_device_id, name, sensor_type, [sensor_params]+\n"
-            "cam01, Hero7, camera, FULL_OPENCV, 800, 600, 600, 600, 300, 300, 0.,  0.,  0.,  0.,  0.,  0.,  0.,  0.\n"
+            "cam01, Hero7, camera, FULL_OPENCV, 800, 600, 600, 600, 300, 300, 0.,  0.,  0.,  0.,  "
+            "0.,  0.,  0.,  0.\n"
             "depth01, kinect, camera, SIMPLE_PINHOLE, 800, 600, 600, 400, 300\n"
             "phone0, gs9, camera, SIMPLE_RADIAL, 2988, 5312, 2770, 1494, 2656, -0.035\n"
             "phone01wifi, , wifi\n"
@@ -136,8 +137,10 @@ TEST(Kapture, RoundTrip) {
   EXPECT_EQ(back.records_depth[0].path, original.records_depth[0].path);
   EXPECT_EQ(back.records_gnss[0].x, original.records_gnss[0].x);
   EXPECT_EQ(back.rigs.at("rig").size(), 3u);
-  EXPECT_LT((back.rigs.at("rig").at("cam02").ToMatrix() - original.rigs.at("rig").at("cam02").ToMatrix()).norm(),
-            1e-15);
+  EXPECT_LT(
+      (back.rigs.at("rig").at("cam02").ToMatrix() - original.rigs.at("rig").at("cam02").ToMatrix())
+          .norm(),
+      1e-15);
   // Written files carry the version header and a column comment.
   std::ifstream in(dir / "b/sensors/trajectories.txt");
   std::string first;
@@ -153,11 +156,14 @@ TEST(Kapture, MalformedLinesNameFileAndLine) {
   std::string error = ErrorOf([&] { ReadKapture(dir.path()); });
   EXPECT_NE(error.find("trajectories.txt:4: expected 9 fields"), std::string::npos) << error;
 
-  WriteFile(dir / "sensors/trajectories.txt", "# kapture format: 1.1\n0, cam01, 1, 0, 0, 0, x, 0, 0\n");
+  WriteFile(dir / "sensors/trajectories.txt",
+            "# kapture format: 1.1\n0, cam01, 1, 0, 0, 0, x, 0, 0\n");
   error = ErrorOf([&] { ReadKapture(dir.path()); });
-  EXPECT_NE(error.find("trajectories.txt:2: tx: 'x' is not a finite number"), std::string::npos) << error;
+  EXPECT_NE(error.find("trajectories.txt:2: tx: 'x' is not a finite number"), std::string::npos)
+      << error;
 
-  WriteFile(dir / "sensors/trajectories.txt", "# kapture format: 1.1\n0, cam01, 0, 0, 0, 0, 0, 0, 0\n");
+  WriteFile(dir / "sensors/trajectories.txt",
+            "# kapture format: 1.1\n0, cam01, 0, 0, 0, 0, 0, 0, 0\n");
   error = ErrorOf([&] { ReadKapture(dir.path()); });
   EXPECT_NE(error.find("trajectories.txt:2: invalid quaternion"), std::string::npos) << error;
 }
@@ -167,39 +173,47 @@ TEST(Kapture, RejectsDanglingReferences) {
   WriteSpecExample(dir.path());
   WriteFile(dir / "sensors/records_camera.txt", "# kapture format: 1.1\n0, cam99, a.jpg\n");
   const std::string error = ErrorOf([&] { ReadKapture(dir.path()); });
-  EXPECT_NE(error.find("records_camera.txt:2: device 'cam99' is not in sensors.txt"), std::string::npos)
+  EXPECT_NE(error.find("records_camera.txt:2: device 'cam99' is not in sensors.txt"),
+            std::string::npos)
       << error;
 }
 
 TEST(Kapture, RejectsUnknownVersionAndMissingHeader) {
   testing::TempDir dir;
   WriteSpecExample(dir.path());
-  WriteFile(dir / "sensors/sensors.txt", "# kapture format: 2.0\ncam, , camera, PINHOLE, 8, 6, 5, 5, 4, 3\n");
+  WriteFile(dir / "sensors/sensors.txt",
+            "# kapture format: 2.0\ncam, , camera, PINHOLE, 8, 6, 5, 5, 4, 3\n");
   std::string error = ErrorOf([&] { ReadKapture(dir.path()); });
-  EXPECT_NE(error.find("sensors.txt:1: kapture format 2.0 is not supported"), std::string::npos) << error;
+  EXPECT_NE(error.find("sensors.txt:1: kapture format 2.0 is not supported"), std::string::npos)
+      << error;
   WriteFile(dir / "sensors/sensors.txt", "cam, , camera, PINHOLE, 8, 6, 5, 5, 4, 3\n");
   error = ErrorOf([&] { ReadKapture(dir.path()); });
   EXPECT_NE(error.find("missing '# kapture format: 1.1'"), std::string::npos) << error;
-  EXPECT_NE(ErrorOf([&] { ReadKapture(dir / "nothing"); }).find("not a kapture dataset"), std::string::npos);
+  EXPECT_NE(ErrorOf([&] { ReadKapture(dir / "nothing"); }).find("not a kapture dataset"),
+            std::string::npos);
 }
 
 TEST(Kapture, InvalidCameraParametersAreLineErrors) {
   testing::TempDir dir;
-  WriteFile(dir / "sensors/sensors.txt", "# kapture format: 1.1\ncam, , camera, PINHOLE, 8, 6, 5, 5, 4\n");
+  WriteFile(dir / "sensors/sensors.txt",
+            "# kapture format: 1.1\ncam, , camera, PINHOLE, 8, 6, 5, 5, 4\n");
   const std::string error = ErrorOf([&] { ReadKapture(dir.path()); });
-  EXPECT_NE(error.find("sensors.txt:2: PINHOLE takes 4 parameters, got 3"), std::string::npos) << error;
+  EXPECT_NE(error.find("sensors.txt:2: PINHOLE takes 4 parameters, got 3"), std::string::npos)
+      << error;
 }
 
 TEST(KaptureDataset, MappingQueryAndGeoOrigin) {
   testing::TempDir dir;
   KaptureDataset dataset;
   dataset.root = dir.path();
-  KaptureSensor camera{"cam0", "car", "camera", {}, Camera::CreatePinhole(640, 480, 500, 500, 320, 240)};
+  KaptureSensor camera{
+      "cam0", "car", "camera", {}, Camera::CreatePinhole(640, 480, 500, 500, 320, 240)};
   dataset.mapping.sensors["cam0"] = camera;
   dataset.mapping.records_camera.push_back({0, "cam0", "db/0000.jpg"});
   dataset.mapping.trajectories[{0, "cam0"}] = Rigid3d();
   Kapture query;
-  query.sensors["phone"] = {"phone", "", "camera", {}, Camera::CreatePinhole(320, 240, 300, 300, 160, 120)};
+  query.sensors["phone"] = {
+      "phone", "", "camera", {}, Camera::CreatePinhole(320, 240, 300, 300, 160, 120)};
   query.records_camera.push_back({5, "phone", "query/0000.jpg"});
   dataset.query = query;
   dataset.geo_origin = GeoOrigin::FromWgs84({37.7749, -122.4194, 0});

@@ -57,8 +57,12 @@ void Provenance::AddInput(const fs::path& path) {
 
 void Provenance::AddOutput(const fs::path& path) { outputs_.push_back(path.string()); }
 void Provenance::SetCount(const std::string& key, int64_t value) { counts_[key] = value; }
-void Provenance::AddPhaseSeconds(const std::string& phase, double seconds) { phases_[phase] += seconds; }
-void Provenance::SetNote(const std::string& key, nlohmann::json value) { notes_[key] = std::move(value); }
+void Provenance::AddPhaseSeconds(const std::string& phase, double seconds) {
+  phases_[phase] += seconds;
+}
+void Provenance::SetNote(const std::string& key, nlohmann::json value) {
+  notes_[key] = std::move(value);
+}
 
 nlohmann::json Provenance::ToJson() const {
   nlohmann::json json = {

@@ -38,14 +38,16 @@ void CheckName(const std::string& name) {
 
 std::vector<RetrievalPair> ReadPairs(const fs::path& path) {
   std::vector<RetrievalPair> pairs;
-  ForEachDataLine(path, kPairsFormat, [&](const LineReader& reader, const std::vector<std::string>& f) {
-    if (f.size() != 2 && f.size() != 3) {
-      reader.Fail("expected '<query> <database> [<score>]', got " + std::to_string(f.size()) + " fields");
-    }
-    RetrievalPair pair{f[0], f[1], NAN};
-    if (f.size() == 3) pair.score = reader.ParseDouble(f[2], "score");
-    pairs.push_back(std::move(pair));
-  });
+  ForEachDataLine(path, kPairsFormat,
+                  [&](const LineReader& reader, const std::vector<std::string>& f) {
+                    if (f.size() != 2 && f.size() != 3) {
+                      reader.Fail("expected '<query> <database> [<score>]', got " +
+                                  std::to_string(f.size()) + " fields");
+                    }
+                    RetrievalPair pair{f[0], f[1], NAN};
+                    if (f.size() == 3) pair.score = reader.ParseDouble(f[2], "score");
+                    pairs.push_back(std::move(pair));
+                  });
   return pairs;
 }
 
@@ -66,20 +68,22 @@ void WritePairs(const fs::path& path, const std::vector<RetrievalPair>& pairs) {
 
 std::vector<NamedPose> ReadPoses(const fs::path& path) {
   std::vector<NamedPose> poses;
-  ForEachDataLine(path, kPosesFormat, [&](const LineReader& reader, const std::vector<std::string>& f) {
-    if (f.size() != 8) {
-      reader.Fail("expected '<name> qw qx qy qz tx ty tz', got " + std::to_string(f.size()) + " fields");
-    }
-    double v[7];
-    static const char* kNames[] = {"qw", "qx", "qy", "qz", "tx", "ty", "tz"};
-    for (int i = 0; i < 7; ++i) v[i] = reader.ParseDouble(f[i + 1], kNames[i]);
-    try {
-      poses.push_back({f[0], Rigid3d(QuaternionFromWxyz(v[0], v[1], v[2], v[3]),
-                                     Eigen::Vector3d(v[4], v[5], v[6]))});
-    } catch (const Error& e) {
-      reader.Fail(e.what());
-    }
-  });
+  ForEachDataLine(path, kPosesFormat,
+                  [&](const LineReader& reader, const std::vector<std::string>& f) {
+                    if (f.size() != 8) {
+                      reader.Fail("expected '<name> qw qx qy qz tx ty tz', got " +
+                                  std::to_string(f.size()) + " fields");
+                    }
+                    double v[7];
+                    static const char* kNames[] = {"qw", "qx", "qy", "qz", "tx", "ty", "tz"};
+                    for (int i = 0; i < 7; ++i) v[i] = reader.ParseDouble(f[i + 1], kNames[i]);
+                    try {
+                      poses.push_back({f[0], Rigid3d(QuaternionFromWxyz(v[0], v[1], v[2], v[3]),
+                                                     Eigen::Vector3d(v[4], v[5], v[6]))});
+                    } catch (const Error& e) {
+                      reader.Fail(e.what());
+                    }
+                  });
   return poses;
 }
 
@@ -103,7 +107,8 @@ nlohmann::json JsonLinesHeader(const FormatId& format) {
   return {{"format", std::string("vloc.") + format.name}, {"version", format.version}};
 }
 
-void CheckJsonLinesHeader(const std::string& path, const std::string& line, const FormatId& format) {
+void CheckJsonLinesHeader(const std::string& path, const std::string& line,
+                          const FormatId& format) {
   nlohmann::json header;
   try {
     header = nlohmann::json::parse(line);
@@ -138,7 +143,9 @@ std::vector<nlohmann::json> ReadJsonLines(const fs::path& path, const FormatId& 
 
 JsonLinesWriter::JsonLinesWriter(const fs::path& final_path, const FormatId& format, bool resume,
                                  std::string key_field)
-    : final_path_(final_path), partial_path_(PartialPath(final_path)), key_field_(std::move(key_field)) {
+    : final_path_(final_path),
+      partial_path_(PartialPath(final_path)),
+      key_field_(std::move(key_field)) {
   std::error_code ec;
   if (!final_path.parent_path().empty()) fs::create_directories(final_path.parent_path(), ec);
   if (resume && !fs::exists(partial_path_) && fs::exists(final_path_)) {

@@ -47,7 +47,8 @@ void WritePoses(const std::filesystem::path& path, const std::vector<NamedPose>&
 
 // Reads a JSON-lines artifact: checks the header line, returns the records. A malformed line
 // is a FormatError with its line number.
-std::vector<nlohmann::json> ReadJsonLines(const std::filesystem::path& path, const FormatId& format);
+std::vector<nlohmann::json> ReadJsonLines(const std::filesystem::path& path,
+                                          const FormatId& format);
 
 // Appends records to "<final>.partial", one flushed line each, and renames to the final
 // name on Commit(). With `resume`, an existing partial (or final) file is kept: complete

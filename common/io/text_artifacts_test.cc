@@ -42,13 +42,16 @@ TEST(Pairs, ReadsHlocPairsWithoutHeader) {
 TEST(Pairs, RejectsFutureVersionWrongFormatAndMalformedLines) {
   testing::TempDir dir;
   std::ofstream(dir / "future.txt") << "# vloc format: vloc.pairs 2\nq d 1\n";
-  EXPECT_NE(ErrorOf([&] { ReadPairs(dir / "future.txt"); }).find("version 2 is newer"), std::string::npos);
+  EXPECT_NE(ErrorOf([&] { ReadPairs(dir / "future.txt"); }).find("version 2 is newer"),
+            std::string::npos);
   std::ofstream(dir / "poses.txt") << "# vloc format: vloc.poses 1\n";
-  EXPECT_NE(ErrorOf([&] { ReadPairs(dir / "poses.txt"); }).find("is a 'vloc.poses' artifact"), std::string::npos);
+  EXPECT_NE(ErrorOf([&] { ReadPairs(dir / "poses.txt"); }).find("is a 'vloc.poses' artifact"),
+            std::string::npos);
   std::ofstream(dir / "bad.txt") << "# vloc format: vloc.pairs 1\nq d 1\nq\n";
   EXPECT_NE(ErrorOf([&] { ReadPairs(dir / "bad.txt"); }).find("bad.txt:3:"), std::string::npos);
   std::ofstream(dir / "badscore.txt") << "q d high\n";
-  EXPECT_NE(ErrorOf([&] { ReadPairs(dir / "badscore.txt"); }).find("badscore.txt:1: score"), std::string::npos);
+  EXPECT_NE(ErrorOf([&] { ReadPairs(dir / "badscore.txt"); }).find("badscore.txt:1: score"),
+            std::string::npos);
   EXPECT_THROW(WritePairs(dir / "x.txt", {{"has space.jpg", "d.jpg", 1}}), Error);
   EXPECT_FALSE(fs::exists(dir / "x.txt"));
 }
@@ -72,9 +75,11 @@ TEST(Poses, RoundTripIsExactAndBenchmarkFormat) {
 TEST(Poses, MalformedLinesHaveLineNumbers) {
   testing::TempDir dir;
   std::ofstream(dir / "p.txt") << "a 1 0 0 0 0 0 0\nb 1 0 0 0 0 0\n";
-  EXPECT_NE(ErrorOf([&] { ReadPoses(dir / "p.txt"); }).find("p.txt:2: expected"), std::string::npos);
+  EXPECT_NE(ErrorOf([&] { ReadPoses(dir / "p.txt"); }).find("p.txt:2: expected"),
+            std::string::npos);
   std::ofstream(dir / "z.txt") << "a 0 0 0 0 0 0 0\n";
-  EXPECT_NE(ErrorOf([&] { ReadPoses(dir / "z.txt"); }).find("z.txt:1: invalid quaternion"), std::string::npos);
+  EXPECT_NE(ErrorOf([&] { ReadPoses(dir / "z.txt"); }).find("z.txt:1: invalid quaternion"),
+            std::string::npos);
 }
 
 TEST(JsonLines, WriteCommitRead) {
@@ -114,9 +119,11 @@ TEST(JsonLines, RejectsMissingHeaderAndBadLines) {
   testing::TempDir dir;
   std::ofstream(dir / "a.jsonl") << "{\"name\": \"q1\"}\n";
   EXPECT_THROW(ReadJsonLines(dir / "a.jsonl", kQueryDetailsFormat), FormatError);
-  std::ofstream(dir / "b.jsonl") << "{\"format\": \"vloc.query_details\", \"version\": 1}\n{\"a\": 1}\n{oops\n";
-  EXPECT_NE(ErrorOf([&] { ReadJsonLines(dir / "b.jsonl", kQueryDetailsFormat); }).find("b.jsonl:3:"),
-            std::string::npos);
+  std::ofstream(dir / "b.jsonl")
+      << "{\"format\": \"vloc.query_details\", \"version\": 1}\n{\"a\": 1}\n{oops\n";
+  EXPECT_NE(
+      ErrorOf([&] { ReadJsonLines(dir / "b.jsonl", kQueryDetailsFormat); }).find("b.jsonl:3:"),
+      std::string::npos);
   std::ofstream(dir / "c.jsonl") << "{\"format\": \"vloc.query_details\", \"version\": 3}\n";
   EXPECT_NE(ErrorOf([&] { ReadJsonLines(dir / "c.jsonl", kQueryDetailsFormat); }).find("newer"),
             std::string::npos);

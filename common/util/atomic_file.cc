@@ -55,8 +55,9 @@ void AtomicFile::Commit() {
                 " was not written");
   }
   fs::rename(temp_path_, final_path_, ec);
-  if (ec) throw Error("cannot rename " + temp_path_.string() + " to " + final_path_.string() +
-                      ": " + ec.message());
+  if (ec)
+    throw Error("cannot rename " + temp_path_.string() + " to " + final_path_.string() + ": " +
+                ec.message());
   committed_ = true;
 }
 

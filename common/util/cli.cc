@@ -9,7 +9,9 @@
 
 namespace vloc {
 
-std::string VersionString() { return std::string("vloc ") + VLOC_VERSION + " (" + VLOC_GIT_COMMIT + ")"; }
+std::string VersionString() {
+  return std::string("vloc ") + VLOC_VERSION + " (" + VLOC_GIT_COMMIT + ")";
+}
 
 std::unique_ptr<CLI::App> MakeStageApp(const std::string& name, const std::string& description) {
   auto app = std::make_unique<CLI::App>(description, name);
@@ -59,6 +61,10 @@ nlohmann::json ResolvedOptions(const CLI::App& app) {
     if (option->get_lnames().empty()) continue;
     const std::string name = option->get_lnames().front();
     if (name == "help" || name == "help-all" || name == "version" || name == "config") continue;
+    if (option->get_items_expected_max() == 0) {  // a flag: all vloc flags default to off
+      options[name] = option->count() > 0;
+      continue;
+    }
     std::vector<std::string> values = option->reduced_results();
     if (values.empty() && !option->get_default_str().empty()) {
       values.push_back(option->get_default_str());

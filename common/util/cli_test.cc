@@ -14,6 +14,7 @@ struct ToyOptions {
   int count = 3;
   std::string name = "x";
   Shard shard;
+  bool fast = false;
   void Check() const { CheckOption(count > 0, "--count must be positive"); }
 };
 
@@ -21,6 +22,7 @@ int RunToy(std::vector<std::string> args, ToyOptions* options, nlohmann::json* r
   auto app = MakeStageApp("vloc-toy", "toy");
   app->add_option("--count", options->count, "count")->capture_default_str();
   app->add_option("--name", options->name, "name")->capture_default_str();
+  app->add_flag("--fast", options->fast, "fast");
   AddShardOption(*app, &options->shard);
   std::vector<char*> argv;
   args.insert(args.begin(), "vloc-toy");
@@ -42,6 +44,9 @@ TEST(Cli, ResolvedOptionsIncludeDefaultsAndGivenValues) {
   EXPECT_EQ(resolved["name"], "x");
   EXPECT_EQ(resolved["shard"], "1/4");
   EXPECT_FALSE(resolved.contains("help"));
+  EXPECT_EQ(resolved["fast"], false);
+  EXPECT_EQ(RunToy({"--fast"}, &options, &resolved), kExitOk);
+  EXPECT_EQ(resolved["fast"], true);
 }
 
 TEST(Cli, ExitCodes) {
@@ -72,8 +77,9 @@ TEST(Cli, ConfigPresetSetsOptionsAndCommandLineWins) {
   std::ofstream(dir / "preset.toml") << "count = 7\nname = \"preset\"\n";
   ToyOptions options;
   nlohmann::json resolved;
-  EXPECT_EQ(RunToy({"--config", (dir / "preset.toml").string(), "--name", "cli"}, &options, &resolved),
-            kExitOk);
+  EXPECT_EQ(
+      RunToy({"--config", (dir / "preset.toml").string(), "--name", "cli"}, &options, &resolved),
+      kExitOk);
   EXPECT_EQ(options.count, 7);
   EXPECT_EQ(options.name, "cli");
 }

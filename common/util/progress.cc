@@ -26,7 +26,10 @@ std::string Clock(double seconds) {
 }  // namespace
 
 Progress::Progress(std::string label, size_t total, ProgressOptions options)
-    : label_(std::move(label)), total_(total), mode_(options.mode), interval_s_(options.interval_s) {
+    : label_(std::move(label)),
+      total_(total),
+      mode_(options.mode),
+      interval_s_(options.interval_s) {
   if (const char* env = std::getenv("VLOC_PROGRESS_INTERVAL")) {
     interval_s_ = std::atof(env);
   }
@@ -75,8 +78,8 @@ void Progress::Print(bool final_line) {
   }
   constexpr int kWidth = 24;
   const size_t done = done_.load();
-  const int filled = total_ > 0 ? static_cast<int>(kWidth * std::min<size_t>(done, total_) / total_)
-                                : kWidth;
+  const int filled =
+      total_ > 0 ? static_cast<int>(kWidth * std::min<size_t>(done, total_) / total_) : kWidth;
   std::string bar = "[" + std::string(filled, '#') + std::string(kWidth - filled, '.') + "]";
   std::string text = "\r" + label_ + " " + bar + " " + StatusText().substr(label_.size() + 1) +
                      "\x1b[K" + (final_line ? "\n" : "");

@@ -20,7 +20,8 @@ TEST(Progress, CountsFromThreads) {
   }
   for (auto& t : threads) t.join();
   EXPECT_EQ(progress.done(), 4000u);
-  EXPECT_NE(progress.StatusText().find("4000/4000 100%"), std::string::npos) << progress.StatusText();
+  EXPECT_NE(progress.StatusText().find("4000/4000 100%"), std::string::npos)
+      << progress.StatusText();
 }
 
 TEST(Progress, PlainLinesGoToTheLog) {

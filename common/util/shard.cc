@@ -29,13 +29,20 @@ Shard Shard::Parse(const std::string& text) {
   return Shard{static_cast<int>(k), static_cast<int>(n)};
 }
 
-std::string Shard::ToString() const {
-  return std::to_string(index) + "/" + std::to_string(count);
-}
+std::string Shard::ToString() const { return std::to_string(index) + "/" + std::to_string(count); }
 
 std::string Shard::Suffix() const {
   if (IsWhole()) return "";
   return ".shard-" + std::to_string(index) + "-of-" + std::to_string(count);
+}
+
+std::string ShardedPath(const std::string& path, const Shard& shard) {
+  const size_t slash = path.rfind('/');
+  const size_t dot = path.rfind('.');
+  const bool has_extension =
+      dot != std::string::npos && (slash == std::string::npos || dot > slash + 1);
+  if (!has_extension) return path + shard.Suffix();
+  return path.substr(0, dot) + shard.Suffix() + path.substr(dot);
 }
 
 std::pair<size_t, size_t> ShardRange(size_t size, const Shard& shard) {

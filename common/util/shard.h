@@ -24,6 +24,9 @@ struct Shard {
   std::string Suffix() const;
 };
 
+// "out/features.h5" -> "out/features.shard-3-of-8.h5"; unchanged for the whole list.
+std::string ShardedPath(const std::string& path, const Shard& shard);
+
 // Half-open index range [begin, end) of the shard within a list of `size` items.
 std::pair<size_t, size_t> ShardRange(size_t size, const Shard& shard);
 

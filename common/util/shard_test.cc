@@ -19,6 +19,13 @@ TEST(Shard, ParsesAndFormats) {
   EXPECT_EQ(Shard::Parse("0/1").Suffix(), "");
 }
 
+TEST(Shard, ShardedPathInsertsBeforeExtension) {
+  EXPECT_EQ(ShardedPath("out/features.h5", Shard{3, 8}), "out/features.shard-3-of-8.h5");
+  EXPECT_EQ(ShardedPath("out/poses", Shard{0, 2}), "out/poses.shard-0-of-2");
+  EXPECT_EQ(ShardedPath("out.d/.hidden", Shard{1, 2}), "out.d/.hidden.shard-1-of-2");
+  EXPECT_EQ(ShardedPath("out/features.h5", Shard{0, 1}), "out/features.h5");
+}
+
 TEST(Shard, RejectsMalformed) {
   for (const char* bad : {"", "3", "8/8", "-1/4", "1/0", "a/b", "1/2/3", " 1/2", "1/ 2"}) {
     EXPECT_THROW(Shard::Parse(bad), UsageError) << bad;

@@ -22,7 +22,9 @@ namespace fs = std::filesystem;
 // Axis-aligned bounds of a set of points, as JSON {"min": [...], "max": [...]}.
 class Bounds {
  public:
-  explicit Bounds(int dims) : min_(dims, std::numeric_limits<double>::infinity()), max_(dims, -std::numeric_limits<double>::infinity()) {}
+  explicit Bounds(int dims)
+      : min_(dims, std::numeric_limits<double>::infinity()),
+        max_(dims, -std::numeric_limits<double>::infinity()) {}
   void Add(const std::vector<double>& p) {
     for (size_t i = 0; i < p.size(); ++i) {
       min_[i] = std::min(min_[i], p[i]);
@@ -40,7 +42,8 @@ class Bounds {
   int count_ = 0;
 };
 
-nlohmann::json DepthStats(const Kapture& kapture, const fs::path& root, const DatasetInfoOptions& options) {
+nlohmann::json DepthStats(const Kapture& kapture, const fs::path& root,
+                          const DatasetInfoOptions& options) {
   std::vector<const KaptureRecord*> records;
   for (const KaptureRecord& r : kapture.records_depth) records.push_back(&r);
   if (options.max_depth_maps > 0 && static_cast<int>(records.size()) > options.max_depth_maps) {
@@ -108,11 +111,12 @@ std::string BoundsText(const nlohmann::json& bounds, int digits, const char* uni
 void FormatPart(const std::string& title, const nlohmann::json& part, std::ostringstream& out) {
   out << title << "\n";
   out << "  sensors:";
-  for (const auto& [type, count] : part["sensor_types"].items()) out << " " << count.get<int>() << " " << type;
+  for (const auto& [type, count] : part["sensor_types"].items())
+    out << " " << count.get<int>() << " " << type;
   out << "\n";
   for (const auto& camera : part["cameras"]) {
-    out << "  camera " << camera["id"].get<std::string>() << " (" << camera["type"].get<std::string>()
-        << "): " << camera["model"].get<std::string>();
+    out << "  camera " << camera["id"].get<std::string>() << " ("
+        << camera["type"].get<std::string>() << "): " << camera["model"].get<std::string>();
     if (camera.contains("width")) {
       out << " " << camera["width"].get<int>() << "x" << camera["height"].get<int>();
       out << " params";
@@ -123,30 +127,35 @@ void FormatPart(const std::string& title, const nlohmann::json& part, std::ostri
     out << "\n";
   }
   const auto& c = part["counts"];
-  out << "  images: " << c["images"].get<int>() << " (with pose " << c["images_with_pose"].get<int>()
-      << ", with GNSS " << c["images_with_gnss"].get<int>() << ", with depth "
-      << c["images_with_depth"].get<int>() << ")\n";
-  out << "  records: camera " << c["records_camera"].get<int>() << ", depth " << c["records_depth"].get<int>()
-      << ", gnss " << c["records_gnss"].get<int>() << ", trajectories " << c["trajectories"].get<int>()
-      << ", rigs " << c["rigs"].get<int>() << "\n";
+  out << "  images: " << c["images"].get<int>() << " (with pose "
+      << c["images_with_pose"].get<int>() << ", with GNSS " << c["images_with_gnss"].get<int>()
+      << ", with depth " << c["images_with_depth"].get<int>() << ")\n";
+  out << "  records: camera " << c["records_camera"].get<int>() << ", depth "
+      << c["records_depth"].get<int>() << ", gnss " << c["records_gnss"].get<int>()
+      << ", trajectories " << c["trajectories"].get<int>() << ", rigs " << c["rigs"].get<int>()
+      << "\n";
   if (part.contains("missing_files")) {
     out << "  missing files: " << part["missing_files"]["count"].get<int>();
     for (const auto& name : part["missing_files"]["first"]) out << " " << name.get<std::string>();
     out << "\n";
   }
-  out << "  camera centres (world frame, m): " << BoundsText(part["camera_centre_bounds"], 2, "") << "\n";
+  out << "  camera centres (world frame, m): " << BoundsText(part["camera_centre_bounds"], 2, "")
+      << "\n";
   out << "  GNSS lat/lon (deg): " << BoundsText(part["gnss_latlon_bounds"], 6, "") << "\n";
   if (part.contains("gnss_local_bounds")) {
     out << "  GNSS in local frame (m): " << BoundsText(part["gnss_local_bounds"], 2, "") << "\n";
   }
   if (part.contains("depth_stats")) {
     const auto& d = part["depth_stats"];
-    out << "  depth maps read: " << d["maps_read"].get<int>() << " (unreadable " << d["maps_unreadable"].get<int>() << ")";
+    out << "  depth maps read: " << d["maps_read"].get<int>() << " (unreadable "
+        << d["maps_unreadable"].get<int>() << ")";
     if (d.contains("mean_valid_pixel_fraction")) {
-      out << ", valid pixels " << Fixed(100.0 * d["mean_valid_pixel_fraction"].get<double>(), 1) << "%";
+      out << ", valid pixels " << Fixed(100.0 * d["mean_valid_pixel_fraction"].get<double>(), 1)
+          << "%";
     }
     if (d.contains("depth_range_m")) {
-      out << ", depth " << Fixed(d["depth_range_m"][0].get<double>(), 2) << ".." << Fixed(d["depth_range_m"][1].get<double>(), 2) << " m";
+      out << ", depth " << Fixed(d["depth_range_m"][0].get<double>(), 2) << ".."
+          << Fixed(d["depth_range_m"][1].get<double>(), 2) << " m";
     }
     out << "\n";
   }
@@ -161,21 +170,21 @@ void DatasetInfoOptions::Check() const {
 }
 
 void AddDatasetInfoOptions(CLI::App& app, DatasetInfoOptions* o) {
-  app.add_option("--dataset,dataset", o->dataset, "dataset root (mapping/ + query/ kaptures, or one kapture)")
+  app.add_option("--dataset,dataset", o->dataset,
+                 "dataset root (mapping/ + query/ kaptures, or one kapture)")
       ->required();
   app.add_option("--json", o->json, "also write the summary as JSON to this file");
-  app.add_flag("--check-files,!--no-check-files", o->check_files,
-               "check that every record's file exists")
-      ->capture_default_str();
-  app.add_flag("--depth-stats", o->depth_stats, "read depth maps: valid-pixel fraction and range")
-      ->capture_default_str();
+  app.add_flag("--skip-file-check", o->skip_file_check,
+               "do not check that every record's file exists (faster on huge datasets)");
+  app.add_flag("--depth-stats", o->depth_stats, "read depth maps: valid-pixel fraction and range");
   app.add_option("--max-depth-maps", o->max_depth_maps,
                  "with --depth-stats, read at most this many maps per part (0 = all)")
       ->capture_default_str();
 }
 
 nlohmann::json SummarizeKapture(const Kapture& kapture, const fs::path& root,
-                                const std::optional<GeoOrigin>& origin, const DatasetInfoOptions& options) {
+                                const std::optional<GeoOrigin>& origin,
+                                const DatasetInfoOptions& options) {
   nlohmann::json part;
   part["root"] = root.string();
   part["kapture_version"] = kapture.version;
@@ -184,7 +193,8 @@ nlohmann::json SummarizeKapture(const Kapture& kapture, const fs::path& root,
   for (const auto& [id, sensor] : kapture.sensors) {
     ++types[sensor.type];
     if (sensor.type != "camera" && sensor.type != "depth") continue;
-    nlohmann::json camera = {{"id", id}, {"type", sensor.type},
+    nlohmann::json camera = {{"id", id},
+                             {"type", sensor.type},
                              {"model", sensor.params.empty() ? "" : sensor.params[0]}};
     if (sensor.camera) {
       camera["width"] = sensor.camera->width;
@@ -210,7 +220,8 @@ nlohmann::json SummarizeKapture(const Kapture& kapture, const fs::path& root,
   Bounds latlon(2), local(3);
   bool gnss_wgs84 = true;
   for (const auto& [id, sensor] : kapture.sensors) {
-    if (sensor.type == "gnss" && !sensor.params.empty() && sensor.params[0] != "EPSG:4326") gnss_wgs84 = false;
+    if (sensor.type == "gnss" && !sensor.params.empty() && sensor.params[0] != "EPSG:4326")
+      gnss_wgs84 = false;
   }
   for (const KaptureGnssRecord& g : kapture.records_gnss) {
     latlon.Add({g.y, g.x});
@@ -232,7 +243,7 @@ nlohmann::json SummarizeKapture(const Kapture& kapture, const fs::path& root,
   part["gnss_latlon_bounds"] = latlon.ToJson();
   if (origin && gnss_wgs84) part["gnss_local_bounds"] = local.ToJson();
 
-  if (options.check_files) {
+  if (!options.skip_file_check) {
     int missing = 0;
     nlohmann::json first = nlohmann::json::array();
     for (const auto* records : {&kapture.records_camera, &kapture.records_depth}) {
@@ -260,9 +271,11 @@ nlohmann::json SummarizeDataset(const KaptureDataset& dataset, const DatasetInfo
                              {"longitude_deg", wgs84.longitude_deg},
                              {"altitude_m", o.altitude_m}};
   }
-  summary["mapping"] = SummarizeKapture(dataset.mapping, dataset.MappingRoot(), dataset.geo_origin, options);
+  summary["mapping"] =
+      SummarizeKapture(dataset.mapping, dataset.MappingRoot(), dataset.geo_origin, options);
   if (dataset.query) {
-    summary["query"] = SummarizeKapture(*dataset.query, dataset.QueryRoot(), dataset.geo_origin, options);
+    summary["query"] =
+        SummarizeKapture(*dataset.query, dataset.QueryRoot(), dataset.geo_origin, options);
   }
   return summary;
 }
@@ -272,8 +285,10 @@ std::string FormatDatasetSummary(const nlohmann::json& summary) {
   out << "dataset " << summary["dataset"].get<std::string>() << "\n";
   if (summary.contains("geo_origin")) {
     const auto& o = summary["geo_origin"];
-    out << "geo origin: UTM " << o["utm"].get<std::string>() << " (lat " << Fixed(o["latitude_deg"].get<double>(), 7)
-        << ", lon " << Fixed(o["longitude_deg"].get<double>(), 7) << ", alt " << Fixed(o["altitude_m"].get<double>(), 2) << " m)\n";
+    out << "geo origin: UTM " << o["utm"].get<std::string>() << " (lat "
+        << Fixed(o["latitude_deg"].get<double>(), 7) << ", lon "
+        << Fixed(o["longitude_deg"].get<double>(), 7) << ", alt "
+        << Fixed(o["altitude_m"].get<double>(), 2) << " m)\n";
   } else {
     out << "geo origin: none (world frame is not geo-registered)\n";
   }

@@ -27,8 +27,8 @@ struct DatasetInfoOptions {
   std::filesystem::path dataset;
   // Optional JSON summary output (written atomically, with a provenance sidecar).
   std::filesystem::path json;
-  // Check that every record's file exists under sensors/records_data/.
-  bool check_files = true;
+  // Skip checking that every record's file exists under sensors/records_data/.
+  bool skip_file_check = false;
   // Read depth maps to measure the fraction of pixels with depth and the depth range.
   bool depth_stats = false;
   // With depth_stats: read at most this many depth maps per part (0 = all), evenly spread.

@@ -31,8 +31,10 @@ KaptureDataset MakeDataset(const fs::path& root) {
     db.trajectories[{t, "scanner"}] =
         CamFromWorldFromCenter(Eigen::Quaterniond::Identity(), Eigen::Vector3d(10.0 * t, 5, 1.5));
     const LatLonAlt geo = dataset.geo_origin->Wgs84FromLocal({10.0 * t, 5, 1.5});
-    db.records_gnss.push_back({t, "gps0", geo.longitude_deg, geo.latitude_deg, geo.altitude_m, 0, 0});
-    WriteImage(RecordsDataDir(root / "mapping") / name, cv::Mat(24, 32, CV_8UC3, cv::Scalar(t * 50)));
+    db.records_gnss.push_back(
+        {t, "gps0", geo.longitude_deg, geo.latitude_deg, geo.altitude_m, 0, 0});
+    WriteImage(RecordsDataDir(root / "mapping") / name,
+               cv::Mat(24, 32, CV_8UC3, cv::Scalar(t * 50)));
     if (t < 2) {
       const std::string depth_name = "db/" + std::to_string(t) + ".depth";
       db.records_depth.push_back({t, "depth0", depth_name});
@@ -42,10 +44,16 @@ KaptureDataset MakeDataset(const fs::path& root) {
     }
   }
   Kapture query;
-  query.sensors["phone"] = {"phone", "", "camera", {}, Camera::Create(CameraModelId::kSimpleRadial, 40, 30, {35, 20, 15, 0.01})};
+  query.sensors["phone"] = {
+      "phone",
+      "",
+      "camera",
+      {},
+      Camera::Create(CameraModelId::kSimpleRadial, 40, 30, {35, 20, 15, 0.01})};
   query.records_camera.push_back({0, "phone", "query/a.png"});
   query.records_camera.push_back({1, "phone", "query/missing.png"});
-  WriteImage(RecordsDataDir(root / "query") / "query/a.png", cv::Mat(30, 40, CV_8UC3, cv::Scalar(9)));
+  WriteImage(RecordsDataDir(root / "query") / "query/a.png",
+             cv::Mat(30, 40, CV_8UC3, cv::Scalar(9)));
   dataset.query = query;
   WriteKaptureDataset(dataset);
   return dataset;
@@ -79,7 +87,8 @@ TEST(DatasetInfo, SummarizesCountsGeoAndDepth) {
   EXPECT_EQ(query["missing_files"]["first"][0], "query/missing.png");
 
   const std::string text = FormatDatasetSummary(summary);
-  EXPECT_NE(text.find("images: 3 (with pose 3, with GNSS 3, with depth 2)"), std::string::npos) << text;
+  EXPECT_NE(text.find("images: 3 (with pose 3, with GNSS 3, with depth 2)"), std::string::npos)
+      << text;
   EXPECT_NE(text.find("geo origin: UTM 10N"), std::string::npos) << text;
   EXPECT_NE(text.find("missing files: 1 query/missing.png"), std::string::npos) << text;
   EXPECT_NE(text.find("valid pixels 50.0%"), std::string::npos) << text;
