@@ -1,1 +1,2 @@
 add_subdirectory(dataset_info)
+add_subdirectory(synth)

@@ -1,0 +1,178 @@
+#include "stages/synth/city_plan.h"
+
+#include <cmath>
+#include <cstdio>
+
+#include "common/render/raycaster.h"
+#include "common/util/random.h"
+
+namespace vloc::synth {
+namespace {
+
+double FocalForFov(int width, double fov_deg) {
+  return 0.5 * width / std::tan(0.5 * fov_deg * M_PI / 180);
+}
+
+Lighting DatabaseLighting() {
+  Lighting l;
+  l.sun_direction = Eigen::Vector3d(0.45, -0.35, 0.82).normalized();
+  l.ambient = 0.45f;
+  l.diffuse = 0.6f;
+  return l;
+}
+
+// A query is usable if most of a coarse ray grid hits the scene within `max_range`, many rays
+// hit facades, and the view is not a close-up of a wall (mean range at least `min_mean_range`).
+bool SeesTheCity(const RayCaster& caster, const Camera& camera, const Rigid3d& cam_from_world,
+                 double max_range, double min_mean_range) {
+  const Eigen::Matrix3d world_from_cam = cam_from_world.rotation.toRotationMatrix().transpose();
+  const Eigen::Vector3d centre = CameraCenter(cam_from_world);
+  int hits = 0, facade_hits = 0;
+  double range_sum = 0;
+  for (int j = 0; j < 4; ++j) {
+    for (int i = 0; i < 4; ++i) {
+      const Eigen::Vector3d ray =
+          world_from_cam *
+          camera.Unproject({(i + 0.5) / 4 * camera.width, (j + 0.5) / 4 * camera.height})
+              .normalized();
+      const RayCaster::Hit hit = caster.Cast(centre, ray);
+      if (hit.triangle < 0 || hit.distance > max_range) continue;
+      ++hits;
+      range_sum += hit.distance;
+      const Eigen::Vector3d p = centre + hit.distance * ray;
+      if (p.z() > 1.0) ++facade_hits;
+    }
+  }
+  return hits >= 12 && facade_hits >= 6 && range_sum / hits >= min_mean_range;
+}
+
+}  // namespace
+
+std::vector<View> PlanCity(const City& city, const CityPlanOptions& options, uint64_t seed) {
+  std::vector<View> views;
+  // Database: panoramas along the street centre lines.
+  std::vector<Eigen::Vector2d> centres;
+  for (const StreetLine& street : city.streets) {
+    const double length = (street.b - street.a).norm();
+    const Eigen::Vector2d dir = (street.b - street.a) / length;
+    for (double t = options.pano_spacing_m / 2; t < length; t += options.pano_spacing_m) {
+      const Eigen::Vector2d p = street.a + t * dir;
+      bool duplicate = false;
+      for (const Eigen::Vector2d& q : centres)
+        duplicate |= (p - q).norm() < options.pano_spacing_m / 2;
+      if (!duplicate) centres.push_back(p);
+    }
+  }
+  const double db_focal = FocalForFov(options.db_width, options.db_fov_deg);
+  const Camera db_camera =
+      Camera::Create(CameraModelId::kSimplePinhole, options.db_width, options.db_height,
+                     {db_focal, options.db_width / 2.0, options.db_height / 2.0});
+  uint32_t timestamp = 0;
+  for (size_t p = 0; p < centres.size(); ++p) {
+    for (double pitch : options.pitches_deg) {
+      for (double yaw = 0; yaw < 360 - 1e-6; yaw += options.yaw_step_deg) {
+        View v;
+        char name[96];
+        std::snprintf(name, sizeof(name), "db/p%04zu_y%03d_p%02d.jpg", p,
+                      static_cast<int>(std::lround(yaw)), static_cast<int>(std::lround(pitch)));
+        v.name = name;
+        v.group = "pano" + std::to_string(p);
+        v.part = ViewPart::kMapping;
+        v.timestamp = timestamp++;
+        v.sensor = "streetview";
+        v.camera = db_camera;
+        v.cam_from_world =
+            CamFromWorldFromCenter(CamFromWorldRotation(yaw, pitch),
+                                   {centres[p].x(), centres[p].y(), options.car_height_m});
+        v.lighting = DatabaseLighting();
+        v.photometric.noise_sigma = 1.0f;
+        v.seed = DeriveSeed(seed, v.timestamp);
+        views.push_back(v);
+      }
+    }
+  }
+
+  // Queries: pedestrians on the sidewalks, facing the buildings more often than not.
+  SceneMesh full = city.static_mesh;
+  full.Append(city.query_extras);
+  const RayCaster caster(full);
+  Random rng(DeriveSeed(seed, 0x51));
+  double total_length = 0;
+  for (const SidewalkStrip& s : city.sidewalks) total_length += (s.b - s.a).norm();
+  int attempts = 0;
+  for (int q = 0; q < options.num_queries && attempts < options.num_queries * 200; ++attempts) {
+    double pick = rng.Uniform(0, total_length);
+    const SidewalkStrip* strip = &city.sidewalks.front();
+    for (const SidewalkStrip& s : city.sidewalks) {
+      const double length = (s.b - s.a).norm();
+      if (pick <= length) {
+        strip = &s;
+        break;
+      }
+      pick -= length;
+    }
+    const Eigen::Vector2d along = (strip->b - strip->a).normalized();
+    const Eigen::Vector2d pos = strip->a +
+                                along * rng.Uniform(0.5, (strip->b - strip->a).norm() - 0.5) +
+                                strip->towards_facade * rng.Uniform(0.3, strip->width_m - 0.3);
+    // Heading: across the street at the opposite facades, along the street, or obliquely at
+    // the facades of the pedestrian's own side.
+    const double choice = rng.Uniform();
+    Eigen::Vector2d look = -strip->towards_facade;
+    double spread = 50;
+    if (choice > 0.9) {
+      look = strip->towards_facade;
+      spread = 80;
+    } else if (choice > 0.65) {
+      look = rng.Bernoulli(0.5) ? along : -along;
+      spread = 25;
+    }
+    const double yaw = std::atan2(look.x(), look.y()) * 180 / M_PI + rng.Uniform(-spread, spread);
+    const double pitch = rng.Uniform(0, 20), roll = rng.Normal(0, 2);
+    const double height = rng.Uniform(1.4, 1.8) + 0.12;  // standing on the kerb-high sidewalk
+    const int w = options.query_width, h = options.query_height;
+    const double focal =
+        FocalForFov(w, rng.Uniform(options.query_min_fov_deg, options.query_max_fov_deg));
+    const Camera camera = Camera::Create(CameraModelId::kSimpleRadial, w, h,
+                                         {focal, w / 2.0 + rng.Uniform(-3, 3),
+                                          h / 2.0 + rng.Uniform(-3, 3), rng.Uniform(-0.04, 0.01)});
+    const Rigid3d pose =
+        CamFromWorldFromCenter(CamFromWorldRotation(yaw, pitch, roll), {pos.x(), pos.y(), height});
+    if (!SeesTheCity(caster, camera, pose, 70.0, 7.0)) continue;
+    View v;
+    char name[64];
+    std::snprintf(name, sizeof(name), "query/q%04d.jpg", q);
+    v.name = name;
+    v.group = "query";
+    v.part = ViewPart::kQuery;
+    v.timestamp = static_cast<uint32_t>(q);
+    char sensor[32];
+    std::snprintf(sensor, sizeof(sensor), "phone%04d", q);
+    v.sensor = sensor;
+    v.camera = camera;
+    v.cam_from_world = pose;
+    v.query_time = true;
+    // Another day: sun, exposure, white balance, sensor.
+    const double sun_azimuth = rng.Uniform(0, 2 * M_PI), sun_elevation = rng.Uniform(0.3, 1.2);
+    v.lighting.sun_direction =
+        Eigen::Vector3d(std::cos(sun_elevation) * std::sin(sun_azimuth),
+                        std::cos(sun_elevation) * std::cos(sun_azimuth), std::sin(sun_elevation));
+    v.lighting.ambient = static_cast<float>(rng.Uniform(0.35, 0.6));
+    v.lighting.diffuse = static_cast<float>(rng.Uniform(0.4, 0.7));
+    const float warm = static_cast<float>(rng.Uniform(-0.12, 0.12));
+    v.lighting.sun_color = {1.0f + warm, 1.0f, 1.0f - warm};
+    v.photometric.exposure = static_cast<float>(rng.Uniform(0.75, 1.3));
+    v.photometric.white_balance = {static_cast<float>(rng.Uniform(0.88, 1.12)), 1.0f,
+                                   static_cast<float>(rng.Uniform(0.88, 1.12))};
+    v.photometric.noise_sigma = static_cast<float>(rng.Uniform(1.0, 3.0));
+    v.photometric.blur_sigma_px = static_cast<float>(rng.Uniform(0.0, 0.7));
+    v.photometric.vignetting = static_cast<float>(rng.Uniform(0.0, 0.25));
+    v.jpeg_quality = rng.Int(82, 95);
+    v.seed = DeriveSeed(seed, 0x100000 + q);
+    views.push_back(v);
+    ++q;
+  }
+  return views;
+}
+
+}  // namespace vloc::synth

@@ -1,0 +1,73 @@
+#pragma once
+// vloc-synth: deterministic (seeded) generator of kapture localization datasets with exact
+// ground truth, rendered by the software renderer of common/render:
+//
+//   city       street-view cutouts with GPS tags (database) and pedestrian phone photos
+//              with a noisy GPS prior (queries) in a synthetic city (thesis ch. 3);
+//   building   RGB-D cutouts of panoramic scans (database) and phone photos (queries) in a
+//              multi-floor building with moved objects and confuser floors (thesis ch. 4);
+//
+// Output: <output>/mapping and <output>/query kaptures, geo_origin.json,
+// ground_truth/query_poses.txt (reference cam_from_world poses, kept out of the query
+// kapture so that no stage can read them by accident), synth.json (generation parameters)
+// and README.md. Written into <output>.partial/ and renamed when complete; with
+// --shard K/N each shard renders its part of the sorted view list and the last one to
+// finish renames. Rerunning a killed run resumes (images already written are kept).
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "common/geo/utm.h"
+#include "common/render/mesh.h"
+#include "common/util/shard.h"
+#include "stages/synth/views.h"
+
+namespace vloc::synth {
+
+struct SynthOptions {
+  // Scene: city | building.
+  std::string scene = "city";
+  // Size preset: tiny (CI, < 1 min), small (demo, minutes), large (benchmark, shards).
+  std::string size = "tiny";
+  // Output folder of the dataset (must be absent or empty unless --overwrite).
+  std::filesystem::path output;
+  // Random seed; the same seed gives byte-identical datasets.
+  uint64_t seed = 1;
+  // Replace an existing, non-empty output folder.
+  bool overwrite = false;
+  // Render only shard K of N of the sorted view list (0-based).
+  Shard shard;
+  // Rendering threads (0 = all cores).
+  int threads = 0;
+  // Standard deviation of the queries' GPS prior, metres (negative: no prior).
+  double gps_sigma_m = 50.0;
+  // World position of the local frame's origin (WGS84 degrees, metres).
+  double origin_latitude = 37.7749;
+  double origin_longitude = -122.4194;
+  double origin_altitude = 10.0;
+
+  void Check() const;
+};
+
+void AddSynthOptions(CLI::App& app, SynthOptions* options);
+
+// A scene ready to render: the meshes at database and query time and the capture plan.
+struct GeneratedScene {
+  SceneMesh database_mesh;
+  SceneMesh query_mesh;
+  std::vector<View> views;
+  nlohmann::json summary;  // scene facts for the README
+};
+
+GeneratedScene GenerateScene(const std::string& scene, const std::string& size, uint64_t seed);
+
+// Renders one view: the developed photograph (CV_8UC3 RGB) and, if requested, its depth.
+void RenderView(const GeneratedScene& scene, const View& view, cv::Mat* image, cv::Mat* depth);
+
+int RunSynth(const SynthOptions& options, const nlohmann::json& resolved_options);
+
+}  // namespace vloc::synth
