@@ -7,3 +7,4 @@ function(vloc_cli_test name script)
 endfunction()
 
 vloc_cli_test(cli.dataset_info cli/dataset_info_cli_test.sh)
+vloc_cli_test(cli.synth cli/synth_cli_test.sh)

@@ -45,7 +45,8 @@ fs::path DepthPath(const fs::path& root, const View& v) {
   return RecordsDataDir(root / PartRoot(v.part)) / v.depth_name;
 }
 
-// The kapture dataset, reference poses and geo origin for a list of views.
+}  // namespace
+
 void WriteDatasetFiles(const fs::path& root, const GeneratedScene& scene,
                        const SynthOptions& options) {
   KaptureDataset dataset;
@@ -100,6 +101,8 @@ void WriteDatasetFiles(const fs::path& root, const GeneratedScene& scene,
   WriteKaptureDataset(dataset);
   WritePoses(root / "ground_truth" / "query_poses.txt", reference);
 }
+
+namespace {
 
 nlohmann::json GenerationParameters(const SynthOptions& options) {
   return {{"scene", options.scene},

@@ -65,6 +65,11 @@ struct GeneratedScene {
 
 GeneratedScene GenerateScene(const std::string& scene, const std::string& size, uint64_t seed);
 
+// Writes the kapture dataset (mapping/, query/), geo_origin.json and
+// ground_truth/query_poses.txt for the scene's views under `root` (no images).
+void WriteDatasetFiles(const std::filesystem::path& root, const GeneratedScene& scene,
+                       const SynthOptions& options);
+
 // Renders one view: the developed photograph (CV_8UC3 RGB) and, if requested, its depth.
 void RenderView(const GeneratedScene& scene, const View& view, cv::Mat* image, cv::Mat* depth);
 

@@ -1,0 +1,196 @@
+// Ground-truth consistency of the synthetic scenes: what one view sees at a pixel, another
+// view sees where the geometry says it must, with the same colour and depth.
+#include "stages/synth/synth.h"
+
+#include <gtest/gtest.h>
+
+#include <map>
+
+#include "common/io/kapture.h"
+#include "common/io/text_artifacts.h"
+#include "common/util/random.h"
+#include "tests/support/temp_dir.h"
+#include "stages/synth/views.h"
+
+namespace vloc::synth {
+namespace {
+
+// Reprojection check between two views: returns (checked points, fraction with depth agreeing
+// within 1%, mean absolute colour difference in 8-bit units) for points of `a` visible in `b`.
+struct Agreement {
+  int checked = 0;
+  double depth_ok = 0;
+  double colour_diff = 0;
+};
+
+Agreement Reproject(const GeneratedScene& scene, const View& a, const View& b) {
+  cv::Mat image_a, depth_a, image_b, depth_b;
+  RenderView(scene, a, &image_a, &depth_a);
+  RenderView(scene, b, &image_b, &depth_b);
+  Agreement out;
+  int depth_ok = 0;
+  double colour = 0;
+  const Rigid3d world_from_a = a.cam_from_world.Inverse();
+  for (int y = 2; y < a.camera.height - 2; y += 3) {
+    for (int x = 2; x < a.camera.width - 2; x += 3) {
+      const float d = depth_a.at<float>(y, x);
+      if (d <= 0) continue;
+      const Eigen::Vector3d point = world_from_a * (a.camera.Unproject({x + 0.5, y + 0.5}) * d);
+      const Eigen::Vector3d in_b = b.cam_from_world * point;
+      const auto pixel = b.camera.Project(in_b);
+      if (!pixel || pixel->x() < 2 || pixel->y() < 2 || pixel->x() > b.camera.width - 2 ||
+          pixel->y() > b.camera.height - 2) {
+        continue;
+      }
+      const int bx = static_cast<int>(pixel->x()), by = static_cast<int>(pixel->y());
+      // Inverse depth is affine in the image on a plane: interpolate it bilinearly between the
+      // four pixel centres around the projection (all on one surface, none occluded).
+      const double fx = pixel->x() - 0.5, fy = pixel->y() - 0.5;
+      const int x0 = static_cast<int>(std::floor(fx)), y0 = static_cast<int>(std::floor(fy));
+      const double tx = fx - x0, ty = fy - y0;
+      double inv[4];
+      bool same_surface = true;
+      for (int k = 0; k < 4; ++k) {
+        const float dk = depth_b.at<float>(y0 + k / 2, x0 + k % 2);
+        same_surface &= dk > 0 && std::abs(dk - in_b.z()) < 0.05 * in_b.z();
+        inv[k] = dk > 0 ? 1.0 / dk : 0;
+      }
+      if (!same_surface) continue;  // occluded in b, or at a depth edge
+      const double inv_depth =
+          (1 - ty) * ((1 - tx) * inv[0] + tx * inv[1]) + ty * ((1 - tx) * inv[2] + tx * inv[3]);
+      ++out.checked;
+      // Sub-pixel exact geometry: the depths agree to 0.5% (float depth, slanted surfaces).
+      if (std::abs(1.0 / inv_depth - in_b.z()) < 0.005 * in_b.z()) ++depth_ok;
+      const cv::Vec3b ca = image_a.at<cv::Vec3b>(y, x), cb = image_b.at<cv::Vec3b>(by, bx);
+      for (int c = 0; c < 3; ++c) colour += std::abs(ca[c] - cb[c]) / 3.0;
+    }
+  }
+  if (out.checked > 0) {
+    out.depth_ok = static_cast<double>(depth_ok) / out.checked;
+    out.colour_diff = colour / out.checked;
+  }
+  return out;
+}
+
+const View* Find(const GeneratedScene& scene, const std::string& name) {
+  for (const View& v : scene.views) {
+    if (v.name == name) return &v;
+  }
+  return nullptr;
+}
+
+TEST(SynthCity, NeighbouringCutoutsAgreeOnDepthAndColour) {
+  const GeneratedScene scene = GenerateScene("city", "tiny", 1);
+  // Adjacent yaw steps of one panorama overlap by half; the same yaw from the next panorama
+  // along the street sees the same facades from 12 m further.
+  const View* a = Find(scene, "db/p0001_y000_p10.jpg");
+  const View* b = Find(scene, "db/p0001_y030_p10.jpg");
+  const View* c = Find(scene, "db/p0002_y000_p10.jpg");
+  ASSERT_TRUE(a && b && c);
+  for (const View* other : {b, c}) {
+    const Agreement agreement = Reproject(scene, *a, *other);
+    EXPECT_GT(agreement.checked, 500) << other->name;
+    EXPECT_GT(agreement.depth_ok, 0.97) << other->name;
+    // Same light, textures seen at other scales: small differences from filtering and noise.
+    EXPECT_LT(agreement.colour_diff, 12.0) << other->name;
+  }
+}
+
+TEST(SynthBuilding, DepthBackProjectsIntoOtherScans) {
+  const GeneratedScene scene = GenerateScene("building", "tiny", 1);
+  std::map<std::string, std::vector<const View*>> by_group;
+  for (const View& v : scene.views) {
+    if (v.depth) by_group[v.group].push_back(&v);
+  }
+  ASSERT_GE(by_group.size(), 2u);
+  // Same scan, neighbouring pitch; and two scans seeing the corridor.
+  const View* a = Find(scene, "db/floor0/scan000_y090_p+00.jpg");
+  const View* b = Find(scene, "db/floor0/scan000_y090_p-30.jpg");
+  ASSERT_TRUE(a && b);
+  const Agreement agreement = Reproject(scene, *a, *b);
+  EXPECT_GT(agreement.checked, 300);
+  EXPECT_GT(agreement.depth_ok, 0.97);
+  EXPECT_LT(agreement.colour_diff, 10.0);
+}
+
+TEST(SynthCity, QueriesSeeTheCityAndDifferFromTheDatabase) {
+  const GeneratedScene scene = GenerateScene("city", "tiny", 1);
+  int queries = 0;
+  for (const View& v : scene.views) {
+    if (v.part != ViewPart::kQuery) continue;
+    ++queries;
+    EXPECT_TRUE(v.query_time);
+    EXPECT_EQ(v.camera.ModelName(), "SIMPLE_RADIAL");
+    const Eigen::Vector3d c = CameraCenter(v.cam_from_world);
+    EXPECT_GT(c.z(), 1.4);
+    EXPECT_LT(c.z(), 2.0);
+  }
+  EXPECT_EQ(queries, 24);
+  EXPECT_GT(scene.query_mesh.triangles().size(), scene.database_mesh.triangles().size())
+      << "pedestrians exist only at query time";
+}
+
+TEST(SynthScenes, SameSeedSamePixelsOtherSeedOtherCity) {
+  const GeneratedScene a = GenerateScene("city", "tiny", 7), b = GenerateScene("city", "tiny", 7);
+  const GeneratedScene c = GenerateScene("city", "tiny", 8);
+  ASSERT_EQ(a.views.size(), b.views.size());
+  cv::Mat ia, ib, ic, d;
+  RenderView(a, a.views[5], &ia, &d);
+  RenderView(b, b.views[5], &ib, &d);
+  RenderView(c, c.views[5], &ic, &d);
+  EXPECT_EQ(cv::norm(ia, ib, cv::NORM_INF), 0.0);
+  EXPECT_GT(cv::norm(ia, ic, cv::NORM_L1), 0.0);
+}
+
+TEST(SynthDataset, GeotagsMatchPosesAndPriorsHaveTheirSigma) {
+  for (const char* scene_name : {"city", "building"}) {
+    const GeneratedScene scene = GenerateScene(scene_name, "tiny", 3);
+    testing::TempDir dir;
+    SynthOptions options;
+    options.gps_sigma_m = 20;
+    WriteDatasetFiles(dir.path(), scene, options);
+    const KaptureDataset dataset = ReadKaptureDataset(dir.path());
+    ASSERT_TRUE(dataset.geo_origin && dataset.query);
+    int checked = 0;
+    for (const KaptureRecord& image : dataset.mapping.records_camera) {
+      const auto pose = dataset.mapping.SensorFromWorld(image.timestamp, image.device_id);
+      const KaptureGnssRecord* gnss = dataset.mapping.GnssForImage(image);
+      ASSERT_TRUE(pose && gnss) << image.path;
+      const Eigen::Vector3d tag = dataset.geo_origin->LocalFromWgs84({gnss->y, gnss->x, gnss->z});
+      EXPECT_LT((tag - CameraCenter(*pose)).norm(), 0.01) << image.path;  // centimetres
+      if (std::string(scene_name) == "building")
+        EXPECT_NE(dataset.mapping.DepthForImage(image), nullptr);
+      ++checked;
+    }
+    EXPECT_GT(checked, 300);
+    // Queries: no poses in the kapture, exact ones in ground_truth/, priors with sigma 20 m.
+    EXPECT_TRUE(dataset.query->trajectories.empty());
+    const std::vector<NamedPose> reference = ReadPoses(dir / "ground_truth/query_poses.txt");
+    ASSERT_EQ(reference.size(), dataset.query->records_camera.size());
+    double sum2 = 0;
+    for (const NamedPose& ref : reference) {
+      const KaptureRecord* image = dataset.query->FindImage(ref.name);
+      ASSERT_NE(image, nullptr);
+      const KaptureGnssRecord* prior = dataset.query->GnssForImage(*image);
+      ASSERT_NE(prior, nullptr);
+      const Eigen::Vector3d p = dataset.geo_origin->LocalFromWgs84({prior->y, prior->x, prior->z});
+      sum2 += (p - CameraCenter(ref.cam_from_world)).head<2>().squaredNorm() / 2;
+    }
+    const double sigma = std::sqrt(sum2 / reference.size());
+    EXPECT_GT(sigma, 10.0) << scene_name;
+    EXPECT_LT(sigma, 32.0) << scene_name;
+  }
+}
+
+TEST(SynthViews, HeadingConvention) {
+  // Yaw 0 looks north (+y), yaw 90 east (+x); pitch up looks up; image y points down.
+  const Eigen::Matrix3d north = CamFromWorldRotation(0, 0).toRotationMatrix().transpose();
+  EXPECT_LT((north.col(2) - Eigen::Vector3d(0, 1, 0)).norm(), 1e-12);
+  EXPECT_LT((north.col(1) - Eigen::Vector3d(0, 0, -1)).norm(), 1e-12);
+  const Eigen::Matrix3d east_up = CamFromWorldRotation(90, 30).toRotationMatrix().transpose();
+  EXPECT_NEAR(east_up.col(2).x(), std::cos(M_PI / 6), 1e-12);
+  EXPECT_NEAR(east_up.col(2).z(), 0.5, 1e-12);
+}
+
+}  // namespace
+}  // namespace vloc::synth
