@@ -6,7 +6,10 @@
 
 #include <map>
 
+#include "common/image/image_io.h"
 #include "common/io/kapture.h"
+#include "common/util/text.h"
+#include "stages/synth/special.h"
 #include "common/io/text_artifacts.h"
 #include "common/util/random.h"
 #include "tests/support/temp_dir.h"
@@ -190,6 +193,65 @@ TEST(SynthViews, HeadingConvention) {
   const Eigen::Matrix3d east_up = CamFromWorldRotation(90, 30).toRotationMatrix().transpose();
   EXPECT_NEAR(east_up.col(2).x(), std::cos(M_PI / 6), 1e-12);
   EXPECT_NEAR(east_up.col(2).z(), 0.5, 1e-12);
+}
+
+}  // namespace
+}  // namespace vloc::synth
+
+namespace vloc::synth {
+namespace {
+
+TEST(SynthSlants, PlaneHomographyMapsProjectionsExactly) {
+  Random rng(9);
+  const Camera camera = Camera::CreatePinhole(400, 300, 440, 440, 200, 150);
+  const Eigen::Matrix3d K = camera.CalibrationMatrix();
+  const Rigid3d a = CamFromWorldFromCenter(CamFromWorldRotation(10, -5, 2), {0.3, -2.5, 1.0});
+  const Rigid3d b = CamFromWorldFromCenter(CamFromWorldRotation(-25, 8, -3), {-1.2, -2.0, 1.3});
+  // The plane y = 0.5 (normal +y): n^T X = d.
+  const Eigen::Matrix3d H =
+      PlaneHomography(K, a.rotation.toRotationMatrix(), a.translation, K,
+                      b.rotation.toRotationMatrix(), b.translation, {0, 1, 0}, 0.5);
+  for (int i = 0; i < 50; ++i) {
+    const Eigen::Vector3d X(rng.Uniform(-1, 1), 0.5, rng.Uniform(0.5, 2));
+    const auto pa = camera.Project(a * X), pb = camera.Project(b * X);
+    ASSERT_TRUE(pa && pb);
+    // OpenCV pixels = COLMAP pixels - 0.5.
+    const Eigen::Vector3d mapped = H * Eigen::Vector3d(pa->x() - 0.5, pa->y() - 0.5, 1);
+    EXPECT_LT((mapped.hnormalized() - (*pb - Eigen::Vector2d(0.5, 0.5))).norm(), 1e-9);
+  }
+}
+
+TEST(SynthSlants, WrittenHomographiesWarpImageOneOntoTheOthers) {
+  testing::TempDir dir;
+  WriteSlants(dir.path(), "tiny", 1);
+  const cv::Mat img1 = ReadImage(dir / "img1.png");
+  for (int k : {2, 4, 6}) {
+    const cv::Mat imgk = ReadImage(dir / ("img" + std::to_string(k) + ".png"));
+    LineReader reader(dir / ("H1to" + std::to_string(k) + "p"));
+    Eigen::Matrix3d H;
+    std::string line;
+    for (int r = 0; r < 3; ++r) {
+      ASSERT_TRUE(reader.NextData(&line));
+      const auto f = SplitWhitespace(line);
+      ASSERT_EQ(f.size(), 3u);
+      for (int c = 0; c < 3; ++c) H(r, c) = std::stod(f[c]);
+    }
+    double diff = 0;
+    int n = 0;
+    for (int y = 60; y < 240; y += 4) {
+      for (int x = 60; x < 340; x += 4) {
+        const Eigen::Vector2d p = (H * Eigen::Vector3d(x, y, 1)).hnormalized();
+        const int px = static_cast<int>(std::lround(p.x())),
+                  py = static_cast<int>(std::lround(p.y()));
+        if (px < 0 || py < 0 || px >= imgk.cols || py >= imgk.rows) continue;
+        const cv::Vec3b a = img1.at<cv::Vec3b>(y, x), b = imgk.at<cv::Vec3b>(py, px);
+        for (int c = 0; c < 3; ++c) diff += std::abs(a[c] - b[c]) / 3.0;
+        ++n;
+      }
+    }
+    EXPECT_GT(n, 1000);
+    EXPECT_LT(diff / n, 8.0) << "img" << k;
+  }
 }
 
 }  // namespace
