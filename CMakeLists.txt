@@ -63,6 +63,7 @@ endfunction()
 add_subdirectory(common)
 add_subdirectory(stages)
 add_subdirectory(tests)
+add_subdirectory(bench/render)
 
 # Formatting: `cmake --build build --target format` rewrites, `format-check` fails on drift.
 file(GLOB_RECURSE VLOC_FORMAT_SOURCES CONFIGURE_DEPENDS

@@ -354,13 +354,18 @@ std::string Kapture::RigOf(const std::string& sensor_id) const {
 
 const KaptureRecord* Kapture::DepthForImage(const KaptureRecord& image) const {
   const std::string rig = RigOf(image.device_id);
+  const KaptureRecord* same_rig = nullptr;
   for (const KaptureRecord& depth : records_depth) {
     if (depth.timestamp != image.timestamp) continue;
-    if (depth.device_id == image.device_id || (!rig.empty() && RigOf(depth.device_id) == rig)) {
-      return &depth;
-    }
+    if (depth.device_id == image.device_id) return &depth;
+    if (rig.empty() || RigOf(depth.device_id) != rig) continue;
+    // Several depth sensors in one rig: the one mounted where the camera is.
+    const Rigid3d& camera_pose = rigs.at(rig).at(image.device_id);
+    const Rigid3d& depth_pose = rigs.at(rig).at(depth.device_id);
+    if ((camera_pose.ToMatrix() - depth_pose.ToMatrix()).norm() < 1e-9) return &depth;
+    if (same_rig == nullptr) same_rig = &depth;
   }
-  return nullptr;
+  return same_rig;
 }
 
 const KaptureGnssRecord* Kapture::GnssForImage(const KaptureRecord& image) const {

@@ -7,6 +7,8 @@
 #include <sstream>
 #include <thread>
 
+#include <opencv2/imgproc.hpp>
+
 #include "common/image/image_io.h"
 #include "common/io/format.h"
 #include "common/io/kapture.h"
@@ -139,9 +141,33 @@ void WriteReadme(const fs::path& root, const GeneratedScene& scene, const SynthO
         << "| `ground_truth/query_poses.txt` | exact reference poses of the queries (vloc.poses, "
            "cam_from_world) |\n"
         << "| `geo_origin.json` | origin of the local frame (x east, y north, z up, metres) |\n"
-        << "| `synth.json` | generation parameters |\n\n"
+        << "| `synth.json` | generation parameters |\n| `contact_sheet.jpg` | database images "
+           "(top) and queries (bottom) at a glance |\n\n"
         << "Scene: " << scene.summary.dump() << "\n";
   });
+}
+
+// contact_sheet.jpg: 4 rows of 6 thumbnails, database images on top, queries below.
+void WriteContactSheet(const fs::path& root, const GeneratedScene& scene) {
+  std::vector<const View*> db, queries;
+  for (const View& v : scene.views) (v.part == ViewPart::kMapping ? db : queries).push_back(&v);
+  const int columns = 6, thumb_w = 240, thumb_h = 180;
+  cv::Mat sheet(4 * thumb_h, columns * thumb_w, CV_8UC3, cv::Scalar(255, 255, 255));
+  auto place = [&](const std::vector<const View*>& list, int first_row) {
+    const int count = std::min<int>(2 * columns, static_cast<int>(list.size()));
+    for (int i = 0; i < count; ++i) {
+      const View& v = *list[i * list.size() / count];  // spread over the list
+      cv::Mat thumb;
+      cv::resize(ReadImage(ImagePath(root, v)), thumb, cv::Size(thumb_w - 4, thumb_h - 4), 0, 0,
+                 cv::INTER_AREA);
+      thumb.copyTo(
+          sheet(cv::Rect((i % columns) * thumb_w + 2, (first_row + i / columns) * thumb_h + 2,
+                         thumb_w - 4, thumb_h - 4)));
+    }
+  };
+  place(db, 0);
+  place(queries, 2);
+  WriteImage(root / "contact_sheet.jpg", sheet, 90);
 }
 
 void RenderAll(const fs::path& root, const GeneratedScene& scene,
@@ -423,6 +449,7 @@ int RunSynth(const SynthOptions& options, const nlohmann::json& resolved_options
                                  {"query_images", query_images},
                                  {"depth_maps", depth_maps}};
   WriteReadme(partial, scene, options, counts);
+  WriteContactSheet(partial, scene);
   fs::remove_all(state);
   const uintmax_t bytes = Publish(partial, options.output);
   VLOC_LOG(Info) << "wrote " << options.output.string() << ": " << mapping_images

@@ -161,8 +161,9 @@ TEST(SynthDataset, GeotagsMatchPosesAndPriorsHaveTheirSigma) {
       ASSERT_TRUE(pose && gnss) << image.path;
       const Eigen::Vector3d tag = dataset.geo_origin->LocalFromWgs84({gnss->y, gnss->x, gnss->z});
       EXPECT_LT((tag - CameraCenter(*pose)).norm(), 0.01) << image.path;  // centimetres
-      if (std::string(scene_name) == "building")
+      if (std::string(scene_name) == "building") {
         EXPECT_NE(dataset.mapping.DepthForImage(image), nullptr);
+      }
       ++checked;
     }
     EXPECT_GT(checked, 300);
