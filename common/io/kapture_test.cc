@@ -5,6 +5,7 @@
 #include <fstream>
 
 #include "common/util/error.h"
+#include "tests/support/errors.h"
 #include "tests/support/temp_dir.h"
 
 namespace vloc {
@@ -17,14 +18,7 @@ void WriteFile(const fs::path& path, const std::string& text) {
   std::ofstream(path) << text;
 }
 
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using testing::ErrorOf;
 
 // The example lines of the kapture 1.1 specification (kapture_format.adoc).
 void WriteSpecExample(const fs::path& root) {

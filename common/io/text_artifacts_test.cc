@@ -5,6 +5,7 @@
 #include <fstream>
 
 #include "common/util/error.h"
+#include "tests/support/errors.h"
 #include "tests/support/temp_dir.h"
 
 namespace vloc {
@@ -12,14 +13,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using testing::ErrorOf;
 
 TEST(Pairs, RoundTripWithAndWithoutScores) {
   testing::TempDir dir;

@@ -41,18 +41,22 @@ void SceneMesh::AddQuad(const Eigen::Vector3d& origin, const Eigen::Vector3d& u_
   }
 }
 
+void SceneMesh::AddParallelepiped(const Eigen::Vector3d& o, const Eigen::Vector3d& ex,
+                                  const Eigen::Vector3d& ey, const Eigen::Vector3d& ez,
+                                  const int materials[6], float texels_per_metre) {
+  // Side faces have u horizontal and v along ez.
+  if (materials[0] >= 0) AddQuad(o, ey, ez, materials[0], texels_per_metre);
+  if (materials[1] >= 0) AddQuad(o + ex, ey, ez, materials[1], texels_per_metre);
+  if (materials[2] >= 0) AddQuad(o, ex, ez, materials[2], texels_per_metre);
+  if (materials[3] >= 0) AddQuad(o + ey, ex, ez, materials[3], texels_per_metre);
+  if (materials[4] >= 0) AddQuad(o, ex, ey, materials[4], texels_per_metre);
+  if (materials[5] >= 0) AddQuad(o + ez, ex, ey, materials[5], texels_per_metre);
+}
+
 void SceneMesh::AddBox(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, const int materials[6],
                        float texels_per_metre) {
   const Eigen::Vector3d d = hi - lo;
-  const Eigen::Vector3d ex(d.x(), 0, 0), ey(0, d.y(), 0), ez(0, 0, d.z());
-  // Faces as (origin, u, v); u horizontal, v vertical (-z up in texture space is not needed:
-  // the texture's v runs along +z for side faces).
-  if (materials[0] >= 0) AddQuad(lo, ey, ez, materials[0], texels_per_metre);
-  if (materials[1] >= 0) AddQuad(lo + ex, ey, ez, materials[1], texels_per_metre);
-  if (materials[2] >= 0) AddQuad(lo, ex, ez, materials[2], texels_per_metre);
-  if (materials[3] >= 0) AddQuad(lo + ey, ex, ez, materials[3], texels_per_metre);
-  if (materials[4] >= 0) AddQuad(lo, ex, ey, materials[4], texels_per_metre);
-  if (materials[5] >= 0) AddQuad(lo + ez, ex, ey, materials[5], texels_per_metre);
+  AddParallelepiped(lo, {d.x(), 0, 0}, {0, d.y(), 0}, {0, 0, d.z()}, materials, texels_per_metre);
 }
 
 void SceneMesh::Append(const SceneMesh& other) {

@@ -38,6 +38,11 @@ class SceneMesh {
   void AddQuad(const Eigen::Vector3d& origin, const Eigen::Vector3d& u_axis,
                const Eigen::Vector3d& v_axis, int material, float texels_per_metre,
                const Eigen::Vector2f& uv_origin = Eigen::Vector2f::Zero());
+  // A box spanned by three edge vectors from a corner; `materials` per face in the order
+  // -ex, +ex, -ey, +ey, -ez, +ez (-1 = face omitted).
+  void AddParallelepiped(const Eigen::Vector3d& corner, const Eigen::Vector3d& ex,
+                         const Eigen::Vector3d& ey, const Eigen::Vector3d& ez,
+                         const int materials[6], float texels_per_metre);
   // An axis-aligned box; `materials` per face: -x, +x, -y, +y, -z, +z (-1 = face omitted).
   void AddBox(const Eigen::Vector3d& min, const Eigen::Vector3d& max, const int materials[6],
               float texels_per_metre);

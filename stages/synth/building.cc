@@ -35,11 +35,6 @@ void Wall(SceneMesh* mesh, const Vector2d& a, const Vector2d& b, double z0, doub
                 tpm);
 }
 
-void Box(SceneMesh* mesh, const Vector3d& lo, const Vector3d& hi, int material, float tpm) {
-  const int m[6] = {material, material, material, material, material, material};
-  mesh->AddBox(lo, hi, m, tpm);
-}
-
 // Furniture pieces, modelled at the origin facing +y and placed by a 2D pose.
 struct Piece {
   enum Kind { kDesk, kChair, kShelf, kCabinet } kind;
@@ -87,13 +82,8 @@ void AddPiece(SceneMesh* mesh, const Piece& piece, double z0, const int material
     const Vector3d ey = place({b.lo.x(), b.hi.y(), b.lo.z()}) - o;
     const Vector3d ez = place({b.lo.x(), b.lo.y(), b.hi.z()}) - o;
     const int m = materials[b.material];
-    const float tpm = 64.0f;
-    mesh->AddQuad(o, ex, ez, m, tpm);
-    mesh->AddQuad(o + ey, ex, ez, m, tpm);
-    mesh->AddQuad(o, ey, ez, m, tpm);
-    mesh->AddQuad(o + ex, ey, ez, m, tpm);
-    mesh->AddQuad(o + ez, ex, ey, m, tpm);
-    mesh->AddQuad(o, ex, ey, m, tpm);
+    const int faces[6] = {m, m, m, m, m, m};
+    mesh->AddParallelepiped(o, ex, ey, ez, faces, 64.0f);
   }
 }
 
@@ -352,33 +342,19 @@ std::vector<View> PlanBuilding(const Building& building, const BuildingPlanOptio
       }
     }
     if (hits < 9 || mean_range / hits < 2.0) continue;
-    View v;
-    char name[64];
-    std::snprintf(name, sizeof(name), "query/q%04d.jpg", q);
-    v.name = name;
-    v.group = "query";
-    v.part = ViewPart::kQuery;
-    v.timestamp = static_cast<uint32_t>(q);
-    char sensor[32];
-    std::snprintf(sensor, sizeof(sensor), "phone%04d", q);
-    v.sensor = sensor;
-    v.camera = camera;
-    v.cam_from_world = pose;
-    v.query_time = true;
-    v.lighting = indoor;
-    v.lighting.ambient = static_cast<float>(rng.Uniform(0.4, 0.7));
-    v.lighting.sun_direction = Vector3d(rng.Uniform(-1, 1), rng.Uniform(-1, 1), 1.0).normalized();
-    const float warm = static_cast<float>(rng.Uniform(-0.15, 0.15));
-    v.lighting.sun_color = {1.0f + warm, 1.0f, 1.0f - warm};
-    v.photometric.exposure = static_cast<float>(rng.Uniform(0.7, 1.25));
-    v.photometric.white_balance = {static_cast<float>(rng.Uniform(0.85, 1.15)), 1.0f,
-                                   static_cast<float>(rng.Uniform(0.85, 1.15))};
-    v.photometric.noise_sigma = static_cast<float>(rng.Uniform(1.5, 3.5));
-    v.photometric.blur_sigma_px = static_cast<float>(rng.Uniform(0.0, 0.8));
-    v.photometric.vignetting = static_cast<float>(rng.Uniform(0.05, 0.3));
-    v.jpeg_quality = rng.Int(82, 95);
-    v.seed = DeriveSeed(seed, 0x100000 + q);
-    views.push_back(v);
+    Lighting lighting = indoor;
+    lighting.ambient = static_cast<float>(rng.Uniform(0.4, 0.7));
+    lighting.sun_direction = Vector3d(rng.Uniform(-1, 1), rng.Uniform(-1, 1), 1.0).normalized();
+    AppearanceRanges ranges;
+    ranges.exposure_min = 0.7;
+    ranges.exposure_max = 1.25;
+    ranges.white_balance = ranges.warmth = 0.15;
+    ranges.noise_min = 1.5;
+    ranges.noise_max = 3.5;
+    ranges.blur_max = 0.8;
+    ranges.vignetting_min = 0.05;
+    ranges.vignetting_max = 0.3;
+    views.push_back(MakeQueryView(q, camera, pose, lighting, ranges, rng, seed));
     ++q;
   }
   return views;

@@ -63,14 +63,11 @@ void AddCar(SceneMesh* mesh, const Eigen::Vector2d& centre, const Eigen::Vector2
       up(0, 0, 1);
   const Eigen::Vector3d c(centre.x(), centre.y(), 0);
   auto box = [&](double length, double width, double z0, double z1, int material) {
-    const Eigen::Vector3d o = c - 0.5 * length * f - 0.5 * width * s + z0 * up;
-    const Eigen::Vector3d L = length * f, W = width * s, H = (z1 - z0) * up;
-    mesh->AddQuad(o, L, H, material, 1.0f);
-    mesh->AddQuad(o + W, L, H, material, 1.0f);
-    mesh->AddQuad(o, W, H, material, 1.0f);
-    mesh->AddQuad(o + L, W, H, material, 1.0f);
-    mesh->AddQuad(o + H, L, W, material, 1.0f);
+    const int faces[6] = {material, material, material, material, -1, material};
+    mesh->AddParallelepiped(c - 0.5 * length * f - 0.5 * width * s + z0 * up, length * f, width * s,
+                            (z1 - z0) * up, faces, 1.0f);
   };
+
   const double length = rng.Uniform(3.8, 4.8);
   box(length, 1.8, 0.3, 1.05, body);
   box(length * 0.5, 1.6, 1.05, 1.55, glass);

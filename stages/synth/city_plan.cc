@@ -139,37 +139,15 @@ std::vector<View> PlanCity(const City& city, const CityPlanOptions& options, uin
     const Rigid3d pose =
         CamFromWorldFromCenter(CamFromWorldRotation(yaw, pitch, roll), {pos.x(), pos.y(), height});
     if (!SeesTheCity(caster, camera, pose, 70.0, 7.0)) continue;
-    View v;
-    char name[64];
-    std::snprintf(name, sizeof(name), "query/q%04d.jpg", q);
-    v.name = name;
-    v.group = "query";
-    v.part = ViewPart::kQuery;
-    v.timestamp = static_cast<uint32_t>(q);
-    char sensor[32];
-    std::snprintf(sensor, sizeof(sensor), "phone%04d", q);
-    v.sensor = sensor;
-    v.camera = camera;
-    v.cam_from_world = pose;
-    v.query_time = true;
-    // Another day: sun, exposure, white balance, sensor.
+    // Another day: the sun elsewhere, other light, exposure, white balance and sensor.
     const double sun_azimuth = rng.Uniform(0, 2 * M_PI), sun_elevation = rng.Uniform(0.3, 1.2);
-    v.lighting.sun_direction =
+    Lighting lighting;
+    lighting.sun_direction =
         Eigen::Vector3d(std::cos(sun_elevation) * std::sin(sun_azimuth),
                         std::cos(sun_elevation) * std::cos(sun_azimuth), std::sin(sun_elevation));
-    v.lighting.ambient = static_cast<float>(rng.Uniform(0.35, 0.6));
-    v.lighting.diffuse = static_cast<float>(rng.Uniform(0.4, 0.7));
-    const float warm = static_cast<float>(rng.Uniform(-0.12, 0.12));
-    v.lighting.sun_color = {1.0f + warm, 1.0f, 1.0f - warm};
-    v.photometric.exposure = static_cast<float>(rng.Uniform(0.75, 1.3));
-    v.photometric.white_balance = {static_cast<float>(rng.Uniform(0.88, 1.12)), 1.0f,
-                                   static_cast<float>(rng.Uniform(0.88, 1.12))};
-    v.photometric.noise_sigma = static_cast<float>(rng.Uniform(1.0, 3.0));
-    v.photometric.blur_sigma_px = static_cast<float>(rng.Uniform(0.0, 0.7));
-    v.photometric.vignetting = static_cast<float>(rng.Uniform(0.0, 0.25));
-    v.jpeg_quality = rng.Int(82, 95);
-    v.seed = DeriveSeed(seed, 0x100000 + q);
-    views.push_back(v);
+    lighting.ambient = static_cast<float>(rng.Uniform(0.35, 0.6));
+    lighting.diffuse = static_cast<float>(rng.Uniform(0.4, 0.7));
+    views.push_back(MakeQueryView(q, camera, pose, lighting, AppearanceRanges(), rng, seed));
     ++q;
   }
   return views;
