@@ -1,0 +1,29 @@
+#pragma once
+// Dense RootSIFT for DenseVLAD (Torii, Arandjelovic, Sivic, Okutomi, Pajdla, "24/7 place
+// recognition by view synthesis", CVPR 2015; thesis Sec. 3.3.1): SIFT descriptors computed on
+// a regular grid at several region sizes, no detector, upright, on the image downscaled to a
+// fixed longer side. Torii et al. use 4 region widths (16, 24, 32, 40 px) and a 2 px stride;
+// vloc's default stride is 4 px (16x fewer descriptors than a 1 px grid, 4x fewer than
+// Torii's), measured in bench/retrieval.
+
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "common/io/features_h5.h"
+
+namespace vloc {
+
+struct DenseSiftOptions {
+  int stride_px = 4;                                     // grid step in the extraction image
+  std::vector<int> region_widths_px = {16, 24, 32, 40};  // descriptor support (4x4 bins)
+  int max_image_side = 640;                              // extraction image size (0 = original)
+
+  void Check() const;
+};
+
+// D x M RootSIFT descriptors (D = 128); low-contrast regions (flat sky, blank walls) whose
+// SIFT descriptor is all zero are dropped.
+DescriptorMatrix DenseRootSift(const cv::Mat& gray, const DenseSiftOptions& options);
+
+}  // namespace vloc

@@ -1,0 +1,131 @@
+#include "common/features/sift.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include <opencv2/imgproc.hpp>
+
+#include "common/features/dense.h"
+#include "common/util/random.h"
+
+namespace vloc {
+namespace {
+
+// Gaussian blobs at known sub-pixel centres (hloc convention: pixel centres at integers).
+cv::Mat Blobs(std::vector<Eigen::Vector2d>* centres, uint64_t seed) {
+  Random rng(seed);
+  cv::Mat image(480, 640, CV_32F, cv::Scalar(0.2));
+  for (int by = 30; by < 460; by += 40) {
+    for (int bx = 30; bx < 620; bx += 40) {
+      const Eigen::Vector2d c(bx + rng.Uniform(), by + rng.Uniform());
+      centres->push_back(c);
+      const double s = rng.Uniform(2.5, 4.5);
+      for (int y = by - 20; y < by + 20; ++y) {
+        for (int x = bx - 20; x < bx + 20; ++x) {
+          image.at<float>(y, x) += static_cast<float>(
+              0.7 *
+              std::exp(-((x - c.x()) * (x - c.x()) + (y - c.y()) * (y - c.y())) / (2 * s * s)));
+        }
+      }
+    }
+  }
+  cv::Mat out;
+  image.convertTo(out, CV_8U, 255);
+  return out;
+}
+
+Eigen::Vector2d MeanOffset(const LocalFeatures& f, const std::vector<Eigen::Vector2d>& centres,
+                           int* matched) {
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  *matched = 0;
+  for (int i = 0; i < f.size(); ++i) {
+    const Eigen::Vector2d k(f.keypoints(i, 0), f.keypoints(i, 1));
+    double best = 1e9;
+    Eigen::Vector2d nearest;
+    for (const Eigen::Vector2d& c : centres) {
+      if ((k - c).norm() < best) {
+        best = (k - c).norm();
+        nearest = c;
+      }
+    }
+    if (best < 1.5 && f.scales[i] > 2.0) {
+      sum += k - nearest;
+      ++*matched;
+    }
+  }
+  return sum / std::max(1, *matched);
+}
+
+TEST(Sift, OpenCvOffsetIsMeasuredAndCorrected) {
+  std::vector<Eigen::Vector2d> centres;
+  const cv::Mat image = Blobs(&centres, 1);
+  SiftOptions raw;
+  raw.offset_correction_px = 0.0;
+  int matched = 0;
+  const Eigen::Vector2d bias = MeanOffset(ExtractSift(image, raw), centres, &matched);
+  EXPECT_GT(matched, 400);
+  EXPECT_NEAR(bias.x(), 0.25, 0.03) << "OpenCV 4.6's known bias";
+  EXPECT_NEAR(bias.y(), 0.25, 0.03);
+  const Eigen::Vector2d corrected =
+      MeanOffset(ExtractSift(image, SiftOptions()), centres, &matched);
+  EXPECT_LT(corrected.norm(), 0.03);
+}
+
+TEST(Sift, DownscaledExtractionMapsBackToInputPixels) {
+  std::vector<Eigen::Vector2d> centres;
+  const cv::Mat image = Blobs(&centres, 2);
+  cv::Mat big;
+  cv::resize(image, big, cv::Size(), 2.0, 2.0, cv::INTER_CUBIC);
+  for (Eigen::Vector2d& c : centres)
+    c = 2.0 * (c + Eigen::Vector2d(0.5, 0.5)) - Eigen::Vector2d(0.5, 0.5);
+  SiftOptions options;
+  options.max_image_side = 640;  // extraction at half size
+  int matched = 0;
+  const LocalFeatures f = ExtractSift(big, options);
+  EXPECT_EQ(f.image_width, 1280);
+  const Eigen::Vector2d offset = MeanOffset(f, centres, &matched);
+  EXPECT_GT(matched, 300);
+  EXPECT_LT(offset.norm(), 0.08) << "in input pixels";
+}
+
+TEST(Sift, RootSiftBudgetAndUpright) {
+  std::vector<Eigen::Vector2d> centres;
+  const cv::Mat image = Blobs(&centres, 3);
+  SiftOptions options;
+  options.max_keypoints = 100;
+  options.upright = true;
+  const LocalFeatures f = ExtractSift(image, options);
+  EXPECT_EQ(f.size(), 100);
+  for (int i = 0; i < f.size(); ++i) {
+    EXPECT_NEAR(f.descriptors.col(i).squaredNorm(), 1.0f, 1e-4) << "RootSIFT has unit L2 norm";
+    EXPECT_EQ(f.orientations[i], 0.0f);
+    if (i > 0) EXPECT_GE(f.scores[i - 1], f.scores[i]) << "strongest first";
+  }
+}
+
+TEST(Sift, FlatImageHasNoFeatures) {
+  const cv::Mat flat(100, 120, CV_8UC1, cv::Scalar(128));
+  const LocalFeatures f = ExtractSift(flat, SiftOptions());
+  EXPECT_EQ(f.size(), 0);
+  EXPECT_EQ(f.descriptors.rows(), 128);
+  EXPECT_EQ(DenseRootSift(flat, DenseSiftOptions()).cols(), 0) << "flat regions are dropped";
+}
+
+TEST(DenseSift, GridSizeAndNormalization) {
+  std::vector<Eigen::Vector2d> centres;
+  const cv::Mat image = Blobs(&centres, 4);
+  DenseSiftOptions options;
+  options.stride_px = 8;
+  options.region_widths_px = {16, 32};
+  options.max_image_side = 320;  // 320 x 240
+  const DescriptorMatrix d = DenseRootSift(image, options);
+  const int expected =
+      ((320 - 16) / 8 + 1) * ((240 - 16) / 8 + 1) + ((320 - 32) / 8 + 1) * ((240 - 32) / 8 + 1);
+  EXPECT_LE(d.cols(), expected);
+  EXPECT_GT(d.cols(), expected / 2);
+  EXPECT_NEAR(d.col(0).squaredNorm(), 1.0f, 1e-4);
+}
+
+}  // namespace
+}  // namespace vloc

@@ -1,0 +1,133 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "common/retrieval/densevlad.h"
+#include "common/retrieval/kmeans.h"
+#include "common/retrieval/pca.h"
+#include "common/retrieval/search.h"
+#include "common/retrieval/vlad.h"
+#include "common/io/h5_file.h"
+#include "common/util/error.h"
+#include "common/util/random.h"
+#include "tests/support/temp_dir.h"
+
+namespace vloc {
+namespace {
+
+TEST(Vlad, ToyDescriptorsAgainstHandComputedValues) {
+  // Two 2-d codewords, three descriptors.
+  RowMatrixXf centroids(2, 2);
+  centroids << 0, 0, 10, 0;
+  DescriptorMatrix d(2, 3);
+  d << 1, 2, 9,  // x
+      1, -3, 2;  // y
+  // Residuals: word 0 gets (1,1) + (2,-3) = (3,-2); word 1 gets (9,2) - (10,0) = (-1,2).
+  const Eigen::VectorXf raw = Vlad(d, centroids, /*intra_normalize=*/false);
+  const float n = std::sqrt(9 + 4 + 1 + 4.0f);
+  EXPECT_NEAR(raw[0], 3 / n, 1e-6);
+  EXPECT_NEAR(raw[1], -2 / n, 1e-6);
+  EXPECT_NEAR(raw[2], -1 / n, 1e-6);
+  EXPECT_NEAR(raw[3], 2 / n, 1e-6);
+  // Intra-normalized: each block unit length, then the whole vector: each block 1/sqrt(2).
+  const Eigen::VectorXf intra = Vlad(d, centroids, true);
+  EXPECT_NEAR(intra[0], 3 / std::sqrt(13.0f) / std::sqrt(2.0f), 1e-6);
+  EXPECT_NEAR(intra[3], 2 / std::sqrt(5.0f) / std::sqrt(2.0f), 1e-6);
+  EXPECT_NEAR(intra.norm(), 1.0f, 1e-6);
+  EXPECT_EQ(Vlad(DescriptorMatrix(2, 0), centroids).norm(), 0.0f);
+}
+
+TEST(KMeans, RecoversSeparatedClustersDeterministically) {
+  Random rng(2);
+  const Eigen::Vector3f truth[3] = {{0, 0, 0}, {10, 0, 0}, {0, 10, 5}};
+  Eigen::MatrixXf data(3, 300);
+  for (int i = 0; i < 300; ++i) {
+    data.col(i) =
+        truth[i % 3] + Eigen::Vector3f(rng.Normal(0, 0.3), rng.Normal(0, 0.3), rng.Normal(0, 0.3));
+  }
+  KMeansOptions options;
+  options.clusters = 3;
+  const RowMatrixXf c = KMeans(data, options);
+  for (const Eigen::Vector3f& t : truth) {
+    double best = 1e9;
+    for (int k = 0; k < 3; ++k) best = std::min<double>(best, (c.row(k).transpose() - t).norm());
+    EXPECT_LT(best, 0.15);
+  }
+  EXPECT_EQ(KMeans(data, options), c) << "seeded";
+  options.clusters = 301;
+  EXPECT_THROW(KMeans(data, options), Error);
+}
+
+TEST(Pca, WhitenedTrainingDataHasIdentityCovarianceAndGramTrickAgrees) {
+  Random rng(3);
+  // 40 vectors in 10-d with very different variances (low rank + noise).
+  Eigen::MatrixXf data(10, 40);
+  for (int i = 0; i < 40; ++i) {
+    for (int d = 0; d < 10; ++d) data(d, i) = static_cast<float>(rng.Normal(0, 1.0 + 3 * d));
+  }
+  const PcaWhitening pca = TrainPcaWhitening(data, 5, 0.0);
+  EXPECT_EQ(pca.output_dims(), 5);
+  Eigen::MatrixXd projected(5, 40);
+  for (int i = 0; i < 40; ++i)
+    projected.col(i) = (pca.projection * (data.col(i) - pca.mean)).cast<double>();
+  const Eigen::MatrixXd cov = projected * projected.transpose() / 39;
+  EXPECT_LT((cov - Eigen::MatrixXd::Identity(5, 5)).norm(), 1e-3);
+  // Same data with more dimensions than vectors goes through the Gram matrix.
+  Eigen::MatrixXf wide(60, 20);
+  for (int i = 0; i < 20; ++i) {
+    for (int d = 0; d < 60; ++d) wide(d, i) = static_cast<float>(rng.Normal(0, 1.0 + d % 7));
+  }
+  const PcaWhitening gram = TrainPcaWhitening(wide, 100, 0.0);
+  EXPECT_EQ(gram.output_dims(), 19) << "rank N - 1";
+  Eigen::MatrixXd p(19, 20);
+  for (int i = 0; i < 20; ++i)
+    p.col(i) = (gram.projection * (wide.col(i) - gram.mean)).cast<double>();
+  EXPECT_LT((p * p.transpose() / 19 - Eigen::MatrixXd::Identity(19, 19)).norm(), 1e-2);
+  EXPECT_NEAR(gram.Apply(wide.col(3)).norm(), 1.0f, 1e-5);
+}
+
+TEST(Search, ReturnsThePlantedNeighbourAndHonoursTheFilter) {
+  Random rng(4);
+  RowMatrixXf db(500, 64);
+  for (int i = 0; i < 500; ++i) {
+    for (int d = 0; d < 64; ++d) db(i, d) = static_cast<float>(rng.Normal());
+    db.row(i).normalize();
+  }
+  RowMatrixXf queries(3, 64);
+  for (int q = 0; q < 3; ++q) {
+    queries.row(q) = db.row(100 * q + 7);
+    for (int d = 0; d < 64; ++d) queries(q, d) += static_cast<float>(rng.Normal(0, 0.05));
+    queries.row(q).normalize();
+  }
+  const auto results = SearchTopK(db, queries, 10);
+  for (int q = 0; q < 3; ++q) {
+    ASSERT_EQ(results[q].size(), 10u);
+    EXPECT_EQ(results[q][0].index, 100 * q + 7);
+    for (int r = 1; r < 10; ++r) EXPECT_GE(results[q][r - 1].score, results[q][r].score);
+  }
+  const auto filtered = SearchTopK(db, queries, 10, [](int, int i) { return i % 2 == 0; });
+  for (const auto& r : filtered[0]) EXPECT_EQ(r.index % 2, 0);
+  EXPECT_NE(filtered[0][0].index, 7);
+  const auto none = SearchTopK(db, queries, 10, [](int, int) { return false; });
+  EXPECT_TRUE(none[1].empty()) << "an empty shortlist, not a crash";
+}
+
+TEST(DenseVlad, ModelRoundTripAndRejection) {
+  testing::TempDir dir;
+  DenseVladModel model;
+  model.dense.stride_px = 6;
+  model.codebook = RowMatrixXf::Random(4, 128);
+  Eigen::MatrixXf training = Eigen::MatrixXf::Random(512, 10);
+  model.pca = TrainPcaWhitening(training, 8);
+  WriteDenseVladModel(dir / "model.h5", model);
+  const DenseVladModel back = ReadDenseVladModel(dir / "model.h5");
+  EXPECT_EQ(back.dense.stride_px, 6);
+  EXPECT_EQ(back.codebook, model.codebook);
+  EXPECT_EQ(back.pca.projection, model.pca.projection);
+  EXPECT_EQ(back.dims(), 8);
+  { H5File other(dir / "other.h5", H5File::Mode::kCreate); }
+  EXPECT_THROW(ReadDenseVladModel(dir / "other.h5"), FormatError);
+}
+
+}  // namespace
+}  // namespace vloc
