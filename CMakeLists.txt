@@ -64,6 +64,7 @@ add_subdirectory(common)
 add_subdirectory(stages)
 add_subdirectory(tests)
 add_subdirectory(bench/render)
+add_subdirectory(bench/retrieval)
 
 # Formatting: `cmake --build build --target format` rewrites, `format-check` fails on drift.
 file(GLOB_RECURSE VLOC_FORMAT_SOURCES CONFIGURE_DEPENDS

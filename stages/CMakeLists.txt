@@ -1,2 +1,5 @@
 add_subdirectory(dataset_info)
 add_subdirectory(synth)
+add_subdirectory(extract)
+add_subdirectory(train)
+add_subdirectory(retrieve)

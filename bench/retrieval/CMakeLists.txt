@@ -1,0 +1,2 @@
+add_executable(bench_retrieval_recall recall.cc)
+target_link_libraries(bench_retrieval_recall PRIVATE vloc_eval vloc_io)

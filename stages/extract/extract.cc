@@ -1,0 +1,194 @@
+#include "stages/extract/extract.h"
+
+#include <atomic>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include "common/image/image_io.h"
+#include "common/io/features_h5.h"
+#include "common/io/kapture.h"
+#include "common/io/provenance.h"
+#include "common/retrieval/densevlad.h"
+#include "common/util/cli.h"
+#include "common/util/error.h"
+#include "common/util/logging.h"
+#include "common/util/progress.h"
+#include "common/util/resources.h"
+
+namespace vloc {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Results are computed in parallel but written in list order, so the file does not depend
+// on thread timing.
+struct Result {
+  bool ok = false;
+  std::string error;
+  LocalFeatures local;
+  Eigen::VectorXf global;
+  double seconds = 0;
+};
+
+}  // namespace
+
+std::vector<std::string> DatasetImages(const fs::path& dataset, const std::string& part,
+                                       fs::path* records_root) {
+  const KaptureDataset d = ReadKaptureDataset(dataset);
+  const Kapture* k = &d.mapping;
+  fs::path root = d.MappingRoot();
+  if (part == "query") {
+    if (!d.query) throw Error(dataset.string() + ": dataset has no query part");
+    k = &*d.query;
+    root = d.QueryRoot();
+  }
+  std::vector<std::string> images;
+  for (const KaptureRecord& r : k->records_camera) images.push_back(r.path);
+  std::sort(images.begin(), images.end());
+  images.erase(std::unique(images.begin(), images.end()), images.end());
+  *records_root = RecordsDataDir(root);
+  return images;
+}
+
+void ExtractOptions::Check() const {
+  CheckOption(!dataset.empty(), "--dataset is required");
+  CheckOption(part == "mapping" || part == "query", "--part must be mapping or query");
+  CheckOption(feature == "sift" || feature == "densevlad", "--feature must be sift or densevlad");
+  CheckOption(feature != "densevlad" || !model.empty(),
+              "--feature densevlad needs --model (train one with vloc-train)");
+  CheckOption(!output.empty(), "--output is required");
+  CheckOption(threads >= 0, "--threads must be >= 0");
+  sift.Check();
+}
+
+void AddExtractOptions(CLI::App& app, ExtractOptions* o) {
+  app.add_option("--dataset", o->dataset, "dataset root (mapping/ + query/)")->required();
+  app.add_option("--part", o->part, "mapping | query")->capture_default_str();
+  app.add_option("--feature", o->feature, "sift | densevlad")->capture_default_str();
+  app.add_option("--model", o->model, "DenseVLAD model (vloc-train)");
+  app.add_option("--output,-o", o->output, "output HDF5 file")->required();
+  AddShardOption(app, &o->shard);
+  app.add_option("--threads", o->threads, "worker threads (0 = all cores)")->capture_default_str();
+  app.add_flag("--overwrite", o->overwrite, "recompute images already in the output");
+  app.add_flag("--skip-unreadable", o->skip_unreadable, "record unreadable images and go on");
+  app.add_option("--max-keypoints", o->sift.max_keypoints, "SIFT: keep the strongest N (0 = all)")
+      ->capture_default_str();
+  app.add_option("--max-image-side", o->sift.max_image_side,
+                 "SIFT: downscale to this longer side, px (0 = never)")
+      ->capture_default_str();
+  app.add_flag("--upright", o->sift.upright, "SIFT: orientation 0 (gravity-aligned images)");
+  app.add_option("--contrast-threshold", o->sift.contrast_threshold, "SIFT: DoG contrast threshold")
+      ->capture_default_str();
+  app.add_flag("!--plain-sift", o->sift.root_sift, "SIFT descriptors instead of RootSIFT");
+}
+
+int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_options) {
+  Provenance provenance("vloc-extract", resolved_options);
+  WallTimer total;
+  fs::path records_root;
+  const std::vector<std::string> all = DatasetImages(options.dataset, options.part, &records_root);
+  const std::vector<std::string> images = SelectShard(all, options.shard);
+  const fs::path output = ShardedPath(options.output.string(), options.shard);
+  DenseVladModel model;
+  const bool global = options.feature == "densevlad";
+  if (global) {
+    model = ReadDenseVladModel(options.model);
+    provenance.AddInput(options.model);
+  }
+  H5ArtifactWriter writer(output, global ? kGlobalFeaturesFormat : kLocalFeaturesFormat,
+                          !options.overwrite);
+  std::vector<std::string> todo;
+  for (const std::string& image : images) {
+    const bool present =
+        global ? HasGlobalDescriptor(writer.file(), image) : HasLocalFeatures(writer.file(), image);
+    if (!present) todo.push_back(image);
+  }
+  if (todo.size() < images.size()) {
+    VLOC_LOG(Info) << "resuming: " << images.size() - todo.size() << " of " << images.size()
+                   << " images already done";
+  }
+  VLOC_LOG(Info) << options.feature << " for " << todo.size() << " " << options.part
+                 << " images -> " << output.string();
+
+  const int threads =
+      options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency());
+  std::vector<Result> results(todo.size());
+  std::vector<std::atomic<bool>> ready(todo.size());
+  std::atomic<size_t> next{0};
+  auto worker = [&] {
+    while (true) {
+      const size_t i = next++;
+      if (i >= todo.size()) return;
+      Result& r = results[i];
+      WallTimer timer;
+      try {
+        const cv::Mat gray = ReadImage(records_root / todo[i], ColorMode::kGray);
+        if (global) {
+          r.global = model.Describe(gray);
+        } else {
+          r.local = ExtractSift(gray, options.sift);
+        }
+        r.ok = true;
+      } catch (const std::exception& e) {
+        r.error = e.what();
+      }
+      r.seconds = timer.Seconds();
+      ready[i] = true;
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 0; t < threads; ++t) pool.emplace_back(worker);
+  // Write in order as results arrive; keep memory bounded by writing eagerly.
+  Progress progress("extract", todo.size());
+  int failed = 0;
+  int64_t keypoints = 0;
+  double compute_seconds = 0;
+  nlohmann::json failures = nlohmann::json::array();
+  std::string fatal;
+  for (size_t i = 0; i < todo.size(); ++i) {
+    while (!ready[i]) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    Result& r = results[i];
+    compute_seconds += r.seconds;
+    if (!r.ok) {
+      ++failed;
+      failures.push_back({{"image", todo[i]}, {"error", r.error}});
+      if (!options.skip_unreadable && fatal.empty()) fatal = r.error;
+      VLOC_LOG(Warning) << todo[i] << ": " << r.error;
+    } else if (fatal.empty()) {
+      if (global) {
+        WriteGlobalDescriptor(writer.file(), todo[i], r.global);
+      } else {
+        keypoints += r.local.size();
+        WriteLocalFeatures(writer.file(), todo[i], r.local);
+      }
+    }
+    r = Result();  // free memory
+    progress.Tick();
+  }
+  for (std::thread& t : pool) t.join();
+  progress.Finish();
+  if (!fatal.empty()) {
+    writer.file().Flush();  // keep what was done for a rerun
+    throw Error(
+        "cannot extract " + failures[0]["image"].get<std::string>() + " (" + fatal +
+        "); fix the image or pass --skip-unreadable; finished images are kept for the rerun");
+  }
+  writer.Commit();
+  provenance.AddInput(options.dataset);
+  provenance.AddOutput(output);
+  provenance.SetCount("images", static_cast<int64_t>(images.size()));
+  provenance.SetCount("computed", static_cast<int64_t>(todo.size()) - failed);
+  provenance.SetCount("failed", failed);
+  if (!global) provenance.SetCount("keypoints", keypoints);
+  if (!failures.empty()) provenance.SetNote("failures", failures);
+  provenance.AddPhaseSeconds("extract_cpu", compute_seconds);
+  provenance.SetNote("seconds_per_image", todo.empty() ? 0.0 : compute_seconds / todo.size());
+  provenance.WriteFor(output);
+  VLOC_LOG(Info) << "done in " << total.Seconds() << " s ("
+                 << (todo.empty() ? 0.0 : compute_seconds / todo.size())
+                 << " s per image per thread)";
+  return kExitOk;
+}
+
+}  // namespace vloc

@@ -1,0 +1,151 @@
+#include "stages/retrieve/retrieve.h"
+
+#include <map>
+
+#include "common/io/features_h5.h"
+#include "common/io/kapture.h"
+#include "common/io/provenance.h"
+#include "common/io/text_artifacts.h"
+#include "common/retrieval/search.h"
+#include "common/util/cli.h"
+#include "common/util/error.h"
+#include "common/util/logging.h"
+#include "common/util/resources.h"
+
+namespace vloc {
+namespace {
+
+namespace fs = std::filesystem;
+
+RowMatrixXf LoadDescriptors(const H5File& file, const std::vector<std::string>& names) {
+  RowMatrixXf out;
+  for (size_t i = 0; i < names.size(); ++i) {
+    const Eigen::VectorXf d = ReadGlobalDescriptor(file, names[i]);
+    if (i == 0) out.resize(static_cast<Eigen::Index>(names.size()), d.size());
+    if (d.size() != out.cols()) {
+      throw FormatError(file.path(), "global descriptor of '" + names[i] + "' has " +
+                                         std::to_string(d.size()) + " dimensions, others " +
+                                         std::to_string(out.cols()));
+    }
+    out.row(static_cast<Eigen::Index>(i)) = d.transpose();
+  }
+  return out;
+}
+
+// 2D positions (local geo frame) by image key: GNSS tags, else camera centres from poses.
+std::map<std::string, Eigen::Vector2d> Positions(const Kapture& kapture, const GeoOrigin& origin,
+                                                 bool use_poses) {
+  std::map<std::string, Eigen::Vector2d> positions;
+  for (const KaptureRecord& image : kapture.records_camera) {
+    if (const KaptureGnssRecord* g = kapture.GnssForImage(image)) {
+      positions[image.path] = origin.LocalFromWgs84({g->y, g->x, g->z}).head<2>();
+    } else if (use_poses) {
+      if (auto pose = kapture.SensorFromWorld(image.timestamp, image.device_id)) {
+        positions[image.path] = CameraCenter(*pose).head<2>();
+      }
+    }
+  }
+  return positions;
+}
+
+}  // namespace
+
+void RetrieveOptions::Check() const {
+  CheckOption(!database.empty() && !queries.empty() && !output.empty(),
+              "--database, --queries and --output are required");
+  CheckOption(top_k >= 1, "--top-k must be >= 1");
+  CheckOption(gps_radius_m >= 0, "--gps-radius-m must be >= 0");
+  CheckOption(gps_radius_m == 0 || !dataset.empty(),
+              "--gps-radius-m needs --dataset (for the GNSS records)");
+}
+
+void AddRetrieveOptions(CLI::App& app, RetrieveOptions* o) {
+  app.add_option("--database", o->database, "database global descriptors (HDF5)")->required();
+  app.add_option("--queries", o->queries, "query global descriptors (HDF5)")->required();
+  app.add_option("--output,-o", o->output, "pairs file")->required();
+  app.add_option("--top-k", o->top_k, "shortlist length")->capture_default_str();
+  app.add_option("--gps-radius-m", o->gps_radius_m, "GPS prior radius, metres (0 = no prior)")
+      ->capture_default_str();
+  app.add_option("--dataset", o->dataset, "dataset root (GNSS records, for the GPS prior)");
+  AddShardOption(app, &o->shard);
+}
+
+int RunRetrieve(const RetrieveOptions& options, const nlohmann::json& resolved_options) {
+  Provenance provenance("vloc-retrieve", resolved_options);
+  WallTimer timer;
+  const H5File db_file = OpenFeatureFile(options.database, kGlobalFeaturesFormat);
+  const H5File query_file = OpenFeatureFile(options.queries, kGlobalFeaturesFormat);
+  const std::vector<std::string> db_names = ListGlobalDescriptorImages(db_file);
+  const std::vector<std::string> query_names =
+      SelectShard(ListGlobalDescriptorImages(query_file), options.shard);
+  if (db_names.empty()) throw Error(options.database.string() + ": no database descriptors");
+  const RowMatrixXf db = LoadDescriptors(db_file, db_names);
+  const RowMatrixXf queries =
+      query_names.empty() ? RowMatrixXf(0, db.cols()) : LoadDescriptors(query_file, query_names);
+  provenance.AddPhaseSeconds("load", timer.Seconds());
+
+  std::function<bool(int, int)> allowed;
+  std::vector<std::vector<char>> mask;
+  int without_prior = 0;
+  if (options.gps_radius_m > 0) {
+    const KaptureDataset dataset = ReadKaptureDataset(options.dataset);
+    if (!dataset.geo_origin || !dataset.query) {
+      throw Error(options.dataset.string() +
+                  ": the GPS prior needs geo_origin.json and a query part");
+    }
+    const auto db_positions = Positions(dataset.mapping, *dataset.geo_origin, true);
+    const auto query_positions = Positions(*dataset.query, *dataset.geo_origin, false);
+    mask.resize(query_names.size());
+    for (size_t q = 0; q < query_names.size(); ++q) {
+      auto prior = query_positions.find(query_names[q]);
+      if (prior == query_positions.end()) {
+        ++without_prior;  // no prior: the whole database
+        mask[q].assign(db_names.size(), 1);
+        continue;
+      }
+      mask[q].assign(db_names.size(), 0);
+      for (size_t i = 0; i < db_names.size(); ++i) {
+        auto p = db_positions.find(db_names[i]);
+        mask[q][i] =
+            p != db_positions.end() && (p->second - prior->second).norm() <= options.gps_radius_m;
+      }
+    }
+    allowed = [&mask](int q, int i) { return mask[q][i] != 0; };
+    if (without_prior > 0)
+      VLOC_LOG(Warning) << without_prior
+                        << " queries have no GPS prior: searched the whole database";
+  }
+  timer.Restart();
+  const auto results = SearchTopK(db, queries, options.top_k, allowed);
+  const double search_seconds = timer.Seconds();
+  std::vector<RetrievalPair> pairs;
+  int empty = 0;
+  for (size_t q = 0; q < query_names.size(); ++q) {
+    if (results[q].empty()) ++empty;
+    for (const Neighbour& n : results[q])
+      pairs.push_back({query_names[q], db_names[n.index], n.score});
+  }
+  if (empty > 0)
+    VLOC_LOG(Warning) << empty
+                      << " queries have an empty shortlist (no database image within the prior)";
+  const fs::path output = ShardedPath(options.output.string(), options.shard);
+  WritePairs(output, pairs);
+  provenance.AddInput(options.database);
+  provenance.AddInput(options.queries);
+  provenance.AddOutput(output);
+  provenance.SetCount("queries", static_cast<int64_t>(query_names.size()));
+  provenance.SetCount("database_images", static_cast<int64_t>(db_names.size()));
+  provenance.SetCount("empty_shortlists", empty);
+  provenance.SetCount("queries_without_prior", without_prior);
+  provenance.SetCount("database_bytes", static_cast<int64_t>(db.size() * sizeof(float)));
+  provenance.AddPhaseSeconds("search", search_seconds);
+  provenance.SetNote("ms_per_query",
+                     query_names.empty() ? 0.0 : 1000 * search_seconds / query_names.size());
+  provenance.WriteFor(output);
+  VLOC_LOG(Info) << query_names.size() << " queries against " << db_names.size() << " images: "
+                 << (query_names.empty() ? 0.0 : 1000 * search_seconds / query_names.size())
+                 << " ms per query";
+  return kExitOk;
+}
+
+}  // namespace vloc

@@ -1,0 +1,39 @@
+#pragma once
+// vloc-retrieve: the shortlist of each query — the top-N database images by global-descriptor
+// similarity (thesis Sec. 1.2.3, Eq. 1.2; 100 to 200 in the thesis), optionally restricted to
+// database images within a radius of the query's GPS prior (Sec. 3.5.2, Fig. 3.6: 50-100 m).
+//
+// Reads:  --database and --queries global descriptors (HDF5, hloc layout); with
+//         --gps-radius-m, the dataset's query GNSS records, database GNSS records (or poses)
+//         and geo_origin.json.
+// Writes: --output pairs (vloc.pairs: "query db score", best first per query), per shard
+//         <stem>.shard-K-of-N.<ext>, and the provenance sidecar. A query left with no
+//         candidate (the prior excludes everything) gets no line and is counted.
+
+#include <filesystem>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "common/util/shard.h"
+
+namespace vloc {
+
+struct RetrieveOptions {
+  std::filesystem::path database;  // global descriptors of the database images
+  std::filesystem::path queries;   // global descriptors of the queries
+  std::filesystem::path output;    // pairs file
+  int top_k = 100;                 // shortlist length
+  // GPS prior: keep database images within this 2D distance of the query's prior, metres
+  // (0 = no prior). Needs --dataset.
+  double gps_radius_m = 0;
+  std::filesystem::path dataset;
+  Shard shard;  // over the sorted query list
+
+  void Check() const;
+};
+
+void AddRetrieveOptions(CLI::App& app, RetrieveOptions* options);
+int RunRetrieve(const RetrieveOptions& options, const nlohmann::json& resolved_options);
+
+}  // namespace vloc

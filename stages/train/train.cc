@@ -1,0 +1,152 @@
+#include "stages/train/train.h"
+
+#include <atomic>
+#include <thread>
+
+#include "common/image/image_io.h"
+#include "common/io/provenance.h"
+#include "common/retrieval/densevlad.h"
+#include "common/retrieval/kmeans.h"
+#include "common/retrieval/vlad.h"
+#include "common/util/error.h"
+#include "common/util/logging.h"
+#include "common/util/progress.h"
+#include "common/util/random.h"
+#include "common/util/resources.h"
+#include "stages/extract/extract.h"
+
+namespace vloc {
+namespace {
+
+namespace fs = std::filesystem;
+
+// `count` images spread evenly over the sorted list (all if count <= 0 or >= size).
+std::vector<std::string> Spread(const std::vector<std::string>& images, int count) {
+  if (count <= 0 || count >= static_cast<int>(images.size())) return images;
+  std::vector<std::string> out;
+  for (int i = 0; i < count; ++i)
+    out.push_back(images[static_cast<size_t>(i) * images.size() / count]);
+  return out;
+}
+
+// Runs `work(i)` for i in [0, n) on `threads` threads with a progress bar.
+void ParallelFor(size_t n, int threads, const char* label,
+                 const std::function<void(size_t)>& work) {
+  Progress progress(label, n);
+  std::atomic<size_t> next{0};
+  std::vector<std::thread> pool;
+  for (int t = 0; t < threads; ++t) {
+    pool.emplace_back([&] {
+      for (size_t i = next++; i < n; i = next++) {
+        work(i);
+        progress.Tick();
+      }
+    });
+  }
+  for (std::thread& t : pool) t.join();
+}
+
+}  // namespace
+
+void TrainOptions::Check() const {
+  CheckOption(!dataset.empty() && !output.empty(), "--dataset and --output are required");
+  CheckOption(clusters >= 2 && clusters <= 4096, "--clusters must be 2..4096");
+  CheckOption(codebook_images >= 1 && descriptors_per_image >= 1,
+              "--codebook-images and --descriptors-per-image must be >= 1");
+  CheckOption(pca_images >= 0 && pca_dims >= 0, "--pca-images and --pca-dims must be >= 0");
+  CheckOption(kmeans_iterations >= 1, "--kmeans-iterations must be >= 1");
+  CheckOption(threads >= 0, "--threads must be >= 0");
+  dense.Check();
+}
+
+void AddTrainOptions(CLI::App& app, TrainOptions* o) {
+  app.add_option("--dataset", o->dataset, "dataset root (its mapping images are used)")->required();
+  app.add_option("--output,-o", o->output, "output model (HDF5)")->required();
+  app.add_option("--clusters", o->clusters, "codebook size")->capture_default_str();
+  app.add_option("--codebook-images", o->codebook_images, "images sampled for k-means")
+      ->capture_default_str();
+  app.add_option("--descriptors-per-image", o->descriptors_per_image,
+                 "dense descriptors kept per image")
+      ->capture_default_str();
+  app.add_option("--pca-images", o->pca_images, "images for PCA (0 = all)")->capture_default_str();
+  app.add_option("--pca-dims", o->pca_dims, "dimensions after PCA whitening (0 = no PCA)")
+      ->capture_default_str();
+  app.add_option("--kmeans-iterations", o->kmeans_iterations, "Lloyd iterations")
+      ->capture_default_str();
+  app.add_option("--seed", o->seed, "random seed")->capture_default_str();
+  app.add_option("--threads", o->threads, "worker threads (0 = all cores)")->capture_default_str();
+  app.add_option("--stride", o->dense.stride_px, "dense SIFT grid step, px")->capture_default_str();
+  app.add_option("--dense-max-image-side", o->dense.max_image_side, "dense SIFT image size, px")
+      ->capture_default_str();
+}
+
+int RunTrain(const TrainOptions& options, const nlohmann::json& resolved_options) {
+  Provenance provenance("vloc-train", resolved_options);
+  WallTimer timer;
+  fs::path records_root;
+  const std::vector<std::string> images = DatasetImages(options.dataset, "mapping", &records_root);
+  if (images.empty()) throw Error(options.dataset.string() + ": no database images to train on");
+  const int threads =
+      options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency());
+
+  // 1. Codebook: k-means over a sample of dense RootSIFT descriptors.
+  const std::vector<std::string> codebook_images = Spread(images, options.codebook_images);
+  std::vector<DescriptorMatrix> samples(codebook_images.size());
+  ParallelFor(codebook_images.size(), threads, "dense sift", [&](size_t i) {
+    const DescriptorMatrix d = DenseRootSift(
+        ReadImage(records_root / codebook_images[i], ColorMode::kGray), options.dense);
+    Random rng(DeriveSeed(options.seed, i));
+    const int keep = std::min<int>(options.descriptors_per_image, static_cast<int>(d.cols()));
+    DescriptorMatrix picked(128, keep);
+    for (int k = 0; k < keep; ++k) picked.col(k) = d.col(rng.Int(static_cast<int>(d.cols())));
+    samples[i] = picked;
+  });
+  Eigen::Index total = 0;
+  for (const auto& s : samples) total += s.cols();
+  Eigen::MatrixXf data(128, total);
+  Eigen::Index offset = 0;
+  for (const auto& s : samples) {
+    data.middleCols(offset, s.cols()) = s;
+    offset += s.cols();
+  }
+  VLOC_LOG(Info) << "k-means: " << total << " descriptors from " << codebook_images.size()
+                 << " images, " << options.clusters << " clusters";
+  provenance.AddPhaseSeconds("sample", timer.Seconds());
+  timer.Restart();
+  KMeansOptions kmeans;
+  kmeans.clusters = options.clusters;
+  kmeans.iterations = options.kmeans_iterations;
+  kmeans.seed = options.seed;
+  double inertia = 0;
+  DenseVladModel model;
+  model.dense = options.dense;
+  model.codebook = KMeans(data, kmeans, &inertia);
+  provenance.AddPhaseSeconds("kmeans", timer.Seconds());
+
+  // 2. PCA whitening of the VLAD vectors.
+  if (options.pca_dims > 0) {
+    timer.Restart();
+    const std::vector<std::string> pca_images = Spread(images, options.pca_images);
+    Eigen::MatrixXf vlads(options.clusters * 128, static_cast<Eigen::Index>(pca_images.size()));
+    ParallelFor(pca_images.size(), threads, "vlad", [&](size_t i) {
+      vlads.col(static_cast<Eigen::Index>(i)) = Vlad(
+          DenseRootSift(ReadImage(records_root / pca_images[i], ColorMode::kGray), options.dense),
+          model.codebook);
+    });
+    model.pca = TrainPcaWhitening(vlads, options.pca_dims);
+    VLOC_LOG(Info) << "PCA whitening: " << vlads.rows() << " -> " << model.pca.output_dims()
+                   << " dims from " << pca_images.size() << " images";
+    provenance.AddPhaseSeconds("pca", timer.Seconds());
+    provenance.SetCount("pca_images", static_cast<int64_t>(pca_images.size()));
+  }
+  WriteDenseVladModel(options.output, model);
+  provenance.AddInput(options.dataset);
+  provenance.AddOutput(options.output);
+  provenance.SetCount("codebook_descriptors", total);
+  provenance.SetCount("dims", model.dims());
+  provenance.SetNote("kmeans_inertia", inertia);
+  provenance.WriteFor(options.output);
+  return kExitOk;
+}
+
+}  // namespace vloc
