@@ -1,17 +1,71 @@
 #include "common/features/dense.h"
 
-#include <opencv2/features2d.hpp>
+#include <cmath>
+
 #include <opencv2/imgproc.hpp>
 
 #include "common/features/sift.h"
 #include "common/util/error.h"
 
 namespace vloc {
+namespace {
+
+constexpr int kOrientations = 8;
+constexpr double kContrastThreshold = 0.005;
+
+// The 8 orientation planes of an image in [0, 1], each filtered with the triangular kernel of
+// half-width `bin`: plane_k(x, y) is the bilinearly binned gradient energy of a bin centred at
+// (x, y).
+std::vector<cv::Mat> BinnedOrientationPlanes(const cv::Mat& image, int bin) {
+  cv::Mat smooth;
+  const double sigma = bin / 6.0;
+  cv::GaussianBlur(image, smooth, cv::Size(0, 0), sigma, sigma, cv::BORDER_REPLICATE);
+  cv::Mat gx, gy;
+  const cv::Mat kx = (cv::Mat_<float>(1, 3) << -0.5f, 0.0f, 0.5f);
+  cv::filter2D(smooth, gx, CV_32F, kx, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
+  cv::filter2D(smooth, gy, CV_32F, kx.t(), cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
+  std::vector<cv::Mat> planes(kOrientations);
+  for (cv::Mat& p : planes) p = cv::Mat::zeros(image.size(), CV_32F);
+  for (int y = 0; y < image.rows; ++y) {
+    const float* dx = gx.ptr<float>(y);
+    const float* dy = gy.ptr<float>(y);
+    float* rows[kOrientations];
+    for (int k = 0; k < kOrientations; ++k) rows[k] = planes[k].ptr<float>(y);
+    for (int x = 0; x < image.cols; ++x) {
+      const float magnitude = std::sqrt(dx[x] * dx[x] + dy[x] * dy[x]);
+      if (magnitude <= 0) continue;
+      float angle = std::atan2(dy[x], dx[x]);
+      if (angle < 0) angle += static_cast<float>(2 * M_PI);
+      const float t = angle * static_cast<float>(kOrientations / (2 * M_PI));
+      const int k0 = static_cast<int>(t) % kOrientations;
+      const float w1 = t - std::floor(t);
+      rows[k0][x] += magnitude * (1 - w1);
+      rows[(k0 + 1) % kOrientations][x] += magnitude * w1;
+    }
+  }
+  // The triangular kernel of half-width b is a box of width b convolved with itself: two box
+  // filters (O(1) per pixel) with anchors offset by one, so the two half-pixel shifts of an
+  // even-width box cancel; the result is b^2 times the unit-peak triangle.
+  const float scale = 1.0f / (bin * bin);
+  for (cv::Mat& p : planes) {
+    cv::boxFilter(p, p, CV_32F, cv::Size(bin, bin), cv::Point(bin / 2, bin / 2), false,
+                  cv::BORDER_CONSTANT);
+    cv::boxFilter(p, p, CV_32F, cv::Size(bin, bin), cv::Point(bin / 2 - 1, bin / 2 - 1), false,
+                  cv::BORDER_CONSTANT);
+    p *= scale;
+  }
+  return planes;
+}
+
+}  // namespace
 
 void DenseSiftOptions::Check() const {
   CheckOption(stride_px >= 1, "dense SIFT stride must be >= 1 px");
   CheckOption(!region_widths_px.empty(), "dense SIFT needs at least one region width");
-  for (int w : region_widths_px) CheckOption(w >= 4, "dense SIFT region widths must be >= 4 px");
+  for (int w : region_widths_px) {
+    CheckOption(w >= 8 && w % 8 == 0,
+                "dense SIFT region widths must be multiples of 8 px (even bin sizes)");
+  }
   CheckOption(max_image_side == 0 || max_image_side >= 32,
               "dense SIFT max image side must be 0 or >= 32");
 }
@@ -20,35 +74,56 @@ DescriptorMatrix DenseRootSift(const cv::Mat& gray, const DenseSiftOptions& opti
   if (gray.type() != CV_8UC1 || gray.empty())
     throw Error("dense SIFT needs a non-empty 8-bit grey image");
   const double factor = DownscaleFactor(gray.cols, gray.rows, options.max_image_side);
-  cv::Mat image = gray;
-  if (factor < 1.0) cv::resize(gray, image, cv::Size(), factor, factor, cv::INTER_AREA);
-  std::vector<cv::KeyPoint> keypoints;
+  cv::Mat resized = gray;
+  if (factor < 1.0) cv::resize(gray, resized, cv::Size(), factor, factor, cv::INTER_AREA);
+  cv::Mat image;
+  resized.convertTo(image, CV_32F, 1.0 / 255);
+  std::vector<float> values;  // descriptors, 128 floats each
   for (int width : options.region_widths_px) {
-    // OpenCV's SIFT patch spans 4 bins of 3 sigma each, sigma = size / 2: width = 6 size.
-    const float size = width / 6.0f;
-    const int margin = width / 2;
-    for (int y = margin; y < image.rows - margin; y += options.stride_px) {
-      for (int x = margin; x < image.cols - margin; x += options.stride_px) {
-        keypoints.emplace_back(cv::Point2f(static_cast<float>(x), static_cast<float>(y)), size,
-                               0.0f);
+    const int bin = width / 4;
+    const std::vector<cv::Mat> planes = BinnedOrientationPlanes(image, bin);
+    float window[4];
+    for (int i = 0; i < 4; ++i) {
+      const double offset = (i - 1.5) / 2.0;  // bin centre in units of the window sigma (2 bins)
+      window[i] = static_cast<float>(std::exp(-0.5 * offset * offset));
+    }
+    const int margin = 2 * bin;
+    for (int y = margin; y + margin <= image.rows; y += options.stride_px) {
+      for (int x = margin; x + margin <= image.cols; x += options.stride_px) {
+        float d[128];
+        double sum = 0;
+        for (int j = 0; j < 4; ++j) {
+          const int by = std::min(image.rows - 1, y + (2 * j - 3) * bin / 2);
+          for (int i = 0; i < 4; ++i) {
+            const int bx = std::min(image.cols - 1, x + (2 * i - 3) * bin / 2);
+            const float w = window[i] * window[j];
+            for (int k = 0; k < kOrientations; ++k) {
+              const float v = w * planes[k].at<float>(by, bx);
+              d[(j * 4 + i) * kOrientations + k] = v;
+              sum += v;
+            }
+          }
+        }
+        // Mean gradient magnitude over the region (each bin holds ~bin^2 pixels' energy).
+        if (sum / (16.0 * bin * bin) < kContrastThreshold) continue;
+        // SIFT normalization: L2, clamp 0.2, L2.
+        double norm = 0;
+        for (float v : d) norm += v * v;
+        norm = std::sqrt(norm);
+        double norm2 = 0;
+        for (float& v : d) {
+          v = std::min(0.2f, static_cast<float>(v / norm));
+          norm2 += v * v;
+        }
+        norm2 = std::sqrt(norm2);
+        for (float v : d) values.push_back(static_cast<float>(v / norm2));
       }
     }
   }
-  DescriptorMatrix out(128, 0);
-  if (keypoints.empty()) return out;
-  auto sift = cv::SIFT::create();
-  cv::Mat descriptors;
-  sift->compute(image, keypoints, descriptors);
-  std::vector<int> keep;
-  keep.reserve(descriptors.rows);
-  for (int i = 0; i < descriptors.rows; ++i) {
-    if (cv::norm(descriptors.row(i), cv::NORM_L1) > 0) keep.push_back(i);
-  }
-  out.resize(128, static_cast<Eigen::Index>(keep.size()));
-  for (size_t j = 0; j < keep.size(); ++j) {
-    const float* row = descriptors.ptr<float>(keep[j]);
-    for (int d = 0; d < 128; ++d) out(d, static_cast<Eigen::Index>(j)) = row[d];
-  }
+  const Eigen::Index n = static_cast<Eigen::Index>(values.size() / 128);
+  DescriptorMatrix out =
+      Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor>>(
+          values.data(), 128, n);
   RootSiftInPlace(&out);
   return out;
 }

@@ -5,6 +5,15 @@
 // fixed longer side. Torii et al. use 4 region widths (16, 24, 32, 40 px) and a 2 px stride;
 // vloc's default stride is 4 px (16x fewer descriptors than a 1 px grid, 4x fewer than
 // Torii's), measured in bench/retrieval.
+//
+// The descriptors are computed as VLFeat's dsift does (Vedaldi & Fulkerson 2008), not one
+// keypoint at a time: per region width W (bin size b = W / 4) the image is smoothed with
+// sigma = b / 6 (vl_phow's magnification), gradients are split into 8 orientation planes with
+// linear interpolation in angle, each plane is filtered with a separable triangular kernel of
+// half-width b (bilinear spatial binning), and a descriptor samples the 4 x 4 bin centres
+// around its grid point, weighted by a Gaussian window of sigma 2b. Then SIFT's normalization
+// (L2, clamp at 0.2, L2) and RootSIFT. Regions whose mean gradient is below 0.005 (flat sky,
+// blank walls) are dropped, as vl_phow's contrast threshold does.
 
 #include <vector>
 
@@ -22,8 +31,7 @@ struct DenseSiftOptions {
   void Check() const;
 };
 
-// D x M RootSIFT descriptors (D = 128); low-contrast regions (flat sky, blank walls) whose
-// SIFT descriptor is all zero are dropped.
+// D x M RootSIFT descriptors (D = 128), for all region widths, row-major over the grid.
 DescriptorMatrix DenseRootSift(const cv::Mat& gray, const DenseSiftOptions& options);
 
 }  // namespace vloc

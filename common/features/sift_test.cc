@@ -112,19 +112,67 @@ TEST(Sift, FlatImageHasNoFeatures) {
   EXPECT_EQ(DenseRootSift(flat, DenseSiftOptions()).cols(), 0) << "flat regions are dropped";
 }
 
+cv::Mat Texture(int width, int height, uint64_t seed) {
+  Random rng(seed);
+  cv::Mat noise(height / 4, width / 4, CV_8UC1);
+  for (int y = 0; y < noise.rows; ++y) {
+    for (int x = 0; x < noise.cols; ++x)
+      noise.at<uint8_t>(y, x) = static_cast<uint8_t>(rng.Int(256));
+  }
+  cv::Mat image;
+  cv::resize(noise, image, cv::Size(width, height), 0, 0, cv::INTER_CUBIC);
+  return image;
+}
+
 TEST(DenseSift, GridSizeAndNormalization) {
-  std::vector<Eigen::Vector2d> centres;
-  const cv::Mat image = Blobs(&centres, 4);
+  const cv::Mat image = Texture(320, 240, 4);
   DenseSiftOptions options;
   options.stride_px = 8;
   options.region_widths_px = {16, 32};
-  options.max_image_side = 320;  // 320 x 240
   const DescriptorMatrix d = DenseRootSift(image, options);
+  // Grid points with the whole region inside: x in [2b, W - 2b] every 8 px.
   const int expected =
       ((320 - 16) / 8 + 1) * ((240 - 16) / 8 + 1) + ((320 - 32) / 8 + 1) * ((240 - 32) / 8 + 1);
-  EXPECT_LE(d.cols(), expected);
-  EXPECT_GT(d.cols(), expected / 2);
-  EXPECT_NEAR(d.col(0).squaredNorm(), 1.0f, 1e-4);
+  EXPECT_EQ(d.cols(), expected) << "textured everywhere: nothing dropped";
+  for (Eigen::Index i = 0; i < d.cols(); i += 97) EXPECT_NEAR(d.col(i).squaredNorm(), 1.0f, 1e-4);
+}
+
+TEST(DenseSift, ShiftedImageGivesShiftedDescriptors) {
+  // Shifting the image by one stride shifts the grid by one point: descriptors agree exactly
+  // away from the border.
+  const cv::Mat image = Texture(200, 120, 5);
+  const cv::Mat shifted = image(cv::Rect(8, 0, 192, 120)).clone();
+  DenseSiftOptions options;
+  options.stride_px = 8;
+  options.region_widths_px = {16};
+  options.max_image_side = 0;
+  const DescriptorMatrix a = DenseRootSift(image, options), b = DenseRootSift(shifted, options);
+  const int cols_a = (200 - 16) / 8 + 1, cols_b = (192 - 16) / 8 + 1;
+  for (int row = 2; row < 8; ++row) {
+    for (int col = 2; col < cols_b - 2; ++col) {
+      EXPECT_LT((a.col(row * cols_a + col + 1) - b.col(row * cols_b + col)).norm(), 1e-4)
+          << row << "," << col;
+    }
+  }
+}
+
+TEST(DenseSift, EdgeEnergyIsInTheGradientOrientation) {
+  cv::Mat edge(64, 64, CV_8UC1, cv::Scalar(40));
+  edge(cv::Rect(32, 0, 32, 64)).setTo(220);  // vertical step: gradient along +x
+  DenseSiftOptions options;
+  options.stride_px = 4;
+  options.region_widths_px = {16};
+  options.max_image_side = 0;
+  const DescriptorMatrix d = DenseRootSift(edge, options);
+  ASSERT_GT(d.cols(), 0) << "regions on the edge are kept";
+  Eigen::VectorXf per_orientation = Eigen::VectorXf::Zero(8);
+  for (Eigen::Index i = 0; i < d.cols(); ++i) {
+    for (int b = 0; b < 128; ++b) per_orientation[b % 8] += d(b, i) * d(b, i);
+  }
+  Eigen::Index best;
+  per_orientation.maxCoeff(&best);
+  EXPECT_EQ(best, 0) << "orientation bin 0 = gradient along +x";
+  EXPECT_GT(per_orientation[0] / per_orientation.sum(), 0.8);
 }
 
 }  // namespace
