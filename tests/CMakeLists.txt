@@ -8,3 +8,4 @@ endfunction()
 
 vloc_cli_test(cli.dataset_info cli/dataset_info_cli_test.sh)
 vloc_cli_test(cli.synth cli/synth_cli_test.sh)
+vloc_cli_test(cli.retrieval cli/retrieval_cli_test.sh)

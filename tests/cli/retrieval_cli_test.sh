@@ -1,0 +1,64 @@
+#!/usr/bin/env bash
+# vloc-train, vloc-extract, vloc-retrieve end to end on the tiny synthetic city: recall well
+# above chance, sharded shortlists equal the unsharded one, the GPS prior filters, resume,
+# and clear errors for bad input.
+source "$(dirname "$0")/lib.sh"
+SYNTH="$BIN/synth/vloc-synth"
+TRAIN="$BIN/train/vloc-train"
+EXTRACT="$BIN/extract/vloc-extract"
+RETRIEVE="$BIN/retrieve/vloc-retrieve"
+RECALL="$BUILD_DIR/bench/retrieval/bench_retrieval_recall"
+D="$WORK/city"
+expect_exit 0 "$SYNTH" --scene city --size tiny -o "$D"
+
+# A small model (fast): 32 words, PCA to 128 dims.
+expect_exit 0 "$TRAIN" --dataset "$D" -o "$WORK/model.h5" --clusters 32 --codebook-images 40 \
+  --descriptors-per-image 200 --pca-dims 128 --pca-images 200 --stride 8
+expect_contains "$(cat "$WORK/model.h5.prov.json")" '"dims": 128' "model dimensions in provenance"
+for part in mapping query; do
+  expect_exit 0 "$EXTRACT" --dataset "$D" --part $part --feature densevlad --model "$WORK/model.h5" -o "$WORK/$part.h5"
+done
+expect_exit 0 "$RETRIEVE" --database "$WORK/mapping.h5" --queries "$WORK/query.h5" -o "$WORK/pairs.txt" --top-k 20
+CHECKS=$((CHECKS + 1))
+n=$(grep -vc '^#' "$WORK/pairs.txt"); [[ "$n" == 480 ]] || fail "24 queries x 20 = 480 pairs, got $n"
+expect_exit 0 "$RECALL" "$D" "$WORK/pairs.txt"
+r10=$(echo "$OUT" | sed -E 's/.*R@10 +([0-9.]+)%.*/\1/')
+CHECKS=$((CHECKS + 1)); awk "BEGIN{exit !($r10 >= 60)}" || fail "DenseVLAD recall@10 $r10% is too low: $OUT"
+
+# Shards over queries concatenate to the unsharded shortlist, byte for byte.
+for k in 0 1 2; do
+  expect_exit 0 "$RETRIEVE" --database "$WORK/mapping.h5" --queries "$WORK/query.h5" -o "$WORK/pairs.txt" \
+    --top-k 20 --shard $k/3
+done
+CHECKS=$((CHECKS + 1))
+cat <(head -1 "$WORK/pairs.txt") <(for k in 0 1 2; do tail -n +2 "$WORK/pairs.shard-$k-of-3.txt"; done) \
+  | cmp -s - "$WORK/pairs.txt" || fail "sharded shortlists differ from the unsharded one"
+
+# GPS prior: every candidate lies within the radius of the query's prior (checked by recall
+# tool indirectly: a 1 m radius leaves (almost) nobody a candidate).
+expect_exit 0 "$RETRIEVE" --database "$WORK/mapping.h5" --queries "$WORK/query.h5" -o "$WORK/gps.txt" \
+  --gps-radius-m 1 --dataset "$D"
+expect_contains "$ERR" "empty shortlist" "a tiny radius empties shortlists, recorded"
+expect_exit 2 "$RETRIEVE" --database "$WORK/mapping.h5" --queries "$WORK/query.h5" -o "$WORK/x.txt" --gps-radius-m 50
+
+# Resume: a second run skips everything; SIFT local features too.
+expect_exit 0 "$EXTRACT" --dataset "$D" --part query --feature densevlad --model "$WORK/model.h5" -o "$WORK/query.h5"
+expect_contains "$ERR" "resuming: 24 of 24 images already done" "resume"
+expect_exit 0 "$EXTRACT" --dataset "$D" --part query --feature sift --max-keypoints 500 -o "$WORK/sift.h5" --shard 1/4
+CHECKS=$((CHECKS + 1)); [[ -f "$WORK/sift.shard-1-of-4.h5" ]] || fail "sharded SIFT output"
+
+# Bad input: one line, right exit code, no output left behind.
+expect_exit 2 "$EXTRACT" --dataset "$D" --feature densevlad -o "$WORK/y.h5"
+expect_contains "$ERR" "needs --model" "densevlad without a model"
+echo "not hdf5" >"$WORK/bad_model.h5"
+expect_exit 1 "$EXTRACT" --dataset "$D" --feature densevlad --model "$WORK/bad_model.h5" -o "$WORK/y.h5"
+expect_lines "$ERR" 1 "corrupt model"
+expect_contains "$ERR" "not a readable HDF5 file" "corrupt model message"
+cp "$D/query/sensors/records_data/query/q0003.jpg" "$WORK/q0003.bak"
+head -c 300 "$WORK/q0003.bak" >"$D/query/sensors/records_data/query/q0003.jpg"
+expect_exit 1 "$EXTRACT" --dataset "$D" --part query --feature sift -o "$WORK/broken.h5"
+expect_contains "$ERR" "query/q0003.jpg" "the broken image is named"
+CHECKS=$((CHECKS + 1)); [[ ! -e "$WORK/broken.h5" ]] || fail "a failed extraction must not leave a complete-looking output"
+expect_exit 0 "$EXTRACT" --dataset "$D" --part query --feature sift -o "$WORK/broken.h5" --skip-unreadable
+expect_contains "$(cat "$WORK/broken.h5.prov.json")" '"failed": 1' "skipped image recorded"
+finish
