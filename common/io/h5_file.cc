@@ -261,6 +261,17 @@ std::vector<std::string> H5File::GroupsWithDataset(const std::string& dataset_na
   return state.groups;
 }
 
+void H5File::CopyFrom(const H5File& source, const std::string& object_path) {
+  std::lock_guard<std::recursive_mutex> lock(H5Mutex());
+  if (Exists(object_path)) throw Error(path_ + ": '" + object_path + "' exists already");
+  Handle link_props(H5Pcreate(H5P_LINK_CREATE), H5Pclose);
+  H5Pset_create_intermediate_group(link_props.get(), 1);
+  if (H5Ocopy(source.file_, object_path.c_str(), file_, object_path.c_str(), H5P_DEFAULT,
+              link_props.get()) < 0) {
+    throw Error("cannot copy '" + object_path + "' from " + source.path_ + " to " + path_);
+  }
+}
+
 void H5File::StampFormat(const FormatId& format) {
   SetRootAttribute("vloc_format", std::string("vloc.") + format.name);
   SetRootAttribute("vloc_format_version", static_cast<int64_t>(format.version));

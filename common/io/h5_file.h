@@ -49,6 +49,9 @@ class H5File {
   // `dataset_name`, sorted.
   std::vector<std::string> GroupsWithDataset(const std::string& dataset_name) const;
 
+  // Copies the object (group or dataset, recursively) at `object_path` of `source` to the
+  // same path here, creating intermediate groups. Throws Error if it exists here already.
+  void CopyFrom(const H5File& source, const std::string& object_path);
   // Stamps vloc_format / vloc_format_version.
   void StampFormat(const FormatId& format);
   // Checks the stamp if present (rejects another format or a newer version); returns false

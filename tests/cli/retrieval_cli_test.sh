@@ -30,9 +30,29 @@ for k in 0 1 2; do
   expect_exit 0 "$RETRIEVE" --database "$WORK/mapping.h5" --queries "$WORK/query.h5" -o "$WORK/pairs.txt" \
     --top-k 20 --shard $k/3
 done
+MERGE="$BIN/merge/vloc-merge"
+cp "$WORK/pairs.txt" "$WORK/pairs.unsharded.txt"
+expect_exit 0 "$MERGE" -o "$WORK/pairs.txt" --shards 3
 CHECKS=$((CHECKS + 1))
-cat <(head -1 "$WORK/pairs.txt") <(for k in 0 1 2; do tail -n +2 "$WORK/pairs.shard-$k-of-3.txt"; done) \
-  | cmp -s - "$WORK/pairs.txt" || fail "sharded shortlists differ from the unsharded one"
+cmp -s "$WORK/pairs.txt" "$WORK/pairs.unsharded.txt" || fail "merged shortlists differ from the unsharded one"
+
+# Sharded extraction merges to the same descriptors: retrieval with the merged database file
+# gives the identical shortlist.
+for k in 0 1; do
+  expect_exit 0 "$EXTRACT" --dataset "$D" --part mapping --feature densevlad --model "$WORK/model.h5" \
+    -o "$WORK/db2.h5" --shard $k/2
+done
+expect_exit 1 "$MERGE" -o "$WORK/db2.h5" --shards 3
+expect_contains "$ERR" "shard 0/3 is missing" "missing shard named"
+expect_exit 0 "$MERGE" -o "$WORK/db2.h5" --shards 2 --remove-shards
+expect_exit 0 "$RETRIEVE" --database "$WORK/db2.h5" --queries "$WORK/query.h5" -o "$WORK/pairs2.txt" --top-k 20
+CHECKS=$((CHECKS + 1))
+cmp -s "$WORK/pairs2.txt" "$WORK/pairs.unsharded.txt" || fail "merged sharded extraction differs from the unsharded one"
+CHECKS=$((CHECKS + 1)); [[ ! -e "$WORK/db2.shard-0-of-2.h5" ]] || fail "--remove-shards removes the shards"
+# Overlapping shards are refused.
+cp "$WORK/query.h5" "$WORK/dup.shard-0-of-2.h5"; cp "$WORK/query.h5" "$WORK/dup.shard-1-of-2.h5"
+expect_exit 1 "$MERGE" -o "$WORK/dup.h5" --shards 2
+expect_contains "$ERR" "shards overlap" "overlap detected"
 
 # GPS prior: every candidate lies within the radius of the query's prior (checked by recall
 # tool indirectly: a 1 m radius leaves (almost) nobody a candidate).

@@ -1,0 +1,2 @@
+vloc_library(vloc_stage_merge SOURCES merge.cc DEPS vloc_io)
+vloc_stage(merge vloc_stage_merge main.cc)

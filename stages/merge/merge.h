@@ -1,0 +1,31 @@
+#pragma once
+// vloc-merge: validates and concatenates the shard outputs of a stage (DESIGN.md,
+// "Sharding") into the output the unsharded run would have written:
+//   HDF5 artifacts (local features, global features, matches): every image/pair group of
+//   every shard, copied in sorted order; an item present in two shards is an error;
+//   pairs and poses text files: the shards' lines in shard order under one header.
+// All N shard files <stem>.shard-K-of-N.<ext> must exist, be complete (not .partial) and
+// of the same format.
+
+#include <filesystem>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+namespace vloc {
+
+struct MergeOptions {
+  // The unsharded output path; shards are found next to it.
+  std::filesystem::path output;
+  // Number of shards N.
+  int shards = 0;
+  // Delete the shard files after a successful merge.
+  bool remove_shards = false;
+
+  void Check() const;
+};
+
+void AddMergeOptions(CLI::App& app, MergeOptions* options);
+int RunMerge(const MergeOptions& options, const nlohmann::json& resolved_options);
+
+}  // namespace vloc
