@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 
 #include "common/retrieval/densevlad.h"
 #include "common/retrieval/kmeans.h"
@@ -127,6 +128,59 @@ TEST(DenseVlad, ModelRoundTripAndRejection) {
   EXPECT_EQ(back.dims(), 8);
   { H5File other(dir / "other.h5", H5File::Mode::kCreate); }
   EXPECT_THROW(ReadDenseVladModel(dir / "other.h5"), FormatError);
+}
+
+}  // namespace
+}  // namespace vloc
+
+#include "common/retrieval/faiss_index.h"
+
+namespace vloc {
+namespace {
+
+TEST(FaissIndex, IvfPqFindsPlantedNeighboursAndRoundTrips) {
+  Random rng(6);
+  // Clustered data: 2000 vectors around 40 centres in 64-d.
+  RowMatrixXf centres(40, 64), db(2000, 64), queries(20, 64);
+  for (int c = 0; c < 40; ++c) {
+    for (int d = 0; d < 64; ++d) centres(c, d) = static_cast<float>(rng.Normal());
+  }
+  for (int i = 0; i < 2000; ++i) {
+    for (int d = 0; d < 64; ++d)
+      db(i, d) = centres(i % 40, d) + static_cast<float>(rng.Normal(0, 0.3));
+    db.row(i).normalize();
+  }
+  for (int q = 0; q < 20; ++q) {
+    for (int d = 0; d < 64; ++d)
+      queries(q, d) = db(q * 97, d) + static_cast<float>(rng.Normal(0, 0.02));
+    queries.row(q).normalize();
+  }
+  FaissOptions options;
+  options.factory = "IVF16,Flat";  // exact inside the visited lists: checks ids, scores, nprobe
+  options.nprobe = 16;
+  const FaissIndex index(db, db, options);
+  EXPECT_EQ(index.size(), 2000);
+  const auto results = index.Search(queries, 10);
+  int found = 0;
+  for (int q = 0; q < 20; ++q) {
+    for (const Neighbour& n : results[q]) found += n.index == q * 97;
+  }
+  EXPECT_GE(found, 19) << "the planted neighbour is in the top 10";
+  testing::TempDir dir;
+  index.Write(dir / "index.faiss");
+  const FaissIndex back(dir / "index.faiss", 16);
+  EXPECT_EQ(back.Search(queries, 10)[3][0].index, results[3][0].index);
+  std::ofstream(dir / "bad.faiss") << "nope";
+  EXPECT_THROW(FaissIndex(dir / "bad.faiss", 1), FormatError);
+  // Product quantization trades accuracy for memory: it still returns k candidates.
+  FaissOptions pq = options;
+  pq.factory = "IVF16,PQ16x4";
+  const FaissIndex compressed(db, db, pq);
+  EXPECT_EQ(compressed.Search(queries, 10)[0].size(), 10u);
+  EXPECT_LT(compressed.MemoryBytes(), index.MemoryBytes() / 4);
+  FaissOptions bad;
+  bad.factory = "NoSuchIndex";
+  EXPECT_THROW(FaissIndex(db, db, bad), Error);
 }
 
 }  // namespace

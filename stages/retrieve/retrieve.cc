@@ -6,6 +6,7 @@
 #include "common/io/kapture.h"
 #include "common/io/provenance.h"
 #include "common/io/text_artifacts.h"
+#include "common/retrieval/faiss_index.h"
 #include "common/retrieval/search.h"
 #include "common/util/cli.h"
 #include "common/util/error.h"
@@ -68,6 +69,10 @@ void AddRetrieveOptions(CLI::App& app, RetrieveOptions* o) {
       ->capture_default_str();
   app.add_option("--dataset", o->dataset, "dataset root (GNSS records, for the GPS prior)");
   AddShardOption(app, &o->shard);
+  app.add_option("--faiss", o->faiss,
+                 "approximate search with this FAISS index factory string (empty: exact)");
+  app.add_option("--nprobe", o->nprobe, "FAISS IVF lists visited per query")->capture_default_str();
+  app.add_option("--index-file", o->index_file, "cache for the trained FAISS index");
 }
 
 int RunRetrieve(const RetrieveOptions& options, const nlohmann::json& resolved_options) {
@@ -116,8 +121,34 @@ int RunRetrieve(const RetrieveOptions& options, const nlohmann::json& resolved_o
                         << " queries have no GPS prior: searched the whole database";
   }
   timer.Restart();
-  const auto results = SearchTopK(db, queries, options.top_k, allowed);
-  const double search_seconds = timer.Seconds();
+  std::vector<std::vector<Neighbour>> results;
+  double search_seconds = 0;
+  if (options.faiss.empty()) {
+    results = SearchTopK(db, queries, options.top_k, allowed);
+    search_seconds = timer.Seconds();
+  } else {
+    std::unique_ptr<FaissIndex> index;
+    if (!options.index_file.empty() && fs::exists(options.index_file)) {
+      index = std::make_unique<FaissIndex>(options.index_file, options.nprobe);
+      if (index->size() != db.rows() || index->dims() != db.cols()) {
+        throw Error(options.index_file.string() + ": index holds " + std::to_string(index->size()) +
+                    " vectors of " + std::to_string(index->dims()) + " dims, the database " +
+                    std::to_string(db.rows()) + " of " + std::to_string(db.cols()) +
+                    "; delete it to rebuild");
+      }
+    } else {
+      FaissOptions faiss_options;
+      faiss_options.factory = options.faiss;
+      faiss_options.nprobe = options.nprobe;
+      index = std::make_unique<FaissIndex>(db, db, faiss_options);
+      if (!options.index_file.empty()) index->Write(options.index_file);
+    }
+    provenance.AddPhaseSeconds("index", timer.Seconds());
+    provenance.SetCount("index_bytes", index->MemoryBytes());
+    timer.Restart();
+    results = index->Search(queries, options.top_k);
+    search_seconds = timer.Seconds();
+  }
   std::vector<RetrievalPair> pairs;
   int empty = 0;
   for (size_t q = 0; q < query_names.size(); ++q) {

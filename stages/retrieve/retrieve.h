@@ -11,6 +11,7 @@
 //         candidate (the prior excludes everything) gets no line and is counted.
 
 #include <filesystem>
+#include <string>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -29,6 +30,12 @@ struct RetrieveOptions {
   double gps_radius_m = 0;
   std::filesystem::path dataset;
   Shard shard;  // over the sorted query list
+  // Approximate search: a FAISS factory string (e.g. "PCA256,IVF1024,PQ64"), trained on the
+  // database descriptors; empty = exact search.
+  std::string faiss;
+  int nprobe = 32;  // inverted lists visited per query (FAISS IVF)
+  // Cache of the trained FAISS index (built if absent, reused if present).
+  std::filesystem::path index_file;
 
   void Check() const;
 };
