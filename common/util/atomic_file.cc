@@ -73,6 +73,22 @@ void WriteTextFileAtomic(const fs::path& path, const std::function<void(std::ost
   file.Commit();
 }
 
+int RemoveStaleTemporaries(const fs::path& dir) {
+  int removed = 0;
+  std::error_code ec;
+  std::vector<fs::path> stale;
+  for (auto it = fs::recursive_directory_iterator(dir, ec);
+       !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (it->is_regular_file() && name.size() > 1 && name[0] == '.' &&
+        name.find(".tmp.") != std::string::npos) {
+      stale.push_back(it->path());
+    }
+  }
+  for (const fs::path& p : stale) removed += fs::remove(p, ec) ? 1 : 0;
+  return removed;
+}
+
 std::string ReadTextFile(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) {

@@ -47,6 +47,10 @@ class AtomicFile {
 // under `path` and the exception propagates. Stream failures (disk full) throw Error.
 void WriteTextFileAtomic(const fs::path& path, const std::function<void(std::ostream&)>& write);
 
+// Deletes private temporaries (".<name>.tmp.<pid>.<n>") below `dir`, as left by a writer
+// that was killed. Call only when no writer is running there. Returns how many were removed.
+int RemoveStaleTemporaries(const fs::path& dir);
+
 // Reads a whole file; throws Error naming the file if it cannot be read.
 std::string ReadTextFile(const fs::path& path);
 

@@ -56,6 +56,18 @@ TEST(AtomicFile, ResumableTemporarySurvivesWithoutCommit) {
   EXPECT_FALSE(std::filesystem::exists(dir / "features.h5.partial"));
 }
 
+TEST(AtomicFile, StaleTemporariesOfKilledWritersAreRemoved) {
+  testing::TempDir dir;
+  std::filesystem::create_directories(dir / "a/b");
+  std::ofstream(dir / "a/b/.img.jpg.tmp.1234.7") << "torn";
+  std::ofstream(dir / "a/img.jpg") << "complete";
+  std::ofstream(dir / ".hidden") << "not a temporary";
+  EXPECT_EQ(RemoveStaleTemporaries(dir.path()), 1);
+  EXPECT_TRUE(std::filesystem::exists(dir / "a/img.jpg"));
+  EXPECT_TRUE(std::filesystem::exists(dir / ".hidden"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "a/b/.img.jpg.tmp.1234.7"));
+}
+
 TEST(AtomicFile, CommitWithoutWriteFails) {
   testing::TempDir dir;
   AtomicFile file(dir / "a" / "b.txt");

@@ -448,6 +448,10 @@ int RunSynth(const SynthOptions& options, const nlohmann::json& resolved_options
   const nlohmann::json counts = {{"mapping_images", mapping_images},
                                  {"query_images", query_images},
                                  {"depth_maps", depth_maps}};
+  // Killed writers of earlier runs may have left private temporaries: not part of the dataset.
+  if (const int stale = RemoveStaleTemporaries(partial)) {
+    VLOC_LOG(Info) << "removed " << stale << " temporary files left by an interrupted run";
+  }
   WriteReadme(partial, scene, options, counts);
   WriteContactSheet(partial, scene);
   fs::remove_all(state);

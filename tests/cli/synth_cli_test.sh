@@ -29,9 +29,15 @@ done
 kill -9 "$pid" 2>/dev/null; wait "$pid" 2>/dev/null
 CHECKS=$((CHECKS + 1)); [[ ! -e "$WORK/b" ]] || fail "a killed run must not leave a dataset under the final name"
 CHECKS=$((CHECKS + 1)); [[ -d "$WORK/b.partial" ]] || fail "a killed run keeps its partial folder"
+# A write torn by the kill leaves a private temporary; plant one so the check is not timing-dependent.
+mkdir -p "$WORK/b.partial/mapping/sensors/records_data/db"
+echo torn >"$WORK/b.partial/mapping/sensors/records_data/db/.scan000_y000_p+00.jpg.tmp.99999.1"
 expect_exit 0 "$SYNTH" --scene building --size tiny -o "$WORK/b" --threads 2
 expect_contains "$ERR" "resuming:" "resume after kill"
 CHECKS=$((CHECKS + 1)); [[ ! -e "$WORK/b.partial" ]] || fail "partial folder renamed at the end"
+CHECKS=$((CHECKS + 1))
+leftover=$(find "$WORK/b" -name '.*.tmp.*' | head -3)
+[[ -z "$leftover" ]] || fail "temporaries of the killed run left in the dataset: $leftover"
 
 # The same dataset from scratch, in two shards run one after the other: byte-identical.
 expect_exit 0 "$SYNTH" --scene building --size tiny -o "$WORK/b2" --shard 0/2
