@@ -32,7 +32,8 @@ double Seconds(std::chrono::steady_clock::time_point a) {
 // Renders with OSMesa at `s` x the camera's size and box-filters down. Returns linear RGB.
 class OsMesaRenderer {
  public:
-  OsMesaRenderer(const SceneMesh& scene, int max_width, int max_height) : scene_(scene), stride_(max_width) {
+  OsMesaRenderer(const SceneMesh& scene, int max_width, int max_height)
+      : scene_(scene), stride_(max_width) {
     context_ = OSMesaCreateContextExt(OSMESA_RGBA, 24, 0, 0, nullptr);
     buffer_.resize(static_cast<size_t>(max_width) * max_height * 4);
     OSMesaMakeCurrent(context_, buffer_.data(), GL_FLOAT, max_width, max_height);
@@ -50,14 +51,16 @@ class OsMesaRenderer {
       for (int l = 0; l < texture->num_levels(); ++l) {
         const cv::Mat& level = texture->level(l);
         glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-        glTexImage2D(GL_TEXTURE_2D, l, GL_RGB8, level.cols, level.rows, 0, GL_RGB, GL_UNSIGNED_BYTE, level.data);
+        glTexImage2D(GL_TEXTURE_2D, l, GL_RGB8, level.cols, level.rows, 0, GL_RGB, GL_UNSIGNED_BYTE,
+                     level.data);
       }
       ids_.push_back(id);
     }
   }
   ~OsMesaRenderer() { OSMesaDestroyContext(context_); }
 
-  cv::Mat Render(const Camera& camera, const Rigid3d& cam_from_world, const Lighting& lighting, int s) {
+  cv::Mat Render(const Camera& camera, const Rigid3d& cam_from_world, const Lighting& lighting,
+                 int s) {
     const int w = camera.width * s, h = camera.height * s;
     glViewport(0, 0, w, h);
     glClearColor(0, 0, 0, 1);
@@ -82,8 +85,9 @@ class OsMesaRenderer {
       const Material& m = scene_.materials()[tri.material];
       const Texture* texture = scene_.TextureOf(m);
       const Eigen::Vector3d normal = (tri.v[1] - tri.v[0]).cross(tri.v[2] - tri.v[0]).normalized();
-      const Eigen::Vector3f shade = m.unlit ? Eigen::Vector3f::Ones()
-                                            : ShadeFactor(lighting, normal, (tri.v[0] - centre).normalized());
+      const Eigen::Vector3f shade =
+          m.unlit ? Eigen::Vector3f::Ones()
+                  : ShadeFactor(lighting, normal, (tri.v[0] - centre).normalized());
       const Eigen::Vector3f colour = m.color.cwiseProduct(shade);
       if (texture != nullptr) {
         glEnable(GL_TEXTURE_2D);
@@ -105,8 +109,10 @@ class OsMesaRenderer {
     glFinish();
     cv::Mat big(h, w, CV_32FC3);
     for (int y = 0; y < h; ++y) {
-      const float* src = buffer_.data() + static_cast<size_t>(h - 1 - y) * stride_ * 4;  // GL rows bottom-up
-      for (int x = 0; x < w; ++x) big.at<cv::Vec3f>(y, x) = cv::Vec3f(src[4 * x], src[4 * x + 1], src[4 * x + 2]);
+      const float* src =
+          buffer_.data() + static_cast<size_t>(h - 1 - y) * stride_ * 4;  // GL rows bottom-up
+      for (int x = 0; x < w; ++x)
+        big.at<cv::Vec3f>(y, x) = cv::Vec3f(src[4 * x], src[4 * x + 1], src[4 * x + 2]);
     }
     cv::Mat out;
     cv::resize(big, out, cv::Size(camera.width, camera.height), 0, 0, cv::INTER_AREA);
@@ -128,7 +134,8 @@ double Psnr(const cv::Mat& a, const cv::Mat& reference, const cv::Mat& mask) {
     for (int x = 0; x < a.cols; ++x) {
       if (mask.at<float>(y, x) <= 0) continue;
       for (int c = 0; c < 3; ++c) {
-        const double d = std::min(1.0f, a.at<cv::Vec3f>(y, x)[c]) - std::min(1.0f, reference.at<cv::Vec3f>(y, x)[c]);
+        const double d = std::min(1.0f, a.at<cv::Vec3f>(y, x)[c]) -
+                         std::min(1.0f, reference.at<cv::Vec3f>(y, x)[c]);
         se += d * d;
         ++n;
       }
@@ -143,7 +150,8 @@ int main(int argc, char** argv) {
   const int num_views = argc > 1 ? std::atoi(argv[1]) : 12;
   const synth::GeneratedScene scene = synth::GenerateScene("city", "small", 1);
   std::vector<const synth::View*> views;
-  for (size_t i = 0; i < scene.views.size() && static_cast<int>(views.size()) < num_views; i += 97) {
+  for (size_t i = 0; i < scene.views.size() && static_cast<int>(views.size()) < num_views;
+       i += 97) {
     views.push_back(&scene.views[i]);
   }
   const int max_w = 640 * 3, max_h = 480 * 3;
@@ -156,18 +164,22 @@ int main(int argc, char** argv) {
     RenderOptions reference_options;
     reference_options.supersample = 7;
     reference_options.lighting = v->lighting;
-    const RenderResult reference = RenderPerspective(scene.database_mesh, v->camera, v->cam_from_world, reference_options);
+    const RenderResult reference =
+        RenderPerspective(scene.database_mesh, v->camera, v->cam_from_world, reference_options);
     for (int s : {1, 3}) {
       RenderOptions options = reference_options;
       options.supersample = s;
       auto t0 = std::chrono::steady_clock::now();
-      const RenderResult ours = RenderPerspective(scene.database_mesh, v->camera, v->cam_from_world, options);
+      const RenderResult ours =
+          RenderPerspective(scene.database_mesh, v->camera, v->cam_from_world, options);
       stats["vloc " + std::to_string(s) + "x" + std::to_string(s)].seconds += Seconds(t0);
-      stats["vloc " + std::to_string(s) + "x" + std::to_string(s)].psnr += Psnr(ours.rgb, reference.rgb, reference.depth);
+      stats["vloc " + std::to_string(s) + "x" + std::to_string(s)].psnr +=
+          Psnr(ours.rgb, reference.rgb, reference.depth);
       t0 = std::chrono::steady_clock::now();
       const cv::Mat theirs = gl.Render(v->camera, v->cam_from_world, v->lighting, s);
       stats["osmesa " + std::to_string(s) + "x" + std::to_string(s)].seconds += Seconds(t0);
-      stats["osmesa " + std::to_string(s) + "x" + std::to_string(s)].psnr += Psnr(theirs, reference.rgb, reference.depth);
+      stats["osmesa " + std::to_string(s) + "x" + std::to_string(s)].psnr +=
+          Psnr(theirs, reference.rgb, reference.depth);
       if (v == views.front() && s == 3) {
         PhotometricOptions p;
         cv::Mat pair;
@@ -176,10 +188,13 @@ int main(int argc, char** argv) {
       }
     }
   }
-  std::printf("renderer        ms/image  PSNR(dB) vs vloc 7x7   (%zu views of the small city, 640x480, 1 thread)\n",
-              views.size());
+  std::printf(
+      "renderer        ms/image  PSNR(dB) vs vloc 7x7   (%zu views of the small city, 640x480, 1 "
+      "thread)\n",
+      views.size());
   for (const auto& [name, stat] : stats) {
-    std::printf("%-14s %9.1f  %8.2f\n", name.c_str(), 1000 * stat.seconds / views.size(), stat.psnr / views.size());
+    std::printf("%-14s %9.1f  %8.2f\n", name.c_str(), 1000 * stat.seconds / views.size(),
+                stat.psnr / views.size());
   }
   return 0;
 }

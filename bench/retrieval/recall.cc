@@ -18,7 +18,8 @@ int main(int argc, char** argv) {
   try {
     const KaptureDataset dataset = ReadKaptureDataset(argv[1]);
     std::map<std::string, Rigid3d> queries, db;
-    for (const NamedPose& p : ReadPoses(dataset.root / "ground_truth" / "query_poses.txt")) queries[p.name] = p.cam_from_world;
+    for (const NamedPose& p : ReadPoses(dataset.root / "ground_truth" / "query_poses.txt"))
+      queries[p.name] = p.cam_from_world;
     for (const KaptureRecord& r : dataset.mapping.records_camera) {
       if (auto pose = dataset.mapping.SensorFromWorld(r.timestamp, r.device_id)) db[r.path] = *pose;
     }
@@ -34,7 +35,8 @@ int main(int argc, char** argv) {
       for (const auto& [db_name, d] : db) correct += IsCorrectRetrieval(q, d, RecallCriteria());
       chance += static_cast<double>(correct) / db.size();
     }
-    std::printf("   (%zu queries; random R@1 %.1f%%)\n", queries.size(), 100 * chance / queries.size());
+    std::printf("   (%zu queries; random R@1 %.1f%%)\n", queries.size(),
+                100 * chance / queries.size());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "bench_retrieval_recall: error: %s\n", e.what());
     return 1;
