@@ -1,2 +1,4 @@
 add_executable(bench_retrieval_recall recall.cc)
 target_link_libraries(bench_retrieval_recall PRIVATE vloc_eval vloc_io)
+add_executable(bench_retrieval_scale scale.cc)
+target_link_libraries(bench_retrieval_scale PRIVATE vloc_retrieval)
