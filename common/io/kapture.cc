@@ -251,6 +251,7 @@ Kapture ReadKapture(const fs::path& root) {
                 &kapture.records_depth);
   }
   if (fs::exists(dir / "records_gnss.txt")) ReadGnss(dir / "records_gnss.txt", &kapture);
+  kapture.BuildIndex();
   return kapture;
 }
 
@@ -355,8 +356,8 @@ std::string Kapture::RigOf(const std::string& sensor_id) const {
 const KaptureRecord* Kapture::DepthForImage(const KaptureRecord& image) const {
   const std::string rig = RigOf(image.device_id);
   const KaptureRecord* same_rig = nullptr;
-  for (const KaptureRecord& depth : records_depth) {
-    if (depth.timestamp != image.timestamp) continue;
+  for (size_t i : DepthAt(image.timestamp)) {
+    const KaptureRecord& depth = records_depth[i];
     if (depth.device_id == image.device_id) return &depth;
     if (rig.empty() || RigOf(depth.device_id) != rig) continue;
     // Several depth sensors in one rig: the one mounted where the camera is.
@@ -370,11 +371,52 @@ const KaptureRecord* Kapture::DepthForImage(const KaptureRecord& image) const {
 
 const KaptureGnssRecord* Kapture::GnssForImage(const KaptureRecord& image) const {
   const std::string rig = RigOf(image.device_id);
-  for (const KaptureGnssRecord& gnss : records_gnss) {
-    if (gnss.timestamp != image.timestamp) continue;
+  for (size_t i : GnssAt(image.timestamp)) {
+    const KaptureGnssRecord& gnss = records_gnss[i];
     if (rig.empty() || RigOf(gnss.device_id) == rig) return &gnss;
   }
   return nullptr;
+}
+
+namespace {
+
+template <typename Record>
+std::vector<size_t> RecordsAt(const std::vector<Record>& records, uint32_t timestamp,
+                              const std::map<uint32_t, std::vector<size_t>>& index,
+                              size_t indexed) {
+  if (indexed == records.size()) {
+    auto it = index.find(timestamp);
+    return it == index.end() ? std::vector<size_t>() : it->second;
+  }
+  std::vector<size_t> out;  // index stale or never built: scan
+  for (size_t i = 0; i < records.size(); ++i) {
+    if (records[i].timestamp == timestamp) out.push_back(i);
+  }
+  return out;
+}
+
+template <typename Record>
+std::map<uint32_t, std::vector<size_t>> IndexByTime(const std::vector<Record>& records) {
+  std::map<uint32_t, std::vector<size_t>> index;
+  for (size_t i = 0; i < records.size(); ++i) index[records[i].timestamp].push_back(i);
+  return index;
+}
+
+}  // namespace
+
+void Kapture::BuildIndex() {
+  depth_by_time_ = IndexByTime(records_depth);
+  gnss_by_time_ = IndexByTime(records_gnss);
+  indexed_depth_ = records_depth.size();
+  indexed_gnss_ = records_gnss.size();
+}
+
+std::vector<size_t> Kapture::DepthAt(uint32_t timestamp) const {
+  return RecordsAt(records_depth, timestamp, depth_by_time_, indexed_depth_);
+}
+
+std::vector<size_t> Kapture::GnssAt(uint32_t timestamp) const {
+  return RecordsAt(records_gnss, timestamp, gnss_by_time_, indexed_gnss_);
 }
 
 fs::path KaptureDataset::MappingRoot() const {

@@ -80,6 +80,18 @@ struct Kapture {
   // The GNSS record at the image's timestamp from a GNSS sensor of the same rig (or any
   // GNSS sensor if the camera has no rig). nullptr if none.
   const KaptureGnssRecord* GnssForImage(const KaptureRecord& image) const;
+
+  // Indexes records_depth and records_gnss by timestamp, so the two lookups above cost
+  // O(records at that timestamp) instead of a scan of all records. ReadKapture builds it;
+  // after adding records by hand, call it again (until then the lookups scan, still correct).
+  void BuildIndex();
+
+ private:
+  // Record positions per timestamp, in file order; valid while the sizes match.
+  std::map<uint32_t, std::vector<size_t>> depth_by_time_, gnss_by_time_;
+  size_t indexed_depth_ = static_cast<size_t>(-1), indexed_gnss_ = static_cast<size_t>(-1);
+  std::vector<size_t> DepthAt(uint32_t timestamp) const;
+  std::vector<size_t> GnssAt(uint32_t timestamp) const;
 };
 
 // Reads <root>/sensors/*.txt. Throws FormatError with file and line for malformed lines,

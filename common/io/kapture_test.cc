@@ -230,3 +230,40 @@ TEST(KaptureDataset, MappingQueryAndGeoOrigin) {
 
 }  // namespace
 }  // namespace vloc
+
+namespace vloc {
+namespace {
+
+TEST(Kapture, TimestampIndexAgreesWithScan) {
+  Kapture k;
+  k.sensors["cam"] = {"cam", "", "camera", {}, Camera::CreatePinhole(8, 6, 5, 5, 4, 3)};
+  k.sensors["depth"] = {"depth", "", "depth", {}, Camera::CreatePinhole(8, 6, 5, 5, 4, 3)};
+  k.sensors["gps"] = {"gps", "", "gnss", {"EPSG:4326"}, std::nullopt};
+  k.rigs["rig"]["cam"] = Rigid3d();
+  k.rigs["rig"]["depth"] = Rigid3d();
+  k.rigs["rig"]["gps"] = Rigid3d();
+  for (uint32_t t = 0; t < 50; ++t) {
+    k.records_camera.push_back({t, "cam", "img" + std::to_string(t) + ".jpg"});
+    if (t % 3 != 0) k.records_depth.push_back({t, "depth", "d" + std::to_string(t) + ".png"});
+    k.records_gnss.push_back({49 - t, "gps", 1.0 * t, 2.0, 3.0, 0, 0});
+  }
+  std::vector<const void*> scanned;
+  for (const KaptureRecord& image : k.records_camera) {
+    scanned.push_back(k.DepthForImage(image));
+    scanned.push_back(k.GnssForImage(image));
+  }
+  k.BuildIndex();
+  for (size_t i = 0; i < k.records_camera.size(); ++i) {
+    EXPECT_EQ(k.DepthForImage(k.records_camera[i]), scanned[2 * i]);
+    EXPECT_EQ(k.GnssForImage(k.records_camera[i]), scanned[2 * i + 1]);
+  }
+  EXPECT_EQ(k.DepthForImage(k.records_camera[3]), nullptr);
+  EXPECT_EQ(k.GnssForImage(k.records_camera[10])->timestamp, 10u);
+  // A record added after indexing is still found (the stale index is not used).
+  k.records_depth.push_back({3, "depth", "late.png"});
+  ASSERT_NE(k.DepthForImage(k.records_camera[3]), nullptr);
+  EXPECT_EQ(k.DepthForImage(k.records_camera[3])->path, "late.png");
+}
+
+}  // namespace
+}  // namespace vloc

@@ -1,6 +1,7 @@
 #include "stages/extract/extract.h"
 
 #include <atomic>
+#include <condition_variable>
 #include <map>
 #include <mutex>
 #include <thread>
@@ -114,7 +115,9 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
   const int threads =
       options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency());
   std::vector<Result> results(todo.size());
-  std::vector<std::atomic<bool>> ready(todo.size());
+  std::vector<char> ready(todo.size(), 0);  // guarded by ready_mutex
+  std::mutex ready_mutex;
+  std::condition_variable ready_signal;
   std::atomic<size_t> next{0};
   auto worker = [&] {
     while (true) {
@@ -134,7 +137,11 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
         r.error = e.what();
       }
       r.seconds = timer.Seconds();
-      ready[i] = true;
+      {
+        std::lock_guard<std::mutex> lock(ready_mutex);
+        ready[i] = 1;
+      }
+      ready_signal.notify_all();
     }
   };
   std::vector<std::thread> pool;
@@ -147,7 +154,10 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
   nlohmann::json failures = nlohmann::json::array();
   std::string fatal;
   for (size_t i = 0; i < todo.size(); ++i) {
-    while (!ready[i]) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    {
+      std::unique_lock<std::mutex> lock(ready_mutex);
+      ready_signal.wait(lock, [&] { return ready[i] != 0; });
+    }
     Result& r = results[i];
     compute_seconds += r.seconds;
     if (!r.ok) {

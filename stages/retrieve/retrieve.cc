@@ -1,5 +1,6 @@
 #include "stages/retrieve/retrieve.h"
 
+#include <cmath>
 #include <map>
 
 #include "common/io/features_h5.h"
@@ -89,8 +90,10 @@ int RunRetrieve(const RetrieveOptions& options, const nlohmann::json& resolved_o
       query_names.empty() ? RowMatrixXf(0, db.cols()) : LoadDescriptors(query_file, query_names);
   provenance.AddPhaseSeconds("load", timer.Seconds());
 
+  // GPS prior: per-database-row positions and per-query priors; the filter tests the distance
+  // on the fly (no queries x database table). NaN marks "unknown".
   std::function<bool(int, int)> allowed;
-  std::vector<std::vector<char>> mask;
+  std::vector<Eigen::Vector2d> db_xy, prior_xy;
   int without_prior = 0;
   if (options.gps_radius_m > 0) {
     const KaptureDataset dataset = ReadKaptureDataset(options.dataset);
@@ -98,24 +101,23 @@ int RunRetrieve(const RetrieveOptions& options, const nlohmann::json& resolved_o
       throw Error(options.dataset.string() +
                   ": the GPS prior needs geo_origin.json and a query part");
     }
+    const Eigen::Vector2d unknown = Eigen::Vector2d::Constant(NAN);
     const auto db_positions = Positions(dataset.mapping, *dataset.geo_origin, true);
     const auto query_positions = Positions(*dataset.query, *dataset.geo_origin, false);
-    mask.resize(query_names.size());
-    for (size_t q = 0; q < query_names.size(); ++q) {
-      auto prior = query_positions.find(query_names[q]);
-      if (prior == query_positions.end()) {
-        ++without_prior;  // no prior: the whole database
-        mask[q].assign(db_names.size(), 1);
-        continue;
-      }
-      mask[q].assign(db_names.size(), 0);
-      for (size_t i = 0; i < db_names.size(); ++i) {
-        auto p = db_positions.find(db_names[i]);
-        mask[q][i] =
-            p != db_positions.end() && (p->second - prior->second).norm() <= options.gps_radius_m;
-      }
+    for (const std::string& name : db_names) {
+      auto p = db_positions.find(name);
+      db_xy.push_back(p == db_positions.end() ? unknown : p->second);
     }
-    allowed = [&mask](int q, int i) { return mask[q][i] != 0; };
+    for (const std::string& name : query_names) {
+      auto p = query_positions.find(name);
+      if (p == query_positions.end()) ++without_prior;  // no prior: the whole database
+      prior_xy.push_back(p == query_positions.end() ? unknown : p->second);
+    }
+    const double radius = options.gps_radius_m;
+    allowed = [&db_xy, &prior_xy, radius](int q, int i) {
+      if (std::isnan(prior_xy[q].x())) return true;
+      return !std::isnan(db_xy[i].x()) && (db_xy[i] - prior_xy[q]).norm() <= radius;
+    };
     if (without_prior > 0)
       VLOC_LOG(Warning) << without_prior
                         << " queries have no GPS prior: searched the whole database";

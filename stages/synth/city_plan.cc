@@ -48,6 +48,31 @@ bool SeesTheCity(const RayCaster& caster, const Camera& camera, const Rigid3d& c
 
 }  // namespace
 
+CityOptions CityPreset(const std::string& size) {
+  CityOptions o;
+  if (size == "tiny") return o;
+  o.block_m = 48;
+  o.blocks_x = o.blocks_y = size == "large" ? 8 : 3;
+  o.facade_texels_per_metre = size == "large" ? 24 : 32;
+  return o;
+}
+
+CityPlanOptions CityPlanPreset(const std::string& size) {
+  CityPlanOptions o;
+  if (size == "tiny") return o;
+  o.db_width = o.query_width = 640;
+  o.db_height = o.query_height = 480;
+  if (size == "large") {
+    o.pano_spacing_m = 6;
+    o.pitches_deg = {5, 25};
+    o.num_queries = 1000;
+  } else {
+    o.pano_spacing_m = 10;
+    o.num_queries = 150;
+  }
+  return o;
+}
+
 std::vector<View> PlanCity(const City& city, const CityPlanOptions& options, uint64_t seed) {
   std::vector<View> views;
   // Database: panoramas along the street centre lines.

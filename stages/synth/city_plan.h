@@ -5,6 +5,7 @@
 // pedestrian photos from the sidewalks at other positions, heights, headings and pitches,
 // taken with a phone-like camera under other light, with occluders.
 
+#include <string>
 #include <vector>
 
 #include "stages/synth/city.h"
@@ -23,6 +24,10 @@ struct CityPlanOptions {
   int query_width = 400, query_height = 300;
   double query_min_fov_deg = 50.0, query_max_fov_deg = 65.0;
 };
+
+// The size presets (tiny | small | large) of the city and its capture plan.
+CityOptions CityPreset(const std::string& size);
+CityPlanOptions CityPlanPreset(const std::string& size);
 
 std::vector<View> PlanCity(const City& city, const CityPlanOptions& options, uint64_t seed);
 

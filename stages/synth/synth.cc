@@ -251,30 +251,8 @@ void AddSynthOptions(CLI::App& app, SynthOptions* o) {
 GeneratedScene GenerateScene(const std::string& scene, const std::string& size, uint64_t seed) {
   GeneratedScene out;
   if (scene == "city") {
-    CityOptions city_options;
-    CityPlanOptions plan;
-    if (size == "small") {
-      city_options.blocks_x = city_options.blocks_y = 3;
-      city_options.block_m = 48;
-      city_options.facade_texels_per_metre = 32;
-      plan.pano_spacing_m = 10;
-      plan.db_width = 640;
-      plan.db_height = 480;
-      plan.num_queries = 150;
-      plan.query_width = 640;
-      plan.query_height = 480;
-    } else if (size == "large") {
-      city_options.blocks_x = city_options.blocks_y = 8;
-      city_options.block_m = 48;
-      city_options.facade_texels_per_metre = 24;
-      plan.pano_spacing_m = 6;
-      plan.pitches_deg = {5, 25};
-      plan.db_width = 640;
-      plan.db_height = 480;
-      plan.num_queries = 1000;
-      plan.query_width = 640;
-      plan.query_height = 480;
-    }
+    const CityOptions city_options = CityPreset(size);
+    const CityPlanOptions plan = CityPlanPreset(size);
     const City city = BuildCity(city_options, DeriveSeed(seed, 1));
     out.views = PlanCity(city, plan, DeriveSeed(seed, 2));
     out.database_mesh = city.static_mesh;
