@@ -1,0 +1,132 @@
+#include "common/matching/verify.h"
+
+#include <opencv2/calib3d.hpp>
+
+#include "common/util/error.h"
+
+namespace vloc {
+
+GeometryModel GeometryModelFromName(const std::string& name) {
+  if (name == "homography") return GeometryModel::kHomography;
+  if (name == "fundamental") return GeometryModel::kFundamental;
+  if (name == "essential") return GeometryModel::kEssential;
+  throw UsageError("unknown geometry model '" + name +
+                   "' (expected homography, fundamental or essential)");
+}
+
+std::string GeometryModelName(GeometryModel model) {
+  switch (model) {
+    case GeometryModel::kHomography:
+      return "homography";
+    case GeometryModel::kFundamental:
+      return "fundamental";
+    case GeometryModel::kEssential:
+      return "essential";
+  }
+  return "?";
+}
+
+namespace {
+
+int EstimatorMethod(const std::string& name) {
+  if (name == "magsac") return cv::USAC_MAGSAC;
+  if (name == "lo-ransac") return cv::USAC_DEFAULT;
+  if (name == "gc-ransac") return cv::USAC_ACCURATE;
+  throw UsageError("unknown estimator '" + name + "' (expected magsac, lo-ransac or gc-ransac)");
+}
+
+int MinimalSample(GeometryModel model) {
+  switch (model) {
+    case GeometryModel::kHomography:
+      return 4;
+    case GeometryModel::kFundamental:
+      return 8;
+    case GeometryModel::kEssential:
+      return 5;
+  }
+  return 8;
+}
+
+}  // namespace
+
+void VerifyOptions::Check() const {
+  EstimatorMethod(estimator);
+  CheckOption(threshold_px > 0, "--threshold-px must be > 0");
+  CheckOption(confidence > 0 && confidence < 1, "--confidence must be in (0, 1)");
+  CheckOption(max_iterations >= 1, "--max-iterations must be >= 1");
+}
+
+VerifyResult VerifyMatches(const KeypointMatrix& keypoints0, const KeypointMatrix& keypoints1,
+                           const Matches& matches, const Camera* camera0, const Camera* camera1,
+                           const VerifyOptions& options) {
+  VerifyResult result;
+  result.inliers.matches0.assign(matches.matches0.size(), -1);
+  if (!matches.matching_scores0.empty())
+    result.inliers.matching_scores0.assign(matches.matches0.size(), 0.0f);
+  std::vector<int> index0;
+  std::vector<cv::Point2d> p0, p1;
+  const bool essential = options.model == GeometryModel::kEssential;
+  if (essential && (camera0 == nullptr || camera1 == nullptr)) {
+    throw Error("the essential matrix needs both cameras' intrinsics");
+  }
+  for (size_t i = 0; i < matches.matches0.size(); ++i) {
+    const int j = matches.matches0[i];
+    if (j < 0) continue;
+    if (static_cast<Eigen::Index>(i) >= keypoints0.rows() || j >= keypoints1.rows()) {
+      throw Error("match " + std::to_string(i) + " -> " + std::to_string(j) +
+                  " refers to a keypoint that does not exist");
+    }
+    Eigen::Vector2d a = keypoints0.row(i).cast<double>().transpose();
+    Eigen::Vector2d b = keypoints1.row(j).cast<double>().transpose();
+    if (essential) {
+      a = camera0->CamFromImg(ColmapFromHlocPixel(a));
+      b = camera1->CamFromImg(ColmapFromHlocPixel(b));
+    }
+    index0.push_back(static_cast<int>(i));
+    p0.emplace_back(a.x(), a.y());
+    p1.emplace_back(b.x(), b.y());
+  }
+  result.num_matches = static_cast<int>(index0.size());
+  if (result.num_matches < MinimalSample(options.model)) return result;
+
+  const int method = EstimatorMethod(options.estimator);
+  cv::Mat mask, model;
+  try {
+    switch (options.model) {
+      case GeometryModel::kHomography:
+        model = cv::findHomography(p0, p1, method, options.threshold_px, mask,
+                                   options.max_iterations, options.confidence);
+        break;
+      case GeometryModel::kFundamental:
+        model = cv::findFundamentalMat(p0, p1, method, options.threshold_px, options.confidence,
+                                       options.max_iterations, mask);
+        break;
+      case GeometryModel::kEssential: {
+        const double focal = 0.5 * (camera0->MeanFocal() + camera1->MeanFocal());
+        model = cv::findEssentialMat(p0, p1, cv::Mat::eye(3, 3, CV_64F), method, options.confidence,
+                                     options.threshold_px / focal, options.max_iterations, mask);
+        break;
+      }
+    }
+  } catch (const cv::Exception& e) {
+    result.status = "estimator_error";
+    result.message = e.err;
+    return result;
+  }
+  if (model.empty() || mask.empty()) {
+    result.status = "no_model";
+    return result;
+  }
+  result.status = "ok";
+  for (size_t k = 0; k < index0.size(); ++k) {
+    if (mask.at<uchar>(static_cast<int>(k)) == 0) continue;
+    const int i = index0[k];
+    result.inliers.matches0[i] = matches.matches0[i];
+    if (!matches.matching_scores0.empty())
+      result.inliers.matching_scores0[i] = matches.matching_scores0[i];
+    ++result.num_inliers;
+  }
+  return result;
+}
+
+}  // namespace vloc

@@ -1,0 +1,55 @@
+#pragma once
+// Geometric (spatial) verification of tentative matches (thesis Sec. 1.2.3, Eq. 1.3, and
+// Sec. 3.4.1): fit a two-view model robustly and count the inliers. Models:
+//   homography   planar scenes or pure rotation; threshold = transfer error in pixels
+//   fundamental  general scenes, unknown intrinsics; threshold = epipolar (Sampson) pixels
+//   essential    known intrinsics (both cameras' models, distortion removed first);
+//                threshold in pixels, converted with the mean focal length of the two cameras
+// Estimators are OpenCV's USAC family, chosen by name: "magsac" (MAGSAC++, default),
+// "lo-ransac" (USAC_DEFAULT: LO-RANSAC), "gc-ransac" (USAC_ACCURATE: graph-cut RANSAC). USAC
+// seeds its own generator, so results do not depend on threads or call order.
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "common/camera/camera.h"
+#include "common/io/features_h5.h"
+
+namespace vloc {
+
+enum class GeometryModel { kHomography, kFundamental, kEssential };
+GeometryModel GeometryModelFromName(const std::string& name);  // throws UsageError
+std::string GeometryModelName(GeometryModel model);
+
+struct VerifyOptions {
+  GeometryModel model = GeometryModel::kFundamental;
+  std::string estimator = "magsac";
+  double threshold_px = 4.0;
+  double confidence = 0.9999;
+  int max_iterations = 10000;
+
+  void Check() const;
+};
+
+// Outcome of one pair, recorded as-is in the details file:
+//   ok                 a model was found (num_inliers may still be small)
+//   too_few_matches    fewer tentative matches than the model's minimal sample
+//   no_model           the estimator found no model (degenerate configuration)
+//   estimator_error    OpenCV refused the input (message in `message`)
+struct VerifyResult {
+  std::string status = "too_few_matches";
+  std::string message;
+  int num_matches = 0;
+  int num_inliers = 0;
+  Matches inliers;  // the tentative matches with the outliers set to -1
+};
+
+// Keypoints in hloc's convention (features_h5.h). The cameras are needed for the essential
+// matrix only (nullptr otherwise); their sizes must be those the keypoints refer to.
+VerifyResult VerifyMatches(const KeypointMatrix& keypoints0, const KeypointMatrix& keypoints1,
+                           const Matches& matches, const Camera* camera0, const Camera* camera1,
+                           const VerifyOptions& options);
+
+}  // namespace vloc

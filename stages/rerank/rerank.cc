@@ -1,0 +1,322 @@
+#include "stages/rerank/rerank.h"
+
+#include <algorithm>
+#include <cmath>
+#include <optional>
+#include <set>
+#include <atomic>
+#include <map>
+#include <thread>
+
+#include "common/io/features_h5.h"
+#include "common/io/kapture.h"
+#include "common/io/provenance.h"
+#include "common/io/text_artifacts.h"
+#include "common/util/cli.h"
+#include "common/util/error.h"
+#include "common/util/logging.h"
+#include "common/util/progress.h"
+#include "common/util/resources.h"
+
+namespace vloc {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path Beside(const fs::path& output, const std::string& suffix) {
+  return output.parent_path() / (output.stem().string() + suffix);
+}
+
+struct Candidate {
+  std::string image;
+  int retrieval_rank = 0;
+  double retrieval_score = 0;
+  VerifyResult result;
+  double seconds = 0;
+};
+
+// Image name -> camera, or nullptr where the sensor has no supported model.
+std::map<std::string, const Camera*> CamerasByImage(const Kapture& k) {
+  std::map<std::string, const Camera*> out;
+  for (const KaptureRecord& r : k.records_camera) {
+    auto s = k.sensors.find(r.device_id);
+    out[r.path] = s != k.sensors.end() && s->second.camera ? &*s->second.camera : nullptr;
+  }
+  return out;
+}
+
+const Camera* Lookup(const std::map<std::string, const Camera*>& cameras, const std::string& name) {
+  auto it = cameras.find(name);
+  return it == cameras.end() ? nullptr : it->second;
+}
+
+}  // namespace
+
+void RerankOptions::Check() const {
+  CheckOption(!dataset.empty() && !pairs.empty() && !query_features.empty() &&
+                  !database_features.empty() && !output.empty(),
+              "--dataset, --pairs, --query-features, --database-features and --output are "
+              "required");
+  CheckOption(top_n >= 1, "--top-n must be >= 1");
+  CheckOption(min_inliers >= 1, "--min-inliers must be >= 1");
+  CheckOption(threads >= 0, "--threads must be >= 0");
+  GeometryModelFromName(geometry);
+  match.Check();
+  verify.Check();
+}
+
+void RerankOptions::Resolve() {
+  verify.model = GeometryModelFromName(geometry);
+  if (matches.empty()) matches = Beside(output, ".matches.h5");
+  if (details.empty()) details = Beside(output, ".details.jsonl");
+  if (nn_poses.empty()) nn_poses = Beside(output, ".nn.txt");
+  if (sr_poses.empty()) sr_poses = Beside(output, ".sr.txt");
+}
+
+void AddRerankOptions(CLI::App& app, RerankOptions* o) {
+  app.add_option("--dataset", o->dataset, "dataset root (cameras, database poses)")->required();
+  app.add_option("--pairs", o->pairs, "shortlist from vloc-retrieve")->required();
+  app.add_option("--query-features", o->query_features, "query local features (HDF5)")->required();
+  app.add_option("--database-features", o->database_features, "database local features (HDF5)")
+      ->required();
+  app.add_option("--output,-o", o->output, "re-ranked shortlist")->required();
+  app.add_option("--matches", o->matches, "verified matches (default <stem>.matches.h5)");
+  app.add_option("--details", o->details, "per-query details (default <stem>.details.jsonl)");
+  app.add_option("--nn-poses", o->nn_poses, "NN poses (default <stem>.nn.txt)");
+  app.add_option("--sr-poses", o->sr_poses, "SR poses (default <stem>.sr.txt)");
+  app.add_option("--top-n", o->top_n, "candidates verified per query")->capture_default_str();
+  app.add_option("--min-inliers", o->min_inliers, "inliers for a verified candidate")
+      ->capture_default_str();
+  app.add_option("--geometry", o->geometry, "homography | fundamental | essential")
+      ->capture_default_str();
+  app.add_option("--estimator", o->verify.estimator, "magsac | lo-ransac | gc-ransac")
+      ->capture_default_str();
+  app.add_option("--threshold-px", o->verify.threshold_px, "inlier threshold, pixels")
+      ->capture_default_str();
+  app.add_option("--confidence", o->verify.confidence, "RANSAC confidence")->capture_default_str();
+  app.add_option("--max-iterations", o->verify.max_iterations, "RANSAC iterations")
+      ->capture_default_str();
+  app.add_option("--ratio", o->match.ratio, "Lowe's ratio (0 = off)")->capture_default_str();
+  app.add_flag("--mutual", o->match.mutual, "mutual nearest neighbours only");
+  app.add_flag("--exact", o->match.exact, "brute-force matching instead of kd-trees");
+  app.add_option("--kd-trees", o->match.trees, "randomized kd-trees")->capture_default_str();
+  app.add_option("--kd-checks", o->match.checks, "kd-tree leaves visited per lookup")
+      ->capture_default_str();
+  app.add_option("--max-distance", o->match.max_distance, "descriptor distance cap (0 = off)")
+      ->capture_default_str();
+  app.add_option("--threads", o->threads, "worker threads (0 = all cores)")->capture_default_str();
+  AddShardOption(app, &o->shard);
+  app.add_flag("--overwrite", o->overwrite, "recompute queries already in the details file");
+}
+
+int RunRerank(RerankOptions options, const nlohmann::json& resolved_options) {
+  options.Resolve();
+  Provenance provenance("vloc-rerank", resolved_options);
+  WallTimer load_timer;
+  const KaptureDataset dataset = ReadKaptureDataset(options.dataset);
+  if (!dataset.query) throw Error(options.dataset.string() + ": dataset has no query part");
+  const H5File query_file = OpenFeatureFile(options.query_features, kLocalFeaturesFormat);
+  const H5File db_file = OpenFeatureFile(options.database_features, kLocalFeaturesFormat);
+
+  // Queries: every query with features (so an empty shortlist is recorded, not skipped).
+  std::vector<std::string> all_queries = ListLocalFeatureImages(query_file);
+  std::sort(all_queries.begin(), all_queries.end());
+  const std::vector<std::string> queries = SelectShard(all_queries, options.shard);
+  std::map<std::string, std::vector<RetrievalPair>> shortlists;
+  {
+    const std::set<std::string> known(all_queries.begin(), all_queries.end());
+    for (RetrievalPair& p : ReadPairs(options.pairs)) {
+      if (!known.count(p.query)) {
+        throw Error(options.pairs.string() + ": query '" + p.query + "' has no features in " +
+                    options.query_features.string());
+      }
+      shortlists[p.query].push_back(std::move(p));
+    }
+  }
+  const auto query_cameras = CamerasByImage(*dataset.query);
+  const auto db_cameras = CamerasByImage(dataset.mapping);
+  provenance.AddPhaseSeconds("load", load_timer.Seconds());
+
+  const fs::path details_path = ShardedPath(options.details.string(), options.shard);
+  const fs::path matches_path = ShardedPath(options.matches.string(), options.shard);
+  JsonLinesWriter details(details_path, kQueryDetailsFormat, !options.overwrite);
+  H5ArtifactWriter matches_out(matches_path, kMatchesFormat, !options.overwrite);
+  std::vector<std::string> todo;
+  for (const std::string& q : queries)
+    if (!details.done().count(q)) todo.push_back(q);
+  if (todo.size() < queries.size()) {
+    VLOC_LOG(Info) << "resuming: " << queries.size() - todo.size() << " of " << queries.size()
+                   << " queries already done";
+  }
+  VLOC_LOG(Info) << "verifying up to " << options.top_n << " candidates for " << todo.size()
+                 << " queries (" << options.geometry << ", " << options.verify.estimator << ")";
+
+  const int threads =
+      options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency());
+  Progress progress("rerank", todo.size());
+  int64_t pairs_verified = 0;
+  double match_seconds = 0;
+  for (const std::string& query : todo) {
+    WallTimer query_timer;
+    nlohmann::json record = {{"name", query}};
+    const LocalFeatures qf = ReadLocalFeatures(query_file, query);
+    record["keypoints"] = qf.size();
+    std::vector<Candidate> candidates;
+    auto it = shortlists.find(query);
+    if (it != shortlists.end()) {
+      for (const RetrievalPair& p : it->second) {
+        if (static_cast<int>(candidates.size()) >= options.top_n) break;
+        Candidate c;
+        c.image = p.database;
+        c.retrieval_rank = static_cast<int>(candidates.size());
+        c.retrieval_score = std::isnan(p.score) ? 0.0 : p.score;
+        candidates.push_back(std::move(c));
+      }
+    }
+    const Camera* query_camera = Lookup(query_cameras, query);
+    const QueryMatcher matcher(qf.descriptors, options.match);
+    std::atomic<size_t> next{0};
+    std::vector<std::string> errors(candidates.size());
+    auto worker = [&] {
+      for (size_t i = next++; i < candidates.size(); i = next++) {
+        Candidate& c = candidates[i];
+        WallTimer t;
+        try {
+          const LocalFeatures df = ReadLocalFeatures(db_file, c.image);
+          const Matches tentative = matcher.Match(df.descriptors);
+          c.result = VerifyMatches(qf.keypoints, df.keypoints, tentative, query_camera,
+                                   Lookup(db_cameras, c.image), options.verify);
+        } catch (const std::exception& e) {
+          errors[i] = c.image + ": " + e.what();
+        }
+        c.seconds = t.Seconds();
+      }
+    };
+    std::vector<std::thread> pool;
+    for (int t = 0; t < std::min<int>(threads, static_cast<int>(candidates.size())); ++t)
+      pool.emplace_back(worker);
+    for (std::thread& t : pool) t.join();
+    for (const std::string& e : errors)
+      if (!e.empty()) throw Error("query " + query + " vs " + e);
+
+    // Eq. 1.3: verified candidates first by inlier count (ties: retrieval rank), then the rest
+    // in retrieval order.
+    const int min_inliers = options.min_inliers;
+    auto verified = [min_inliers](const Candidate& c) {
+      return c.result.num_inliers >= min_inliers;
+    };
+    std::stable_sort(candidates.begin(), candidates.end(),
+                     [&](const Candidate& a, const Candidate& b) {
+                       if (verified(a) != verified(b)) return verified(a);
+                       if (verified(a) && a.result.num_inliers != b.result.num_inliers)
+                         return a.result.num_inliers > b.result.num_inliers;
+                       return a.retrieval_rank < b.retrieval_rank;
+                     });
+    nlohmann::json list = nlohmann::json::array();
+    int num_verified = 0;
+    for (const Candidate& c : candidates) {
+      nlohmann::json j = {{"image", c.image},
+                          {"retrieval_rank", c.retrieval_rank},
+                          {"retrieval_score", c.retrieval_score},
+                          {"matches", c.result.num_matches},
+                          {"inliers", c.result.num_inliers},
+                          {"outcome", c.result.status}};
+      if (!c.result.message.empty()) j["message"] = c.result.message;
+      list.push_back(std::move(j));
+      match_seconds += c.seconds;
+      if (verified(c)) {
+        ++num_verified;
+        WriteMatches(matches_out.file(), query, c.image, c.result.inliers);
+      }
+    }
+    pairs_verified += static_cast<int64_t>(candidates.size());
+    record["status"] = candidates.empty() ? "empty_shortlist"
+                       : num_verified > 0 ? "verified"
+                                          : "unverified";
+    record["verified"] = num_verified;
+    record["candidates"] = std::move(list);
+    record["seconds"] = query_timer.Seconds();
+    matches_out.file().Flush();  // matches before the record that says they exist
+    details.Append(record);
+    progress.Tick();
+  }
+  progress.Finish();
+
+  // Outputs from every record of the shard (resumed ones included), in query order.
+  const std::vector<nlohmann::json> records = [&] {
+    std::map<std::string, nlohmann::json> by_name;
+    fs::path done_file = details_path;
+    // Re-read what the writer holds so far: earlier runs' records and this run's.
+    details.Commit();
+    for (nlohmann::json& r : ReadJsonLines(done_file, kQueryDetailsFormat)) {
+      const std::string name = r.at("name");
+      by_name[name] = std::move(r);
+    }
+    std::vector<nlohmann::json> out;
+    for (const std::string& q : queries) {
+      auto it = by_name.find(q);
+      if (it == by_name.end()) throw Error(details_path.string() + ": no record for " + q);
+      out.push_back(it->second);
+    }
+    return out;
+  }();
+  std::vector<RetrievalPair> reranked;
+  std::vector<NamedPose> nn, sr;
+  int missing_db_pose = 0;
+  std::map<std::string, int> status_counts;
+  auto pose_of = [&](const std::string& image) -> std::optional<Rigid3d> {
+    const KaptureRecord* r = dataset.mapping.FindImage(image);
+    if (r == nullptr) return std::nullopt;
+    return dataset.mapping.SensorFromWorld(r->timestamp, r->device_id);
+  };
+  for (const nlohmann::json& r : records) {
+    const std::string name = r.at("name");
+    status_counts[r.at("status").get<std::string>()]++;
+    const nlohmann::json& list = r.at("candidates");
+    if (list.empty()) continue;
+    for (const nlohmann::json& c : list)
+      reranked.push_back({name, c.at("image"), c.at("inliers").get<double>()});
+    const std::string nn_image = [&] {
+      for (const nlohmann::json& c : list)
+        if (c.at("retrieval_rank") == 0) return c.at("image").get<std::string>();
+      return list[0].at("image").get<std::string>();
+    }();
+    const auto nn_pose = pose_of(nn_image);
+    const auto sr_pose = pose_of(list[0].at("image"));
+    if (!nn_pose || !sr_pose) ++missing_db_pose;
+    if (nn_pose) nn.push_back({name, *nn_pose});
+    if (sr_pose) sr.push_back({name, *sr_pose});
+  }
+  if (missing_db_pose > 0)
+    VLOC_LOG(Warning) << missing_db_pose << " queries: top database image without a pose";
+  matches_out.Commit();
+  const fs::path output = ShardedPath(options.output.string(), options.shard);
+  const fs::path nn_path = ShardedPath(options.nn_poses.string(), options.shard);
+  const fs::path sr_path = ShardedPath(options.sr_poses.string(), options.shard);
+  WritePairs(output, reranked);
+  WritePoses(nn_path, nn);
+  WritePoses(sr_path, sr);
+
+  provenance.AddInput(options.pairs);
+  provenance.AddInput(options.query_features);
+  provenance.AddInput(options.database_features);
+  for (const fs::path& p : {output, matches_path, details_path, nn_path, sr_path})
+    provenance.AddOutput(p);
+  provenance.SetCount("queries", static_cast<int64_t>(queries.size()));
+  provenance.SetCount("computed", static_cast<int64_t>(todo.size()));
+  provenance.SetCount("pairs_verified", pairs_verified);
+  for (const auto& [status, n] : status_counts) provenance.SetCount("queries_" + status, n);
+  provenance.AddPhaseSeconds("match_verify_cpu", match_seconds);
+  provenance.SetNote("seconds_per_query", todo.empty()
+                                              ? 0.0
+                                              : provenance.ToJson()["wall_seconds"].get<double>() /
+                                                    static_cast<double>(todo.size()));
+  for (const fs::path& p : {output, nn_path, sr_path}) provenance.WriteFor(p);
+  VLOC_LOG(Info) << queries.size() << " queries: " << status_counts["verified"] << " verified, "
+                 << status_counts["unverified"] << " unverified, "
+                 << status_counts["empty_shortlist"] << " with an empty shortlist; "
+                 << pairs_verified << " pairs in " << match_seconds << " s CPU";
+  return kExitOk;
+}
+
+}  // namespace vloc
