@@ -1,0 +1,116 @@
+#include "common/eval/plot.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "common/util/atomic_file.h"
+#include "common/util/error.h"
+
+namespace vloc {
+
+namespace {
+
+// Distinct colours (BGR), colour-blind friendly (Okabe-Ito).
+const cv::Scalar kColours[] = {{178, 114, 0}, {0, 94, 213},   {115, 158, 0},  {167, 121, 204},
+                               {0, 159, 230}, {233, 180, 86}, {66, 228, 240}, {0, 0, 0}};
+
+std::string TickText(double v) {
+  std::ostringstream s;
+  s << (std::abs(v) < 1e-12 ? 0.0 : v);
+  return s.str();
+}
+
+// A "nice" step (1, 2 or 5 x 10^k) giving about `n` ticks over `range`.
+double NiceStep(double range, int n) {
+  const double raw = range / n;
+  const double p = std::pow(10.0, std::floor(std::log10(raw)));
+  for (double m : {1.0, 2.0, 5.0, 10.0})
+    if (m * p >= raw) return m * p;
+  return 10 * p;
+}
+
+}  // namespace
+
+cv::Mat PlotCdf(const std::vector<PlotSeries>& series, const CdfPlotOptions& o) {
+  if (!(o.x_max > 0)) throw Error("plot: x_max must be > 0");
+  cv::Mat img(o.height, o.width, CV_8UC3, cv::Scalar(255, 255, 255));
+  const int left = 70, right = 20, top = o.title.empty() ? 20 : 44, bottom = 60;
+  const int w = o.width - left - right, h = o.height - top - bottom;
+  auto px = [&](double x, double y) {
+    return cv::Point(left + static_cast<int>(std::lround(w * std::clamp(x / o.x_max, 0.0, 1.0))),
+                     top + static_cast<int>(std::lround(h * (1.0 - std::clamp(y, 0.0, 1.0)))));
+  };
+  const int font = cv::FONT_HERSHEY_SIMPLEX;
+  const cv::Scalar grid(225, 225, 225), ink(40, 40, 40);
+  const double step = NiceStep(o.x_max, 6);
+  for (double x = 0; x <= o.x_max * (1 + 1e-9); x += step) {
+    cv::line(img, px(x, 0), px(x, 1), grid, 1);
+    const std::string t = TickText(x);
+    const cv::Size s = cv::getTextSize(t, font, 0.45, 1, nullptr);
+    cv::putText(img, t, px(x, 0) + cv::Point(-s.width / 2, 20), font, 0.45, ink, 1, cv::LINE_AA);
+  }
+  for (int k = 0; k <= 10; k += 2) {
+    const double y = k / 10.0;
+    cv::line(img, px(0, y), px(o.x_max, y), grid, 1);
+    cv::putText(img, TickText(y), px(0, y) + cv::Point(-34, 5), font, 0.45, ink, 1, cv::LINE_AA);
+  }
+  cv::rectangle(img, px(0, 1), px(o.x_max, 0), ink, 1);
+  {
+    const cv::Size s = cv::getTextSize(o.x_label, font, 0.55, 1, nullptr);
+    cv::putText(img, o.x_label, cv::Point(left + (w - s.width) / 2, o.height - 18), font, 0.55, ink,
+                1, cv::LINE_AA);
+  }
+  {
+    // Vertical y label: draw horizontally, rotate.
+    const std::string label = "fraction of queries";
+    const cv::Size s = cv::getTextSize(label, font, 0.55, 1, nullptr);
+    cv::Mat t(s.height + 8, s.width + 4, CV_8UC3, cv::Scalar(255, 255, 255));
+    cv::putText(t, label, cv::Point(2, s.height + 2), font, 0.55, ink, 1, cv::LINE_AA);
+    cv::Mat r;
+    cv::rotate(t, r, cv::ROTATE_90_COUNTERCLOCKWISE);
+    const int y0 = top + std::max(0, (h - r.rows) / 2);
+    if (y0 + r.rows <= img.rows && r.cols + 4 <= left)
+      r.copyTo(img(cv::Rect(4, y0, r.cols, r.rows)));
+  }
+  if (!o.title.empty()) {
+    cv::putText(img, o.title, cv::Point(left, 28), font, 0.6, ink, 1, cv::LINE_AA);
+  }
+  for (size_t i = 0; i < series.size(); ++i) {
+    std::vector<double> v = series[i].values;
+    std::sort(v.begin(), v.end());
+    const double n = static_cast<double>(std::max<size_t>(1, v.size()));
+    const cv::Scalar colour = kColours[i % (sizeof(kColours) / sizeof(kColours[0]))];
+    // A step function: at each sorted value the fraction jumps by 1/n.
+    std::vector<cv::Point> pts{px(0, 0)};
+    double frac = 0;
+    for (size_t k = 0; k < v.size() && v[k] <= o.x_max; ++k) {
+      pts.push_back(px(v[k], frac));
+      frac = (k + 1) / n;
+      pts.push_back(px(v[k], frac));
+    }
+    pts.push_back(px(o.x_max, frac));
+    cv::polylines(img, pts, false, colour, 2, cv::LINE_AA);
+    // Legend, lower right.
+    const cv::Point at(left + w - 230, top + h - 20 - 22 * static_cast<int>(series.size() - 1 - i));
+    cv::line(img, at + cv::Point(0, -5), at + cv::Point(26, -5), colour, 3, cv::LINE_AA);
+    cv::putText(img, series[i].label, at + cv::Point(34, 0), font, 0.5, ink, 1, cv::LINE_AA);
+  }
+  return img;
+}
+
+void WritePlot(const std::string& path, const cv::Mat& image) {
+  const std::string ext = std::filesystem::path(path).extension().string();
+  std::vector<uchar> bytes;
+  if (!cv::imencode(ext.empty() ? ".png" : ext, image, bytes))
+    throw Error(path + ": cannot encode the image");
+  WriteTextFileAtomic(path, [&](std::ostream& out) {
+    out.write(reinterpret_cast<const char*>(bytes.data()),
+              static_cast<std::streamsize>(bytes.size()));
+  });
+}
+
+}  // namespace vloc

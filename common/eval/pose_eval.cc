@@ -1,0 +1,112 @@
+#include "common/eval/pose_eval.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <sstream>
+
+#include "common/util/error.h"
+#include "common/util/text.h"
+
+namespace vloc {
+
+namespace {
+
+std::string Short(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+}  // namespace
+
+std::string ThresholdPair::Label() const { return Short(meters) + " m, " + Short(degrees) + "°"; }
+
+std::vector<ThresholdPair> ParseThresholds(const std::string& spec) {
+  if (spec == "outdoor") return {{5, 5}, {10, 5}, {15, 10}, {20, 10}, {25, 20}, {30, 20}};
+  if (spec == "indoor") return {{0.25, 10}, {0.5, 10}, {1.0, 10}};
+  if (spec == "ltvl") return {{0.25, 2}, {0.5, 5}, {5, 10}};
+  std::vector<ThresholdPair> out;
+  std::stringstream items(spec);
+  std::string item;
+  while (std::getline(items, item, ';')) {
+    const std::vector<std::string> f = SplitCsv(item);
+    ThresholdPair t;
+    bool ok = f.size() == 2;
+    if (ok) {
+      try {
+        size_t used0 = 0, used1 = 0;
+        t.meters = std::stod(f[0], &used0);
+        t.degrees = std::stod(f[1], &used1);
+        ok = used0 == f[0].size() && used1 == f[1].size() && t.meters > 0 && t.degrees > 0;
+      } catch (const std::exception&) {
+        ok = false;
+      }
+    }
+    if (!ok) {
+      throw UsageError("bad threshold '" + item +
+                       "': expected outdoor, indoor, ltvl or \"M,DEG;M,DEG;...\" with positive "
+                       "values");
+    }
+    out.push_back(t);
+  }
+  if (out.empty()) throw UsageError("no thresholds given");
+  return out;
+}
+
+std::vector<QueryError> ComputeErrors(const std::vector<NamedPose>& reference,
+                                      const std::vector<NamedPose>& estimates, bool position_2d,
+                                      int* unknown) {
+  std::map<std::string, const Rigid3d*> est;
+  for (const NamedPose& p : estimates) {
+    if (!est.emplace(p.name, &p.cam_from_world).second)
+      throw Error("estimate '" + p.name + "' appears twice");
+  }
+  std::vector<QueryError> out;
+  std::map<std::string, bool> seen;
+  for (const NamedPose& ref : reference) {
+    if (seen[ref.name]) throw Error("reference pose '" + ref.name + "' appears twice");
+    seen[ref.name] = true;
+    QueryError e;
+    e.name = ref.name;
+    auto it = est.find(ref.name);
+    if (it != est.end()) {
+      e.localized = true;
+      e.position_m = position_2d ? PositionError2d(ref.cam_from_world, *it->second)
+                                 : PositionError(ref.cam_from_world, *it->second);
+      e.rotation_deg = RotationErrorDeg(ref.cam_from_world, *it->second);
+      if (!std::isfinite(e.position_m) || !std::isfinite(e.rotation_deg)) {
+        throw Error("estimate '" + ref.name + "' is not a finite pose");
+      }
+    }
+    out.push_back(e);
+  }
+  if (unknown != nullptr) {
+    *unknown = 0;
+    for (const NamedPose& p : estimates)
+      if (!seen.count(p.name)) ++*unknown;
+  }
+  return out;
+}
+
+double Recall(const std::vector<QueryError>& errors, const ThresholdPair& t) {
+  if (errors.empty()) return 0;
+  size_t n = 0;
+  for (const QueryError& e : errors)
+    if (e.position_m <= t.meters && e.rotation_deg <= t.degrees) ++n;
+  return static_cast<double>(n) / static_cast<double>(errors.size());
+}
+
+double Quantile(std::vector<double> values, double q) {
+  if (values.empty()) return NAN;
+  std::sort(values.begin(), values.end());
+  const double h = q * static_cast<double>(values.size() - 1);
+  const size_t lo = static_cast<size_t>(std::floor(h));
+  const size_t hi = std::min(lo + 1, values.size() - 1);
+  const double frac = h - static_cast<double>(lo);
+  if (frac == 0 || std::isinf(values[lo])) return values[lo];
+  if (std::isinf(values[hi])) return values[hi];
+  return values[lo] + frac * (values[hi] - values[lo]);
+}
+
+}  // namespace vloc

@@ -1,0 +1,51 @@
+#pragma once
+// Pose accuracy as the thesis measures it (Sec. 3.5.1, 4.5.1): for every query with a
+// reference pose, the position error (camera centre distance, 3D, or 2D in the ground plane
+// when altitude is unknown, as for San Francisco) and the orientation error
+// (2 cos|a| = trace(R_ref^T R_est) - 1, pose.h); recall = fraction of the reference queries
+// localized within BOTH thresholds of a pair, inclusive (error <= threshold). A query with no
+// estimate counts as a failure with infinite errors; an estimate for a name without a
+// reference is ignored and counted.
+
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "common/io/text_artifacts.h"
+
+namespace vloc {
+
+struct ThresholdPair {
+  double meters = 0;
+  double degrees = 0;
+  std::string Label() const;  // "5 m, 5°" / "0.25 m, 10°"
+};
+
+// Presets: "outdoor" (thesis Tab. 3.2: 5/5, 10/5, 15/10, 20/10, 25/20, 30/20), "indoor"
+// (Tab. 4.3: 0.25, 0.5, 1.0 m at 10°), "ltvl" (Long-Term Visual Localization: 0.25/2, 0.5/5,
+// 5/10); or a list "M,DEG;M,DEG;...". Throws UsageError otherwise.
+std::vector<ThresholdPair> ParseThresholds(const std::string& spec);
+
+struct QueryError {
+  std::string name;
+  bool localized = false;  // an estimate exists
+  double position_m = std::numeric_limits<double>::infinity();
+  double rotation_deg = std::numeric_limits<double>::infinity();
+};
+
+// One entry per reference pose, in reference order. `unknown` (if not null) receives the
+// number of estimates whose name has no reference. Duplicate names in either list are a
+// FormatError-worthy mistake: throws Error naming the first duplicate.
+std::vector<QueryError> ComputeErrors(const std::vector<NamedPose>& reference,
+                                      const std::vector<NamedPose>& estimates, bool position_2d,
+                                      int* unknown = nullptr);
+
+// Fraction in [0, 1]; 0 for an empty list.
+double Recall(const std::vector<QueryError>& errors, const ThresholdPair& threshold);
+
+// Quantile q in [0, 1] with linear interpolation between order statistics (R's type 7);
+// infinite values (failures) sort last, so a quantile that reaches them is infinite. NaN for an
+// empty list.
+double Quantile(std::vector<double> values, double q);
+
+}  // namespace vloc
