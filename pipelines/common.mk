@@ -1,18 +1,42 @@
 # Shared variables and rules of every pipeline (included by Makefile.eval).
-# Stage binaries live in $(BUILD)/stages/<stage>/vloc-<stage>.
+# Stage binaries live in $(BUILD)/stages/<stage>/vloc-<stage>. A binary is a prerequisite of
+# the artifacts it makes; its own rule only makes sure the build ran, so a rebuilt binary
+# reruns its stage and everything after it.
 
-VLOC_DATASET_INFO := $(BUILD)/stages/dataset_info/vloc-dataset-info
+stage_bin = $(BUILD)/stages/$(1)/vloc-$(subst _,-,$(1))
+VLOC_DATASET_INFO := $(call stage_bin,dataset_info)
+VLOC_SYNTH := $(call stage_bin,synth)
+VLOC_EXTRACT := $(call stage_bin,extract)
+VLOC_TRAIN := $(call stage_bin,train)
+VLOC_RETRIEVE := $(call stage_bin,retrieve)
+VLOC_RERANK := $(call stage_bin,rerank)
+VLOC_MERGE := $(call stage_bin,merge)
+VLOC_EVALUATE := $(call stage_bin,evaluate)
+VLOC_BINARIES := $(VLOC_DATASET_INFO) $(VLOC_SYNTH) $(VLOC_EXTRACT) $(VLOC_TRAIN) \
+  $(VLOC_RETRIEVE) $(VLOC_RERANK) $(VLOC_MERGE) $(VLOC_EVALUATE)
+$(VLOC_BINARIES): | build ;
+
+# Methods compared by vloc-evaluate: "LABEL=POSES", added by each pipelines/<name>.mk.
+METHODS :=
+
+# The preset of a stage: configs/<stage>/$(CONFIG).toml.
+preset = configs/$(1)/$(CONFIG).toml
 
 # A dataset summary with its provenance sidecar. DATASET must name a kapture dataset.
-$(OUT)/info.json: | build
+$(OUT)/info.json: $(VLOC_DATASET_INFO)
 	@test -n "$(DATASET)" || { echo "set DATASET=path/to/kapture"; exit 2; }
 	$(VLOC_DATASET_INFO) --config configs/dataset-info/default.toml --dataset $(DATASET) --json $@
 
-VLOC_SYNTH := $(BUILD)/stages/synth/vloc-synth
-
 # Synthetic datasets: data/<scene>-<size>, e.g. data/city-small, data/building-tiny.
-$(DATA)/%/README.md: | build
+# vloc-synth publishes the whole folder at once, so any file in it means it is complete; the
+# stages depend on the mapping's camera records (DATASET_READY), which a user's own kapture
+# dataset has too.
+DATASET_READY = $(DATASET)/mapping/sensors/records_camera.txt
+$(DATA)/%/mapping/sensors/records_camera.txt: | $(VLOC_SYNTH)
 	$(VLOC_SYNTH) --scene $(firstword $(subst -, ,$*)) --size $(lastword $(subst -, ,$*)) \
 	  --seed $(SEED) --output $(DATA)/$* --overwrite
-$(DATA)/%: $(DATA)/%/README.md ;
-.PRECIOUS: $(DATA)/%/README.md
+$(DATA)/%: $(DATA)/%/mapping/sensors/records_camera.txt ;
+
+# Shard suffixes for SHARDS > 1: ".shard-K-of-N".
+SHARD_IDS := $(shell seq 0 $$(( $(SHARDS) - 1 )))
+shard_path = $(basename $(1)).shard-$(2)-of-$(SHARDS)$(suffix $(1))

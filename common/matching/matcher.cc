@@ -14,7 +14,9 @@ namespace vloc {
 
 void MatchOptions::Check() const {
   CheckOption(ratio >= 0, "--ratio must be >= 0 (0 or >= 1 disables the ratio test)");
+  CheckOption(index == "kmeans" || index == "kdtree", "--index must be kmeans or kdtree");
   CheckOption(trees >= 1, "--kd-trees must be >= 1");
+  CheckOption(branching >= 2, "--branching must be >= 2");
   CheckOption(checks >= 1, "--kd-checks must be >= 1");
   CheckOption(max_distance >= 0, "--max-distance must be >= 0");
 }
@@ -84,7 +86,15 @@ QueryMatcher::QueryMatcher(const DescriptorMatrix& query_descriptors, const Matc
     : options_(options), query_(ToRows(query_descriptors)), index_(std::make_unique<Index>()) {
   if (!options_.exact && query_.rows() >= 2) {
     flann::Matrix<float> data(query_.data(), query_.rows(), query_.cols());
-    index_->flann = std::make_unique<FlannIndex>(data, flann::KDTreeIndexParams(options_.trees));
+    // The k-means tree draws its centres from std::rand(): seeded here, the index (and the
+    // matches) depend on the query alone, not on what the process did before (shards).
+    flann::seed_random(1);
+    if (options_.index == "kdtree") {
+      index_->flann = std::make_unique<FlannIndex>(data, flann::KDTreeIndexParams(options_.trees));
+    } else {
+      index_->flann = std::make_unique<FlannIndex>(
+          data, flann::KMeansIndexParams(options_.branching, 11, flann::FLANN_CENTERS_KMEANSPP));
+    }
     index_->flann->buildIndex();
   }
 }
@@ -135,19 +145,9 @@ Matches QueryMatcher::Match(const DescriptorMatrix& database_descriptors) const 
       subset.row(static_cast<Eigen::Index>(k)) = query_.row(matched[k]);
     std::vector<int> back_idx;
     std::vector<float> back_dist;
-    if (options_.exact || db.rows() < 2) {
-      BruteForceKnn2(db, subset, &back_idx, &back_dist);
-    } else {
-      DescriptorRows db_copy = db;
-      flann::Matrix<float> data(db_copy.data(), db_copy.rows(), db_copy.cols());
-      FlannIndex db_index(data, flann::KDTreeIndexParams(options_.trees));
-      db_index.buildIndex();
-      std::vector<int> i1;
-      std::vector<float> d1;
-      FlannKnn(db_index, subset, 1, options_.checks, &i1, &d1);
-      back_idx.assign(2 * matched.size(), -1);
-      for (size_t k = 0; k < matched.size(); ++k) back_idx[2 * k] = i1[k];
-    }
+    // Brute force: only the few hundred matched query descriptors are looked up, and a
+    // kd-tree here would draw from std::rand() inside worker threads (not reproducible).
+    BruteForceKnn2(db, subset, &back_idx, &back_dist);
     for (size_t k = 0; k < matched.size(); ++k) {
       if (back_idx[2 * k] != out.matches0[matched[k]]) out.matches0[matched[k]] = -1;
     }

@@ -5,14 +5,18 @@
 // one-to-one constraint.
 //
 // Speed: the query is matched against up to 200 database images, so the query's descriptors
-// are indexed once (a FLANN randomized kd-forest, libflann) and every database descriptor is
-// looked up in that index. The ratio test is therefore applied in the database -> query
+// are indexed once (libflann: a hierarchical k-means tree by default, or a randomized
+// kd-forest) and every database descriptor is looked up in that index. The k-means tree is
+// the default because it is reproducible: Debian's FLANN 1.9 seeds the kd-forest's shuffle
+// from std::random_device, so kd-tree matches change from run to run (and shards would not
+// equal the unsharded run). The ratio test is therefore applied in the database -> query
 // direction (the two nearest query descriptors of each database descriptor); each query
-// keypoint then keeps only its closest database keypoint. The mutual check, when asked,
-// searches the surviving query descriptors in a kd-tree of the database image (only those
-// few hundred lookups, not all of them). `exact` replaces the kd-trees by brute force.
+// keypoint then keeps only its closest database keypoint. The mutual check, when asked, looks
+// the surviving query descriptors up in the database image by brute force (only those few
+// hundred, not all of them). `exact` replaces the index by brute force.
 
 #include <memory>
+#include <string>
 
 #include <Eigen/Core>
 
@@ -21,11 +25,13 @@
 namespace vloc {
 
 struct MatchOptions {
-  double ratio = 0.8;   // Lowe's ratio on distances (not squared); >= 1 or 0 disables it
-  bool mutual = false;  // keep a match only if each descriptor is the other's nearest
-  bool exact = false;   // brute-force nearest neighbours instead of kd-trees
-  int trees = 4;        // randomized kd-trees in the query index
-  int checks = 32;      // leaves visited per lookup (FLANN's accuracy/speed knob)
+  double ratio = 0.8;            // Lowe's ratio on distances (not squared); >= 1 or 0 disables it
+  bool mutual = false;           // keep a match only if each descriptor is the other's nearest
+  bool exact = false;            // brute-force nearest neighbours instead of kd-trees
+  std::string index = "kmeans";  // kmeans (reproducible) | kdtree (not reproducible, above)
+  int branching = 16;            // k-means tree branching factor
+  int trees = 4;                 // randomized kd-trees (index = kdtree)
+  int checks = 32;               // leaves visited per lookup (FLANN's accuracy/speed knob)
   // Distance cap (not squared; RootSIFT descriptors have unit L2 norm, so distances lie in
   // [0, 2]); 0 disables it.
   double max_distance = 0;

@@ -68,12 +68,14 @@ PlantedPair MakeHomographyPair(int inliers, int outliers, std::mt19937* rng) {
   return p;
 }
 
-TEST(Matcher, FindsPlantedCorrespondencesExactAndKdTree) {
+TEST(Matcher, FindsPlantedCorrespondencesExactAndIndexed) {
   std::mt19937 rng(3);
   const PlantedPair p = MakeHomographyPair(300, 200, &rng);
-  for (bool exact : {true, false}) {
+  for (const char* index : {"exact", "kmeans", "kdtree"}) {
     MatchOptions options;
+    const bool exact = std::string(index) == "exact";
     options.exact = exact;
+    if (!exact) options.index = index;
     const QueryMatcher matcher(p.image0.descriptors, options);
     const Matches m = matcher.Match(p.image1.descriptors);
     int correct = 0, wrong = 0;
@@ -81,8 +83,8 @@ TEST(Matcher, FindsPlantedCorrespondencesExactAndKdTree) {
       if (m.matches0[i] < 0) continue;
       (m.matches0[i] == p.truth[i] ? correct : wrong)++;
     }
-    EXPECT_GE(correct, exact ? 300 : 290) << "exact=" << exact;
-    EXPECT_LE(wrong, 5) << "exact=" << exact;
+    EXPECT_GE(correct, exact ? 300 : 290) << index;
+    EXPECT_LE(wrong, 5) << index;
     for (size_t i = 0; i < m.matches0.size(); ++i) {
       if (m.matches0[i] >= 0) {
         EXPECT_GT(m.matching_scores0[i], 0.9f);  // near-duplicates: cosine close to 1
@@ -124,6 +126,16 @@ TEST(Matcher, MutualCheckAndOneToOne) {
     EXPECT_EQ(mm.NumMatches(), 1);
     EXPECT_EQ(mm.matches0[0], m.matches0[0]);
   }
+}
+
+TEST(Matcher, KMeansIndexIsReproducible) {
+  std::mt19937 rng(4);
+  const PlantedPair p = MakeHomographyPair(400, 400, &rng);
+  const MatchOptions options;
+  const Matches a = QueryMatcher(p.image0.descriptors, options).Match(p.image1.descriptors);
+  std::srand(12345);  // whatever else drew from std::rand() before
+  const Matches b = QueryMatcher(p.image0.descriptors, options).Match(p.image1.descriptors);
+  EXPECT_EQ(a.matches0, b.matches0);
 }
 
 TEST(Matcher, EmptyInputsAndDimensionMismatch) {

@@ -28,11 +28,28 @@ std::string GeometryModelName(GeometryModel model) {
 
 namespace {
 
-int EstimatorMethod(const std::string& name) {
-  if (name == "magsac") return cv::USAC_MAGSAC;
-  if (name == "lo-ransac") return cv::USAC_DEFAULT;
-  if (name == "gc-ransac") return cv::USAC_ACCURATE;
-  throw UsageError("unknown estimator '" + name + "' (expected magsac, lo-ransac or gc-ransac)");
+// USAC parameters of an estimator, with a fixed generator state: the method-flag overloads
+// of OpenCV 4.6 do not give reproducible results from one process to the next.
+cv::UsacParams EstimatorParams(const std::string& name) {
+  cv::UsacParams p;
+  p.randomGeneratorState = 20191;
+  p.sampler = cv::SAMPLING_UNIFORM;
+  if (name == "magsac") {
+    p.score = cv::SCORE_METHOD_MAGSAC;
+    p.loMethod = cv::LOCAL_OPTIM_SIGMA;
+    p.loSampleSize = 10;
+    p.loIterations = 7;
+  } else if (name == "lo-ransac") {
+    p.score = cv::SCORE_METHOD_MSAC;
+    p.loMethod = cv::LOCAL_OPTIM_INNER_AND_ITER_LO;
+  } else if (name == "gc-ransac") {
+    p.score = cv::SCORE_METHOD_MSAC;
+    p.loMethod = cv::LOCAL_OPTIM_GC;
+    p.neighborsSearch = cv::NEIGH_GRID;
+  } else {
+    throw UsageError("unknown estimator '" + name + "' (expected magsac, lo-ransac or gc-ransac)");
+  }
+  return p;
 }
 
 int MinimalSample(GeometryModel model) {
@@ -50,7 +67,7 @@ int MinimalSample(GeometryModel model) {
 }  // namespace
 
 void VerifyOptions::Check() const {
-  EstimatorMethod(estimator);
+  EstimatorParams(estimator);
   CheckOption(threshold_px > 0, "--threshold-px must be > 0");
   CheckOption(confidence > 0 && confidence < 1, "--confidence must be in (0, 1)");
   CheckOption(max_iterations >= 1, "--max-iterations must be >= 1");
@@ -89,22 +106,26 @@ VerifyResult VerifyMatches(const KeypointMatrix& keypoints0, const KeypointMatri
   result.num_matches = static_cast<int>(index0.size());
   if (result.num_matches < MinimalSample(options.model)) return result;
 
-  const int method = EstimatorMethod(options.estimator);
+  cv::UsacParams params = EstimatorParams(options.estimator);
+  params.confidence = options.confidence;
+  params.maxIterations = options.max_iterations;
+  params.threshold = options.threshold_px;
   cv::Mat mask, model;
   try {
     switch (options.model) {
       case GeometryModel::kHomography:
-        model = cv::findHomography(p0, p1, method, options.threshold_px, mask,
-                                   options.max_iterations, options.confidence);
+        model = cv::findHomography(p0, p1, mask, params);
         break;
       case GeometryModel::kFundamental:
-        model = cv::findFundamentalMat(p0, p1, method, options.threshold_px, options.confidence,
-                                       options.max_iterations, mask);
+        model = cv::findFundamentalMat(p0, p1, mask, params);
         break;
       case GeometryModel::kEssential: {
+        // Points are already normalized (distortion removed): identity intrinsics, and the
+        // pixel threshold over the mean focal length.
         const double focal = 0.5 * (camera0->MeanFocal() + camera1->MeanFocal());
-        model = cv::findEssentialMat(p0, p1, cv::Mat::eye(3, 3, CV_64F), method, options.confidence,
-                                     options.threshold_px / focal, options.max_iterations, mask);
+        params.threshold = options.threshold_px / focal;
+        const cv::Mat eye = cv::Mat::eye(3, 3, CV_64F), no_distortion;
+        model = cv::findEssentialMat(p0, p1, eye, eye, no_distortion, no_distortion, mask, params);
         break;
       }
     }

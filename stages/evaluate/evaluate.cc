@@ -502,6 +502,7 @@ int RunEvaluate(const EvaluateOptions& options, const nlohmann::json& resolved_o
     WriteTextFileAtomic(out / name, [&](std::ostream& s) { s << text; });
   };
   write("table.md", recall_table.Markdown());
+  write("table.txt", recall_table.Text() + "\n" + timing_table.Text());
   write("errors.csv", csv.str());
   write("report.md", md.str());
   write("report.html", html.str());

@@ -9,7 +9,8 @@
 //         --reference POSES or --dataset (its ground_truth/query_poses.txt, else the query
 //         kapture's trajectories), --run-dir (where the stages' *.prov.json are; default: the
 //         folders of the pose files).
-// Writes: in --output-dir: evaluation.json (vloc.evaluation), table.md, errors.csv,
+// Writes: in --output-dir: evaluation.json (vloc.evaluation, written last), table.md, table.txt,
+//         errors.csv,
 //         cdf_position.png, cdf_orientation.png, report.md, report.html, and the provenance
 //         sidecar of evaluation.json. The table is printed on stdout.
 

@@ -78,7 +78,7 @@ void MergeText(const std::vector<fs::path>& shards, const fs::path& output,
       std::string line;
       bool first = true;
       while (reader.Next(&line)) {
-        if (first && StartsWith(line, "# vloc format:")) {
+        if (first && (StartsWith(line, "# vloc format:") || StartsWith(line, "{\"format\""))) {
           if (k == 0) {
             header = line;
             out << line << "\n";

@@ -3,7 +3,8 @@
 // "Sharding") into the output the unsharded run would have written:
 //   HDF5 artifacts (local features, global features, matches): every image/pair group of
 //   every shard, copied in sorted order; an item present in two shards is an error;
-//   pairs and poses text files: the shards' lines in shard order under one header.
+//   pairs and poses text files, JSON-lines details: the shards' lines in shard order under one
+//   header.
 // All N shard files <stem>.shard-K-of-N.<ext> must exist, be complete (not .partial) and
 // of the same format.
 

@@ -98,9 +98,14 @@ void AddRerankOptions(CLI::App& app, RerankOptions* o) {
       ->capture_default_str();
   app.add_option("--ratio", o->match.ratio, "Lowe's ratio (0 = off)")->capture_default_str();
   app.add_flag("--mutual", o->match.mutual, "mutual nearest neighbours only");
-  app.add_flag("--exact", o->match.exact, "brute-force matching instead of kd-trees");
-  app.add_option("--kd-trees", o->match.trees, "randomized kd-trees")->capture_default_str();
-  app.add_option("--kd-checks", o->match.checks, "kd-tree leaves visited per lookup")
+  app.add_flag("--exact", o->match.exact, "brute-force matching instead of an index");
+  app.add_option("--index", o->match.index, "kmeans (reproducible) | kdtree")
+      ->capture_default_str();
+  app.add_option("--branching", o->match.branching, "k-means tree branching")
+      ->capture_default_str();
+  app.add_option("--kd-trees", o->match.trees, "randomized kd-trees (--index kdtree)")
+      ->capture_default_str();
+  app.add_option("--kd-checks", o->match.checks, "index leaves visited per lookup")
       ->capture_default_str();
   app.add_option("--max-distance", o->match.max_distance, "descriptor distance cap (0 = off)")
       ->capture_default_str();
