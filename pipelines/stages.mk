@@ -75,5 +75,22 @@ $(eval $(call rerun_stage,rerank,$(RUN)/*/rerank.*,\
   $(sort $(foreach f,$(method_files),$(dir $(f))rerank.txt))))
 $(eval $(call rerun_stage,evaluate,$(RUN)/report,$(RUN)/report/evaluation.json))
 
+# Cluster steps (scripts/slurm/submit.sh): everything before the per-query stages, then one
+# shard of every per-query stage (SHARD=K), then `benchmark` merges and evaluates.
+.PHONY: slurm-prepare slurm-shard
+RERANK_VARIANTS = $(sort $(foreach f,$(method_files),$(notdir $(patsubst %/,%,$(dir $(f))))))
+slurm-prepare: $(foreach v,$(RERANK_VARIANTS),$(RUN)/$(v)/shortlist.txt) \
+    $(RUN)/sift-mapping.h5 $(RUN)/sift-query.h5
+ifeq ($(SHARDS),1)
+slurm-shard: $(foreach v,$(RERANK_VARIANTS),$(RUN)/$(v)/rerank.txt)
+else
+slurm-shard: $(foreach v,$(RERANK_VARIANTS),$(RUN)/$(v)/rerank.shard-$(SHARD)-of-$(SHARDS).txt)
+	@test -n "$(SHARD)" || { echo "slurm-shard needs SHARD=K"; exit 2; }
+endif
+
+# `make -f Makefile.eval -s print-RUN` prints a variable (used by the cluster scripts).
+print-%:
+	@echo '$($*)'
+
 # No artifact is "intermediate": make must never delete one after a run.
 .SECONDARY:

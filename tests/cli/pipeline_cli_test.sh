@@ -1,0 +1,108 @@
+#!/usr/bin/env bash
+# The benchmark through Makefile.eval on the tiny synthetic city (CONFIG=tiny): the table and
+# report appear; a second make does nothing; a newer input reruns only its stage and what
+# follows; `make rerank` reruns one stage; SHARDS=3 -j3 equals the unsharded run byte for byte;
+# a killed rerank leaves no output and resumes; bad input to rerank/evaluate gives one-line
+# errors or recorded outcomes; the HTML report renders in headless Chromium.
+source "$(dirname "$0")/lib.sh"
+SRC="$(cd "$(dirname "$0")/../.." && pwd)"
+RERANK="$BIN/rerank/vloc-rerank"
+EVALUATE="$BIN/evaluate/vloc-evaluate"
+MK=(make --no-print-directory -C "$SRC" -f Makefile.eval NOBUILD=1 BUILD="$BUILD_DIR" CONFIG=tiny
+    DATA="$WORK/data" DATASET="$WORK/data/city-tiny" OUT="$WORK/out")
+RUN="$WORK/out/city-tiny-tiny"
+
+# The whole benchmark: dataset generated on the way, table printed at the end.
+expect_exit 0 "${MK[@]}"
+expect_contains "$OUT" "5 m, 5°" "comparison table printed"
+expect_contains "$OUT" "report.html" "report named"
+for f in evaluation.json table.md table.txt errors.csv report.md report.html cdf_position.png \
+         cdf_orientation.png; do
+  CHECKS=$((CHECKS + 1)); [[ -s "$RUN/report/$f" ]] || fail "report/$f missing"
+done
+expect_contains "$(cat "$RUN/report/table.md")" "| SR |" "SR row"
+expect_contains "$(cat "$RUN/report/report.html")" "data:image/png;base64," "plots inlined"
+# NN/SR recall at the loosest threshold is well above chance on the tiny city.
+sr30=$(awk '$1 == "SR" {print $7}' "$RUN/report/table.txt")
+CHECKS=$((CHECKS + 1)); awk "BEGIN{exit !($sr30 >= 30)}" || fail "SR recall at 30 m, 20° is $sr30%"
+
+# Nothing to do the second time.
+expect_exit 0 "${MK[@]}"
+CHECKS=$((CHECKS + 1)); [[ "$OUT" != *"vloc-"*"--config"* ]] || fail "second make reran a stage: $OUT"
+
+# A newer shortlist reruns rerank and evaluate only.
+sleep 1; touch "$RUN/densevlad/shortlist.txt"
+expect_exit 0 "${MK[@]}"
+expect_contains "$OUT" "/vloc-rerank " "rerank rerun"
+expect_contains "$OUT" "/vloc-evaluate " "evaluate rerun"
+CHECKS=$((CHECKS + 1)); [[ "$OUT" != *"/vloc-extract "* && "$OUT" != *"/vloc-retrieve "* ]] || fail "upstream rerun: $OUT"
+
+# `make rerank` reruns that stage alone; upstream files are untouched.
+before=$(stat -c %Y "$RUN/sift-query.h5" "$RUN/densevlad/shortlist.txt")
+cp "$RUN/densevlad/rerank.txt" "$WORK/rerank.reference.txt"
+cp "$RUN/densevlad/rerank.sr.txt" "$WORK/sr.reference.txt"
+expect_exit 0 "${MK[@]}" rerank
+expect_contains "$OUT" "/vloc-rerank " "make rerank runs the stage"
+CHECKS=$((CHECKS + 1)); [[ "$OUT" != *"/vloc-evaluate "* ]] || fail "make rerank ran evaluate"
+CHECKS=$((CHECKS + 1)); [[ "$before" == "$(stat -c %Y "$RUN/sift-query.h5" "$RUN/densevlad/shortlist.txt")" ]] || fail "make rerank touched upstream files"
+CHECKS=$((CHECKS + 1)); cmp -s "$RUN/densevlad/rerank.txt" "$WORK/rerank.reference.txt" || fail "rerank is not reproducible"
+
+# Shards: SHARDS=3 with -j3 gives the unsharded results byte for byte.
+expect_exit 0 "${MK[@]}" -j3 SHARDS=3 RUN="$WORK/sharded" "$WORK/sharded/densevlad/rerank.txt"
+for f in rerank.txt rerank.nn.txt rerank.sr.txt; do
+  CHECKS=$((CHECKS + 1)); cmp -s "$WORK/sharded/densevlad/$f" "$RUN/densevlad/$f" || fail "sharded $f differs"
+done
+CHECKS=$((CHECKS + 1)); [[ -s "$WORK/sharded/densevlad/rerank.matches.h5" ]] || fail "merged matches"
+
+# A rerank killed mid-run leaves no output, only its .partial, and the rerun resumes.
+BASE=(--config "$SRC/configs/rerank/tiny.toml" --dataset "$WORK/data/city-tiny"
+      --query-features "$RUN/sift-query.h5" --threads 1)
+ARGS=("${BASE[@]}" --pairs "$RUN/densevlad/shortlist.txt" --database-features "$RUN/sift-mapping.h5")
+"$RERANK" "${ARGS[@]}" -o "$WORK/killed/rerank.txt" 2>/dev/null &
+pid=$!
+for _ in $(seq 1 400); do
+  [[ -f "$WORK/killed/rerank.details.jsonl.partial" ]] && (( $(grep -c '' "$WORK/killed/rerank.details.jsonl.partial") >= 4 )) && break
+  sleep 0.02
+done
+kill -9 "$pid" 2>/dev/null; wait "$pid" 2>/dev/null
+CHECKS=$((CHECKS + 1)); [[ ! -e "$WORK/killed/rerank.txt" && ! -e "$WORK/killed/rerank.sr.txt" ]] || fail "killed rerank left outputs"
+CHECKS=$((CHECKS + 1)); [[ -e "$WORK/killed/rerank.details.jsonl.partial" ]] || fail "killed rerank kept no partial"
+expect_exit 0 "$RERANK" "${ARGS[@]}" -o "$WORK/killed/rerank.txt"
+expect_contains "$ERR" "resuming:" "resumed after the kill"
+CHECKS=$((CHECKS + 1)); cmp -s "$WORK/killed/rerank.sr.txt" "$WORK/sr.reference.txt" || fail "resumed SR poses differ"
+
+# Empty shortlists are recorded per query; no pose, no crash.
+echo "# vloc format: vloc.pairs 1" >"$WORK/empty.txt"
+expect_exit 0 "$RERANK" "${BASE[@]}" --database-features "$RUN/sift-mapping.h5" --pairs "$WORK/empty.txt" -o "$WORK/empty/rerank.txt"
+CHECKS=$((CHECKS + 1)); [[ $(grep -c '"status":"empty_shortlist"' "$WORK/empty/rerank.details.jsonl") == 24 ]] || fail "24 empty shortlists recorded"
+CHECKS=$((CHECKS + 1)); [[ $(grep -vc '^#' "$WORK/empty/rerank.sr.txt") == 0 ]] || fail "no SR pose without a shortlist"
+# ... and evaluate counts them as failures.
+expect_exit 0 "$EVALUATE" --dataset "$WORK/data/city-tiny" -m "SR=$WORK/empty/rerank.sr.txt" -o "$WORK/eval-empty"
+expect_contains "$OUT" "0/24" "missing poses are failures"
+# A shortlisted query without features, a corrupt feature file, a bad threshold list.
+echo "query/nope.jpg db/p0000_y000_p10.jpg 0.5" >>"$WORK/empty.txt"
+expect_exit 1 "$RERANK" "${BASE[@]}" --database-features "$RUN/sift-mapping.h5" --pairs "$WORK/empty.txt" -o "$WORK/bad/rerank.txt"
+expect_lines "$ERR" 1 "one-line error"
+expect_contains "$ERR" "query/nope.jpg" "the query is named"
+echo "garbage" >"$WORK/garbage.h5"
+expect_exit 1 "$RERANK" "${BASE[@]}" --pairs "$RUN/densevlad/shortlist.txt" --database-features "$WORK/garbage.h5" -o "$WORK/bad/rerank.txt"
+expect_contains "$ERR" "garbage.h5" "corrupt features named"
+CHECKS=$((CHECKS + 1)); [[ ! -e "$WORK/bad/rerank.txt" ]] || fail "failed rerank left an output"
+expect_exit 2 "$RERANK" "${ARGS[@]}" --geometry affine -o "$WORK/bad/rerank.txt"
+expect_exit 2 "$EVALUATE" --dataset "$WORK/data/city-tiny" -m "$RUN/densevlad/rerank.sr.txt" -o "$WORK/e" --thresholds "5"
+expect_exit 1 "$EVALUATE" --dataset "$WORK/data/city-tiny" -m "X=$WORK/none.txt" -o "$WORK/e"
+expect_lines "$ERR" 1 "missing poses: one line"
+
+# The HTML report renders (headless Chromium screenshot, not blank).
+if command -v chromium >/dev/null; then
+  CHECKS=$((CHECKS + 1))
+  timeout 120 chromium --headless --no-sandbox --disable-gpu --hide-scrollbars \
+    --user-data-dir="$WORK/chromium" --window-size=1100,1800 \
+    --screenshot="$WORK/report.png" "file://$RUN/report/report.html" >/dev/null 2>&1
+  [[ -s "$WORK/report.png" ]] || fail "no screenshot of the report"
+  stddev=$(oiiotool "$WORK/report.png" --printstats 2>/dev/null | awk '/Stats StdDev/ {print $3; exit}')
+  CHECKS=$((CHECKS + 1)); awk "BEGIN{exit !(${stddev:-0} > 0.05)}" || fail "report screenshot looks blank (stddev ${stddev:-?})"
+else
+  echo "chromium not installed: report screenshot not checked"
+fi
+finish
