@@ -1,0 +1,76 @@
+#pragma once
+// Registration of a local reconstruction to the geo frame (thesis Sec. 3.2.2): a similarity
+// dst = s R src + t between camera centres in the model (src) and their geotags in the local
+// UTM frame (dst).
+//
+//   7DoF  Umeyama's closed form (PAMI 1991) — degenerate when the cameras lie on a line
+//         (a car driving down a street): the rotation about that line is then unobservable.
+//   5DoF  gravity-constrained: the model is first rotated so that its gravity direction (the
+//         median of the directions implied by the database cameras' known pitch and roll)
+//         points down (-z); what is left is a scale, a rotation about the vertical and a
+//         translation, solvable in closed form from two cameras and stable on a line.
+//         With unknown altitude (San Francisco), the vertical residual is ignored: scale and
+//         yaw come from the ground plane and the vertical offset from the mean geo altitude
+//         given (pass 0 when unknown; errors are then evaluated in 2D).
+// Both run in LO-RANSAC (minimal samples 3 / 2, re-estimation on all inliers after each
+// improvement) with a metric inlier threshold (thesis: 1 m), then a robust refinement with
+// Ceres (Cauchy loss at the threshold) over the inliers. The RNG is seeded: reproducible.
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "common/geometry/pose.h"
+
+namespace vloc {
+
+// Least squares over all pairs (no robustness). nullopt when degenerate (fewer than 3 points
+// or all collinear / coincident).
+std::optional<Sim3d> EstimateSim3Umeyama(const std::vector<Eigen::Vector3d>& src,
+                                         const std::vector<Eigen::Vector3d>& dst);
+
+// The rotation taking `gravity` (any length) to (0, 0, -1), smallest angle.
+Eigen::Quaterniond UprightRotation(const Eigen::Vector3d& gravity);
+
+// Closed-form 5DoF least squares, src already upright (gravity = -z): dst = s Rz(yaw) src + t.
+// With `use_altitude` = false the z residuals are ignored and t.z is left at 0. nullopt for
+// fewer than 2 points or coincident points.
+std::optional<Sim3d> EstimateSim3Upright(const std::vector<Eigen::Vector3d>& src,
+                                         const std::vector<Eigen::Vector3d>& dst,
+                                         bool use_altitude = true);
+
+// Gravity in model coordinates from cameras with known orientation: for each camera,
+// cam_from_model rotation R_m and known cam_from_world rotation R_w, gravity (world -z) maps
+// to R_m^T R_w (0, 0, -1); the median of each coordinate, normalized.
+Eigen::Vector3d MedianGravity(const std::vector<Eigen::Quaterniond>& cam_from_model,
+                              const std::vector<Eigen::Quaterniond>& cam_from_world);
+
+struct GeoRegisterOptions {
+  std::string model = "5dof";  // 5dof | 7dof
+  double threshold_m = 1.0;    // inlier threshold on camera centre residuals (thesis: 1 m)
+  int max_iterations = 1000;
+  double confidence = 0.999;
+  bool use_altitude = true;  // false: residuals in the ground plane only
+  bool refine = true;        // Ceres refinement over the inliers
+  uint64_t seed = 1;
+
+  void Check() const;
+};
+
+struct GeoRegistration {
+  bool ok = false;
+  std::string message;  // why not, when !ok
+  Sim3d world_from_model;
+  std::vector<char> inliers;  // per correspondence
+  int num_inliers = 0;
+  double rms_residual_m = 0;  // over the inliers
+};
+
+// `gravity` (model frame) is needed for 5dof and ignored for 7dof.
+GeoRegistration GeoRegister(const std::vector<Eigen::Vector3d>& model_centres,
+                            const std::vector<Eigen::Vector3d>& geo_centres,
+                            const Eigen::Vector3d& gravity, const GeoRegisterOptions& options);
+
+}  // namespace vloc
