@@ -23,6 +23,7 @@ find_package(GTest REQUIRED)
 find_package(OpenMP REQUIRED)  # FAISS links OpenMP::OpenMP_CXX
 find_package(faiss REQUIRED)
 find_package(Ceres REQUIRED)
+find_package(SQLite3 REQUIRED)
 find_package(flann CONFIG REQUIRED)  # target flann::flann_cpp
 find_library(XXHASH_LIBRARY NAMES xxhash REQUIRED)
 find_path(XXHASH_INCLUDE_DIR xxhash.h REQUIRED)

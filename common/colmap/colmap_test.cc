@@ -1,0 +1,172 @@
+#include "common/colmap/colmap.h"
+
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "common/util/error.h"
+#include "tests/support/temp_dir.h"
+
+namespace vloc {
+namespace {
+
+using testing::TempDir;
+
+namespace fs = std::filesystem;
+
+// A synthetic scene: 300 points on a facade-like volume, cameras on a line looking at it.
+struct Scene {
+  Camera camera = Camera::CreatePinhole(640, 480, 500, 500, 320, 240);
+  std::vector<Eigen::Vector3d> points;
+  std::vector<Rigid3d> poses;  // cam_from_world
+  std::vector<LocalFeatures> features;
+  std::vector<std::vector<int>> point_of_keypoint;
+};
+
+Scene MakeScene(int cameras) {
+  Scene s;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> ux(-6, 6), uy(-3, 3), uz(9, 13);
+  for (int i = 0; i < 300; ++i) s.points.emplace_back(ux(rng), uy(rng), uz(rng));
+  for (int c = 0; c < cameras; ++c) {
+    const Eigen::Vector3d centre(-2.0 + c * 0.8, 0.1 * c, 0);
+    const Eigen::Quaterniond r(Eigen::AngleAxisd(0.03 * c, Eigen::Vector3d::UnitY()));
+    s.poses.push_back(CamFromWorldFromCenter(r, centre));
+    LocalFeatures f;
+    std::vector<int> which;
+    std::vector<Eigen::Vector2f> kps;
+    for (size_t p = 0; p < s.points.size(); ++p) {
+      const auto px = s.camera.Project(s.poses.back() * s.points[p]);
+      if (!px || !s.camera.IsInside(*px)) continue;
+      kps.push_back((*px - Eigen::Vector2d(0.5, 0.5)).cast<float>());  // hloc convention
+      which.push_back(static_cast<int>(p));
+    }
+    f.keypoints.resize(static_cast<Eigen::Index>(kps.size()), 2);
+    for (size_t k = 0; k < kps.size(); ++k) f.keypoints.row(k) = kps[k].transpose();
+    f.descriptors.resize(128, static_cast<Eigen::Index>(kps.size()));
+    f.image_width = 640, f.image_height = 480;
+    s.features.push_back(f);
+    s.point_of_keypoint.push_back(which);
+  }
+  return s;
+}
+
+std::vector<int32_t> TrueMatches(const Scene& s, int a, int b) {
+  std::vector<int32_t> m(s.point_of_keypoint[a].size(), -1);
+  for (size_t i = 0; i < m.size(); ++i)
+    for (size_t j = 0; j < s.point_of_keypoint[b].size(); ++j)
+      if (s.point_of_keypoint[a][i] == s.point_of_keypoint[b][j]) m[i] = static_cast<int32_t>(j);
+  return m;
+}
+
+TEST(Colmap, PairIdsAndModelTextRoundTrip) {
+  EXPECT_EQ(ColmapPairId(1, 2), 2147483647LL + 2);
+  EXPECT_EQ(ColmapPairId(2, 1), ColmapPairId(1, 2));
+  TempDir dir;
+  ColmapModel m;
+  m.cameras[1] = Camera::Create(CameraModelId::kSimpleRadial, 400, 300, {350, 200, 150, -0.03});
+  ColmapImage im;
+  im.image_id = 4, im.camera_id = 1, im.name = "db/a.jpg";
+  im.cam_from_world = Rigid3d(Eigen::Quaterniond(0.9, 0.1, -0.2, 0.3), Eigen::Vector3d(1, 2, 3));
+  im.points2d = {{10.5, 20.25}, {30, 40}};
+  im.point3d_ids = {7, -1};
+  m.images[4] = im;
+  m.points[7] = {{1, 2, 10}, 0.5, 1};
+  WriteColmapModelText(dir.path(), m);
+  const ColmapModel r = ReadColmapModelText(dir.path());
+  ASSERT_EQ(r.images.size(), 1u);
+  const ColmapImage& b = r.images.at(4);
+  EXPECT_EQ(b.name, "db/a.jpg");
+  EXPECT_NEAR(b.cam_from_world.rotation.angularDistance(im.cam_from_world.rotation), 0, 1e-12);
+  EXPECT_EQ(b.point3d_ids, im.point3d_ids);
+  EXPECT_DOUBLE_EQ(b.points2d[0].y(), 20.25);
+  EXPECT_EQ(r.cameras.at(1).params, m.cameras[1].params);
+  EXPECT_NEAR(r.points.at(7).xyz.z(), 10, 1e-12);
+}
+
+TEST(Colmap, MissingBinaryAndFailingCommandAreClear) {
+  TempDir dir;
+  EXPECT_THROW(CheckColmap("/nonexistent/colmap"), Error);
+  try {
+    ColmapRun run{"/nonexistent/colmap", dir.path() / "log.txt"};
+    std::string message;
+    RunColmap(run, "mapper", {}, &message);
+    FAIL() << "no exception";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("COLMAP not found"), std::string::npos);
+  }
+  CheckColmap("colmap");
+  ColmapRun run{"colmap", dir.path() / "log.txt"};
+  std::string message;
+  const int rc = RunColmap(run, "point_triangulator",
+                           {"--database_path", (dir.path() / "none.db").string(), "--input_path",
+                            (dir.path() / "nowhere").string(), "--output_path",
+                            (dir.path() / "out").string(), "--image_path", dir.path().string()},
+                           &message);
+  EXPECT_NE(rc, 0);
+  EXPECT_NE(message.find("colmap point_triangulator exited"), std::string::npos) << message;
+}
+
+// Database images at known poses, the query (camera 3) unknown: triangulate with COLMAP's
+// point_triangulator, register the query with image_registrator — the SfM-init path.
+TEST(Colmap, TriangulateKnownPosesAndRegisterTheQuery) {
+  TempDir dir;
+  const Scene s = MakeScene(6);
+  const int query = 3;
+  const fs::path db_path = dir.path() / "database.db";
+  {
+    ColmapDatabase db(db_path);
+    db.Begin();
+    ColmapModel input;
+    for (int c = 0; c < 6; ++c) {
+      const int cam = db.AddCamera(s.camera);
+      const std::string name = c == query ? "query.jpg" : "db" + std::to_string(c) + ".jpg";
+      const int id = db.AddImage(name, cam);
+      EXPECT_EQ(id, c + 1);
+      db.AddKeypoints(id, s.features[c]);
+      if (c != query) {
+        input.cameras[cam] = s.camera;
+        ColmapImage im;
+        im.image_id = id, im.camera_id = cam, im.name = name, im.cam_from_world = s.poses[c];
+        input.images[id] = im;
+      }
+    }
+    for (int a = 0; a < 6; ++a)
+      for (int b = a + 1; b < 6; ++b) db.AddMatches(b + 1, a + 1, TrueMatches(s, b, a), true);
+    db.Commit();
+    WriteColmapModelText(dir.path() / "input", input);
+  }
+  EXPECT_THROW(ColmapDatabase again(db_path), Error);
+  fs::create_directories(dir.path() / "images");
+  fs::create_directories(dir.path() / "tri");
+  fs::create_directories(dir.path() / "reg");
+  ColmapRun run{"colmap", dir.path() / "colmap.log"};
+  std::string message;
+  ASSERT_EQ(
+      RunColmap(run, "point_triangulator",
+                {"--database_path", db_path.string(), "--image_path",
+                 (dir.path() / "images").string(), "--input_path", (dir.path() / "input").string(),
+                 "--output_path", (dir.path() / "tri").string()},
+                &message),
+      0)
+      << message;
+  ASSERT_EQ(
+      RunColmap(run, "image_registrator",
+                {"--database_path", db_path.string(), "--input_path", (dir.path() / "tri").string(),
+                 "--output_path", (dir.path() / "reg").string()},
+                &message),
+      0)
+      << message;
+  const ColmapModel model = ReadColmapModelAnyFormat(run, dir.path() / "reg");
+  const ColmapImage* q = model.FindImage("query.jpg");
+  ASSERT_NE(q, nullptr) << "query not registered";
+  EXPECT_LT(PositionError(s.poses[query], q->cam_from_world), 0.01);
+  EXPECT_LT(RotationErrorDeg(s.poses[query], q->cam_from_world), 0.05);
+  int observations = 0;
+  EXPECT_LT(model.MeanReprojectionError(*q, &observations), 0.1);
+  EXPECT_GT(observations, 100);
+  EXPECT_GT(model.points.size(), 150u);
+}
+
+}  // namespace
+}  // namespace vloc
