@@ -12,8 +12,11 @@ VLOC_RETRIEVE := $(call stage_bin,retrieve)
 VLOC_RERANK := $(call stage_bin,rerank)
 VLOC_MERGE := $(call stage_bin,merge)
 VLOC_EVALUATE := $(call stage_bin,evaluate)
+VLOC_LOCAL_RECONSTRUCT := $(call stage_bin,local_reconstruct)
+VLOC_GEO_REGISTER := $(call stage_bin,geo_register)
 VLOC_BINARIES := $(VLOC_DATASET_INFO) $(VLOC_SYNTH) $(VLOC_EXTRACT) $(VLOC_TRAIN) \
-  $(VLOC_RETRIEVE) $(VLOC_RERANK) $(VLOC_MERGE) $(VLOC_EVALUATE)
+  $(VLOC_RETRIEVE) $(VLOC_RERANK) $(VLOC_MERGE) $(VLOC_EVALUATE) $(VLOC_LOCAL_RECONSTRUCT) \
+  $(VLOC_GEO_REGISTER)
 $(VLOC_BINARIES): | build ;
 
 # Methods compared by vloc-evaluate: "LABEL=POSES", added by each pipelines/<name>.mk.

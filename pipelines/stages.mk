@@ -8,25 +8,31 @@
 #                                      vloc-rerank (per query: SHARDS)   configs/rerank/
 #   report/                            vloc-evaluate over $(METHODS)     configs/evaluate/
 #
-# A retrieval <variant> is named by its preset in configs/retrieve/ (densevlad, densevlad-gps,
+# A rule removes its target before running the stage, so a changed preset or binary
+# recomputes everything; the stages resume only from the .partial files an interrupted run
+# left. A retrieval <variant> is named by its preset in configs/retrieve/ (densevlad, densevlad-gps,
 # ...). Pipelines (pipelines/<name>.mk) add "LABEL=POSES" entries to METHODS.
 
 # (Makefile.eval includes the pipelines before this file: prerequisites expand on reading.)
 method_files = $(foreach m,$(METHODS),$(lastword $(subst =, ,$(m))))
 
 $(RUN)/sift-%.h5: $(DATASET_READY) $(VLOC_EXTRACT) $(call preset,extract-sift)
+	rm -f $@
 	$(VLOC_EXTRACT) --config $(call preset,extract-sift) --dataset $(DATASET) --part $* \
 	  --feature sift -o $@
 
 $(RUN)/densevlad-model.h5: $(DATASET_READY) $(VLOC_TRAIN) $(call preset,train)
+	rm -f $@
 	$(VLOC_TRAIN) --config $(call preset,train) --dataset $(DATASET) -o $@
 
 $(RUN)/global-%.h5: $(RUN)/densevlad-model.h5 $(VLOC_EXTRACT) $(call preset,extract-densevlad)
+	rm -f $@
 	$(VLOC_EXTRACT) --config $(call preset,extract-densevlad) --dataset $(DATASET) --part $* \
 	  --feature densevlad --model $< -o $@
 
 $(RUN)/%/shortlist.txt: $(RUN)/global-mapping.h5 $(RUN)/global-query.h5 $(VLOC_RETRIEVE) \
     configs/retrieve/%.toml
+	rm -f $@
 	$(VLOC_RETRIEVE) --config configs/retrieve/$*.toml --database $(RUN)/global-mapping.h5 \
 	  --queries $(RUN)/global-query.h5 --dataset $(DATASET) -o $@
 
@@ -39,11 +45,13 @@ rerank_command = $(VLOC_RERANK) --config $(call preset,rerank) --dataset $(DATAS
 
 ifeq ($(SHARDS),1)
 $(addprefix $(RUN)/%/,$(RERANK_PRODUCTS)): $(RERANK_INPUTS)
+	rm -f $(addprefix $(RUN)/$*/,$(RERANK_PRODUCTS))
 	$(call rerank_command,$*)
 else
 # One rule per shard K (make -j runs them in parallel), then one merge of every product.
 define rerank_shard_rule
 $(RUN)/%/rerank.shard-$(1)-of-$(SHARDS).txt: $(RERANK_INPUTS)
+	rm -f $(RUN)/$$*/rerank*.shard-$(1)-of-$(SHARDS).*
 	$$(call rerank_command,$$*) --shard $(1)/$(SHARDS)
 endef
 $(foreach k,$(SHARD_IDS),$(eval $(call rerank_shard_rule,$(k))))
@@ -51,6 +59,40 @@ $(addprefix $(RUN)/%/,$(RERANK_PRODUCTS)): \
     $(foreach k,$(SHARD_IDS),$(RUN)/%/rerank.shard-$(k)-of-$(SHARDS).txt) $(VLOC_MERGE)
 	for f in $(RERANK_PRODUCTS); do $(VLOC_MERGE) -o $(RUN)/$*/$$f --shards $(SHARDS) || exit 1; done
 endif
+
+# Local reconstruction around each query (per query: SHARDS), one rule set per preset in
+# configs/local-reconstruct/ (sfm, sfm-init, sfm-init-trans), then geo-registration with a
+# preset of configs/geo-register/ (5dof, 7dof, colmap):
+#   <variant>/lr-<lr preset>.jsonl              local models
+#   <variant>/lr-<lr preset>.<geo preset>.txt   poses (fallback: the SR pose)
+LR_PRESETS := sfm sfm-init sfm-init-trans
+GEO_PRESETS := 5dof 7dof colmap
+LR_INPUTS = $(RUN)/%/rerank.txt $(RUN)/sift-mapping.h5 $(RUN)/sift-query.h5 \
+  $(VLOC_LOCAL_RECONSTRUCT) configs/local-reconstruct/$(1).toml
+lr_command = $(VLOC_LOCAL_RECONSTRUCT) --config configs/local-reconstruct/$(2).toml \
+  --dataset $(DATASET) --pairs $(RUN)/$(1)/rerank.txt --query-features $(RUN)/sift-query.h5 \
+  --database-features $(RUN)/sift-mapping.h5 --matches $(RUN)/$(1)/rerank.matches.h5 \
+  --anchor-poses $(RUN)/$(1)/rerank.sr.txt -o $(RUN)/$(1)/lr-$(2).jsonl
+define lr_rules
+ifeq ($(SHARDS),1)
+$(RUN)/%/lr-$(1).jsonl: $(call LR_INPUTS,$(1))
+	rm -f $$@
+	$$(call lr_command,$$*,$(1))
+else
+$(foreach k,$(SHARD_IDS),
+$(RUN)/%/lr-$(1).shard-$(k)-of-$(SHARDS).jsonl: $(call LR_INPUTS,$(1))
+	rm -f $$@
+	$$(call lr_command,$$*,$(1)) --shard $(k)/$(SHARDS)
+)
+$(RUN)/%/lr-$(1).jsonl: $(foreach k,$(SHARD_IDS),$(RUN)/%/lr-$(1).shard-$(k)-of-$(SHARDS).jsonl) $(VLOC_MERGE)
+	$(VLOC_MERGE) -o $$@ --shards $(SHARDS)
+endif
+$(foreach g,$(GEO_PRESETS),
+$(RUN)/%/lr-$(1).$(g).txt: $(RUN)/%/lr-$(1).jsonl $(RUN)/%/rerank.sr.txt $(VLOC_GEO_REGISTER) configs/geo-register/$(g).toml
+	$(VLOC_GEO_REGISTER) --config configs/geo-register/$(g).toml --dataset $(DATASET) --models $$< --fallback-poses $(RUN)/$$*/rerank.sr.txt -o $$@
+)
+endef
+$(foreach v,$(LR_PRESETS),$(eval $(call lr_rules,$(v))))
 
 $(RUN)/report/evaluation.json: $(method_files) $(VLOC_EVALUATE) $(call preset,evaluate)
 	$(VLOC_EVALUATE) --config $(call preset,evaluate) --dataset $(DATASET) \
@@ -75,18 +117,23 @@ $(eval $(call rerun_stage,rerank,$(RUN)/*/rerank.*,\
   $(sort $(foreach f,$(method_files),$(dir $(f))rerank.txt))))
 $(eval $(call rerun_stage,evaluate,$(RUN)/report,$(RUN)/report/evaluation.json))
 
-# Cluster steps (scripts/slurm/submit.sh): everything before the per-query stages, then one
-# shard of every per-query stage (SHARD=K), then `benchmark` merges and evaluates.
-.PHONY: slurm-prepare slurm-shard
+# Cluster steps (scripts/slurm/submit.sh): slurm-prepare makes everything before the
+# per-query stages; then for each per-query stage S in SLURM_STAGES, an array of
+# `slurm-shard-S SHARD=K` and one `slurm-merge-S`; finally `benchmark` evaluates.
+.PHONY: slurm-prepare slurm-shard-rerank slurm-merge-rerank slurm-shard-local-reconstruct \
+  slurm-merge-local-reconstruct
 RERANK_VARIANTS = $(sort $(foreach f,$(method_files),$(notdir $(patsubst %/,%,$(dir $(f))))))
+# Local models behind the methods: <variant>/lr-<preset>.jsonl.
+LR_MODELS = $(sort $(foreach f,$(method_files),$(if $(findstring /lr-,$(f)),\
+  $(dir $(f))$(firstword $(subst ., ,$(notdir $(f)))).jsonl)))
+SLURM_STAGES = rerank $(if $(LR_MODELS),local-reconstruct)
+shard_of = $(if $(filter 1,$(SHARDS)),$(1),$(basename $(1)).shard-$(SHARD)-of-$(SHARDS)$(suffix $(1)))
 slurm-prepare: $(foreach v,$(RERANK_VARIANTS),$(RUN)/$(v)/shortlist.txt) \
     $(RUN)/sift-mapping.h5 $(RUN)/sift-query.h5
-ifeq ($(SHARDS),1)
-slurm-shard: $(foreach v,$(RERANK_VARIANTS),$(RUN)/$(v)/rerank.txt)
-else
-slurm-shard: $(foreach v,$(RERANK_VARIANTS),$(RUN)/$(v)/rerank.shard-$(SHARD)-of-$(SHARDS).txt)
-	@test -n "$(SHARD)" || { echo "slurm-shard needs SHARD=K"; exit 2; }
-endif
+slurm-shard-rerank: $(foreach v,$(RERANK_VARIANTS),$(call shard_of,$(RUN)/$(v)/rerank.txt))
+slurm-merge-rerank: $(foreach v,$(RERANK_VARIANTS),$(RUN)/$(v)/rerank.txt)
+slurm-shard-local-reconstruct: $(foreach m,$(LR_MODELS),$(call shard_of,$(m)))
+slurm-merge-local-reconstruct: $(LR_MODELS)
 
 # `make -f Makefile.eval -s print-RUN` prints a variable (used by the cluster scripts).
 print-%:

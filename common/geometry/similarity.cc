@@ -66,6 +66,18 @@ struct Residual5 : SimilarityResidual {  // src already upright
   }
 };
 
+// How many of the points are apart from each other by more than `tolerance` (greedy).
+int CountDistinct(const std::vector<Eigen::Vector3d>& p, const std::vector<int>& idx,
+                  double tolerance) {
+  std::vector<Eigen::Vector3d> kept;
+  for (int i : idx) {
+    bool near = false;
+    for (const auto& k : kept) near = near || (p[i] - k).norm() <= tolerance;
+    if (!near) kept.push_back(p[i]);
+  }
+  return static_cast<int>(kept.size());
+}
+
 }  // namespace
 
 std::optional<Sim3d> EstimateSim3Umeyama(const std::vector<Eigen::Vector3d>& src,
@@ -147,6 +159,7 @@ void GeoRegisterOptions::Check() const {
   CheckOption(threshold_m > 0, "--threshold-m must be > 0");
   CheckOption(max_iterations >= 1, "--max-iterations must be >= 1");
   CheckOption(confidence > 0 && confidence < 1, "--confidence must be in (0, 1)");
+  CheckOption(min_distinct_positions >= 2, "--min-positions must be >= 2");
 }
 
 GeoRegistration GeoRegister(const std::vector<Eigen::Vector3d>& model_centres,
@@ -193,6 +206,8 @@ GeoRegistration GeoRegister(const std::vector<Eigen::Vector3d>& model_centres,
       const int k = rng.Int(n);
       if (std::find(sample.begin(), sample.end(), k) == sample.end()) sample.push_back(k);
     }
+    // Cameras cut from one panorama share a geotag: such a sample fixes no scale.
+    if (CountDistinct(geo_centres, sample, o.threshold_m) < sample_size) continue;
     auto model = estimate(sample);
     if (!model) continue;
     std::vector<int> inl;
@@ -216,6 +231,14 @@ GeoRegistration GeoRegister(const std::vector<Eigen::Vector3d>& model_centres,
     const double p_good = std::pow(w, sample_size);
     if (p_good >= 1 - 1e-12) break;
     needed = static_cast<int>(std::ceil(std::log(1 - o.confidence) / std::log(1 - p_good)));
+  }
+  const int distinct = best ? CountDistinct(geo_centres, best_inliers, o.threshold_m) : 0;
+  out.distinct_positions = distinct;
+  if (best && distinct < o.min_distinct_positions) {
+    out.message = "the inliers span only " + std::to_string(distinct) +
+                  " distinct geotag positions (need " + std::to_string(o.min_distinct_positions) +
+                  ")";
+    return out;
   }
   if (!best || static_cast<int>(best_inliers.size()) < sample_size) {
     out.message = five ? "no consistent similarity (cameras coincide or disagree)"

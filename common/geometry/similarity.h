@@ -12,9 +12,10 @@
 //         With unknown altitude (San Francisco), the vertical residual is ignored: scale and
 //         yaw come from the ground plane and the vertical offset from the mean geo altitude
 //         given (pass 0 when unknown; errors are then evaluated in 2D).
-// Both run in LO-RANSAC (minimal samples 3 / 2, re-estimation on all inliers after each
-// improvement) with a metric inlier threshold (thesis: 1 m), then a robust refinement with
-// Ceres (Cauchy loss at the threshold) over the inliers. The RNG is seeded: reproducible.
+// Both run in LO-RANSAC (minimal samples 3 / 2 of distinct geotags, re-estimation on all
+// inliers after each improvement) with a metric inlier threshold (thesis: 1 m), then a robust
+// refinement with Ceres (Cauchy loss at the threshold) over the inliers. The RNG is seeded:
+// reproducible.
 
 #include <optional>
 #include <string>
@@ -54,6 +55,10 @@ struct GeoRegisterOptions {
   double confidence = 0.999;
   bool use_altitude = true;  // false: residuals in the ground plane only
   bool refine = true;        // Ceres refinement over the inliers
+  // Geotags closer than threshold_m count as one position (cutouts of one panorama share a
+  // geotag); the inliers must span at least this many positions, or the registration is
+  // refused as degenerate (scale or rotation fixed by noise).
+  int min_distinct_positions = 2;
   uint64_t seed = 1;
 
   void Check() const;
@@ -65,7 +70,8 @@ struct GeoRegistration {
   Sim3d world_from_model;
   std::vector<char> inliers;  // per correspondence
   int num_inliers = 0;
-  double rms_residual_m = 0;  // over the inliers
+  int distinct_positions = 0;  // among the inliers
+  double rms_residual_m = 0;   // over the inliers
 };
 
 // `gravity` (model frame) is needed for 5dof and ignored for 7dof.

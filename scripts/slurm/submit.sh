@@ -3,16 +3,18 @@
 #
 #   1. prepare   one job: every artifact before the per-query stages (features, model,
 #                shortlists) — `make <vars> slurm-prepare`
-#   2. shards    an array job --array=0-(SHARDS-1), after prepare succeeded: task K makes the
-#                shard-K outputs of every per-query stage — `make <vars> slurm-shard SHARD=K`
-#   3. finish    one job, after every array task succeeded: merges the shards, evaluates and
-#                writes the report — `make <vars> benchmark`
+#   2. per stage for each per-query stage S (rerank, then local-reconstruct when the
+#                pipelines use it): an array job --array=0-(SHARDS-1) whose task K makes
+#                shard K (`make <vars> slurm-shard-S SHARD=K`), then one merge job
+#                (`make <vars> slurm-merge-S`), each after the previous step succeeded
+#   3. finish    one job: evaluates and writes the report — `make <vars> benchmark`
 #
 # Every step is the same make target a local run builds, so the results equal the local
 # `make -f Makefile.eval SHARDS=N` run byte for byte. The job scripts are written to
 # $RUN/slurm/ (with their logs); a failed array task is resubmitted alone with
-#   sbatch --array=K --dependency=afterok:<prepare id> $RUN/slurm/shard.sh
-# and the finish job is then resubmitted after it (the printed commands say how).
+#   sbatch --array=K $RUN/slurm/shard-<stage>.sh
+# followed by the later steps' scripts (merge-<stage>.sh, ..., finish.sh) with
+# --dependency=afterok on it.
 #
 # Usage: scripts/slurm/submit.sh [--wait] [--sbatch-args "ARGS"] VAR=VALUE...
 #   VAR=VALUE are Makefile.eval variables (DATASET, PIPELINES, CONFIG, OUT, SHARDS, BUILD...);
@@ -55,21 +57,30 @@ write_job() {  # write_job NAME MAKE-TARGET-ARGS...
   } >"$JOBS/$name.sh"
   chmod +x "$JOBS/$name.sh"
 }
+STAGES="$("${MAKE_CMD[@]}" -s print-SLURM_STAGES)"
 write_job prepare slurm-prepare
-write_job shard slurm-shard 'SHARD=$SLURM_ARRAY_TASK_ID'
-# The shard script must expand $SLURM_ARRAY_TASK_ID at run time: undo the quoting of it.
-sed -i 's/SHARD=\\\$SLURM_ARRAY_TASK_ID/SHARD=$SLURM_ARRAY_TASK_ID/' "$JOBS/shard.sh"
+for stage in $STAGES; do
+  write_job "shard-$stage" "slurm-shard-$stage" 'SHARD=$SLURM_ARRAY_TASK_ID'
+  # The shard script must expand $SLURM_ARRAY_TASK_ID at run time: undo the quoting of it.
+  sed -i 's/SHARD=\\\$SLURM_ARRAY_TASK_ID/SHARD=$SLURM_ARRAY_TASK_ID/' "$JOBS/shard-$stage.sh"
+  write_job "merge-$stage" "slurm-merge-$stage"
+done
 write_job finish benchmark
 
 # shellcheck disable=SC2086
-prepare=$(sbatch --parsable $SBATCH_ARGS "$JOBS/prepare.sh")
-# shellcheck disable=SC2086
-shards=$(sbatch --parsable $SBATCH_ARGS --array=0-$((SHARDS - 1)) \
-  --dependency=afterok:"$prepare" "$JOBS/shard.sh")
-echo "submitted: prepare $prepare, shards $shards (array 0-$((SHARDS - 1))), logs in $JOBS"
-echo "resubmit a failed shard K: sbatch --array=K --dependency=afterok:$prepare $JOBS/shard.sh"
-echo "then the finish step:      sbatch --dependency=afterok:<that id> $JOBS/finish.sh"
-finish_args=(--parsable --dependency=afterok:"$shards")
+last=$(sbatch --parsable $SBATCH_ARGS "$JOBS/prepare.sh")
+echo "submitted: prepare $last; logs in $JOBS"
+for stage in $STAGES; do
+  # shellcheck disable=SC2086
+  array=$(sbatch --parsable $SBATCH_ARGS --array=0-$((SHARDS - 1)) \
+    --dependency=afterok:"$last" "$JOBS/shard-$stage.sh")
+  # shellcheck disable=SC2086
+  merged=$(sbatch --parsable $SBATCH_ARGS --dependency=afterok:"$array" "$JOBS/merge-$stage.sh")
+  echo "submitted: $stage shards $array (array 0-$((SHARDS - 1))) after $last, merge $merged"
+  echo "  resubmit a failed shard K: sbatch --array=K $JOBS/shard-$stage.sh, then the later steps"
+  last=$merged
+done
+finish_args=(--parsable --dependency=afterok:"$last")
 if [[ "$WAIT" == 1 ]]; then
   # shellcheck disable=SC2086
   status=0

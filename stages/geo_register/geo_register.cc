@@ -1,0 +1,262 @@
+#include "stages/geo_register/geo_register.h"
+
+#include <unistd.h>
+
+#include <map>
+#include <optional>
+
+#include "common/colmap/colmap.h"
+#include "common/io/kapture.h"
+#include "common/io/provenance.h"
+#include "common/io/text_artifacts.h"
+#include "common/util/atomic_file.h"
+#include "common/util/cli.h"
+#include "common/util/error.h"
+#include "common/util/logging.h"
+#include "common/util/text.h"
+
+namespace vloc {
+namespace {
+
+namespace fs = std::filesystem;
+
+Rigid3d PoseFromJson(const nlohmann::json& j) {
+  if (!j.is_array() || j.size() != 7) throw Error("a pose must be [qw, qx, qy, qz, tx, ty, tz]");
+  return Rigid3d(Eigen::Quaterniond(j[0].get<double>(), j[1].get<double>(), j[2].get<double>(),
+                                    j[3].get<double>()),
+                 Eigen::Vector3d(j[4].get<double>(), j[5].get<double>(), j[6].get<double>()));
+}
+
+struct Geotag {
+  std::optional<Eigen::Vector3d> position;  // local geo frame
+  std::optional<Rigid3d> pose;              // known cam_from_world (orientation for gravity)
+};
+
+// COLMAP's model_aligner on the model's cameras (the peer baseline): returns the query's
+// pose in the geo frame, or nullopt with `message` set.
+std::optional<Rigid3d> AlignWithColmap(const fs::path& colmap, const nlohmann::json& rec,
+                                       const std::map<std::string, Geotag>& tags, double max_error,
+                                       std::string* message) {
+  const fs::path ws = fs::temp_directory_path() / ("vloc-geo-" + std::to_string(getpid()) + "-" +
+                                                   rec.at("name").get<std::string>());
+  std::string safe;
+  for (char ch : ws.filename().string())
+    safe += std::isalnum(static_cast<unsigned char>(ch)) ? ch : '_';
+  const fs::path dir = ws.parent_path() / safe;
+  fs::remove_all(dir);
+  struct Cleanup {
+    fs::path d;
+    ~Cleanup() {
+      std::error_code ec;
+      fs::remove_all(d, ec);
+    }
+  } cleanup{dir};
+  ColmapModel m;
+  m.cameras[1] = Camera::CreatePinhole(100, 100, 100, 100, 50, 50);  // centres only matter
+  int id = 1;
+  std::ostringstream ref;
+  ref.precision(17);
+  auto add = [&](const std::string& name, const Rigid3d& pose) {
+    ColmapImage im;
+    im.image_id = id++, im.camera_id = 1, im.name = name, im.cam_from_world = pose;
+    m.images[im.image_id] = im;
+  };
+  add(rec.at("name"), PoseFromJson(rec.at("query").at("cam_from_frame")));
+  int refs = 0;
+  for (const nlohmann::json& d : rec.at("database")) {
+    const std::string name = d.at("image");
+    add(name, PoseFromJson(d.at("cam_from_frame")));
+    auto t = tags.find(name);
+    if (t != tags.end() && t->second.position) {
+      ref << name << " " << t->second.position->x() << " " << t->second.position->y() << " "
+          << t->second.position->z() << "\n";
+      ++refs;
+    }
+  }
+  WriteColmapModelText(dir / "in", m);
+  WriteTextFileAtomic(dir / "ref.txt", [&](std::ostream& o) { o << ref.str(); });
+  fs::create_directories(dir / "out");
+  ColmapRun run{colmap, dir / "colmap.log"};
+  if (RunColmap(run, "model_aligner",
+                {"--input_path", (dir / "in").string(), "--output_path", (dir / "out").string(),
+                 "--ref_images_path", (dir / "ref.txt").string(), "--ref_is_gps", "0",
+                 "--alignment_type", "custom", "--robust_alignment", "1",
+                 "--robust_alignment_max_error", FormatDouble(max_error)},
+                message) != 0) {
+    return std::nullopt;
+  }
+  if (!fs::exists(dir / "out" / "cameras.bin") && !fs::exists(dir / "out" / "cameras.txt")) {
+    *message = "model_aligner found no alignment (" + std::to_string(refs) + " geotagged cameras)";
+    return std::nullopt;
+  }
+  const ColmapModel aligned = ReadColmapModelAnyFormat(run, dir / "out");
+  const ColmapImage* q = aligned.FindImage(rec.at("name"));
+  if (!q) {
+    *message = "model_aligner dropped the query";
+    return std::nullopt;
+  }
+  return q->cam_from_world;
+}
+
+}  // namespace
+
+void GeoRegisterStageOptions::Check() const {
+  CheckOption(!models.empty() && !dataset.empty() && !output.empty(),
+              "--models, --dataset and --output are required");
+  CheckOption(engine == "vloc" || engine == "colmap", "--engine must be vloc or colmap");
+  CheckOption(max_jump_m >= 0, "--max-jump-m must be >= 0");
+  registration.Check();
+}
+
+void AddGeoRegisterOptions(CLI::App& app, GeoRegisterStageOptions* o) {
+  app.add_option("--models", o->models, "local models (vloc-local-reconstruct)")->required();
+  app.add_option("--dataset", o->dataset, "dataset root (geotags)")->required();
+  app.add_option("--fallback-poses", o->fallback_poses, "poses for unregistered queries (SR/NN)");
+  app.add_option("--fallback-label", o->fallback_label, "name of the fallback in the details")
+      ->capture_default_str();
+  app.add_option("--output,-o", o->output, "poses")->required();
+  app.add_option("--details", o->details, "per-query details (default <stem>.details.jsonl)");
+  app.add_option("--engine", o->engine, "vloc | colmap (model_aligner)")->capture_default_str();
+  app.add_option("--model", o->registration.model, "5dof | 7dof")->capture_default_str();
+  app.add_option("--threshold-m", o->registration.threshold_m, "LO-RANSAC inlier threshold, m")
+      ->capture_default_str();
+  app.add_option("--max-iterations", o->registration.max_iterations, "LO-RANSAC iterations")
+      ->capture_default_str();
+  app.add_option("--max-jump-m", o->max_jump_m, "refuse poses this far from the fallback (0 = off)")
+      ->capture_default_str();
+  app.add_option("--min-positions", o->registration.min_distinct_positions,
+                 "distinct geotag positions the inliers must span")
+      ->capture_default_str();
+  app.add_flag("!--no-altitude", o->registration.use_altitude,
+               "altitude unknown: register in the ground plane");
+  app.add_flag("!--no-refine", o->registration.refine, "skip the Ceres refinement");
+  app.add_option("--seed", o->registration.seed, "random seed")->capture_default_str();
+  app.add_option("--colmap", o->colmap, "the colmap executable (--engine colmap)")
+      ->capture_default_str();
+}
+
+int RunGeoRegister(GeoRegisterStageOptions options, const nlohmann::json& resolved_options) {
+  if (options.details.empty())
+    options.details =
+        options.output.parent_path() / (options.output.stem().string() + ".details.jsonl");
+  Provenance provenance("vloc-geo-register", resolved_options);
+  if (options.engine == "colmap") CheckColmap(options.colmap);
+  const KaptureDataset dataset = ReadKaptureDataset(options.dataset);
+  std::map<std::string, Geotag> tags;
+  for (const KaptureRecord& r : dataset.mapping.records_camera) {
+    Geotag t;
+    t.pose = dataset.mapping.SensorFromWorld(r.timestamp, r.device_id);
+    if (const KaptureGnssRecord* g = dataset.mapping.GnssForImage(r); g && dataset.geo_origin) {
+      t.position = dataset.geo_origin->LocalFromWgs84({g->y, g->x, g->z});
+    } else if (t.pose) {
+      t.position = CameraCenter(*t.pose);
+    }
+    tags[r.path] = t;
+  }
+  std::map<std::string, Rigid3d> fallback;
+  if (!options.fallback_poses.empty())
+    for (const NamedPose& p : ReadPoses(options.fallback_poses))
+      fallback[p.name] = p.cam_from_world;
+  const std::vector<nlohmann::json> models = ReadJsonLines(options.models, kLocalModelsFormat);
+
+  std::vector<NamedPose> poses;
+  std::vector<nlohmann::json> details;
+  std::map<std::string, int> sources;
+  for (const nlohmann::json& rec : models) {
+    const std::string name = rec.at("name");
+    nlohmann::json d = {{"name", name}, {"model_status", rec.at("status")}};
+    std::optional<Rigid3d> pose;
+    std::string why;
+    if (rec.at("status") != "registered") {
+      why = rec.value("message", rec.at("status").get<std::string>());
+    } else if (rec.at("frame") == "world") {
+      pose = PoseFromJson(rec.at("query").at("cam_from_frame"));
+      d["registration"] = "known database poses (world frame)";
+    } else if (options.engine == "colmap") {
+      pose = AlignWithColmap(options.colmap, rec, tags, options.registration.threshold_m, &why);
+      d["registration"] = "colmap model_aligner";
+    } else {
+      std::vector<Eigen::Vector3d> src, dst;
+      std::vector<Eigen::Quaterniond> cam_from_model, cam_from_world;
+      for (const nlohmann::json& cam : rec.at("database")) {
+        auto t = tags.find(cam.at("image").get<std::string>());
+        if (t == tags.end() || !t->second.position) continue;
+        const Rigid3d m = PoseFromJson(cam.at("cam_from_frame"));
+        src.push_back(CameraCenter(m));
+        dst.push_back(*t->second.position);
+        if (!options.registration.use_altitude) dst.back().z() = 0;
+        if (t->second.pose) {
+          cam_from_model.push_back(m.rotation);
+          cam_from_world.push_back(t->second.pose->rotation);
+        }
+      }
+      GeoRegisterOptions ro = options.registration;
+      if (ro.model == "5dof" && cam_from_model.empty()) {
+        ro.model = "7dof";  // no known orientation: no gravity
+        d["note"] = "no database orientation known: 7DoF instead of 5DoF";
+      }
+      const Eigen::Vector3d gravity = ro.model == "5dof"
+                                          ? MedianGravity(cam_from_model, cam_from_world)
+                                          : Eigen::Vector3d(0, 0, -1);
+      const GeoRegistration g = GeoRegister(src, dst, gravity, ro);
+      d["registration"] = ro.model;
+      d["geotagged_cameras"] = static_cast<int>(src.size());
+      d["inliers"] = g.num_inliers;
+      d["distinct_positions"] = g.distinct_positions;
+      d["rms_residual_m"] = g.rms_residual_m;
+      if (g.ok) {
+        pose =
+            TransformPose(g.world_from_model, PoseFromJson(rec.at("query").at("cam_from_frame")));
+        d["scale"] = g.world_from_model.scale;
+      } else {
+        why = g.message;
+      }
+    }
+    if (pose && options.max_jump_m > 0) {
+      if (auto f = fallback.find(name); f != fallback.end()) {
+        const double jump = PositionError(f->second, *pose);
+        d["distance_from_fallback_m"] = jump;
+        if (jump > options.max_jump_m) {
+          pose.reset();
+          why = "registered pose " + FormatDouble(jump) +
+                " m from the fallback pose (> --max-jump-m)";
+        }
+      }
+    }
+    if (pose) {
+      d["source"] = "local_model";
+    } else if (auto f = fallback.find(name); f != fallback.end()) {
+      pose = f->second;
+      d["source"] = "fallback_" + options.fallback_label;
+      d["reason"] = why;
+    } else {
+      d["source"] = "none";
+      d["reason"] = why;
+    }
+    sources[d["source"].get<std::string>()]++;
+    if (pose) poses.push_back({name, *pose});
+    details.push_back(std::move(d));
+  }
+  WritePoses(options.output, poses);
+  WriteTextFileAtomic(options.details, [&](std::ostream& out) {
+    out << nlohmann::json{{"format", std::string("vloc.") + kQueryDetailsFormat.name},
+                          {"version", kQueryDetailsFormat.version}}
+               .dump()
+        << "\n";
+    for (const nlohmann::json& d : details) out << d.dump() << "\n";
+  });
+  provenance.AddInput(options.models);
+  if (!options.fallback_poses.empty()) provenance.AddInput(options.fallback_poses);
+  provenance.AddOutput(options.output);
+  provenance.AddOutput(options.details);
+  provenance.SetCount("queries", static_cast<int64_t>(models.size()));
+  for (const auto& [s, n] : sources) provenance.SetCount("pose_" + s, n);
+  provenance.WriteFor(options.output);
+  VLOC_LOG(Info) << models.size() << " queries: " << sources["local_model"]
+                 << " from local models, " << sources["fallback_" + options.fallback_label]
+                 << " fallback " << options.fallback_label << ", " << sources["none"]
+                 << " without a pose";
+  return kExitOk;
+}
+
+}  // namespace vloc

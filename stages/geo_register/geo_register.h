@@ -1,0 +1,52 @@
+#pragma once
+// vloc-geo-register: poses in the geo frame from the local models of vloc-local-reconstruct
+// (thesis Sec. 3.2.2, 3.4.2), with the thesis's fallback.
+//
+// For each query (in the order of the local models):
+//  - a model in the world frame (SfM init.) gives the query's pose as it is;
+//  - a model in its own frame (SfM) is registered to the geo frame from its database cameras:
+//    their centres in the model against their geotags (GNSS records converted to the local
+//    UTM frame, else the known camera centres), with the gravity-constrained 5DoF or the
+//    naive 7DoF similarity in LO-RANSAC (common/geometry/similarity.h), or — as a peer
+//    baseline — with COLMAP's own `model_aligner` (--engine colmap);
+//  - a registered pose more than --max-jump-m from the fallback pose (the local model was
+//    built within 25 m of it) is refused;
+//  - a query that was not registered, or whose model cannot be registered, gets the
+//    fallback pose (--fallback-poses: the SR or NN pose), and the details say which.
+//
+// Reads:  --models (vloc.local_models), --dataset (geotags, database orientations),
+//         --fallback-poses.
+// Writes: --output poses (vloc.poses) and --details (default <stem>.details.jsonl), with
+//         provenance.
+
+#include <filesystem>
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "common/geometry/similarity.h"
+
+namespace vloc {
+
+struct GeoRegisterStageOptions {
+  std::filesystem::path models;
+  std::filesystem::path dataset;
+  std::filesystem::path fallback_poses;  // empty: no fallback (unregistered = no pose)
+  std::string fallback_label = "SR";     // recorded in the details
+  std::filesystem::path output;
+  std::filesystem::path details;
+  std::string engine = "vloc";  // vloc | colmap (model_aligner)
+  // A registered pose farther than this from the fallback pose (the anchor the local model
+  // was built around) is refused as a failed registration; 0 disables the check.
+  double max_jump_m = 50;
+  GeoRegisterOptions registration;
+  std::filesystem::path colmap = "colmap";
+
+  void Check() const;
+};
+
+void AddGeoRegisterOptions(CLI::App& app, GeoRegisterStageOptions* options);
+int RunGeoRegister(GeoRegisterStageOptions options, const nlohmann::json& resolved_options);
+
+}  // namespace vloc

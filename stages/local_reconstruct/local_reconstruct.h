@@ -1,0 +1,77 @@
+#pragma once
+// vloc-local-reconstruct: SfM on the fly around each query with COLMAP (thesis Sec. 3.4.2,
+// Tables 3.2-3.4) — an accurate 6DoF pose from a 2D image database alone.
+//
+// Per query (sorted, sharded with --shard):
+//  1. select the database images among the top-N of the re-ranked shortlist whose camera lies
+//     within --radius-m (thesis: 25 m, in the ground plane) of the anchor pose (the SR pose,
+//     or the NN pose: --anchor-poses), at most --max-images, in re-ranked order;
+//  2. build a COLMAP workspace from our artifacts: database.db with the cameras, images and
+//     keypoints, the query's verified matches from vloc-rerank (--matches; pairs it did not
+//     verify are matched here), and matches between the selected database images — all
+//     pairs, or with --transitive only pairs of images that both have at least
+//     --transitive-min-matches verified matches with the query (thesis "+trans.");
+//  3. reconstruct (--variant):
+//       sfm       `colmap mapper` from scratch; the model is in its own frame and needs
+//                 vloc-geo-register;
+//       sfm-init  database images fixed at their known poses: `colmap point_triangulator`,
+//                 then `colmap image_registrator` for the query; the model is in the world
+//                 frame;
+//     A query that cannot be reconstructed is recorded with its status (too_few_images,
+//     no_query_matches, reconstruction_failed, not_registered, colmap_error) and a message;
+//     the stage fails only if COLMAP itself fails on every query.
+//  4. record the local model: the query's pose if registered (with its observations and
+//     reprojection error), the registered database cameras, and the time of each phase
+//     (import, matching, reconstruction). Workspaces are temporary (--keep-workspace).
+//
+// Reads:  --dataset, --pairs (vloc-rerank's re-ranked shortlist), --query-features,
+//         --database-features, --matches (vloc-rerank), --anchor-poses (SR or NN poses).
+// Writes: --output local models (vloc.local_models JSON lines; docs/FORMATS.md), per shard,
+//         with provenance. vloc-geo-register turns them into poses, with the fallback.
+// Resumable: queries already in the output (or its .partial) are skipped.
+
+#include <filesystem>
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "common/matching/matcher.h"
+#include "common/matching/verify.h"
+#include "common/util/shard.h"
+
+namespace vloc {
+
+struct LocalReconstructOptions {
+  std::filesystem::path dataset;
+  std::filesystem::path pairs;
+  std::filesystem::path query_features;
+  std::filesystem::path database_features;
+  std::filesystem::path matches;  // verified query-database matches (vloc-rerank)
+  std::filesystem::path anchor_poses;
+  std::filesystem::path output;
+  std::string variant = "sfm-init";  // sfm | sfm-init
+  bool transitive = false;
+  int transitive_min_matches = 15;
+  int top_n = 200;            // shortlist entries considered (thesis: top-200)
+  double radius_m = 25;       // around the anchor pose (thesis: 25 m)
+  int max_images = 20;        // database images per local model
+  int min_pair_inliers = 15;  // a database pair with fewer inliers is not imported
+  int min_observations = 12;  // query registrations with fewer 2D-3D inliers are rejected
+  MatchOptions match;
+  VerifyOptions verify;
+  std::string geometry = "fundamental";
+  std::filesystem::path colmap = "colmap";
+  std::filesystem::path workspace_root;  // default: the system temporary folder
+  bool keep_workspace = false;
+  int threads = 0;
+  Shard shard;
+  bool overwrite = false;
+
+  void Check() const;
+};
+
+void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* options);
+int RunLocalReconstruct(LocalReconstructOptions options, const nlohmann::json& resolved_options);
+
+}  // namespace vloc
