@@ -70,6 +70,7 @@ add_subdirectory(stages)
 add_subdirectory(tests)
 add_subdirectory(bench/render)
 add_subdirectory(bench/retrieval)
+add_subdirectory(bench/georegister)
 
 # Formatting: `cmake --build build --target format` rewrites, `format-check` fails on drift.
 file(GLOB_RECURSE VLOC_FORMAT_SOURCES CONFIGURE_DEPENDS

@@ -40,6 +40,7 @@ struct TimingRow {
   std::string tool, output;
   double wall = 0, cpu = 0;
   int64_t peak_rss = 0, queries = -1;
+  std::string phases;  // "import 0.05, matching 0.61" seconds per computed query
 };
 
 std::string Fixed(double v, int digits) {
@@ -93,6 +94,18 @@ std::vector<TimingRow> ReadTimings(const std::vector<fs::path>& dirs) {
         r.peak_rss = p.value("peak_rss_bytes", int64_t{0});
         if (p.contains("counts") && p["counts"].contains("queries"))
           r.queries = p["counts"]["queries"].get<int64_t>();
+        // Per-query phase split (thesis Tab. 3.4) for stages that report computed queries.
+        const int64_t computed =
+            p.contains("counts") ? p["counts"].value("computed", r.queries) : r.queries;
+        if (computed > 0 && p.contains("phase_seconds")) {
+          for (const auto& [phase, sec] : p["phase_seconds"].items()) {
+            if (phase == "load" || phase == "total") continue;
+            std::ostringstream s;
+            s << phase << " " << std::fixed << std::setprecision(3)
+              << sec.get<double>() / static_cast<double>(computed);
+            r.phases += (r.phases.empty() ? "" : ", ") + s.str();
+          }
+        }
         rows.emplace_back(p.value("started_at", ""), r);
       } catch (const std::exception& e) {
         VLOC_LOG(Warning) << entry.path().string() << ": skipped (" << e.what() << ")";
@@ -355,18 +368,20 @@ int RunEvaluate(const EvaluateOptions& options, const nlohmann::json& resolved_o
   // Time and memory of every stage of the run.
   const std::vector<TimingRow> timings = ReadTimings(run_dirs);
   Table timing_table;
-  timing_table.header = {"stage", "output", "wall s", "CPU s", "peak MB", "s / query"};
+  timing_table.header = {"stage", "output", "wall s", "CPU s", "peak MB", "s / query",
+                         "phases (s / query)"};
   nlohmann::json json_timings = nlohmann::json::array();
   for (const TimingRow& t : timings) {
     timing_table.rows.push_back({t.tool, t.output, Fixed(t.wall, 1), Fixed(t.cpu, 1),
                                  Fixed(t.peak_rss / 1048576.0, 0),
-                                 t.queries > 0 ? Fixed(t.wall / t.queries, 3) : "-"});
+                                 t.queries > 0 ? Fixed(t.wall / t.queries, 3) : "-", t.phases.empty() ? "-" : t.phases});
     json_timings.push_back({{"tool", t.tool},
                             {"output", t.output},
                             {"wall_seconds", t.wall},
                             {"cpu_seconds", t.cpu},
                             {"peak_rss_bytes", t.peak_rss},
-                            {"queries", t.queries}});
+                            {"queries", t.queries},
+                            {"phases_per_query", t.phases}});
   }
 
   // CDF plots, one curve per method.

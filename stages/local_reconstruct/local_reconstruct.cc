@@ -455,11 +455,12 @@ int RunLocalReconstruct(LocalReconstructOptions options, const nlohmann::json& r
     progress.Tick();
   }
   progress.Finish();
-  out.Commit();
   if (!todo.empty() && status_counts["colmap_error"] == static_cast<int>(todo.size())) {
-    throw Error("COLMAP failed on all " + std::to_string(todo.size()) + " queries (first: see " +
-                output.string() + "); is the colmap binary working?");
+    // The records stay in the .partial file for inspection; no output appears.
+    throw Error("COLMAP failed on all " + std::to_string(todo.size()) + " queries (messages in " +
+                PartialPath(output).string() + "); is the colmap binary working?");
   }
+  out.Commit();
   provenance.AddInput(options.pairs);
   provenance.AddInput(options.anchor_poses);
   provenance.AddOutput(output);

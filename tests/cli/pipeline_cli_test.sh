@@ -26,6 +26,25 @@ expect_contains "$(cat "$RUN/report/report.html")" "data:image/png;base64," "plo
 sr30=$(awk '$1 == "SR" {print $7}' "$RUN/report/table.txt")
 CHECKS=$((CHECKS + 1)); awk "BEGIN{exit !($sr30 >= 30)}" || fail "SR recall at 30 m, 20° is $sr30%"
 
+# Local reconstruction: SfM-init registers some queries within centimetres; SfM from scratch
+# fails on the tiny city's short baselines, falls back to SR and says so.
+best=$(awk -F, '$1 == "SR-SfM-init" && $3 == 1 {print $4}' "$RUN/report/errors.csv" | sort -g | head -1)
+CHECKS=$((CHECKS + 1)); awk "BEGIN{exit !(${best:-99} < 0.1)}" || fail "best SfM-init position error ${best:-?} m"
+CHECKS=$((CHECKS + 1)); grep -q '"source":"fallback_SR"' "$RUN/densevlad/lr-sfm.5dof.details.jsonl" || fail "fallback not recorded"
+CHECKS=$((CHECKS + 1)); grep -q '"reason":"' "$RUN/densevlad/lr-sfm.5dof.details.jsonl" || fail "fallback reason not recorded"
+LR="$BIN/local_reconstruct/vloc-local-reconstruct"
+LR_ARGS=(--dataset "$WORK/data/city-tiny" --pairs "$RUN/densevlad/rerank.txt"
+         --query-features "$RUN/sift-query.h5" --database-features "$RUN/sift-mapping.h5"
+         --anchor-poses "$RUN/densevlad/rerank.sr.txt")
+expect_exit 1 "$LR" "${LR_ARGS[@]}" -o "$WORK/lr/x.jsonl" --colmap /nonexistent/colmap
+expect_lines "$ERR" 1 "missing COLMAP: one line"
+expect_contains "$ERR" "COLMAP not found" "missing COLMAP named"
+printf '#!/bin/sh\n[ "$1" = help ] && exit 0\necho "F1213 something broke" >&2; exit 3\n' >"$WORK/fakecolmap"
+chmod +x "$WORK/fakecolmap"
+expect_exit 1 "$LR" "${LR_ARGS[@]}" -o "$WORK/lr/y.jsonl" --colmap "$WORK/fakecolmap" --shard 0/6
+expect_contains "$ERR" "COLMAP failed on all" "a failing COLMAP is a clear error"
+CHECKS=$((CHECKS + 1)); grep -q 'exited 3: F1213 something broke' "$WORK"/lr/y.shard-0-of-6.jsonl* || fail "COLMAP's exit and last line recorded"
+
 # Nothing to do the second time.
 expect_exit 0 "${MK[@]}"
 CHECKS=$((CHECKS + 1)); [[ "$OUT" != *"vloc-"*"--config"* ]] || fail "second make reran a stage: $OUT"

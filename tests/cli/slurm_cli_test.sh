@@ -13,7 +13,8 @@ CLUSTER="$WORK/slurm"
 trap '"$SRC/scripts/slurm/local-cluster.sh" stop "$CLUSTER"; rm -rf "$WORK"' EXIT
 expect_exit 0 "$SRC/scripts/slurm/local-cluster.sh" start "$CLUSTER"
 export SLURM_CONF="$CLUSTER/slurm.conf"
-VARS=(NOBUILD=1 BUILD="$BUILD_DIR" CONFIG=tiny DATA="$WORK/data" DATASET="$WORK/data/city-tiny")
+VARS=(NOBUILD=1 BUILD="$BUILD_DIR" CONFIG=tiny DATA="$WORK/data" DATASET="$WORK/data/city-tiny"
+      PIPELINES="outdoor outdoor-sfm")
 
 # Local reference run (it also generates the dataset both runs read).
 expect_exit 0 make --no-print-directory -C "$SRC" -f Makefile.eval "${VARS[@]}" OUT="$WORK/local"
@@ -21,10 +22,11 @@ LOCAL="$WORK/local/city-tiny-tiny"
 
 # The same benchmark as prepare -> array of 3 shards -> finish.
 expect_exit 0 "$SRC/scripts/slurm/submit.sh" --wait "${VARS[@]}" OUT="$WORK/cluster" SHARDS=3
-expect_contains "$OUT" "array 0-2" "an array job over the shards"
+expect_contains "$OUT" "rerank shards" "an array job over the rerank shards"
+expect_contains "$OUT" "local-reconstruct shards" "an array job over the local-reconstruct shards"
 CL="$WORK/cluster/city-tiny-tiny"
 for f in densevlad/rerank.txt densevlad/rerank.nn.txt densevlad/rerank.sr.txt report/errors.csv \
-         report/table.md; do
+         report/table.md densevlad/lr-sfm-init.5dof.txt; do
   CHECKS=$((CHECKS + 1)); cmp -s "$CL/$f" "$LOCAL/$f" || fail "Slurm $f differs from the local run"
 done
 for k in 0 1 2; do
@@ -34,9 +36,12 @@ done
 
 # Resubmit one array task alone (as after a failure), then the finish step.
 rm -f "$CL"/densevlad/rerank.shard-1-of-3.* "$CL"/densevlad/rerank.{txt,nn.txt,sr.txt,details.jsonl,matches.h5} \
-  "$CL"/report/evaluation.json
-expect_exit 0 sbatch --parsable --wait --array=1 "$CL/slurm/shard.sh"
+  "$CL"/densevlad/lr-* "$CL"/report/evaluation.json
+expect_exit 0 sbatch --parsable --wait --array=1 "$CL/slurm/shard-rerank.sh"
 CHECKS=$((CHECKS + 1)); [[ -f "$CL/densevlad/rerank.shard-1-of-3.txt" ]] || fail "resubmitted shard 1"
+expect_exit 0 sbatch --parsable --wait "$CL/slurm/merge-rerank.sh"
+expect_exit 0 sbatch --parsable --wait --array=0-2 "$CL/slurm/shard-local-reconstruct.sh"
+expect_exit 0 sbatch --parsable --wait "$CL/slurm/merge-local-reconstruct.sh"
 expect_exit 0 sbatch --parsable --wait "$CL/slurm/finish.sh"
 CHECKS=$((CHECKS + 1)); cmp -s "$CL/densevlad/rerank.sr.txt" "$LOCAL/densevlad/rerank.sr.txt" || fail "after resubmission, SR poses differ"
 CHECKS=$((CHECKS + 1)); cmp -s "$CL/report/errors.csv" "$LOCAL/report/errors.csv" || fail "after resubmission, errors differ"

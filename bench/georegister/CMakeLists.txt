@@ -1,0 +1,2 @@
+add_executable(bench_georegister_collinear collinear.cc)
+target_link_libraries(bench_georegister_collinear PRIVATE vloc_geometry)
