@@ -60,7 +60,8 @@ int main(int argc, char** argv) {
       }
       std::sort(errors.begin(), errors.end());
       auto q = [&](double p) {
-        return errors.empty() ? NAN : errors[std::min(errors.size() - 1, size_t(p * errors.size()))];
+        return errors.empty() ? NAN
+                              : errors[std::min(errors.size() - 1, size_t(p * errors.size()))];
       };
       std::printf("%-10s %-5s %10.3f %10.3f %8.1f%%\n", line ? "line" : "spread", model, q(0.5),
                   q(0.9), 100.0 * failed / trials);

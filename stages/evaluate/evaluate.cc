@@ -106,7 +106,11 @@ std::vector<TimingRow> ReadTimings(const std::vector<fs::path>& dirs) {
             r.phases += (r.phases.empty() ? "" : ", ") + s.str();
           }
         }
-        rows.emplace_back(p.value("started_at", ""), r);
+        // A stage with several outputs writes one sidecar per output, all listing the same
+        // outputs: the key groups them into one run.
+        rows.emplace_back(p.value("started_at", "") + " " + r.tool + " " +
+                              p.value("outputs", nlohmann::json::array()).dump(),
+                          r);
       } catch (const std::exception& e) {
         VLOC_LOG(Warning) << entry.path().string() << ": skipped (" << e.what() << ")";
       }
@@ -115,12 +119,9 @@ std::vector<TimingRow> ReadTimings(const std::vector<fs::path>& dirs) {
   std::sort(rows.begin(), rows.end(), [](const auto& a, const auto& b) {
     return a.first != b.first ? a.first < b.first : a.second.output < b.second.output;
   });
-  // A stage with several outputs writes a sidecar for each: one row per run (tool, start).
   std::vector<TimingRow> out;
   for (size_t i = 0; i < rows.size(); ++i) {
-    if (i > 0 && rows[i].first == rows[i - 1].first &&
-        rows[i].second.tool == rows[i - 1].second.tool)
-      continue;
+    if (i > 0 && rows[i].first == rows[i - 1].first) continue;
     out.push_back(rows[i].second);
   }
   return out;
@@ -368,13 +369,13 @@ int RunEvaluate(const EvaluateOptions& options, const nlohmann::json& resolved_o
   // Time and memory of every stage of the run.
   const std::vector<TimingRow> timings = ReadTimings(run_dirs);
   Table timing_table;
-  timing_table.header = {"stage", "output", "wall s", "CPU s", "peak MB", "s / query",
-                         "phases (s / query)"};
+  timing_table.header = {
+      "stage", "output", "wall s", "CPU s", "peak MB", "s / query", "phases (s / query)"};
   nlohmann::json json_timings = nlohmann::json::array();
   for (const TimingRow& t : timings) {
-    timing_table.rows.push_back({t.tool, t.output, Fixed(t.wall, 1), Fixed(t.cpu, 1),
-                                 Fixed(t.peak_rss / 1048576.0, 0),
-                                 t.queries > 0 ? Fixed(t.wall / t.queries, 3) : "-", t.phases.empty() ? "-" : t.phases});
+    timing_table.rows.push_back(
+        {t.tool, t.output, Fixed(t.wall, 1), Fixed(t.cpu, 1), Fixed(t.peak_rss / 1048576.0, 0),
+         t.queries > 0 ? Fixed(t.wall / t.queries, 3) : "-", t.phases.empty() ? "-" : t.phases});
     json_timings.push_back({{"tool", t.tool},
                             {"output", t.output},
                             {"wall_seconds", t.wall},

@@ -384,6 +384,9 @@ void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
       ->capture_default_str();
   app.add_option("--threshold-px", o->verify.threshold_px, "verification threshold, px")
       ->capture_default_str();
+  app.add_option("--max-iterations", o->verify.max_iterations, "RANSAC iterations")
+      ->capture_default_str();
+  app.add_option("--confidence", o->verify.confidence, "RANSAC confidence")->capture_default_str();
   app.add_option("--ratio", o->match.ratio, "Lowe's ratio (0 = off)")->capture_default_str();
   app.add_option("--colmap", o->colmap, "the colmap executable")->capture_default_str();
   app.add_option("--workspace-root", o->workspace_root, "where workspaces are made");
