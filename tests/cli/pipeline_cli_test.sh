@@ -90,6 +90,25 @@ expect_exit 0 "$RERANK" "${ARGS[@]}" -o "$WORK/killed/rerank.txt"
 expect_contains "$ERR" "resuming:" "resumed after the kill"
 CHECKS=$((CHECKS + 1)); cmp -s "$WORK/killed/rerank.sr.txt" "$WORK/sr.reference.txt" || fail "resumed SR poses differ"
 
+# Re-ranking restores the true neighbour: q0000's shortlist reversed puts the best candidate
+# last; after re-ranking it is first again.
+{ echo "# vloc format: vloc.pairs 1"; grep '^query/q0000.jpg ' "$RUN/densevlad/shortlist.txt" | head -20 | tac; } >"$WORK/reversed.txt"
+expect_exit 0 "$RERANK" "${BASE[@]}" --database-features "$RUN/sift-mapping.h5" --pairs "$WORK/reversed.txt" -o "$WORK/reversed/rerank.txt"
+want=$(grep -m1 '^query/q0000.jpg ' "$RUN/densevlad/rerank.txt" | cut -d' ' -f2)
+got=$(grep -m1 '^query/q0000.jpg ' "$WORK/reversed/rerank.txt" | cut -d' ' -f2)
+CHECKS=$((CHECKS + 1)); [[ -n "$want" && "$got" == "$want" ]] || fail "re-ranked top is '$got', expected '$want'"
+CHECKS=$((CHECKS + 1)); [[ "$(grep '^query/q0000.jpg ' "$WORK/reversed.txt" | head -1 | cut -d' ' -f2)" != "$want" ]] || fail "the reversed list should not start with the answer"
+echo "re-ranking: the top of q0000 (${want}) was last of 20 in the reversed shortlist, first after re-ranking: ${got}"
+
+# A query image without any feature (a blank picture) is recorded as unverified.
+cp -r "$WORK/data/city-tiny" "$WORK/blank"
+oiiotool --pattern constant:color=0.5,0.5,0.5 400x300 3 -d uint8 -o "$WORK/blank/query/sensors/records_data/query/q0001.jpg"
+expect_exit 0 "$BIN/extract/vloc-extract" --config "$SRC/configs/extract-sift/tiny.toml" --dataset "$WORK/blank" --part query --feature sift -o "$WORK/blank-query.h5"
+expect_exit 0 "$RERANK" --config "$SRC/configs/rerank/tiny.toml" --dataset "$WORK/blank" --query-features "$WORK/blank-query.h5" \
+  --database-features "$RUN/sift-mapping.h5" --pairs "$RUN/densevlad/shortlist.txt" -o "$WORK/blank/rerank.txt"
+CHECKS=$((CHECKS + 1)); grep '"name":"query/q0001.jpg"' "$WORK/blank/rerank.details.jsonl" | grep -q '"keypoints":0' || fail "blank query has features?"
+CHECKS=$((CHECKS + 1)); grep '"name":"query/q0001.jpg"' "$WORK/blank/rerank.details.jsonl" | grep -q '"status":"unverified"' || fail "blank query not marked unverified"
+
 # Empty shortlists are recorded per query; no pose, no crash.
 echo "# vloc format: vloc.pairs 1" >"$WORK/empty.txt"
 expect_exit 0 "$RERANK" "${BASE[@]}" --database-features "$RUN/sift-mapping.h5" --pairs "$WORK/empty.txt" -o "$WORK/empty/rerank.txt"
