@@ -16,11 +16,15 @@ SHARDS=$(( (TOTAL + QUERIES - 1) / QUERIES ))
 OUT="$RUN/bench-rerank"
 mkdir -p "$OUT"
 echo "rerank benchmark: $QUERIES of $TOTAL queries ($(nproc) cores), $DATASET"
+# A top-200 shortlist, so that N = 200 has 200 candidates.
+"$BUILD/stages/retrieve/vloc-retrieve" --config "$ROOT/configs/retrieve/densevlad.toml" --top-k 200 \
+  --database "$RUN/global-mapping.h5" --queries "$RUN/global-query.h5" -o "$OUT/shortlist-200.txt" 2>/dev/null
+export VLOC_RECALL_LISTED_ONLY=1
 first=1
 for n in 50 100 200; do
   /usr/bin/time -f "%e s wall, %M KB peak" -o "$OUT/time-$n.txt" \
     "$BUILD/stages/rerank/vloc-rerank" --config "$ROOT/configs/rerank/default.toml" --top-n "$n" \
-    --dataset "$DATASET" --pairs "$RUN/densevlad/shortlist.txt" \
+    --dataset "$DATASET" --pairs "$OUT/shortlist-200.txt" \
     --query-features "$RUN/sift-query.h5" --database-features "$RUN/sift-mapping.h5" \
     -o "$OUT/rerank-$n.txt" --shard "0/$SHARDS" --overwrite 2>"$OUT/log-$n.txt"
   f="$OUT/rerank-$n.shard-0-of-$SHARDS.txt"
@@ -32,7 +36,7 @@ for n in 50 100 200; do
     "$(echo "$pairs / $wall" | bc -l)" "$(cat "$OUT/time-$n.txt")"
   if [[ "$first" == 1 ]]; then  # the same queries before re-ranking
     { echo "# vloc format: vloc.pairs 1"; grep -F -f <(cut -d' ' -f1 "$f" | grep -v '^#' | sort -u | sed 's/$/ /') \
-        "$RUN/densevlad/shortlist.txt"; } >"$OUT/shortlist-subset.txt"
+        "$OUT/shortlist-200.txt"; } >"$OUT/shortlist-subset.txt"
     "$BUILD/bench/retrieval/bench_retrieval_recall" "$DATASET" "$OUT/shortlist-subset.txt" "retrieval order"
     first=0
   fi

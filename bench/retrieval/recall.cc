@@ -3,6 +3,9 @@
 //
 //   bench_retrieval_recall DATASET PAIRS [LABEL]
 #include <cstdio>
+#include <cstdlib>
+#include <set>
+#include <string>
 
 #include "common/eval/retrieval_recall.h"
 #include "common/io/kapture.h"
@@ -23,8 +26,17 @@ int main(int argc, char** argv) {
     for (const KaptureRecord& r : dataset.mapping.records_camera) {
       if (auto pose = dataset.mapping.SensorFromWorld(r.timestamp, r.device_id)) db[r.path] = *pose;
     }
+    const std::vector<RetrievalPair> pairs = ReadPairs(argv[2]);
+    // VLOC_RECALL_LISTED_ONLY=1: over the queries the pairs file lists (a shard), not all.
+    if (const char* only = std::getenv("VLOC_RECALL_LISTED_ONLY");
+        only && std::string(only) == "1") {
+      std::set<std::string> listed;
+      for (const RetrievalPair& p : pairs) listed.insert(p.query);
+      for (auto it = queries.begin(); it != queries.end();)
+        it = listed.count(it->first) ? std::next(it) : queries.erase(it);
+    }
     const std::vector<int> ns = {1, 5, 10, 20, 50, 100};
-    const auto recall = RetrievalRecall(ReadPairs(argv[2]), queries, db, ns);
+    const auto recall = RetrievalRecall(pairs, queries, db, ns);
     std::printf("%-28s", argc > 3 ? argv[3] : argv[2]);
     for (int n : ns) std::printf("  R@%-3d %5.1f%%", n, 100 * recall.at(n));
     // Chance level: the share of database images that are correct, averaged over queries
