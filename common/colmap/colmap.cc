@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <fcntl.h>
 
+#include <cctype>
 #include <cerrno>
 #include <cstring>
 #include <fstream>
@@ -368,11 +369,26 @@ void WriteColmapModelText(const fs::path& dir, const ColmapModel& m) {
 
 namespace {
 
+// The line that says why: COLMAP's last fatal glog line ("F20261213 ... Check failed: ...")
+// or "ERROR: ..." line, else its last non-empty line (a crash ends with a stack trace).
 std::string LastLine(const fs::path& log) {
   std::ifstream in(log);
-  std::string line, last;
-  while (std::getline(in, line))
-    if (!Trim(line).empty()) last = Trim(line);
+  std::string line, last, reason;
+  while (std::getline(in, line)) {
+    const std::string t = Trim(line);
+    if (t.empty()) continue;
+    last = t;
+    const bool fatal =
+        t.size() > 9 && t[0] == 'F' && std::isdigit(static_cast<unsigned char>(t[1]));
+    if (fatal || StartsWith(t, "ERROR")) reason = t;
+  }
+  if (!reason.empty()) {
+    // Drop glog's "F20261213 10:46:50.407181 31930 " prefix up to the source location.
+    const size_t at = reason[0] == 'F'
+                          ? reason.find(' ', reason.find(' ', reason.find(' ') + 1) + 1)
+                          : std::string::npos;
+    return at == std::string::npos ? reason : Trim(reason.substr(at + 1));
+  }
   return last.empty() ? "(no output)" : last;
 }
 
