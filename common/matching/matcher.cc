@@ -5,6 +5,7 @@
 #include "common/matching/matcher.h"
 
 #include <limits>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -88,6 +89,10 @@ QueryMatcher::QueryMatcher(const DescriptorMatrix& query_descriptors, const Matc
     flann::Matrix<float> data(query_.data(), query_.rows(), query_.cols());
     // The k-means tree draws its centres from std::rand(): seeded here, the index (and the
     // matches) depend on the query alone, not on what the process did before (shards).
+    // std::rand() is one process-wide sequence: seed and build under a lock, so that
+    // matchers built on several threads still get the same trees.
+    static std::mutex rand_mutex;
+    std::lock_guard<std::mutex> lock(rand_mutex);
     flann::seed_random(1);
     if (options_.index == "kdtree") {
       index_->flann = std::make_unique<FlannIndex>(data, flann::KDTreeIndexParams(options_.trees));

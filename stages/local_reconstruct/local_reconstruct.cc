@@ -269,7 +269,7 @@ nlohmann::json ReconstructOne(const Context& c, const std::string& query) {
   std::string message;
   std::optional<ColmapModel> model;
   auto with_flags = [&](std::vector<std::string> args) {
-    for (const std::string& f : ColmapMapperFlags(c.threads)) args.push_back(f);
+    for (const std::string& f : ColmapMapperFlags(o.colmap_threads)) args.push_back(f);
     return args;
   };
   if (o.variant == "sfm-init") {
@@ -351,6 +351,7 @@ void LocalReconstructOptions::Check() const {
   CheckOption(top_n >= 1 && max_images >= 2, "--top-n must be >= 1 and --max-images >= 2");
   CheckOption(radius_m > 0, "--radius-m must be > 0");
   CheckOption(threads >= 0, "--threads must be >= 0");
+  CheckOption(colmap_threads == -1 || colmap_threads >= 1, "--colmap-threads must be -1 or >= 1");
   GeometryModelFromName(geometry);
   match.Check();
   verify.Check();
@@ -391,7 +392,11 @@ void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
   app.add_option("--colmap", o->colmap, "the colmap executable")->capture_default_str();
   app.add_option("--workspace-root", o->workspace_root, "where workspaces are made");
   app.add_flag("--keep-workspace", o->keep_workspace, "keep each query's COLMAP workspace");
-  app.add_option("--threads", o->threads, "threads (0 = all cores)")->capture_default_str();
+  app.add_option("--threads", o->threads, "matching threads (0 = all cores)")
+      ->capture_default_str();
+  app.add_option("--colmap-threads", o->colmap_threads,
+                 "COLMAP threads (1 = reproducible; -1 = all cores)")
+      ->capture_default_str();
   AddShardOption(app, &o->shard);
   app.add_flag("--overwrite", o->overwrite, "recompute queries already in the output");
 }

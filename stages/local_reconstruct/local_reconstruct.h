@@ -64,7 +64,11 @@ struct LocalReconstructOptions {
   std::filesystem::path colmap = "colmap";
   std::filesystem::path workspace_root;  // default: the system temporary folder
   bool keep_workspace = false;
-  int threads = 0;
+  int threads = 0;  // matching threads (0 = all cores)
+  // COLMAP's threads. 1 by default: multi-threaded, COLMAP 3.8 gives slightly different
+  // models from run to run (measured: 7 of 24 query poses differed), so shards would not
+  // reproduce the unsharded run.
+  int colmap_threads = 1;
   Shard shard;
   bool overwrite = false;
 
