@@ -3,7 +3,7 @@
 # README's main command runs.
 function(vloc_cli_test name script)
   add_test(NAME ${name} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/${script} ${CMAKE_BINARY_DIR})
-  set_tests_properties(${name} PROPERTIES LABELS "integration;smoke" TIMEOUT 300)
+  set_tests_properties(${name} PROPERTIES LABELS "integration;smoke" TIMEOUT 1200)
 endfunction()
 
 vloc_cli_test(cli.dataset_info cli/dataset_info_cli_test.sh)

@@ -14,7 +14,7 @@ trap '"$SRC/scripts/slurm/local-cluster.sh" stop "$CLUSTER"; rm -rf "$WORK"' EXI
 expect_exit 0 "$SRC/scripts/slurm/local-cluster.sh" start "$CLUSTER"
 export SLURM_CONF="$CLUSTER/slurm.conf"
 VARS=(NOBUILD=1 BUILD="$BUILD_DIR" CONFIG=tiny DATA="$WORK/data" DATASET="$WORK/data/city-tiny"
-      PIPELINES="outdoor outdoor-sfm")
+      PIPELINES="outdoor outdoor-sfm-init")
 
 # Local reference run (it also generates the dataset both runs read).
 expect_exit 0 make --no-print-directory -C "$SRC" -f Makefile.eval "${VARS[@]}" OUT="$WORK/local"
