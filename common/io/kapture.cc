@@ -346,6 +346,15 @@ const Camera& Kapture::CameraOf(const std::string& sensor_id) const {
   return *it->second.camera;
 }
 
+std::map<std::string, const Camera*> Kapture::CamerasByImage() const {
+  std::map<std::string, const Camera*> out;
+  for (const KaptureRecord& r : records_camera) {
+    auto s = sensors.find(r.device_id);
+    out[r.path] = s != sensors.end() && s->second.camera ? &*s->second.camera : nullptr;
+  }
+  return out;
+}
+
 std::string Kapture::RigOf(const std::string& sensor_id) const {
   for (const auto& [rig, sensors] : rigs) {
     if (sensors.count(sensor_id)) return rig;

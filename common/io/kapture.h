@@ -72,6 +72,9 @@ struct Kapture {
   const KaptureRecord* FindImage(const std::string& image_path) const;
   // Camera of a sensor; throws Error if missing or of an unsupported model.
   const Camera& CameraOf(const std::string& sensor_id) const;
+  // Image path -> its sensor's camera, or nullptr where the model is unsupported; built once
+  // per lookup table (pointers into `sensors`, valid while the Kapture lives).
+  std::map<std::string, const Camera*> CamerasByImage() const;
   // Rig id containing the sensor, or empty.
   std::string RigOf(const std::string& sensor_id) const;
   // The depth record taken with an image: same timestamp, and the depth sensor is the

@@ -238,13 +238,9 @@ int RunGeoRegister(GeoRegisterStageOptions options, const nlohmann::json& resolv
     details.push_back(std::move(d));
   }
   WritePoses(options.output, poses);
-  WriteTextFileAtomic(options.details, [&](std::ostream& out) {
-    out << nlohmann::json{{"format", std::string("vloc.") + kQueryDetailsFormat.name},
-                          {"version", kQueryDetailsFormat.version}}
-               .dump()
-        << "\n";
-    for (const nlohmann::json& d : details) out << d.dump() << "\n";
-  });
+  JsonLinesWriter details_out(options.details, kQueryDetailsFormat, /*resume=*/false);
+  for (const nlohmann::json& d : details) details_out.Append(d);
+  details_out.Commit();
   provenance.AddInput(options.models);
   if (!options.fallback_poses.empty()) provenance.AddInput(options.fallback_poses);
   provenance.AddOutput(options.output);

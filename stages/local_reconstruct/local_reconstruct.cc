@@ -81,6 +81,7 @@ struct PairMatches {
   int a = 0, b = 0;  // indices into the image list (0 = query)
   Matches inliers;
   int num_inliers = 0;
+  bool reused = false;  // verified by vloc-rerank, read from --matches
 };
 
 std::vector<std::string> ColmapMapperFlags(int threads) {
@@ -152,6 +153,7 @@ nlohmann::json ReconstructOne(const Context& c, const std::string& query) {
     if (c.matches_file && HasMatches(*c.matches_file, query, images[i])) {
       query_pairs[i - 1].inliers = ReadMatches(*c.matches_file, query, images[i]);
       query_pairs[i - 1].num_inliers = query_pairs[i - 1].inliers.NumMatches();
+      query_pairs[i - 1].reused = true;
       ++reused;
     }
   }
@@ -159,8 +161,7 @@ nlohmann::json ReconstructOne(const Context& c, const std::string& query) {
     const QueryMatcher qm(features[0].descriptors, o.match);
     ParallelFor(static_cast<int>(query_pairs.size()), c.threads, [&](int k) {
       PairMatches& p = query_pairs[k];
-      if (p.num_inliers > 0 || (c.matches_file && HasMatches(*c.matches_file, query, images[p.b])))
-        return;
+      if (p.reused) return;
       const VerifyResult v = VerifyMatches(features[0].keypoints, features[p.b].keypoints,
                                            qm.Match(features[p.b].descriptors), camera_of(0),
                                            camera_of(p.b), o.verify);
@@ -421,12 +422,9 @@ int RunLocalReconstruct(LocalReconstructOptions options, const nlohmann::json& r
   for (const RetrievalPair& p : ReadPairs(options.pairs))
     c.shortlists[p.query].push_back(p.database);
   for (const NamedPose& p : ReadPoses(options.anchor_poses)) c.anchors[p.name] = p.cam_from_world;
-  for (const KaptureRecord& r : c.dataset.query->records_camera) {
-    auto s = c.dataset.query->sensors.find(r.device_id);
-    c.query_cameras[r.path] =
-        s != c.dataset.query->sensors.end() && s->second.camera ? &*s->second.camera : nullptr;
-  }
+  c.query_cameras = c.dataset.query->CamerasByImage();
   const Kapture& mapping = c.dataset.mapping;
+  const auto db_cameras = mapping.CamerasByImage();
   for (const KaptureRecord& r : mapping.records_camera) {
     DatabaseImage d;
     d.pose = mapping.SensorFromWorld(r.timestamp, r.device_id);
@@ -435,8 +433,7 @@ int RunLocalReconstruct(LocalReconstructOptions options, const nlohmann::json& r
     } else if (const KaptureGnssRecord* g = mapping.GnssForImage(r); g && c.dataset.geo_origin) {
       d.position = c.dataset.geo_origin->LocalFromWgs84({g->y, g->x, g->z});
     }
-    auto s = mapping.sensors.find(r.device_id);
-    d.camera = s != mapping.sensors.end() && s->second.camera ? &*s->second.camera : nullptr;
+    d.camera = db_cameras.at(r.path);
     c.database[r.path] = d;
   }
   std::vector<std::string> all = ListLocalFeatureImages(*c.query_file);

@@ -35,16 +35,6 @@ struct Candidate {
   double seconds = 0;
 };
 
-// Image name -> camera, or nullptr where the sensor has no supported model.
-std::map<std::string, const Camera*> CamerasByImage(const Kapture& k) {
-  std::map<std::string, const Camera*> out;
-  for (const KaptureRecord& r : k.records_camera) {
-    auto s = k.sensors.find(r.device_id);
-    out[r.path] = s != k.sensors.end() && s->second.camera ? &*s->second.camera : nullptr;
-  }
-  return out;
-}
-
 const Camera* Lookup(const std::map<std::string, const Camera*>& cameras, const std::string& name) {
   auto it = cameras.find(name);
   return it == cameras.end() ? nullptr : it->second;
@@ -138,8 +128,8 @@ int RunRerank(RerankOptions options, const nlohmann::json& resolved_options) {
       shortlists[p.query].push_back(std::move(p));
     }
   }
-  const auto query_cameras = CamerasByImage(*dataset.query);
-  const auto db_cameras = CamerasByImage(dataset.mapping);
+  const auto query_cameras = dataset.query->CamerasByImage();
+  const auto db_cameras = dataset.mapping.CamerasByImage();
   provenance.AddPhaseSeconds("load", load_timer.Seconds());
 
   const fs::path details_path = ShardedPath(options.details.string(), options.shard);
