@@ -10,7 +10,9 @@ if [[ "$(id -u)" != 0 ]] || ! command -v sbatch >/dev/null; then
   exit 77
 fi
 CLUSTER="$WORK/slurm"
+# Stop the daemons however the test ends (ctest's timeout sends TERM).
 trap '"$SRC/scripts/slurm/local-cluster.sh" stop "$CLUSTER"; rm -rf "$WORK"' EXIT
+trap 'exit 143' TERM INT
 expect_exit 0 "$SRC/scripts/slurm/local-cluster.sh" start "$CLUSTER"
 export SLURM_CONF="$CLUSTER/slurm.conf"
 VARS=(NOBUILD=1 BUILD="$BUILD_DIR" CONFIG=tiny DATA="$WORK/data" DATASET="$WORK/data/city-tiny"
