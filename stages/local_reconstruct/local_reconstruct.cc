@@ -17,6 +17,7 @@
 #include "common/util/cli.h"
 #include "common/util/error.h"
 #include "common/util/logging.h"
+#include "common/util/parallel.h"
 #include "common/util/progress.h"
 #include "common/util/resources.h"
 
@@ -54,27 +55,6 @@ std::string WorkspaceName(const std::string& query) {
   std::string s = "vloc-lr-" + std::to_string(getpid()) + "-";
   for (char c : query) s += std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
   return s;
-}
-
-// Runs `work(i)` for i in [0, n) on the context's threads; rethrows the first failure.
-template <typename F>
-void ParallelFor(int n, int threads, F work) {
-  std::atomic<int> next{0};
-  std::vector<std::string> errors(n);
-  auto run = [&] {
-    for (int i = next++; i < n; i = next++) {
-      try {
-        work(i);
-      } catch (const std::exception& e) {
-        errors[i] = e.what();
-      }
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 0; t < std::min(threads, n); ++t) pool.emplace_back(run);
-  for (std::thread& t : pool) t.join();
-  for (const std::string& e : errors)
-    if (!e.empty()) throw Error(e);
 }
 
 struct PairMatches {

@@ -15,6 +15,7 @@
 #include "common/util/cli.h"
 #include "common/util/error.h"
 #include "common/util/logging.h"
+#include "common/util/parallel.h"
 #include "common/util/progress.h"
 #include "common/util/resources.h"
 
@@ -170,10 +171,8 @@ int RunRerank(RerankOptions options, const nlohmann::json& resolved_options) {
     }
     const Camera* query_camera = Lookup(query_cameras, query);
     const QueryMatcher matcher(qf.descriptors, options.match);
-    std::atomic<size_t> next{0};
-    std::vector<std::string> errors(candidates.size());
-    auto worker = [&] {
-      for (size_t i = next++; i < candidates.size(); i = next++) {
+    try {
+      ParallelFor(static_cast<int>(candidates.size()), threads, [&](int i) {
         Candidate& c = candidates[i];
         WallTimer t;
         try {
@@ -182,17 +181,13 @@ int RunRerank(RerankOptions options, const nlohmann::json& resolved_options) {
           c.result = VerifyMatches(qf.keypoints, df.keypoints, tentative, query_camera,
                                    Lookup(db_cameras, c.image), options.verify);
         } catch (const std::exception& e) {
-          errors[i] = c.image + ": " + e.what();
+          throw Error(c.image + ": " + e.what());
         }
         c.seconds = t.Seconds();
-      }
-    };
-    std::vector<std::thread> pool;
-    for (int t = 0; t < std::min<int>(threads, static_cast<int>(candidates.size())); ++t)
-      pool.emplace_back(worker);
-    for (std::thread& t : pool) t.join();
-    for (const std::string& e : errors)
-      if (!e.empty()) throw Error("query " + query + " vs " + e);
+      });
+    } catch (const Error& e) {
+      throw Error("query " + query + " vs " + e.what());
+    }
 
     // Eq. 1.3: verified candidates first by inlier count (ties: retrieval rank), then the rest
     // in retrieval order.
