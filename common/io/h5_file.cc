@@ -171,6 +171,18 @@ void H5File::WriteInt32(const std::string& object_path, const std::vector<uint64
   Write(file_, path_, object_path, dims, H5T_NATIVE_INT32, H5T_STD_I32LE, data);
 }
 
+void H5File::WriteUInt64(const std::string& object_path, const std::vector<uint64_t>& dims,
+                         const uint64_t* data) {
+  std::lock_guard<std::recursive_mutex> lock(H5Mutex());
+  Write(file_, path_, object_path, dims, H5T_NATIVE_UINT64, H5T_STD_U64LE, data);
+}
+
+std::vector<uint64_t> H5File::ReadUInt64(const std::string& object_path,
+                                         std::vector<uint64_t>* dims) const {
+  std::lock_guard<std::recursive_mutex> lock(H5Mutex());
+  return Read<uint64_t>(file_, path_, object_path, H5T_NATIVE_UINT64, dims);
+}
+
 std::vector<float> H5File::ReadFloat(const std::string& object_path,
                                      std::vector<uint64_t>* dims) const {
   std::lock_guard<std::recursive_mutex> lock(H5Mutex());

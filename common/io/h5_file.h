@@ -34,9 +34,13 @@ class H5File {
                   const float* data);
   void WriteInt32(const std::string& object_path, const std::vector<uint64_t>& dims,
                   const int32_t* data);
+  void WriteUInt64(const std::string& object_path, const std::vector<uint64_t>& dims,
+                   const uint64_t* data);
   // Reads with conversion from any stored numeric type (float16/64, integers, ...).
   std::vector<float> ReadFloat(const std::string& object_path, std::vector<uint64_t>* dims) const;
   std::vector<int32_t> ReadInt32(const std::string& object_path, std::vector<uint64_t>* dims) const;
+  std::vector<uint64_t> ReadUInt64(const std::string& object_path,
+                                   std::vector<uint64_t>* dims) const;
 
   // Root attributes.
   void SetRootAttribute(const std::string& name, const std::string& value);

@@ -3,9 +3,11 @@
 #include <faiss/AutoTune.h>
 #include <faiss/IVFlib.h>
 #include <faiss/Index.h>
+#include <faiss/IndexFlat.h>
 #include <faiss/IndexIVF.h>
 #include <faiss/IndexPreTransform.h>
 #include <faiss/impl/FaissException.h>
+#include <faiss/impl/IDSelector.h>
 #include <faiss/impl/io.h>
 #include <faiss/index_factory.h>
 #include <faiss/index_io.h>
@@ -16,7 +18,7 @@
 namespace vloc {
 namespace {
 
-void SetNprobe(faiss::Index* index, int nprobe) {
+void SetIvfNprobe(faiss::Index* index, int nprobe) {
   if (auto* ivf = faiss::ivflib::try_extract_index_ivf(index)) ivf->nprobe = nprobe;
 }
 
@@ -30,7 +32,8 @@ FaissIndex::FaissIndex(const RowMatrixXf& training, const RowMatrixXf& database,
     if (auto* ivf = faiss::ivflib::try_extract_index_ivf(index_.get()))
       ivf->cp.seed = static_cast<int>(options.seed);
     index_->train(training.rows(), training.data());
-    SetNprobe(index_.get(), options.nprobe);
+    SetIvfNprobe(index_.get(), options.nprobe);
+    nprobe_ = options.nprobe;
     if (database.rows() > 0) index_->add(database.rows(), database.data());
   } catch (const faiss::FaissException& e) {
     throw Error(std::string("FAISS index '") + options.factory + "': " + e.what());
@@ -43,7 +46,8 @@ FaissIndex::FaissIndex(const std::filesystem::path& path, int nprobe) {
   } catch (const faiss::FaissException& e) {
     throw FormatError(path.string(), std::string("not a readable FAISS index (") + e.what() + ")");
   }
-  SetNprobe(index_.get(), nprobe);
+  SetIvfNprobe(index_.get(), nprobe);
+  nprobe_ = nprobe;
 }
 
 FaissIndex::~FaissIndex() = default;
@@ -51,11 +55,71 @@ FaissIndex::FaissIndex(FaissIndex&&) noexcept = default;
 
 void FaissIndex::Add(const RowMatrixXf& rows) { index_->add(rows.rows(), rows.data()); }
 
-std::vector<std::vector<Neighbour>> FaissIndex::Search(const RowMatrixXf& queries, int k) const {
+namespace {
+
+// One query's filter as a FAISS IDSelector.
+struct QuerySelector : faiss::IDSelector {
+  const std::function<bool(int, int)>* allowed = nullptr;
+  int query = 0;
+  bool is_member(idx_t id) const override { return (*allowed)(query, static_cast<int>(id)); }
+};
+
+// Search parameters that carry `selector` down the index's chain: through a pre-transform
+// (PCA, OPQ) to the inverted file, which is the only index type here that applies it while
+// scanning; the flat index applies it too.
+struct SelectorParams {
+  faiss::SearchParametersIVF ivf;
+  faiss::SearchParameters plain;
+  faiss::SearchParametersPreTransform pre;
+  const faiss::SearchParameters* Make(const faiss::Index* index, faiss::IDSelector* selector,
+                                      int nprobe) {
+    const faiss::Index* inner = index;
+    const auto* transform = dynamic_cast<const faiss::IndexPreTransform*>(index);
+    if (transform) inner = transform->index;
+    const faiss::SearchParameters* leaf = nullptr;
+    if (dynamic_cast<const faiss::IndexIVF*>(inner)) {
+      ivf.sel = selector;
+      ivf.nprobe = nprobe;
+      leaf = &ivf;
+    } else if (dynamic_cast<const faiss::IndexFlat*>(inner)) {
+      plain.sel = selector;
+      leaf = &plain;
+    } else {
+      throw Error(
+          "this FAISS index type cannot restrict its search (GPS prior): use an IVF or Flat "
+          "index, or exact search");
+    }
+    if (!transform) return leaf;
+    pre.index_params = const_cast<faiss::SearchParameters*>(leaf);
+    pre.sel = selector;
+    return &pre;
+  }
+};
+
+}  // namespace
+
+std::vector<std::vector<Neighbour>> FaissIndex::Search(
+    const RowMatrixXf& queries, int k, const std::function<bool(int, int)>& allowed) const {
   const int64_t n = queries.rows();
   std::vector<float> scores(static_cast<size_t>(n) * k);
   std::vector<faiss::Index::idx_t> ids(static_cast<size_t>(n) * k);
-  if (n > 0) index_->search(n, queries.data(), k, scores.data(), ids.data());
+  try {
+    if (n > 0 && !allowed) {
+      index_->search(n, queries.data(), k, scores.data(), ids.data());
+    } else if (n > 0) {
+      // One query at a time, each with its own selector.
+      QuerySelector selector;
+      selector.allowed = &allowed;
+      SelectorParams params;
+      const faiss::SearchParameters* p = params.Make(index_.get(), &selector, nprobe_);
+      for (int64_t q = 0; q < n; ++q) {
+        selector.query = static_cast<int>(q);
+        index_->search(1, queries.row(q).data(), k, scores.data() + q * k, ids.data() + q * k, p);
+      }
+    }
+  } catch (const faiss::FaissException& e) {
+    throw Error(std::string("FAISS search: ") + e.what());
+  }
   std::vector<std::vector<Neighbour>> out(n);
   for (int64_t q = 0; q < n; ++q) {
     for (int r = 0; r < k; ++r) {
@@ -70,6 +134,11 @@ void FaissIndex::Write(const std::filesystem::path& path) const {
   AtomicFile file(path);
   faiss::write_index(index_.get(), file.temp_path().string().c_str());
   file.Commit();
+}
+
+void FaissIndex::SetNprobe(int nprobe) {
+  SetIvfNprobe(index_.get(), nprobe);
+  nprobe_ = nprobe;
 }
 
 int64_t FaissIndex::size() const { return index_->ntotal; }

@@ -7,6 +7,7 @@
 // `nprobe` cells visited per query. Index files are FAISS's own format.
 
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -35,8 +36,15 @@ class FaissIndex {
 
   // Appends rows (after training).
   void Add(const RowMatrixXf& rows);
-  std::vector<std::vector<Neighbour>> Search(const RowMatrixXf& queries, int k) const;
+  // `allowed(q, i)` (optional) restricts query q to database rows i for which it is true (the
+  // GPS prior): FAISS skips the others while it scans the inverted lists (an IDSelector), so
+  // the shortlist is the top k among the allowed rows, not a filtered top k.
+  std::vector<std::vector<Neighbour>> Search(
+      const RowMatrixXf& queries, int k,
+      const std::function<bool(int, int)>& allowed = nullptr) const;
   void Write(const std::filesystem::path& path) const;
+  // Inverted-file cells visited per query (no effect on non-IVF indexes).
+  void SetNprobe(int nprobe);
   int64_t size() const;
   int dims() const;
   // Bytes the index holds in memory (codes, ids, coarse centroids, transforms), from a
@@ -45,6 +53,7 @@ class FaissIndex {
 
  private:
   std::unique_ptr<faiss::Index> index_;
+  int nprobe_ = 32;
 };
 
 }  // namespace vloc

@@ -15,6 +15,10 @@ struct KMeansOptions {
   int clusters = 128;
   int iterations = 25;
   uint64_t seed = 1;
+  // k-means++ seeding (K sequential passes over the data); false: K distinct random samples,
+  // for large vocabularies.
+  bool plusplus = true;
+  int threads = 1;  // for the assignment step
 };
 
 // `data`: one sample per column (D x N). Returns K x D centroids (one per row). Throws Error if
@@ -23,6 +27,7 @@ RowMatrixXf KMeans(const Eigen::MatrixXf& data, const KMeansOptions& options,
                    double* inertia = nullptr);
 
 // Index of the nearest centroid for every column of `data`.
-Eigen::VectorXi AssignNearest(const RowMatrixXf& centroids, const Eigen::MatrixXf& data);
+Eigen::VectorXi AssignNearest(const RowMatrixXf& centroids, const Eigen::MatrixXf& data,
+                              int threads = 1);
 
 }  // namespace vloc

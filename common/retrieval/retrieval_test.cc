@@ -183,5 +183,43 @@ TEST(FaissIndex, IvfPqFindsPlantedNeighboursAndRoundTrips) {
   EXPECT_THROW(FaissIndex(db, db, bad), Error);
 }
 
+// The GPS prior with FAISS: the selector is applied while scanning, so every result is
+// allowed and the shortlist is the exact top k among the allowed rows (IVF,Flat with all lists
+// visited is exact), also through a PCA pre-transform; HNSW cannot restrict: one-line error.
+TEST(FaissIndex, FilteredSearchIsTopKAmongAllowedRows) {
+  Random rng(8);
+  RowMatrixXf db(1500, 32), queries(12, 32);
+  for (int i = 0; i < db.rows(); ++i) {
+    for (int d = 0; d < 32; ++d) db(i, d) = static_cast<float>(rng.Normal());
+    db.row(i).normalize();
+  }
+  for (int q = 0; q < queries.rows(); ++q) {
+    for (int d = 0; d < 32; ++d) queries(q, d) = static_cast<float>(rng.Normal());
+    queries.row(q).normalize();
+  }
+  // Query q may see rows i with i % 7 == q % 7 (a stand-in for "within the radius").
+  const auto allowed = [](int q, int i) { return i % 7 == q % 7; };
+  const auto exact = SearchTopK(db, queries, 15, allowed);
+  for (const std::string factory : {"IVF8,Flat", "PCA16,IVF8,Flat"}) {
+    FaissOptions options;
+    options.factory = factory;
+    options.nprobe = 8;
+    const FaissIndex index(db, db, options);
+    const auto results = index.Search(queries, 15, allowed);
+    for (int q = 0; q < queries.rows(); ++q) {
+      ASSERT_EQ(results[q].size(), 15u) << factory;
+      for (const Neighbour& n : results[q]) EXPECT_EQ(n.index % 7, q % 7) << factory;
+      if (factory == "IVF8,Flat") {
+        for (int r = 0; r < 15; ++r) EXPECT_EQ(results[q][r].index, exact[q][r].index);
+      }
+    }
+  }
+  FaissOptions hnsw;
+  hnsw.factory = "HNSW8";
+  const FaissIndex graph(db, db, hnsw);
+  EXPECT_THROW(graph.Search(queries, 5, allowed), Error);
+  EXPECT_EQ(graph.Search(queries, 5).size(), 12u);
+}
+
 }  // namespace
 }  // namespace vloc

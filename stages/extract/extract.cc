@@ -3,6 +3,7 @@
 #include <atomic>
 #include <condition_variable>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <thread>
 
@@ -10,6 +11,7 @@
 #include "common/io/features_h5.h"
 #include "common/io/kapture.h"
 #include "common/io/provenance.h"
+#include "common/retrieval/bow.h"
 #include "common/retrieval/densevlad.h"
 #include "common/util/cli.h"
 #include "common/util/error.h"
@@ -29,6 +31,7 @@ struct Result {
   std::string error;
   LocalFeatures local;
   Eigen::VectorXf global;
+  BowFeatures bow;
   double seconds = 0;
 };
 
@@ -55,19 +58,45 @@ std::vector<std::string> DatasetImages(const fs::path& dataset, const std::strin
 void ExtractOptions::Check() const {
   CheckOption(!dataset.empty(), "--dataset is required");
   CheckOption(part == "mapping" || part == "query", "--part must be mapping or query");
-  CheckOption(feature == "sift" || feature == "densevlad", "--feature must be sift or densevlad");
-  CheckOption(feature != "densevlad" || !model.empty(),
-              "--feature densevlad needs --model (train one with vloc-train)");
+  CheckOption(feature == "sift" || feature == "densevlad" || feature == "learned" ||
+                  feature == "bow",
+              "--feature must be sift, densevlad, learned or bow");
+  CheckOption(feature == "sift" || !model.empty(),
+              "--feature " + feature +
+                  " needs --model (vloc-train's model, or the network file for learned)");
   CheckOption(!output.empty(), "--output is required");
   CheckOption(threads >= 0, "--threads must be >= 0");
   sift.Check();
+  learned.Check();
 }
+
+namespace {
+
+// "WxH" or "0".
+void ParseSize(const std::string& text, LearnedOptions* o) {
+  if (text == "0") {
+    o->width = o->height = 0;
+    return;
+  }
+  const auto x = text.find('x');
+  try {
+    if (x == std::string::npos) throw std::invalid_argument(text);
+    o->width = std::stoi(text.substr(0, x));
+    o->height = std::stoi(text.substr(x + 1));
+  } catch (const std::exception&) {
+    throw UsageError("--dnn-size must be WIDTHxHEIGHT or 0, got '" + text + "'");
+  }
+}
+
+}  // namespace
 
 void AddExtractOptions(CLI::App& app, ExtractOptions* o) {
   app.add_option("--dataset", o->dataset, "dataset root (mapping/ + query/)")->required();
   app.add_option("--part", o->part, "mapping | query")->capture_default_str();
-  app.add_option("--feature", o->feature, "sift | densevlad")->capture_default_str();
-  app.add_option("--model", o->model, "DenseVLAD model (vloc-train)");
+  app.add_option("--feature", o->feature, "sift | densevlad | learned | bow")
+      ->capture_default_str();
+  app.add_option("--model", o->model,
+                 "densevlad / bow: vloc-train's model; learned: the network (.onnx, ...)");
   app.add_option("--output,-o", o->output, "output HDF5 file")->required();
   AddShardOption(app, &o->shard);
   app.add_option("--threads", o->threads, "worker threads (0 = all cores)")->capture_default_str();
@@ -82,6 +111,25 @@ void AddExtractOptions(CLI::App& app, ExtractOptions* o) {
   app.add_option("--contrast-threshold", o->sift.contrast_threshold, "SIFT: DoG contrast threshold")
       ->capture_default_str();
   app.add_flag("!--plain-sift", o->sift.root_sift, "SIFT descriptors instead of RootSIFT");
+  app.add_option_function<std::string>(
+         "--dnn-size", [o](const std::string& v) { ParseSize(v, &o->learned); },
+         "learned: network input WIDTHxHEIGHT (0 = the image's size, capped by "
+         "--dnn-max-image-side)")
+      ->default_str("0");
+  app.add_option("--dnn-max-image-side", o->learned.max_image_side,
+                 "learned: downscale to this longer side when --dnn-size is 0 (0 = never)")
+      ->capture_default_str();
+  app.add_option("--dnn-mean", o->learned.mean, "learned: per-channel mean (RGB, in [0, 1])")
+      ->expected(3)
+      ->capture_default_str();
+  app.add_option("--dnn-std", o->learned.std, "learned: per-channel std (RGB, in [0, 1])")
+      ->expected(3)
+      ->capture_default_str();
+  app.add_flag("--dnn-bgr", o->learned.bgr, "learned: feed channels in BGR order");
+  app.add_flag("!--dnn-no-normalize", o->learned.l2_normalize,
+               "learned: keep the raw output (no L2 normalization)");
+  app.add_option("--dnn-output", o->learned.output_layer,
+                 "learned: output layer name (default: the network's output)");
 }
 
 int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_options) {
@@ -92,17 +140,41 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
   const std::vector<std::string> images = SelectShard(all, options.shard);
   const fs::path output = ShardedPath(options.output.string(), options.shard);
   DenseVladModel model;
-  const bool global = options.feature == "densevlad";
-  if (global) {
-    model = ReadDenseVladModel(options.model);
-    provenance.AddInput(options.model);
+  BowModel bow_model;
+  const bool densevlad = options.feature == "densevlad";
+  const bool learned = options.feature == "learned";
+  const bool bow = options.feature == "bow";
+  const bool global = densevlad || learned;
+  const int threads =
+      options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency());
+  // Learned: one network per thread (cv::dnn::Net is not thread-safe); loading the first here
+  // reports a bad model before any work.
+  std::vector<std::unique_ptr<LearnedDescriptor>> networks;
+  if (densevlad) model = ReadDenseVladModel(options.model);
+  if (bow) bow_model = ReadBowModel(options.model);
+  if (learned) {
+    for (int t = 0; t < threads; ++t)
+      networks.push_back(std::make_unique<LearnedDescriptor>(options.model, options.learned));
   }
-  H5ArtifactWriter writer(output, global ? kGlobalFeaturesFormat : kLocalFeaturesFormat,
-                          !options.overwrite);
+  if (!options.model.empty()) provenance.AddInput(options.model);
+  const FormatId format =
+      global ? kGlobalFeaturesFormat : (bow ? kBowFeaturesFormat : kLocalFeaturesFormat);
+  H5ArtifactWriter writer(output, format, !options.overwrite);
+  if (bow) {
+    const H5File& f = writer.file();
+    if (f.HasRootAttribute(kBowWordsAttribute) &&
+        f.GetRootIntAttribute(kBowWordsAttribute) != bow_model.words()) {
+      throw Error(output.string() + ".partial was made with another BoW vocabulary (" +
+                  std::to_string(f.GetRootIntAttribute(kBowWordsAttribute)) +
+                  " words); remove it or pass --overwrite");
+    }
+    writer.file().SetRootAttribute(kBowWordsAttribute, static_cast<int64_t>(bow_model.words()));
+  }
   std::vector<std::string> todo;
   for (const std::string& image : images) {
-    const bool present =
-        global ? HasGlobalDescriptor(writer.file(), image) : HasLocalFeatures(writer.file(), image);
+    const bool present = global ? HasGlobalDescriptor(writer.file(), image)
+                         : bow  ? HasBowFeatures(writer.file(), image)
+                                : HasLocalFeatures(writer.file(), image);
     if (!present) todo.push_back(image);
   }
   if (todo.size() < images.size()) {
@@ -112,25 +184,28 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
   VLOC_LOG(Info) << options.feature << " for " << todo.size() << " " << options.part
                  << " images -> " << output.string();
 
-  const int threads =
-      options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency());
   std::vector<Result> results(todo.size());
   std::vector<char> ready(todo.size(), 0);  // guarded by ready_mutex
   std::mutex ready_mutex;
   std::condition_variable ready_signal;
   std::atomic<size_t> next{0};
-  auto worker = [&] {
+  auto worker = [&](int thread) {
     while (true) {
       const size_t i = next++;
       if (i >= todo.size()) return;
       Result& r = results[i];
       WallTimer timer;
       try {
-        const cv::Mat gray = ReadImage(records_root / todo[i], ColorMode::kGray);
-        if (global) {
-          r.global = model.Describe(gray);
+        const fs::path path = records_root / todo[i];
+        if (learned) {
+          r.global = networks[thread]->Describe(ReadImage(path, ColorMode::kRgb));
+        } else if (densevlad) {
+          r.global = model.Describe(ReadImage(path, ColorMode::kGray));
+        } else if (bow) {  // the SIFT settings the vocabulary was trained with
+          r.bow = bow_model.Describe(
+              ExtractSift(ReadImage(path, ColorMode::kGray), bow_model.sift).descriptors);
         } else {
-          r.local = ExtractSift(gray, options.sift);
+          r.local = ExtractSift(ReadImage(path, ColorMode::kGray), options.sift);
         }
         r.ok = true;
       } catch (const std::exception& e) {
@@ -145,7 +220,7 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
     }
   };
   std::vector<std::thread> pool;
-  for (int t = 0; t < threads; ++t) pool.emplace_back(worker);
+  for (int t = 0; t < threads; ++t) pool.emplace_back(worker, t);
   // Write in order as results arrive; keep memory bounded by writing eagerly.
   Progress progress("extract", todo.size());
   int failed = 0;
@@ -168,6 +243,9 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
     } else if (fatal.empty()) {
       if (global) {
         WriteGlobalDescriptor(writer.file(), todo[i], r.global);
+      } else if (bow) {
+        keypoints += static_cast<int64_t>(r.bow.words.size());
+        WriteBowFeatures(writer.file(), todo[i], r.bow);
       } else {
         keypoints += r.local.size();
         WriteLocalFeatures(writer.file(), todo[i], r.local);
@@ -191,6 +269,10 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
   provenance.SetCount("computed", static_cast<int64_t>(todo.size()) - failed);
   provenance.SetCount("failed", failed);
   if (!global) provenance.SetCount("keypoints", keypoints);
+  if (bow && bow_model.sift.max_keypoints != options.sift.max_keypoints) {
+    provenance.SetNote("sift", "the BoW model's SIFT settings (max_keypoints " +
+                                   std::to_string(bow_model.sift.max_keypoints) + ")");
+  }
   if (!failures.empty()) provenance.SetNote("failures", failures);
   provenance.AddPhaseSeconds("extract_cpu", compute_seconds);
   provenance.SetNote("seconds_per_image", todo.empty() ? 0.0 : compute_seconds / todo.size());

@@ -1,10 +1,15 @@
 #pragma once
-// vloc-extract: local features (SIFT / RootSIFT) or global descriptors (DenseVLAD) for the
-// images of one part of a kapture dataset (thesis Sec. 2.2, 3.3.1, 4.3.2).
+// vloc-extract: local features (SIFT / RootSIFT), global descriptors (DenseVLAD, or a learned
+// network through OpenCV DNN) or bag-of-words features with Hamming embedding for the images
+// of one part of a kapture dataset (thesis Sec. 2.2, 3.3.1, 4.3.2).
 //
-// Reads:  <dataset>/<part>/sensors/records_camera.txt and the images; for DenseVLAD the model
-//         written by vloc-train.
-// Writes: --output (HDF5, hloc layout: vloc.local_features or vloc.global_features), with
+//   --feature sift       local features                         -> vloc.local_features
+//   --feature densevlad  --model <vloc-train densevlad model>   -> vloc.global_features
+//   --feature learned    --model <network file, e.g. .onnx>     -> vloc.global_features
+//   --feature bow        --model <vloc-train bow model>         -> vloc.bow_features
+//
+// Reads:  <dataset>/<part>/sensors/records_camera.txt and the images; the model.
+// Writes: --output (HDF5, hloc layout for local and global features), with
 //         --shard K/N the shard file <output stem>.shard-K-of-N.<ext>, plus the provenance
 //         sidecar. Images already in the output (or its .partial) are skipped unless
 //         --overwrite; the output appears under its final name only when complete.
@@ -16,6 +21,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/features/sift.h"
+#include "common/retrieval/learned.h"
 #include "common/util/shard.h"
 
 namespace vloc {
@@ -25,9 +31,9 @@ struct ExtractOptions {
   std::filesystem::path dataset;
   // Which images: mapping | query.
   std::string part = "mapping";
-  // sift (local features) | densevlad (global descriptor).
+  // sift | densevlad | learned | bow (see above).
   std::string feature = "sift";
-  // DenseVLAD model from vloc-train (required for densevlad).
+  // The model (vloc-train's for densevlad / bow, the network file for learned).
   std::filesystem::path model;
   // Output HDF5 file.
   std::filesystem::path output;
@@ -40,6 +46,7 @@ struct ExtractOptions {
   // Record unreadable images and go on instead of failing.
   bool skip_unreadable = false;
   SiftOptions sift;
+  LearnedOptions learned;
 
   void Check() const;
 };

@@ -7,6 +7,7 @@
 #include "common/io/format.h"
 #include "common/io/provenance.h"
 #include "common/io/text_artifacts.h"
+#include "common/retrieval/bow.h"
 #include "common/util/atomic_file.h"
 #include "common/util/error.h"
 #include "common/util/logging.h"
@@ -27,7 +28,7 @@ struct Kind {
 Kind DetectKind(const H5File& file) {
   for (const Kind& k :
        {Kind{&kLocalFeaturesFormat, "keypoints"}, Kind{&kGlobalFeaturesFormat, "global_descriptor"},
-        Kind{&kMatchesFormat, "matches0"}}) {
+        Kind{&kMatchesFormat, "matches0"}, Kind{&kBowFeaturesFormat, "signatures"}}) {
     if (file.HasRootAttribute("vloc_format") &&
         file.GetRootStringAttribute("vloc_format") == std::string("vloc.") + k.format->name) {
       file.CheckFormatStamp(*k.format);
@@ -62,6 +63,17 @@ void MergeHdf5(const std::vector<fs::path>& shards, const fs::path& output,
   {
     H5File out(file.temp_path(), H5File::Mode::kCreate);
     out.StampFormat(*kind.format);
+    // BoW features carry their vocabulary size; every shard must agree.
+    if (files[0].HasRootAttribute(kBowWordsAttribute)) {
+      const int64_t words = files[0].GetRootIntAttribute(kBowWordsAttribute);
+      for (size_t k = 1; k < files.size(); ++k) {
+        if (!files[k].HasRootAttribute(kBowWordsAttribute) ||
+            files[k].GetRootIntAttribute(kBowWordsAttribute) != words) {
+          throw FormatError(shards[k].string(), "made with another BoW vocabulary than shard 0");
+        }
+      }
+      out.SetRootAttribute(kBowWordsAttribute, words);
+    }
     for (const auto& [item, k] : owner) out.CopyFrom(files[k], item);  // sorted order
   }
   file.Commit();

@@ -57,6 +57,11 @@ void RetrieveOptions::Check() const {
               "--database, --queries and --output are required");
   CheckOption(top_k >= 1, "--top-k must be >= 1");
   CheckOption(gps_radius_m >= 0, "--gps-radius-m must be >= 0");
+  CheckOption(bow.hamming_threshold >= 0 && bow.hamming_threshold <= kSignatureBits,
+              "--hamming-threshold must be 0..64");
+  CheckOption(bow.sigma_max > 0 && bow.sigma_min > 0 && bow.sigma_min <= bow.sigma_max,
+              "--he-sigma and --he-sigma-min must be > 0 with min <= max");
+  CheckOption(bow.density_k >= 0, "--density-k must be >= 0");
   CheckOption(gps_radius_m == 0 || !dataset.empty(),
               "--gps-radius-m needs --dataset (for the GNSS records)");
 }
@@ -74,20 +79,77 @@ void AddRetrieveOptions(CLI::App& app, RetrieveOptions* o) {
                  "approximate search with this FAISS index factory string (empty: exact)");
   app.add_option("--nprobe", o->nprobe, "FAISS IVF lists visited per query")->capture_default_str();
   app.add_option("--index-file", o->index_file, "cache for the trained FAISS index");
+  app.add_option("--hamming-threshold", o->bow.hamming_threshold,
+                 "BoW: signatures match within this many bits (of 64)")
+      ->capture_default_str();
+  app.add_option("--he-sigma", o->bow.sigma_max, "BoW: Hamming weighting bandwidth, bits")
+      ->capture_default_str();
+  app.add_option("--he-sigma-min", o->bow.sigma_min,
+                 "BoW: smallest density-adapted bandwidth, bits")
+      ->capture_default_str();
+  app.add_option("--density-k", o->bow.density_k,
+                 "BoW: Disloc density from the k-th nearest database feature (0 = off)")
+      ->capture_default_str();
+  app.add_flag("!--no-burstiness", o->bow.burstiness, "BoW: no intra-image burstiness weighting");
 }
+
+namespace {
+
+bool IsBowFile(const fs::path& path) {
+  const H5File file(path, H5File::Mode::kRead);
+  return file.HasRootAttribute("vloc_format") &&
+         file.GetRootStringAttribute("vloc_format") ==
+             std::string("vloc.") + kBowFeaturesFormat.name;
+}
+
+std::vector<BowFeatures> LoadBow(const H5File& file, const std::vector<std::string>& names) {
+  std::vector<BowFeatures> out;
+  out.reserve(names.size());
+  for (const std::string& name : names) out.push_back(ReadBowFeatures(file, name));
+  return out;
+}
+
+int64_t BowWords(const H5File& file) {
+  if (!file.HasRootAttribute(kBowWordsAttribute))
+    throw FormatError(file.path(), "BoW features without their vocabulary size");
+  return file.GetRootIntAttribute(kBowWordsAttribute);
+}
+
+}  // namespace
 
 int RunRetrieve(const RetrieveOptions& options, const nlohmann::json& resolved_options) {
   Provenance provenance("vloc-retrieve", resolved_options);
   WallTimer timer;
-  const H5File db_file = OpenFeatureFile(options.database, kGlobalFeaturesFormat);
-  const H5File query_file = OpenFeatureFile(options.queries, kGlobalFeaturesFormat);
-  const std::vector<std::string> db_names = ListGlobalDescriptorImages(db_file);
-  const std::vector<std::string> query_names =
-      SelectShard(ListGlobalDescriptorImages(query_file), options.shard);
+  const bool bow = IsBowFile(options.database);
+  const FormatId& format = bow ? kBowFeaturesFormat : kGlobalFeaturesFormat;
+  if (bow && !options.faiss.empty())
+    throw UsageError("--faiss indexes global descriptors; BoW features use the inverted file");
+  const H5File db_file = OpenFeatureFile(options.database, format);
+  if (IsBowFile(options.queries) != bow) {
+    throw Error(options.queries.string() + " and " + options.database.string() +
+                " are different kinds of features (BoW vs global descriptors)");
+  }
+  const H5File query_file = OpenFeatureFile(options.queries, format);
+  const std::vector<std::string> db_names =
+      bow ? ListBowFeatureImages(db_file) : ListGlobalDescriptorImages(db_file);
+  const std::vector<std::string> query_names = SelectShard(
+      bow ? ListBowFeatureImages(query_file) : ListGlobalDescriptorImages(query_file),
+      options.shard);
   if (db_names.empty()) throw Error(options.database.string() + ": no database descriptors");
-  const RowMatrixXf db = LoadDescriptors(db_file, db_names);
-  const RowMatrixXf queries =
-      query_names.empty() ? RowMatrixXf(0, db.cols()) : LoadDescriptors(query_file, query_names);
+  RowMatrixXf db, queries;
+  std::vector<BowFeatures> db_bow, query_bow;
+  if (bow) {
+    if (BowWords(db_file) != BowWords(query_file)) {
+      throw Error(options.queries.string() + " was made with a vocabulary of " +
+                  std::to_string(BowWords(query_file)) + " words, the database with " +
+                  std::to_string(BowWords(db_file)));
+    }
+    db_bow = LoadBow(db_file, db_names);
+    query_bow = LoadBow(query_file, query_names);
+  } else {
+    db = LoadDescriptors(db_file, db_names);
+    queries = query_names.empty() ? RowMatrixXf(0, db.cols()) : LoadDescriptors(query_file, query_names);
+  }
   provenance.AddPhaseSeconds("load", timer.Seconds());
 
   // GPS prior: per-database-row positions and per-query priors; the filter tests the distance
@@ -125,7 +187,22 @@ int RunRetrieve(const RetrieveOptions& options, const nlohmann::json& resolved_o
   timer.Restart();
   std::vector<std::vector<Neighbour>> results;
   double search_seconds = 0;
-  if (options.faiss.empty()) {
+  int64_t database_bytes = static_cast<int64_t>(db.size() * sizeof(float));
+  if (bow) {
+    const InvertedFile file(static_cast<int>(BowWords(db_file)), db_bow, options.bow);
+    db_bow.clear();
+    database_bytes = file.MemoryBytes();
+    provenance.AddPhaseSeconds("index", timer.Seconds());
+    provenance.SetCount("postings", file.postings());
+    timer.Restart();
+    results.resize(query_bow.size());
+    for (size_t q = 0; q < query_bow.size(); ++q) {
+      std::function<bool(int)> allowed_q;
+      if (allowed) allowed_q = [&allowed, q](int i) { return allowed(static_cast<int>(q), i); };
+      results[q] = file.Search(query_bow[q], options.top_k, allowed_q);
+    }
+    search_seconds = timer.Seconds();
+  } else if (options.faiss.empty()) {
     results = SearchTopK(db, queries, options.top_k, allowed);
     search_seconds = timer.Seconds();
   } else {
@@ -148,7 +225,7 @@ int RunRetrieve(const RetrieveOptions& options, const nlohmann::json& resolved_o
     provenance.AddPhaseSeconds("index", timer.Seconds());
     provenance.SetCount("index_bytes", index->MemoryBytes());
     timer.Restart();
-    results = index->Search(queries, options.top_k);
+    results = index->Search(queries, options.top_k, allowed);
     search_seconds = timer.Seconds();
   }
   std::vector<RetrievalPair> pairs;
@@ -170,7 +247,7 @@ int RunRetrieve(const RetrieveOptions& options, const nlohmann::json& resolved_o
   provenance.SetCount("database_images", static_cast<int64_t>(db_names.size()));
   provenance.SetCount("empty_shortlists", empty);
   provenance.SetCount("queries_without_prior", without_prior);
-  provenance.SetCount("database_bytes", static_cast<int64_t>(db.size() * sizeof(float)));
+  provenance.SetCount("database_bytes", database_bytes);
   provenance.AddPhaseSeconds("search", search_seconds);
   provenance.SetNote("ms_per_query",
                      query_names.empty() ? 0.0 : 1000 * search_seconds / query_names.size());

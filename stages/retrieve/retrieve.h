@@ -3,7 +3,12 @@
 // similarity (thesis Sec. 1.2.3, Eq. 1.2; 100 to 200 in the thesis), optionally restricted to
 // database images within a radius of the query's GPS prior (Sec. 3.5.2, Fig. 3.6: 50-100 m).
 //
-// Reads:  --database and --queries global descriptors (HDF5, hloc layout); with
+// Two kinds of database, told apart by the files' format stamps:
+//   global descriptors (DenseVLAD, learned)  exact inner-product search, or a FAISS index;
+//   BoW features with Hamming embedding      inverted-file scoring (Disloc family, thesis
+//                                            Sec. 3.3.1; common/retrieval/bow.h).
+//
+// Reads:  --database and --queries global descriptors or BoW features (HDF5); with
 //         --gps-radius-m, the dataset's query GNSS records, database GNSS records (or poses)
 //         and geo_origin.json.
 // Writes: --output pairs (vloc.pairs: "query db score", best first per query), per shard
@@ -16,6 +21,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "common/retrieval/bow.h"
 #include "common/util/shard.h"
 
 namespace vloc {
@@ -36,6 +42,8 @@ struct RetrieveOptions {
   int nprobe = 32;  // inverted lists visited per query (FAISS IVF)
   // Cache of the trained FAISS index (built if absent, reused if present).
   std::filesystem::path index_file;
+  // BoW inverted-file scoring (common/retrieval/bow.h).
+  InvertedFileOptions bow;
 
   void Check() const;
 };

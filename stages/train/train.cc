@@ -5,6 +5,7 @@
 
 #include "common/image/image_io.h"
 #include "common/io/provenance.h"
+#include "common/retrieval/bow.h"
 #include "common/retrieval/densevlad.h"
 #include "common/retrieval/kmeans.h"
 #include "common/retrieval/vlad.h"
@@ -50,19 +51,24 @@ void ParallelFor(size_t n, int threads, const char* label,
 
 void TrainOptions::Check() const {
   CheckOption(!dataset.empty() && !output.empty(), "--dataset and --output are required");
+  CheckOption(type == "densevlad" || type == "bow", "--type must be densevlad or bow");
   CheckOption(clusters >= 2 && clusters <= 4096, "--clusters must be 2..4096");
+  CheckOption(words >= 2, "--words must be >= 2");
   CheckOption(codebook_images >= 1 && descriptors_per_image >= 1,
               "--codebook-images and --descriptors-per-image must be >= 1");
   CheckOption(pca_images >= 0 && pca_dims >= 0, "--pca-images and --pca-dims must be >= 0");
   CheckOption(kmeans_iterations >= 1, "--kmeans-iterations must be >= 1");
   CheckOption(threads >= 0, "--threads must be >= 0");
   dense.Check();
+  sift.Check();
 }
 
 void AddTrainOptions(CLI::App& app, TrainOptions* o) {
   app.add_option("--dataset", o->dataset, "dataset root (its mapping images are used)")->required();
   app.add_option("--output,-o", o->output, "output model (HDF5)")->required();
-  app.add_option("--clusters", o->clusters, "codebook size")->capture_default_str();
+  app.add_option("--type", o->type, "densevlad | bow")->capture_default_str();
+  app.add_option("--clusters", o->clusters, "DenseVLAD codebook size")->capture_default_str();
+  app.add_option("--words", o->words, "BoW vocabulary size")->capture_default_str();
   app.add_option("--codebook-images", o->codebook_images, "images sampled for k-means")
       ->capture_default_str();
   app.add_option("--descriptors-per-image", o->descriptors_per_image,
@@ -78,6 +84,15 @@ void AddTrainOptions(CLI::App& app, TrainOptions* o) {
   app.add_option("--stride", o->dense.stride_px, "dense SIFT grid step, px")->capture_default_str();
   app.add_option("--dense-max-image-side", o->dense.max_image_side, "dense SIFT image size, px")
       ->capture_default_str();
+  app.add_option("--max-keypoints", o->sift.max_keypoints, "BoW SIFT: keep the strongest N")
+      ->capture_default_str();
+  app.add_option("--max-image-side", o->sift.max_image_side,
+                 "BoW SIFT: downscale to this longer side, px (0 = never)")
+      ->capture_default_str();
+  app.add_flag("--upright", o->sift.upright, "BoW SIFT: orientation 0");
+  app.add_option("--contrast-threshold", o->sift.contrast_threshold,
+                 "BoW SIFT: DoG contrast threshold")
+      ->capture_default_str();
 }
 
 int RunTrain(const TrainOptions& options, const nlohmann::json& resolved_options) {
@@ -89,12 +104,20 @@ int RunTrain(const TrainOptions& options, const nlohmann::json& resolved_options
   const int threads =
       options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency());
 
-  // 1. Codebook: k-means over a sample of dense RootSIFT descriptors.
+  // 1. Codebook: k-means over a sample of dense RootSIFT descriptors (BoW: detected RootSIFT).
+  const bool bow = options.type == "bow";
+  SiftOptions sift = options.sift;
+  sift.root_sift = true;
   const std::vector<std::string> codebook_images = Spread(images, options.codebook_images);
   std::vector<DescriptorMatrix> samples(codebook_images.size());
-  ParallelFor(codebook_images.size(), threads, "dense sift", [&](size_t i) {
-    const DescriptorMatrix d = DenseRootSift(
-        ReadImage(records_root / codebook_images[i], ColorMode::kGray), options.dense);
+  ParallelFor(codebook_images.size(), threads, bow ? "sift" : "dense sift", [&](size_t i) {
+    const cv::Mat gray = ReadImage(records_root / codebook_images[i], ColorMode::kGray);
+    const DescriptorMatrix d =
+        bow ? ExtractSift(gray, sift).descriptors : DenseRootSift(gray, options.dense);
+    if (d.cols() == 0) {
+      samples[i] = DescriptorMatrix(128, 0);
+      return;
+    }
     Random rng(DeriveSeed(options.seed, i));
     const int keep = std::min<int>(options.descriptors_per_image, static_cast<int>(d.cols()));
     DescriptorMatrix picked(128, keep);
@@ -113,10 +136,34 @@ int RunTrain(const TrainOptions& options, const nlohmann::json& resolved_options
                  << " images, " << options.clusters << " clusters";
   provenance.AddPhaseSeconds("sample", timer.Seconds());
   timer.Restart();
+  if (bow) {
+    if (total < options.words) {
+      throw Error("BoW training: " + std::to_string(total) + " descriptors from " +
+                  std::to_string(codebook_images.size()) + " images are fewer than --words " +
+                  std::to_string(options.words) +
+                  "; sample more (--codebook-images, --descriptors-per-image) or use fewer words");
+    }
+    BowTrainOptions train;
+    train.words = options.words;
+    train.iterations = options.kmeans_iterations;
+    train.seed = options.seed;
+    train.threads = threads;
+    BowModel model = TrainBow(data, train);
+    model.sift = sift;
+    provenance.AddPhaseSeconds("kmeans", timer.Seconds());
+    WriteBowModel(options.output, model);
+    provenance.AddInput(options.dataset);
+    provenance.AddOutput(options.output);
+    provenance.SetCount("codebook_descriptors", total);
+    provenance.SetCount("words", options.words);
+    provenance.WriteFor(options.output);
+    return kExitOk;
+  }
   KMeansOptions kmeans;
   kmeans.clusters = options.clusters;
   kmeans.iterations = options.kmeans_iterations;
   kmeans.seed = options.seed;
+  kmeans.threads = threads;
   double inertia = 0;
   DenseVladModel model;
   model.dense = options.dense;

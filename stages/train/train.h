@@ -1,12 +1,15 @@
 #pragma once
-// vloc-train: learns what DenseVLAD extraction needs from the database images (thesis
-// Sec. 3.3.1): a k-means codebook of dense RootSIFT (128 words) and a PCA-whitening of the
-// resulting VLAD vectors (to 4096 dimensions, or fewer when fewer images are available).
-// Seeded: the same images and seed give the same model.
+// vloc-train: learns what global-descriptor extraction needs from the database images (thesis
+// Sec. 3.3.1), seeded (the same images and seed give the same model):
+//   --type densevlad  a k-means codebook of dense RootSIFT (128 words) and a PCA-whitening of
+//                     the resulting VLAD vectors (to 4096 dimensions, or fewer when fewer
+//                     images are available);
+//   --type bow        a visual vocabulary of detected RootSIFT (flat k-means, --words) and the
+//                     Hamming-embedding projection and per-word thresholds (Disloc family).
 //
 // Reads:  <dataset>/mapping images.
-// Writes: --output, a vloc.densevlad_model HDF5 file (common/retrieval/densevlad.h), and its
-//         provenance sidecar.
+// Writes: --output, a vloc.densevlad_model (common/retrieval/densevlad.h) or vloc.bow_model
+//         (common/retrieval/bow.h) HDF5 file, and its provenance sidecar.
 
 #include <filesystem>
 
@@ -14,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/features/dense.h"
+#include "common/features/sift.h"
 
 namespace vloc {
 
@@ -22,8 +26,12 @@ struct TrainOptions {
   std::filesystem::path dataset;
   // Output model file.
   std::filesystem::path output;
+  // densevlad | bow
+  std::string type = "densevlad";
   // Codebook size (thesis: 128).
   int clusters = 128;
+  // BoW vocabulary size (thesis, Disloc on San Francisco: 200k; scale with the database).
+  int words = 4096;
   // Images sampled for the codebook, and descriptors kept per image.
   int codebook_images = 200;
   int descriptors_per_image = 400;
@@ -35,6 +43,7 @@ struct TrainOptions {
   uint64_t seed = 1;
   int threads = 0;
   DenseSiftOptions dense;
+  SiftOptions sift;  // BoW: the detected features the vocabulary is for
 
   void Check() const;
 };

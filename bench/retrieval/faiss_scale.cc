@@ -1,0 +1,228 @@
+// Approximate retrieval at city scale (issue: extract/train/retrieve — "an index of 10^6 images
+// under 1 GB with recall@100 at least 99% of exact"), on generated descriptors: the synthetic
+// cities hold ~10^3-10^4 images, so the database here is N generated unit vectors of D dims.
+//
+// Generative model (say so when quoting numbers): database row i is normalize(S z_i), z_i a
+// standard normal vector drawn from its own seeded stream, S = diag(k^(-alpha/2)) a power-law
+// spectrum (alpha = 1: variance of dimension k proportional to 1/k, the shape of an unwhitened
+// VLAD spectrum); a query is a different view of a database place: normalize(S (z_i + sigma n)),
+// n standard normal. sigma sets how hard retrieval is (default 0.6: the query's similarity to
+// its place is ~0.85; at 5*10^4 x 1024 exact search finds every planted place first and an
+// IVF256 index probing 32 cells misses 7.5% of them).
+//
+// The database is never held whole (10^6 x 4096 floats would be 16 GB): it is generated in
+// chunks, each chunk added to every FAISS index and scanned by the exact blocked search, whose
+// top-100 lists are merged. Prints, per index: planted-place recall@1/10/100 beside exact, the
+// ratio of recall@100 to exact's, the FAISS-style 1-recall@100 (exact's first neighbour within
+// the approximate top 100), index memory, train/add seconds and ms per query.
+//
+//   SIGMA=0.6 ALPHA=1 bench_faiss_scale [N=1000000] [D=4096] [M=500] [FACTORY[@NPROBE,...] ...]
+//   (defaults: PCA256,IVF4096,SQ8@64,256 and PCA256,IVF4096,PQ32@64,256; each index is searched
+//   at every listed nprobe). FAISS's training and adding run on BLAS: Debian's default ATLAS is
+//   single-threaded; bench/retrieval/faiss_scale.sh runs this with OpenBLAS when installed.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "common/retrieval/faiss_index.h"
+#include "common/retrieval/search.h"
+#include "common/util/parallel.h"
+#include "common/util/random.h"
+#include "common/util/resources.h"
+
+using namespace vloc;
+
+namespace {
+
+constexpr uint64_t kSeed = 20191213;
+constexpr int kTop = 100;
+
+struct Model {
+  int dims = 4096;
+  double alpha = 1.0;
+  double sigma = 0.6;
+  std::vector<float> scale;
+  void Init() {
+    scale.resize(dims);
+    for (int k = 0; k < dims; ++k) scale[k] = static_cast<float>(std::pow(k + 1.0, -alpha / 2));
+  }
+  // Rows [first, first + out.rows()) of the database.
+  void Database(int64_t first, RowMatrixXf* out) const {
+    const int threads = std::max(1u, std::thread::hardware_concurrency());
+    ParallelFor(static_cast<int>(out->rows()), threads, [&](int r) {
+      Random rng(DeriveSeed(kSeed, static_cast<uint64_t>(first + r)));
+      for (int k = 0; k < dims; ++k) (*out)(r, k) = scale[k] * static_cast<float>(rng.Normal());
+      out->row(r).normalize();
+    });
+  }
+  void Query(int64_t place, uint64_t query_seed, float* out) const {
+    Random rng(DeriveSeed(kSeed, static_cast<uint64_t>(place)));
+    Random noise(DeriveSeed(kSeed ^ 0x9e3779b97f4a7c15ull, query_seed));
+    double norm = 0;
+    for (int k = 0; k < dims; ++k) {
+      out[k] = scale[k] * static_cast<float>(rng.Normal() + sigma * noise.Normal());
+      norm += static_cast<double>(out[k]) * out[k];
+    }
+    for (int k = 0; k < dims; ++k) out[k] = static_cast<float>(out[k] / std::sqrt(norm));
+  }
+};
+
+double Since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+// Merges `chunk` (indices local to the chunk, offset by `first`) into the running top lists.
+void Merge(const std::vector<std::vector<Neighbour>>& chunk, int64_t first,
+           std::vector<std::vector<Neighbour>>* top) {
+  for (size_t q = 0; q < chunk.size(); ++q) {
+    auto& list = (*top)[q];
+    for (Neighbour n : chunk[q]) {
+      n.index += static_cast<int>(first);
+      list.push_back(n);
+    }
+    std::sort(list.begin(), list.end(), [](const Neighbour& a, const Neighbour& b) {
+      return a.score > b.score || (a.score == b.score && a.index < b.index);
+    });
+    if (list.size() > kTop) list.resize(kTop);
+  }
+}
+
+double RecallAt(const std::vector<std::vector<Neighbour>>& lists, const std::vector<int>& truth,
+                size_t n) {
+  int hits = 0;
+  for (size_t q = 0; q < lists.size(); ++q) {
+    for (size_t r = 0; r < std::min(n, lists[q].size()); ++r) {
+      if (lists[q][r].index == truth[q]) {
+        ++hits;
+        break;
+      }
+    }
+  }
+  return 100.0 * hits / static_cast<double>(lists.size());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const int64_t n = argc > 1 ? std::atoll(argv[1]) : 1000000;
+  Model model;
+  model.dims = argc > 2 ? std::atoi(argv[2]) : 4096;
+  const int m = argc > 3 ? std::atoi(argv[3]) : 500;
+  if (const char* s = std::getenv("SIGMA")) model.sigma = std::atof(s);
+  if (const char* s = std::getenv("ALPHA")) model.alpha = std::atof(s);
+  model.Init();
+  std::vector<std::pair<std::string, std::vector<int>>> specs;
+  for (int a = 4; a < argc; ++a) {
+    std::string spec = argv[a];
+    std::vector<int> nprobes;
+    if (auto at = spec.find('@'); at != std::string::npos) {
+      for (const char* p = spec.c_str() + at + 1; *p;) {
+        char* end = nullptr;
+        nprobes.push_back(static_cast<int>(std::strtol(p, &end, 10)));
+        p = *end == ',' ? end + 1 : end;
+        if (end == p && *p) break;
+      }
+      spec.resize(at);
+    }
+    if (nprobes.empty()) nprobes = {64};
+    specs.emplace_back(spec, nprobes);
+  }
+  if (specs.empty())
+    specs = {{"PCA256,IVF4096,SQ8", {64, 256}}, {"PCA256,IVF4096,PQ32", {64, 256}}};
+  std::printf("FAISS at scale: %lld generated %d-d descriptors (power-law spectrum, alpha %.1f), "
+              "%d queries (sigma %.2f), %d threads\n",
+              static_cast<long long>(n), model.dims, model.alpha, m, model.sigma,
+              static_cast<int>(std::thread::hardware_concurrency()));
+
+  // Queries: views of random database places.
+  Random pick(kSeed + 1);
+  RowMatrixXf queries(m, model.dims);
+  std::vector<int> planted(m);
+  for (int q = 0; q < m; ++q) {
+    planted[q] = static_cast<int>(pick.Next() % static_cast<uint64_t>(n));
+    model.Query(planted[q], static_cast<uint64_t>(q), queries.row(q).data());
+  }
+
+  // Train every index on the first TRAIN_N rows (default 10^5).
+  int64_t train_n = std::min<int64_t>(n, 100000);
+  if (const char* s = std::getenv("TRAIN_N")) train_n = std::min<int64_t>(n, std::atoll(s));
+  auto t = std::chrono::steady_clock::now();
+  RowMatrixXf training(train_n, model.dims);
+  model.Database(0, &training);
+  std::printf("generated %lld training rows in %.1f s\n", static_cast<long long>(train_n),
+              Since(t));
+  std::fflush(stdout);
+  std::vector<FaissIndex> indexes;
+  std::vector<double> train_s, add_s(specs.size(), 0.0), search_ms;
+  for (const auto& [factory, nprobes] : specs) {
+    t = std::chrono::steady_clock::now();
+    FaissOptions options;
+    options.factory = factory;
+    indexes.emplace_back(training, RowMatrixXf(0, model.dims), options);
+    train_s.push_back(Since(t));
+    std::printf("trained %s in %.1f s\n", factory.c_str(), train_s.back());
+    std::fflush(stdout);
+  }
+  training.resize(0, 0);
+
+  // Stream the database: add to every index, exact-search each chunk.
+  std::vector<std::vector<Neighbour>> exact(m);
+  double exact_s = 0, generate_s = 0;
+  constexpr int64_t kChunk = 20000;
+  RowMatrixXf chunk;
+  for (int64_t first = 0; first < n; first += kChunk) {
+    const int64_t rows = std::min(kChunk, n - first);
+    chunk.resize(rows, model.dims);
+    t = std::chrono::steady_clock::now();
+    model.Database(first, &chunk);
+    generate_s += Since(t);
+    t = std::chrono::steady_clock::now();
+    Merge(SearchTopK(chunk, queries, kTop), first, &exact);
+    exact_s += Since(t);
+    for (size_t i = 0; i < indexes.size(); ++i) {
+      t = std::chrono::steady_clock::now();
+      indexes[i].Add(chunk);
+      add_s[i] += Since(t);
+    }
+    if ((first / kChunk) % 10 == 9 || first + rows == n) {
+      std::printf("  %lld / %lld rows\n", static_cast<long long>(first + rows),
+                  static_cast<long long>(n));
+      std::fflush(stdout);
+    }
+  }
+  std::printf("generation %.1f s; exact search %.1f ms per query (blocked matrix products over "
+              "the streamed chunks; the whole database would be %.1f GB of floats)\n\n",
+              generate_s, 1000 * exact_s / m, n * static_cast<double>(model.dims) * 4 / 1e9);
+  std::printf("%-28s %6s %7s %7s %7s %9s %10s %10s %8s %8s %9s\n", "search", "nprobe", "R@1",
+              "R@10", "R@100", "R@100/ex", "1-R@100", "memory MB", "train s", "add s", "ms/query");
+  std::printf("%-28s %6s %7.1f %7.1f %7.1f %9s %10s %10.1f %8s %8s %9.1f\n", "exact (float32)", "-",
+              RecallAt(exact, planted, 1), RecallAt(exact, planted, 10),
+              RecallAt(exact, planted, 100), "100.0%", "100.0%",
+              n * static_cast<double>(model.dims) * 4 / 1e6, "-", "-", 1000 * exact_s / m);
+  std::vector<int> exact_first(m);
+  for (int q = 0; q < m; ++q) exact_first[q] = exact[q].empty() ? -1 : exact[q][0].index;
+  bool target_met = false;
+  for (size_t i = 0; i < indexes.size(); ++i) {
+    for (int nprobe : specs[i].second) {
+      indexes[i].SetNprobe(nprobe);
+      t = std::chrono::steady_clock::now();
+      const auto results = indexes[i].Search(queries, kTop);
+      const double ms = 1000 * Since(t) / m;
+      const double ratio = RecallAt(results, planted, 100) / RecallAt(exact, planted, 100);
+      const double mb = indexes[i].MemoryBytes() / 1e6;
+      std::printf("%-28s %6d %7.1f %7.1f %7.1f %8.1f%% %9.1f%% %10.1f %8.1f %8.1f %9.2f\n",
+                  specs[i].first.c_str(), nprobe, RecallAt(results, planted, 1),
+                  RecallAt(results, planted, 10), RecallAt(results, planted, 100), 100 * ratio,
+                  RecallAt(results, exact_first, 100), mb, train_s[i], add_s[i], ms);
+      target_met = target_met || (ratio >= 0.99 && mb < 1000 && n >= 1000000);
+    }
+  }
+  std::printf("\ntarget (10^6 images, < 1 GB, recall@100 >= 99%% of exact): %s; peak RSS %.2f GB\n",
+              target_met ? "met" : "not met", PeakRssBytes() / 1e9);
+  return 0;
+}
