@@ -61,6 +61,65 @@ expect_exit 0 "$RETRIEVE" --database "$WORK/mapping.h5" --queries "$WORK/query.h
 expect_contains "$ERR" "empty shortlist" "a tiny radius empties shortlists, recorded"
 expect_exit 2 "$RETRIEVE" --database "$WORK/mapping.h5" --queries "$WORK/query.h5" -o "$WORK/x.txt" --gps-radius-m 50
 
+# FAISS honours the GPS prior too (the selector is applied while scanning).
+expect_exit 0 "$RETRIEVE" --database "$WORK/mapping.h5" --queries "$WORK/query.h5" -o "$WORK/faiss_gps.txt" \
+  --faiss "IVF4,Flat" --nprobe 4 --gps-radius-m 1 --dataset "$D"
+expect_contains "$ERR" "empty shortlist" "FAISS with a tiny radius empties shortlists"
+expect_exit 0 "$RETRIEVE" --database "$WORK/mapping.h5" --queries "$WORK/query.h5" -o "$WORK/faiss_all.txt" \
+  --faiss "IVF4,Flat" --nprobe 4 --top-k 20
+CHECKS=$((CHECKS + 1))
+cmp -s <(cut -d' ' -f1,2 "$WORK/faiss_all.txt") <(cut -d' ' -f1,2 "$WORK/pairs.unsharded.txt") ||
+  fail "IVF,Flat visiting every list must equal exact search"
+
+# BoW with Hamming embedding: a small vocabulary, inverted-file retrieval, recall above chance,
+# shards equal to the unsharded shortlist, the GPS prior, and mixed inputs refused.
+expect_exit 0 "$TRAIN" --dataset "$D" --type bow -o "$WORK/bow.h5" --words 256 --codebook-images 60 \
+  --descriptors-per-image 300 --max-keypoints 1000 --kmeans-iterations 8
+expect_contains "$(cat "$WORK/bow.h5.prov.json")" '"words": 256' "vocabulary size in provenance"
+for part in mapping query; do
+  expect_exit 0 "$EXTRACT" --dataset "$D" --part $part --feature bow --model "$WORK/bow.h5" -o "$WORK/bow-$part.h5"
+done
+expect_exit 0 "$RETRIEVE" --database "$WORK/bow-mapping.h5" --queries "$WORK/bow-query.h5" -o "$WORK/bow.txt" --top-k 20
+expect_contains "$(cat "$WORK/bow.txt.prov.json")" '"postings"' "inverted-file size recorded"
+expect_exit 0 "$RECALL" "$D" "$WORK/bow.txt"
+r10=$(echo "$OUT" | sed -E 's/.*R@10 +([0-9.]+)%.*/\1/')
+CHECKS=$((CHECKS + 1)); awk "BEGIN{exit !($r10 >= 50)}" || fail "BoW/HE recall@10 $r10% is too low: $OUT"
+for k in 0 1; do
+  expect_exit 0 "$RETRIEVE" --database "$WORK/bow-mapping.h5" --queries "$WORK/bow-query.h5" -o "$WORK/bows.txt" \
+    --top-k 20 --shard $k/2
+done
+expect_exit 0 "$MERGE" -o "$WORK/bows.txt" --shards 2
+CHECKS=$((CHECKS + 1)); cmp -s "$WORK/bows.txt" "$WORK/bow.txt" || fail "sharded BoW shortlists differ"
+for k in 0 1; do
+  expect_exit 0 "$EXTRACT" --dataset "$D" --part mapping --feature bow --model "$WORK/bow.h5" -o "$WORK/bowdb.h5" --shard $k/2
+done
+expect_exit 0 "$MERGE" -o "$WORK/bowdb.h5" --shards 2
+expect_exit 0 "$RETRIEVE" --database "$WORK/bowdb.h5" --queries "$WORK/bow-query.h5" -o "$WORK/bow2.txt" --top-k 20
+CHECKS=$((CHECKS + 1)); cmp -s "$WORK/bow2.txt" "$WORK/bow.txt" || fail "merged sharded BoW extraction differs"
+expect_exit 0 "$RETRIEVE" --database "$WORK/bow-mapping.h5" --queries "$WORK/bow-query.h5" -o "$WORK/bowgps.txt" \
+  --gps-radius-m 1 --dataset "$D"
+expect_contains "$ERR" "empty shortlist" "BoW with a tiny radius empties shortlists"
+expect_exit 1 "$RETRIEVE" --database "$WORK/bow-mapping.h5" --queries "$WORK/query.h5" -o "$WORK/mix.txt"
+expect_contains "$ERR" "different kinds of features" "BoW database with DenseVLAD queries"
+expect_exit 2 "$RETRIEVE" --database "$WORK/bow-mapping.h5" --queries "$WORK/bow-query.h5" -o "$WORK/mix.txt" --faiss IVF4,Flat
+expect_exit 1 "$EXTRACT" --dataset "$D" --feature bow --model "$WORK/model.h5" -o "$WORK/bad.h5"
+expect_contains "$ERR" "expected 'vloc.bow_model'" "a DenseVLAD model is not a BoW model"
+
+# Learned global descriptors: a tiny ONNX network built here (no weights are downloadable).
+expect_exit 0 /usr/bin/python3 "$(dirname "$0")/../support/make_tiny_onnx.py" "$WORK/tiny.onnx"
+for part in mapping query; do
+  expect_exit 0 "$EXTRACT" --dataset "$D" --part $part --feature learned --model "$WORK/tiny.onnx" \
+    --dnn-size 64x48 -o "$WORK/net-$part.h5"
+done
+expect_exit 0 "$RETRIEVE" --database "$WORK/net-mapping.h5" --queries "$WORK/net-query.h5" -o "$WORK/net.txt" --top-k 5
+CHECKS=$((CHECKS + 1))
+n=$(grep -vc '^#' "$WORK/net.txt"); [[ "$n" == 120 ]] || fail "24 queries x 5 = 120 learned pairs, got $n"
+echo "garbage" >"$WORK/bad.onnx"
+expect_exit 1 "$EXTRACT" --dataset "$D" --part query --feature learned --model "$WORK/bad.onnx" -o "$WORK/bad.h5"
+expect_lines "$ERR" 1 "corrupt network"
+expect_contains "$ERR" "OpenCV DNN cannot read this model" "corrupt network message"
+expect_exit 2 "$EXTRACT" --dataset "$D" --part query --feature learned --model "$WORK/tiny.onnx" --dnn-size 64 -o "$WORK/bad.h5"
+
 # Resume: a second run skips everything; SIFT local features too.
 expect_exit 0 "$EXTRACT" --dataset "$D" --part query --feature densevlad --model "$WORK/model.h5" -o "$WORK/query.h5"
 expect_contains "$ERR" "resuming: 24 of 24 images already done" "resume"
