@@ -223,3 +223,55 @@ TEST(FaissIndex, FilteredSearchIsTopKAmongAllowedRows) {
 
 }  // namespace
 }  // namespace vloc
+
+namespace vloc {
+namespace {
+
+// Compact databases: float16 halves and int8 quarters the memory; the blocked search over the
+// store returns what the float matrix search returns (float32: identical; compact: the same
+// top neighbour, scores within the quantization error).
+TEST(DescriptorStore, CompactPrecisionsSearchLikeFloat) {
+  Random rng(12);
+  RowMatrixXf db(700, 96), queries(20, 96);
+  for (int i = 0; i < db.rows(); ++i) {
+    for (int d = 0; d < 96; ++d) db(i, d) = static_cast<float>(rng.Normal());
+    db.row(i).normalize();
+  }
+  for (int q = 0; q < queries.rows(); ++q) {
+    for (int d = 0; d < 96; ++d)
+      queries(q, d) = db(q * 31, d) + static_cast<float>(rng.Normal(0, 0.05));
+    queries.row(q).normalize();
+  }
+  const auto allowed = [](int q, int i) { return (i + q) % 5 != 0; };
+  const auto reference = SearchTopK(db, queries, 10, allowed);
+  for (Precision p : {Precision::kFloat32, Precision::kFloat16, Precision::kInt8}) {
+    DescriptorStore store(96, p);
+    for (int i = 0; i < db.rows(); ++i) store.Append(db.row(i).transpose());
+    EXPECT_EQ(store.rows(), 700);
+    const auto results = SearchTopK(store, queries, 10, allowed, /*block_rows=*/128);
+    for (int q = 0; q < queries.rows(); ++q) {
+      ASSERT_EQ(results[q].size(), 10u);
+      EXPECT_EQ(results[q][0].index, reference[q][0].index) << PrecisionName(p);
+      for (int r = 0; r < 10; ++r) {
+        if (p == Precision::kFloat32) {
+          EXPECT_EQ(results[q][r].index, reference[q][r].index);
+        }
+        EXPECT_NEAR(results[q][r].score, reference[q][r].score, p == Precision::kInt8 ? 0.02 : 2e-3)
+            << PrecisionName(p);
+      }
+    }
+    const double bytes_per_value = static_cast<double>(store.MemoryBytes()) / (700.0 * 96);
+    EXPECT_NEAR(bytes_per_value, p == Precision::kFloat32 ? 4 : p == Precision::kFloat16 ? 2 : 1,
+                0.05);
+  }
+  DescriptorStore store(96, Precision::kInt8);
+  EXPECT_THROW(store.Append(Eigen::VectorXf::Zero(5)), Error);
+  store.Append(Eigen::VectorXf::Zero(96));  // an all-zero row quantizes without dividing by 0
+  RowMatrixXf back;
+  store.Decode(0, 1, &back);
+  EXPECT_EQ(back.cwiseAbs().maxCoeff(), 0.0f);
+  EXPECT_THROW(ParsePrecision("float64"), UsageError);
+}
+
+}  // namespace
+}  // namespace vloc

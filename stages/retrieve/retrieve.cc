@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <map>
+#include <memory>
 
 #include "common/io/features_h5.h"
 #include "common/io/kapture.h"
@@ -19,19 +20,42 @@ namespace {
 
 namespace fs = std::filesystem;
 
-RowMatrixXf LoadDescriptors(const H5File& file, const std::vector<std::string>& names) {
-  RowMatrixXf out;
+// Reads the descriptors of `names` in order, checking they agree in length, and hands each to
+// `take(i, d)`; returns the dimension (0 for no names).
+template <typename Take>
+int ForEachDescriptor(const H5File& file, const std::vector<std::string>& names, Take take) {
+  int dims = 0;
   for (size_t i = 0; i < names.size(); ++i) {
     const Eigen::VectorXf d = ReadGlobalDescriptor(file, names[i]);
-    if (i == 0) out.resize(static_cast<Eigen::Index>(names.size()), d.size());
-    if (d.size() != out.cols()) {
+    if (i == 0) dims = static_cast<int>(d.size());
+    if (d.size() != dims) {
       throw FormatError(file.path(), "global descriptor of '" + names[i] + "' has " +
                                          std::to_string(d.size()) + " dimensions, others " +
-                                         std::to_string(out.cols()));
+                                         std::to_string(dims));
     }
-    out.row(static_cast<Eigen::Index>(i)) = d.transpose();
+    take(i, d);
   }
+  return dims;
+}
+
+RowMatrixXf LoadDescriptors(const H5File& file, const std::vector<std::string>& names) {
+  RowMatrixXf out;
+  ForEachDescriptor(file, names, [&](size_t i, const Eigen::VectorXf& d) {
+    if (i == 0) out.resize(static_cast<Eigen::Index>(names.size()), d.size());
+    out.row(static_cast<Eigen::Index>(i)) = d.transpose();
+  });
   return out;
+}
+
+// The database held at `precision` (decoded block by block at search time).
+DescriptorStore LoadStore(const H5File& file, const std::vector<std::string>& names,
+                          Precision precision) {
+  std::unique_ptr<DescriptorStore> store;
+  ForEachDescriptor(file, names, [&](size_t i, const Eigen::VectorXf& d) {
+    if (i == 0) store = std::make_unique<DescriptorStore>(static_cast<int>(d.size()), precision);
+    store->Append(d);
+  });
+  return std::move(*store);
 }
 
 // 2D positions (local geo frame) by image key: GNSS tags, else camera centres from poses.
@@ -62,6 +86,9 @@ void RetrieveOptions::Check() const {
   CheckOption(bow.sigma_max > 0 && bow.sigma_min > 0 && bow.sigma_min <= bow.sigma_max,
               "--he-sigma and --he-sigma-min must be > 0 with min <= max");
   CheckOption(bow.density_k >= 0, "--density-k must be >= 0");
+  ParsePrecision(precision);
+  CheckOption(precision == "float32" || faiss.empty(),
+              "--precision is for exact search; a FAISS index has its own encoding");
   CheckOption(gps_radius_m == 0 || !dataset.empty(),
               "--gps-radius-m needs --dataset (for the GNSS records)");
 }
@@ -79,6 +106,9 @@ void AddRetrieveOptions(CLI::App& app, RetrieveOptions* o) {
                  "approximate search with this FAISS index factory string (empty: exact)");
   app.add_option("--nprobe", o->nprobe, "FAISS IVF lists visited per query")->capture_default_str();
   app.add_option("--index-file", o->index_file, "cache for the trained FAISS index");
+  app.add_option("--precision", o->precision,
+                 "exact search: hold the database as float32 | float16 | int8")
+      ->capture_default_str();
   app.add_option("--hamming-threshold", o->bow.hamming_threshold,
                  "BoW: signatures match within this many bits (of 64)")
       ->capture_default_str();
@@ -138,6 +168,9 @@ int RunRetrieve(const RetrieveOptions& options, const nlohmann::json& resolved_o
   if (db_names.empty()) throw Error(options.database.string() + ": no database descriptors");
   RowMatrixXf db, queries;
   std::vector<BowFeatures> db_bow, query_bow;
+  const Precision precision = ParsePrecision(options.precision);
+  const bool compact = !bow && precision != Precision::kFloat32;
+  std::unique_ptr<DescriptorStore> store;
   if (bow) {
     if (BowWords(db_file) != BowWords(query_file)) {
       throw Error(options.queries.string() + " was made with a vocabulary of " +
@@ -146,6 +179,10 @@ int RunRetrieve(const RetrieveOptions& options, const nlohmann::json& resolved_o
     }
     db_bow = LoadBow(db_file, db_names);
     query_bow = LoadBow(query_file, query_names);
+  } else if (compact) {
+    store = std::make_unique<DescriptorStore>(LoadStore(db_file, db_names, precision));
+    queries = query_names.empty() ? RowMatrixXf(0, store->dims())
+                                  : LoadDescriptors(query_file, query_names);
   } else {
     db = LoadDescriptors(db_file, db_names);
     queries = query_names.empty() ? RowMatrixXf(0, db.cols()) : LoadDescriptors(query_file, query_names);
@@ -188,7 +225,11 @@ int RunRetrieve(const RetrieveOptions& options, const nlohmann::json& resolved_o
   std::vector<std::vector<Neighbour>> results;
   double search_seconds = 0;
   int64_t database_bytes = static_cast<int64_t>(db.size() * sizeof(float));
-  if (bow) {
+  if (compact) {
+    database_bytes = store->MemoryBytes();
+    results = SearchTopK(*store, queries, options.top_k, allowed);
+    search_seconds = timer.Seconds();
+  } else if (bow) {
     const InvertedFile file(static_cast<int>(BowWords(db_file)), db_bow, options.bow);
     db_bow.clear();
     database_bytes = file.MemoryBytes();

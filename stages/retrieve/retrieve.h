@@ -42,6 +42,8 @@ struct RetrieveOptions {
   int nprobe = 32;  // inverted lists visited per query (FAISS IVF)
   // Cache of the trained FAISS index (built if absent, reused if present).
   std::filesystem::path index_file;
+  // Exact search: how the database is held in memory (float32 | float16 | int8).
+  std::string precision = "float32";
   // BoW inverted-file scoring (common/retrieval/bow.h).
   InvertedFileOptions bow;
 
