@@ -3,7 +3,10 @@
 #   sift-mapping.h5, sift-query.h5     vloc-extract --feature sift   configs/extract-sift/
 #   densevlad-model.h5                 vloc-train                    configs/train/
 #   global-mapping.h5, global-query.h5 vloc-extract --feature densevlad  configs/extract-densevlad/
+#   bow-model.h5                       vloc-train --type bow         configs/train-bow/
+#   bow-mapping.h5, bow-query.h5       vloc-extract --feature bow    configs/extract-bow/
 #   <variant>/shortlist.txt            vloc-retrieve                 configs/retrieve/<variant>.toml
+#                                      (variants bow*: on the BoW features, else DenseVLAD)
 #   <variant>/rerank.{txt,nn.txt,sr.txt,details.jsonl,matches.h5}
 #                                      vloc-rerank (per query: SHARDS)   configs/rerank/
 #   report/                            vloc-evaluate over $(METHODS)     configs/evaluate/
@@ -29,6 +32,24 @@ $(RUN)/global-%.h5: $(RUN)/densevlad-model.h5 $(VLOC_EXTRACT) $(call preset,extr
 	rm -f $@
 	$(VLOC_EXTRACT) --config $(call preset,extract-densevlad) --dataset $(DATASET) --part $* \
 	  --feature densevlad --model $< -o $@
+
+$(RUN)/bow-model.h5: $(DATASET_READY) $(VLOC_TRAIN) $(call preset,train-bow)
+	rm -f $@
+	$(VLOC_TRAIN) --config $(call preset,train-bow) --dataset $(DATASET) -o $@
+
+$(RUN)/bow-%.h5: $(RUN)/bow-model.h5 $(VLOC_EXTRACT) $(call preset,extract-bow)
+	rm -f $@
+	$(VLOC_EXTRACT) --config $(call preset,extract-bow) --dataset $(DATASET) --part $* \
+	  --feature bow --model $< -o $@
+
+# Variants with a configs/retrieve/bow*.toml preset retrieve on the BoW features (a static
+# pattern rule: it takes precedence over the DenseVLAD pattern below).
+BOW_VARIANTS := $(basename $(notdir $(wildcard configs/retrieve/bow*.toml)))
+$(foreach v,$(BOW_VARIANTS),$(RUN)/$(v)/shortlist.txt): $(RUN)/%/shortlist.txt: \
+    $(RUN)/bow-mapping.h5 $(RUN)/bow-query.h5 $(VLOC_RETRIEVE) configs/retrieve/%.toml
+	rm -f $@
+	$(VLOC_RETRIEVE) --config configs/retrieve/$*.toml --database $(RUN)/bow-mapping.h5 \
+	  --queries $(RUN)/bow-query.h5 --dataset $(DATASET) -o $@
 
 $(RUN)/%/shortlist.txt: $(RUN)/global-mapping.h5 $(RUN)/global-query.h5 $(VLOC_RETRIEVE) \
     configs/retrieve/%.toml
@@ -108,9 +129,15 @@ $(1): $(VLOC_BINARIES)
 	rm -rf $(2)
 	$$(MAKE) -f Makefile.eval $(3)
 endef
-$(eval $(call rerun_stage,extract,$(RUN)/sift-*.h5* $(RUN)/global-*.h5*,\
-  $(RUN)/sift-mapping.h5 $(RUN)/sift-query.h5 $(RUN)/global-mapping.h5 $(RUN)/global-query.h5))
-$(eval $(call rerun_stage,train,$(RUN)/densevlad-model.h5*,$(RUN)/densevlad-model.h5))
+# (extract and train redo the BoW artifacts only where a pipeline uses them.)
+BOW_USED = $(filter $(RUN)/bow%,$(method_files))
+$(eval $(call rerun_stage,extract,$(RUN)/sift-*.h5* $(RUN)/global-*.h5* \
+  $(if $(BOW_USED),$(RUN)/bow-mapping.h5* $(RUN)/bow-query.h5*),\
+  $(RUN)/sift-mapping.h5 $(RUN)/sift-query.h5 $(RUN)/global-mapping.h5 $(RUN)/global-query.h5 \
+  $(if $(BOW_USED),$(RUN)/bow-mapping.h5 $(RUN)/bow-query.h5)))
+$(eval $(call rerun_stage,train,$(RUN)/densevlad-model.h5* \
+  $(if $(BOW_USED),$(RUN)/bow-model.h5*),$(RUN)/densevlad-model.h5 \
+  $(if $(BOW_USED),$(RUN)/bow-model.h5)))
 $(eval $(call rerun_stage,retrieve,$(RUN)/*/shortlist.*,\
   $(sort $(foreach f,$(method_files),$(dir $(f))shortlist.txt))))
 $(eval $(call rerun_stage,rerank,$(RUN)/*/rerank.*,\
