@@ -131,6 +131,13 @@ expect_exit 2 "$EVALUATE" --dataset "$WORK/data/city-tiny" -m "$RUN/densevlad/re
 expect_exit 1 "$EVALUATE" --dataset "$WORK/data/city-tiny" -m "X=$WORK/none.txt" -o "$WORK/e"
 expect_lines "$ERR" 1 "missing poses: one line"
 
+# The BoW/HE pipeline (own vocabulary and features; the SIFT features are reused).
+expect_exit 0 "${MK[@]}" PIPELINES="outdoor-bow"
+expect_contains "$(cat "$RUN/report/table.md")" "| BoW-SR |" "BoW-SR row"
+CHECKS=$((CHECKS + 1)); [[ -s "$RUN/bow/rerank.sr.txt" && -s "$RUN/bow-model.h5" ]] || fail "BoW artifacts missing"
+bow30=$(awk '$1 == "BoW-SR" {print $7}' "$RUN/report/table.txt")
+CHECKS=$((CHECKS + 1)); awk "BEGIN{exit !(${bow30:-0} >= 30)}" || fail "BoW-SR recall at 30 m, 20° is ${bow30:-?}%"
+
 # The HTML report renders (headless Chromium screenshot, not blank).
 if command -v chromium >/dev/null; then
   CHECKS=$((CHECKS + 1))
