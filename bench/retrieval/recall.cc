@@ -37,7 +37,7 @@ int main(int argc, char** argv) {
     }
     const std::vector<int> ns = {1, 5, 10, 20, 50, 100};
     const auto recall = RetrievalRecall(pairs, queries, db, ns);
-    std::printf("%-28s", argc > 3 ? argv[3] : argv[2]);
+    std::printf("%-36s", argc > 3 ? argv[3] : argv[2]);
     for (int n : ns) std::printf("  R@%-3d %5.1f%%", n, 100 * recall.at(n));
     // Chance level: the share of database images that are correct, averaged over queries
     // (the expected recall@1 of a random shortlist).

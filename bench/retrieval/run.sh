@@ -34,6 +34,8 @@ R() { "$B/retrieve/vloc-retrieve" --log-level warning --dataset "$DATASET" "$@";
 R --database "$OUT/mapping.h5" --queries "$OUT/query.h5" -o "$OUT/pairs.txt"
 R --database "$OUT/mapping.h5" --queries "$OUT/query.h5" -o "$OUT/pairs_gps150.txt" --gps-radius-m 150
 R --database "$OUT/mapping.h5" --queries "$OUT/query.h5" -o "$OUT/pairs_gps75.txt" --gps-radius-m 75
+R --database "$OUT/mapping.h5" --queries "$OUT/query.h5" -o "$OUT/pairs_f16.txt" --precision float16
+R --database "$OUT/mapping.h5" --queries "$OUT/query.h5" -o "$OUT/pairs_i8.txt" --precision int8
 R --database "$OUT/mapping.h5" --queries "$OUT/query.h5" -o "$OUT/pairs_faiss.txt" \
   --faiss "PCA256,IVF64,SQ8" --nprobe 16
 R --database "$OUT/mapping.h5" --queries "$OUT/query.h5" -o "$OUT/pairs_faiss_gps150.txt" \
@@ -44,7 +46,8 @@ R --database "$OUT/bow-mapping.h5" --queries "$OUT/bow-query.h5" -o "$OUT/bow_gp
 echo
 echo "== recall (correct: within 25 m and viewing directions within 60 deg) =="
 for spec in "pairs.txt:DenseVLAD" "pairs_gps150.txt:DenseVLAD + GPS prior 150 m" \
-  "pairs_gps75.txt:DenseVLAD + GPS prior 75 m" "pairs_faiss.txt:DenseVLAD FAISS PCA256,IVF64,SQ8" \
+  "pairs_gps75.txt:DenseVLAD + GPS prior 75 m" "pairs_f16.txt:DenseVLAD float16" \
+  "pairs_i8.txt:DenseVLAD int8" "pairs_faiss.txt:DenseVLAD FAISS PCA256,IVF64,SQ8" \
   "pairs_faiss_gps150.txt:DenseVLAD FAISS + GPS prior 150 m" "bow.txt:BoW/HE (Disloc density)" \
   "bow_nodensity.txt:BoW/HE (no density)" "bow_gps150.txt:BoW/HE + GPS prior 150 m"; do
   "$BUILD/bench/retrieval/bench_retrieval_recall" "$DATASET" "$OUT/${spec%%:*}" "${spec#*:}"
@@ -58,7 +61,9 @@ for f in ("mapping", "query", "bow-mapping", "bow-query"):
     p = json.load(open(f"{out}/{f}.h5.prov.json"))
     print(f"extract {f:12s} {p['counts']['images']:5d} images, {p['notes']['seconds_per_image']:.3f} s per image "
           f"per thread, {p['wall_seconds']:.1f} s wall, peak {p['peak_rss_bytes'] / 1e6:.0f} MB")
-for f, what in (("pairs.txt", "exact"), ("pairs_faiss.txt", "FAISS"), ("bow.txt", "BoW inverted file")):
+for f, what in (("pairs.txt", "exact float32"), ("pairs_f16.txt", "exact float16"),
+                ("pairs_i8.txt", "exact int8"), ("pairs_faiss.txt", "FAISS"),
+                ("bow.txt", "BoW inverted file")):
     r = json.load(open(f"{out}/{f}.prov.json"))
     c = r["counts"]
     mem = c.get("index_bytes", c["database_bytes"])

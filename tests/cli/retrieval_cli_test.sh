@@ -61,6 +61,21 @@ expect_exit 0 "$RETRIEVE" --database "$WORK/mapping.h5" --queries "$WORK/query.h
 expect_contains "$ERR" "empty shortlist" "a tiny radius empties shortlists, recorded"
 expect_exit 2 "$RETRIEVE" --database "$WORK/mapping.h5" --queries "$WORK/query.h5" -o "$WORK/x.txt" --gps-radius-m 50
 
+# A compact database (float16 / int8 in memory): the same first candidates, less memory.
+for p in float32 float16 int8; do
+  expect_exit 0 "$RETRIEVE" --database "$WORK/mapping.h5" --queries "$WORK/query.h5" -o "$WORK/$p.txt" \
+    --top-k 20 --precision $p
+  same=$(paste -d' ' <(awk '!/^#/ && !seen[$1]++ {print $1, $2}' "$WORK/$p.txt") \
+    <(awk '!/^#/ && !seen[$1]++ {print $1, $2}' "$WORK/pairs.unsharded.txt") | awk '$2 == $4' | wc -l)
+  CHECKS=$((CHECKS + 1)); [[ "$same" -ge 22 ]] || fail "$p: top-1 equals float32 for only $same of 24 queries"
+done
+f32=$(grep -o '"database_bytes": [0-9]*' "$WORK/float32.txt.prov.json" | grep -o '[0-9]*$')
+i8=$(grep -o '"database_bytes": [0-9]*' "$WORK/int8.txt.prov.json" | grep -o '[0-9]*$')
+CHECKS=$((CHECKS + 1)); [[ $((i8 * 3)) -lt "$f32" ]] || fail "int8 database $i8 bytes vs float32 $f32"
+expect_exit 2 "$RETRIEVE" --database "$WORK/mapping.h5" --queries "$WORK/query.h5" -o "$WORK/x.txt" --precision int4
+expect_exit 2 "$RETRIEVE" --database "$WORK/mapping.h5" --queries "$WORK/query.h5" -o "$WORK/x.txt" \
+  --precision int8 --faiss IVF4,Flat
+
 # FAISS honours the GPS prior too (the selector is applied while scanning).
 expect_exit 0 "$RETRIEVE" --database "$WORK/mapping.h5" --queries "$WORK/query.h5" -o "$WORK/faiss_gps.txt" \
   --faiss "IVF4,Flat" --nprobe 4 --gps-radius-m 1 --dataset "$D"
