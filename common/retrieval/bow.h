@@ -19,8 +19,10 @@
 // sigma_max) where delta_f is the Hamming distance from f to its k-th nearest database feature
 // of the same word. A descriptor in a dense part of descriptor space (a repeated structure,
 // seen in many places) has a small delta_f, so only its near-exact matches count; a distinctive
-// descriptor keeps the full bandwidth. (The Disloc paper's exact weighting differs in detail;
-// its idea — less weight where the Hamming space is crowded — is what this implements.)
+// descriptor keeps the full bandwidth. (Disloc estimates the local density of every database
+// descriptor offline and weights by it; here the density is measured at query time, around the
+// query descriptor, from the same postings — no training step, the same idea: less weight
+// where the Hamming space is crowded. The exact weighting function differs from the paper's.)
 //
 // Artifacts (docs/FORMATS.md):
 //   vloc.bow_model 1     /vocabulary float32 K x 128, /he/projection float32 64 x 128,
