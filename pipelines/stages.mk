@@ -5,8 +5,11 @@
 #   global-mapping.h5, global-query.h5 vloc-extract --feature densevlad  configs/extract-densevlad/
 #   bow-model.h5                       vloc-train --type bow         configs/train-bow/
 #   bow-mapping.h5, bow-query.h5       vloc-extract --feature bow    configs/extract-bow/
+#   learned-mapping.h5, learned-query.h5  vloc-extract --feature learned (LEARNED_MODEL)
+#                                      configs/extract-learned/
 #   <variant>/shortlist.txt            vloc-retrieve                 configs/retrieve/<variant>.toml
-#                                      (variants bow*: on the BoW features, else DenseVLAD)
+#                                      (variants bow*: on the BoW features, learned*: on the
+#                                      learned descriptors, else DenseVLAD)
 #   <variant>/rerank.{txt,nn.txt,sr.txt,details.jsonl,matches.h5}
 #                                      vloc-rerank (per query: SHARDS)   configs/rerank/
 #   report/                            vloc-evaluate over $(METHODS)     configs/evaluate/
@@ -50,6 +53,19 @@ $(foreach v,$(BOW_VARIANTS),$(RUN)/$(v)/shortlist.txt): $(RUN)/%/shortlist.txt: 
 	rm -f $@
 	$(VLOC_RETRIEVE) --config configs/retrieve/$*.toml --database $(RUN)/bow-mapping.h5 \
 	  --queries $(RUN)/bow-query.h5 --dataset $(DATASET) -o $@
+
+# Learned global descriptors from the user's network (pipelines/outdoor-learned.mk).
+$(RUN)/learned-%.h5: $(LEARNED_MODEL) $(DATASET_READY) $(VLOC_EXTRACT) $(call preset,extract-learned)
+	rm -f $@
+	$(VLOC_EXTRACT) --config $(call preset,extract-learned) --dataset $(DATASET) --part $* \
+	  --feature learned --model $(LEARNED_MODEL) -o $@
+
+LEARNED_VARIANTS := $(basename $(notdir $(wildcard configs/retrieve/learned*.toml)))
+$(foreach v,$(LEARNED_VARIANTS),$(RUN)/$(v)/shortlist.txt): $(RUN)/%/shortlist.txt: \
+    $(RUN)/learned-mapping.h5 $(RUN)/learned-query.h5 $(VLOC_RETRIEVE) configs/retrieve/%.toml
+	rm -f $@
+	$(VLOC_RETRIEVE) --config configs/retrieve/$*.toml --database $(RUN)/learned-mapping.h5 \
+	  --queries $(RUN)/learned-query.h5 --dataset $(DATASET) -o $@
 
 $(RUN)/%/shortlist.txt: $(RUN)/global-mapping.h5 $(RUN)/global-query.h5 $(VLOC_RETRIEVE) \
     configs/retrieve/%.toml

@@ -138,6 +138,13 @@ CHECKS=$((CHECKS + 1)); [[ -s "$RUN/bow/rerank.sr.txt" && -s "$RUN/bow-model.h5"
 bow30=$(awk '$1 == "BoW-SR" {print $7}' "$RUN/report/table.txt")
 CHECKS=$((CHECKS + 1)); awk "BEGIN{exit !(${bow30:-0} >= 30)}" || fail "BoW-SR recall at 30 m, 20° is ${bow30:-?}%"
 
+# A learned descriptor from a user-supplied network (a tiny ONNX model built here).
+expect_exit 0 /usr/bin/python3 "$SRC/tests/support/make_tiny_onnx.py" "$WORK/tiny.onnx"
+expect_exit 0 "${MK[@]}" PIPELINES="outdoor-learned" LEARNED_MODEL="$WORK/tiny.onnx"
+expect_contains "$(cat "$RUN/report/table.md")" "| Learned-SR |" "Learned-SR row"
+expect_exit 2 "${MK[@]}" PIPELINES="outdoor-learned"
+expect_contains "$ERR" "needs LEARNED_MODEL" "outdoor-learned without a model"
+
 # The HTML report renders (headless Chromium screenshot, not blank).
 if command -v chromium >/dev/null; then
   CHECKS=$((CHECKS + 1))
