@@ -17,8 +17,10 @@
 // the approximate top 100), index memory, train/add seconds and ms per query.
 //
 //   SIGMA=0.6 ALPHA=1 bench_faiss_scale [N=1000000] [D=4096] [M=500] [FACTORY[@NPROBE,...] ...]
-//   (defaults: PCA256,IVF4096,SQ8@64,256 and PCA256,IVF4096,PQ32@64,256; each index is searched
-//   at every listed nprobe). FAISS's training and adding run on BLAS: Debian's default ATLAS is
+//   (defaults: PCA256,IVF4096,SQ8@256,512,1024 and PCA256,IVF1024,SQ8@64,128,256; each index is
+//   searched at every listed nprobe). Measured (2 cores, OpenBLAS): IVF4096,SQ8 at nprobe 1024
+//   keeps 99.0% of exact's recall@100 in 340 MB at 47 ms per query (exact: 246 ms, 16.4 GB);
+//   PQ32 codes (116 MB) lose more (83% at nprobe 256) and train for 12 minutes. FAISS's training and adding run on BLAS: Debian's default ATLAS is
 //   single-threaded; bench/retrieval/faiss_scale.sh runs this with OpenBLAS when installed.
 #include <algorithm>
 #include <chrono>
@@ -133,7 +135,7 @@ int main(int argc, char** argv) {
     specs.emplace_back(spec, nprobes);
   }
   if (specs.empty())
-    specs = {{"PCA256,IVF4096,SQ8", {64, 256}}, {"PCA256,IVF4096,PQ32", {64, 256}}};
+    specs = {{"PCA256,IVF4096,SQ8", {256, 512, 1024}}, {"PCA256,IVF1024,SQ8", {64, 128, 256}}};
   std::printf("FAISS at scale: %lld generated %d-d descriptors (power-law spectrum, alpha %.1f), "
               "%d queries (sigma %.2f), %d threads\n",
               static_cast<long long>(n), model.dims, model.alpha, m, model.sigma,
