@@ -20,8 +20,9 @@
 //   (defaults: PCA256,IVF4096,SQ8@256,512,1024 and PCA256,IVF1024,SQ8@64,128,256; each index is
 //   searched at every listed nprobe). Measured (2 cores, OpenBLAS): IVF4096,SQ8 at nprobe 1024
 //   keeps 99.0% of exact's recall@100 in 340 MB at 47 ms per query (exact: 246 ms, 16.4 GB);
-//   PQ32 codes (116 MB) lose more (83% at nprobe 256) and train for 12 minutes. FAISS's training and adding run on BLAS: Debian's default ATLAS is
-//   single-threaded; bench/retrieval/faiss_scale.sh runs this with OpenBLAS when installed.
+//   PQ32 codes (116 MB) lose more (83% at nprobe 256) and train for 12 minutes. FAISS's training
+//   and adding run on BLAS: Debian's default ATLAS is single-threaded;
+//   bench/retrieval/faiss_scale.sh runs this with OpenBLAS when installed.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -136,10 +137,11 @@ int main(int argc, char** argv) {
   }
   if (specs.empty())
     specs = {{"PCA256,IVF4096,SQ8", {256, 512, 1024}}, {"PCA256,IVF1024,SQ8", {64, 128, 256}}};
-  std::printf("FAISS at scale: %lld generated %d-d descriptors (power-law spectrum, alpha %.1f), "
-              "%d queries (sigma %.2f), %d threads\n",
-              static_cast<long long>(n), model.dims, model.alpha, m, model.sigma,
-              static_cast<int>(std::thread::hardware_concurrency()));
+  std::printf(
+      "FAISS at scale: %lld generated %d-d descriptors (power-law spectrum, alpha %.1f), "
+      "%d queries (sigma %.2f), %d threads\n",
+      static_cast<long long>(n), model.dims, model.alpha, m, model.sigma,
+      static_cast<int>(std::thread::hardware_concurrency()));
 
   // Queries: views of random database places.
   Random pick(kSeed + 1);
@@ -197,9 +199,10 @@ int main(int argc, char** argv) {
       std::fflush(stdout);
     }
   }
-  std::printf("generation %.1f s; exact search %.1f ms per query (blocked matrix products over "
-              "the streamed chunks; the whole database would be %.1f GB of floats)\n\n",
-              generate_s, 1000 * exact_s / m, n * static_cast<double>(model.dims) * 4 / 1e9);
+  std::printf(
+      "generation %.1f s; exact search %.1f ms per query (blocked matrix products over "
+      "the streamed chunks; the whole database would be %.1f GB of floats)\n\n",
+      generate_s, 1000 * exact_s / m, n * static_cast<double>(model.dims) * 4 / 1e9);
   std::printf("%-28s %6s %7s %7s %7s %9s %10s %10s %8s %8s %9s\n", "search", "nprobe", "R@1",
               "R@10", "R@100", "R@100/ex", "1-R@100", "memory MB", "train s", "add s", "ms/query");
   std::printf("%-28s %6s %7.1f %7.1f %7.1f %9s %10s %10.1f %8s %8s %9.1f\n", "exact (float32)", "-",

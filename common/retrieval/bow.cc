@@ -79,7 +79,8 @@ BowModel TrainBow(const Eigen::MatrixXf& descriptors, const BowTrainOptions& opt
   const Eigen::VectorXi labels = AssignNearest(model.vocabulary, descriptors, options.threads);
   const Eigen::MatrixXf projected = model.projection * descriptors;
   std::vector<std::vector<int>> members(options.words);
-  for (Eigen::Index i = 0; i < labels.size(); ++i) members[labels[i]].push_back(static_cast<int>(i));
+  for (Eigen::Index i = 0; i < labels.size(); ++i)
+    members[labels[i]].push_back(static_cast<int>(i));
   model.thresholds.resize(options.words, kSignatureBits);
   std::vector<float> global_median(kSignatureBits);
   for (int k = 0; k < kSignatureBits; ++k) {
@@ -126,8 +127,7 @@ void WriteBowModel(const std::filesystem::path& path, const BowModel& model) {
 BowModel ReadBowModel(const std::filesystem::path& path) {
   const H5File h5(path, H5File::Mode::kRead);
   if (!h5.CheckFormatStamp(kBowModelFormat)) {
-    throw FormatError(path.string(),
-                      "not a vloc BoW model (train one with vloc-train --type bow)");
+    throw FormatError(path.string(), "not a vloc BoW model (train one with vloc-train --type bow)");
   }
   BowModel model;
   try {
@@ -224,10 +224,10 @@ InvertedFile::InvertedFile(int words, const std::vector<BowFeatures>& database,
   }
   idf_.resize(words);
   for (int w = 0; w < words; ++w) {
-    idf_[w] = document_frequency[w] > 0
-                  ? static_cast<float>(std::log(static_cast<double>(num_images_) /
-                                                document_frequency[w]))
-                  : 0.0f;
+    idf_[w] =
+        document_frequency[w] > 0
+            ? static_cast<float>(std::log(static_cast<double>(num_images_) / document_frequency[w]))
+            : 0.0f;
   }
   norms_.resize(database.size());
   for (size_t i = 0; i < database.size(); ++i) {

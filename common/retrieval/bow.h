@@ -60,10 +60,10 @@ struct BowFeatures {
 };
 
 struct BowModel {
-  SiftOptions sift;          // the local features the vocabulary was trained on
-  RowMatrixXf vocabulary;    // K x 128
-  RowMatrixXf projection;    // 64 x 128, orthonormal rows
-  RowMatrixXf thresholds;    // K x 64
+  SiftOptions sift;        // the local features the vocabulary was trained on
+  RowMatrixXf vocabulary;  // K x 128
+  RowMatrixXf projection;  // 64 x 128, orthonormal rows
+  RowMatrixXf thresholds;  // K x 64
 
   int words() const { return static_cast<int>(vocabulary.rows()); }
   // Quantizes and embeds `descriptors` (128 x N, one column per keypoint).
@@ -92,7 +92,7 @@ struct InvertedFileOptions {
   int hamming_threshold = 24;  // of 64 bits (Jegou et al.)
   double sigma_max = 16;       // Gaussian weighting bandwidth, bits
   double sigma_min = 6;
-  int density_k = 10;          // 0 = no density adaptation (sigma = sigma_max)
+  int density_k = 10;  // 0 = no density adaptation (sigma = sigma_max)
   bool burstiness = true;
 };
 
@@ -112,11 +112,11 @@ class InvertedFile {
  private:
   InvertedFileOptions options_;
   int num_images_ = 0;
-  std::vector<int64_t> offsets_;     // words + 1: postings of word w in [offsets_[w], [w + 1])
-  std::vector<uint32_t> images_;     // posting -> database image
-  std::vector<uint64_t> signatures_; // posting -> signature
+  std::vector<int64_t> offsets_;      // words + 1: postings of word w in [offsets_[w], [w + 1])
+  std::vector<uint32_t> images_;      // posting -> database image
+  std::vector<uint64_t> signatures_;  // posting -> signature
   std::vector<float> idf_;
-  std::vector<float> norms_;         // database image -> |d|
+  std::vector<float> norms_;  // database image -> |d|
 };
 
 }  // namespace vloc

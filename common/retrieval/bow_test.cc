@@ -115,8 +115,7 @@ TEST(Bow, InvertedFileFindsPlantedImageAndHonoursFilter) {
   const BowModel model = TrainBow(training, options);
   // 30 database images of 150 features each; the query is image 17 seen again (noise).
   std::vector<BowFeatures> db;
-  for (int i = 0; i < 30; ++i)
-    db.push_back(model.Describe(Clustered(150, 60, 0.4, 100 + i)));
+  for (int i = 0; i < 30; ++i) db.push_back(model.Describe(Clustered(150, 60, 0.4, 100 + i)));
   Eigen::MatrixXf again = Clustered(150, 60, 0.4, 117);
   Random rng(4);
   for (int k = 0; k < again.cols(); ++k) {

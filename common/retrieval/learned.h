@@ -22,12 +22,12 @@
 namespace vloc {
 
 struct LearnedOptions {
-  int width = 0;          // resize to width x height (both 0: keep the size)
+  int width = 0;  // resize to width x height (both 0: keep the size)
   int height = 0;
   int max_image_side = 640;  // when width/height are 0: downscale to this longer side (0 = no)
   std::vector<float> mean = {0.485f, 0.456f, 0.406f};  // ImageNet statistics, RGB
   std::vector<float> std = {0.229f, 0.224f, 0.225f};
-  bool bgr = false;       // feed channels as B, G, R (Caffe-style models)
+  bool bgr = false;  // feed channels as B, G, R (Caffe-style models)
   bool l2_normalize = true;
   std::string output_layer;  // empty: the network's output
 

@@ -261,7 +261,10 @@ TEST(DescriptorStore, CompactPrecisionsSearchLikeFloat) {
       }
     }
     const double bytes_per_value = static_cast<double>(store.MemoryBytes()) / (700.0 * 96);
-    EXPECT_NEAR(bytes_per_value, p == Precision::kFloat32 ? 4 : p == Precision::kFloat16 ? 2 : 1,
+    EXPECT_NEAR(bytes_per_value,
+                p == Precision::kFloat32   ? 4
+                : p == Precision::kFloat16 ? 2
+                                           : 1,
                 0.05);
   }
   DescriptorStore store(96, Precision::kInt8);

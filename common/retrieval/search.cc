@@ -57,9 +57,12 @@ Precision ParsePrecision(const std::string& name) {
 
 std::string PrecisionName(Precision precision) {
   switch (precision) {
-    case Precision::kFloat32: return "float32";
-    case Precision::kFloat16: return "float16";
-    case Precision::kInt8: return "int8";
+    case Precision::kFloat32:
+      return "float32";
+    case Precision::kFloat16:
+      return "float16";
+    case Precision::kInt8:
+      return "int8";
   }
   return "?";
 }

@@ -58,9 +58,9 @@ std::vector<std::string> DatasetImages(const fs::path& dataset, const std::strin
 void ExtractOptions::Check() const {
   CheckOption(!dataset.empty(), "--dataset is required");
   CheckOption(part == "mapping" || part == "query", "--part must be mapping or query");
-  CheckOption(feature == "sift" || feature == "densevlad" || feature == "learned" ||
-                  feature == "bow",
-              "--feature must be sift, densevlad, learned or bow");
+  CheckOption(
+      feature == "sift" || feature == "densevlad" || feature == "learned" || feature == "bow",
+      "--feature must be sift, densevlad, learned or bow");
   CheckOption(feature == "sift" || !model.empty(),
               "--feature " + feature +
                   " needs --model (vloc-train's model, or the network file for learned)");

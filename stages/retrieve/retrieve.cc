@@ -127,9 +127,8 @@ namespace {
 
 bool IsBowFile(const fs::path& path) {
   const H5File file(path, H5File::Mode::kRead);
-  return file.HasRootAttribute("vloc_format") &&
-         file.GetRootStringAttribute("vloc_format") ==
-             std::string("vloc.") + kBowFeaturesFormat.name;
+  return file.HasRootAttribute("vloc_format") && file.GetRootStringAttribute("vloc_format") ==
+                                                     std::string("vloc.") + kBowFeaturesFormat.name;
 }
 
 std::vector<BowFeatures> LoadBow(const H5File& file, const std::vector<std::string>& names) {
@@ -162,9 +161,9 @@ int RunRetrieve(const RetrieveOptions& options, const nlohmann::json& resolved_o
   const H5File query_file = OpenFeatureFile(options.queries, format);
   const std::vector<std::string> db_names =
       bow ? ListBowFeatureImages(db_file) : ListGlobalDescriptorImages(db_file);
-  const std::vector<std::string> query_names = SelectShard(
-      bow ? ListBowFeatureImages(query_file) : ListGlobalDescriptorImages(query_file),
-      options.shard);
+  const std::vector<std::string> query_names =
+      SelectShard(bow ? ListBowFeatureImages(query_file) : ListGlobalDescriptorImages(query_file),
+                  options.shard);
   if (db_names.empty()) throw Error(options.database.string() + ": no database descriptors");
   RowMatrixXf db, queries;
   std::vector<BowFeatures> db_bow, query_bow;
@@ -185,7 +184,8 @@ int RunRetrieve(const RetrieveOptions& options, const nlohmann::json& resolved_o
                                   : LoadDescriptors(query_file, query_names);
   } else {
     db = LoadDescriptors(db_file, db_names);
-    queries = query_names.empty() ? RowMatrixXf(0, db.cols()) : LoadDescriptors(query_file, query_names);
+    queries =
+        query_names.empty() ? RowMatrixXf(0, db.cols()) : LoadDescriptors(query_file, query_names);
   }
   provenance.AddPhaseSeconds("load", timer.Seconds());
 

@@ -133,7 +133,7 @@ int RunTrain(const TrainOptions& options, const nlohmann::json& resolved_options
     offset += s.cols();
   }
   VLOC_LOG(Info) << "k-means: " << total << " descriptors from " << codebook_images.size()
-                 << " images, " << options.clusters << " clusters";
+                 << " images, " << (bow ? options.words : options.clusters) << " clusters";
   provenance.AddPhaseSeconds("sample", timer.Seconds());
   timer.Restart();
   if (bow) {
