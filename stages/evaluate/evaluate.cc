@@ -6,6 +6,7 @@
 #include <iomanip>
 #include <iostream>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include <opencv2/imgcodecs.hpp>
@@ -41,7 +42,41 @@ struct TimingRow {
   double wall = 0, cpu = 0;
   int64_t peak_rss = 0, queries = -1;
   std::string phases;  // "import 0.05, matching 0.61" seconds per computed query
+  std::set<std::string> inputs, outputs;  // normalized absolute paths
 };
+
+std::string NormalPath(const std::string& path) {
+  std::error_code ec;
+  const fs::path absolute = fs::absolute(path, ec);
+  return (ec ? fs::path(path) : absolute).lexically_normal().string();
+}
+
+// The rows that made the evaluated files: the stages whose outputs are the methods' pose files,
+// then those whose outputs are inputs of these, and so on. Sidecars of other runs left in the
+// same folders (older pipelines, other variants) are not part of this run's cost.
+std::vector<TimingRow> Lineage(const std::vector<TimingRow>& rows,
+                               const std::vector<fs::path>& method_files) {
+  std::set<std::string> needed;
+  for (const fs::path& f : method_files) needed.insert(NormalPath(f.string()));
+  std::vector<char> used(rows.size(), 0);
+  for (bool grew = true; grew;) {
+    grew = false;
+    for (size_t i = 0; i < rows.size(); ++i) {
+      if (used[i]) continue;
+      for (const std::string& o : rows[i].outputs) {
+        if (needed.count(o) == 0) continue;
+        used[i] = 1;
+        grew = true;
+        needed.insert(rows[i].inputs.begin(), rows[i].inputs.end());
+        break;
+      }
+    }
+  }
+  std::vector<TimingRow> out;
+  for (size_t i = 0; i < rows.size(); ++i)
+    if (used[i]) out.push_back(rows[i]);
+  return out;
+}
 
 std::string Fixed(double v, int digits) {
   if (std::isinf(v)) return "∞";
@@ -106,6 +141,14 @@ std::vector<TimingRow> ReadTimings(const std::vector<fs::path>& dirs) {
             r.phases += (r.phases.empty() ? "" : ", ") + s.str();
           }
         }
+        // Inputs are {"path": ...} objects, outputs plain paths (docs/FORMATS.md).
+        const auto path_of = [](const nlohmann::json& f) {
+          return f.is_string() ? f.get<std::string>() : f.value("path", std::string());
+        };
+        for (const auto& f : p.value("inputs", nlohmann::json::array()))
+          r.inputs.insert(NormalPath(path_of(f)));
+        for (const auto& f : p.value("outputs", nlohmann::json::array()))
+          r.outputs.insert(NormalPath(path_of(f)));
         // A stage with several outputs writes one sidecar per output, all listing the same
         // outputs: the key groups them into one run.
         rows.emplace_back(p.value("started_at", "") + " " + r.tool + " " +
@@ -366,8 +409,10 @@ int RunEvaluate(const EvaluateOptions& options, const nlohmann::json& resolved_o
            finite_or_null(Quantile(rot, 0.75))}}});
   }
 
-  // Time and memory of every stage of the run.
-  const std::vector<TimingRow> timings = ReadTimings(run_dirs);
+  // Time and memory of every stage that made the evaluated poses (their provenance lineage).
+  std::vector<fs::path> method_files;
+  for (const Method& m : methods) method_files.push_back(m.poses);
+  const std::vector<TimingRow> timings = Lineage(ReadTimings(run_dirs), method_files);
   Table timing_table;
   timing_table.header = {
       "stage", "output", "wall s", "CPU s", "peak MB", "s / query", "phases (s / query)"};

@@ -135,6 +135,10 @@ expect_lines "$ERR" 1 "missing poses: one line"
 expect_exit 0 "${MK[@]}" PIPELINES="outdoor-bow"
 expect_contains "$(cat "$RUN/report/table.md")" "| BoW-SR |" "BoW-SR row"
 CHECKS=$((CHECKS + 1)); [[ -s "$RUN/bow/rerank.sr.txt" && -s "$RUN/bow-model.h5" ]] || fail "BoW artifacts missing"
+# The stage table lists this pipeline's stages only, not the DenseVLAD run's sidecars beside.
+expect_contains "$(cat "$RUN/report/table.txt")" "bow-model.h5" "BoW training in the stage table"
+CHECKS=$((CHECKS + 1))
+! grep -q "densevlad-model.h5" "$RUN/report/table.txt" || fail "stale DenseVLAD stages in the BoW report"
 bow30=$(awk '$1 == "BoW-SR" {print $7}' "$RUN/report/table.txt")
 CHECKS=$((CHECKS + 1)); awk "BEGIN{exit !(${bow30:-0} >= 30)}" || fail "BoW-SR recall at 30 m, 20° is ${bow30:-?}%"
 
