@@ -131,7 +131,16 @@ $(RUN)/%/lr-$(1).$(g).txt: $(RUN)/%/lr-$(1).jsonl $(RUN)/%/rerank.sr.txt $(VLOC_
 endef
 $(foreach v,$(LR_PRESETS),$(eval $(call lr_rules,$(v))))
 
-$(RUN)/report/evaluation.json: $(method_files) $(VLOC_EVALUATE) $(call preset,evaluate)
+# The evaluated method list as a file that changes only when $(METHODS) does: a report made
+# for other pipelines is redone (with .SECONDARY, missing method files alone would not force
+# it while the old report is newer than every source).
+.PHONY: FORCE
+$(RUN)/report/methods.txt: FORCE
+	@mkdir -p $(@D)
+	@printf '%s\n' $(METHODS) | cmp -s - $@ || printf '%s\n' $(METHODS) >$@
+
+$(RUN)/report/evaluation.json: $(RUN)/report/methods.txt $(method_files) $(VLOC_EVALUATE) \
+    $(call preset,evaluate)
 	$(VLOC_EVALUATE) --config $(call preset,evaluate) --dataset $(DATASET) \
 	  $(foreach m,$(METHODS),--method $(m)) --run-dir $(RUN) \
 	  $(foreach d,$(sort $(dir $(method_files))),--run-dir $(d)) -o $(RUN)/report \
