@@ -41,7 +41,7 @@ struct TimingRow {
   std::string tool, output;
   double wall = 0, cpu = 0;
   int64_t peak_rss = 0, queries = -1;
-  std::string phases;  // "import 0.05, matching 0.61" seconds per computed query
+  std::string phases;                     // "import 0.05, matching 0.61" seconds per computed query
   std::set<std::string> inputs, outputs;  // normalized absolute paths
 };
 
