@@ -88,9 +88,7 @@ void Merge(const std::vector<std::vector<Neighbour>>& chunk, int64_t first,
       n.index += static_cast<int>(first);
       list.push_back(n);
     }
-    std::sort(list.begin(), list.end(), [](const Neighbour& a, const Neighbour& b) {
-      return a.score > b.score || (a.score == b.score && a.index < b.index);
-    });
+    std::sort(list.begin(), list.end(), BetterNeighbour);
     if (list.size() > kTop) list.resize(kTop);
   }
 }

@@ -54,6 +54,26 @@ BowFeatures Embed(const RowMatrixXf& vocabulary, const RowMatrixXf& projection,
   return out;
 }
 
+// |x|: the L2 norm of x's idf-weighted word histogram. Throws Error for a word outside the
+// vocabulary.
+double IdfNorm(std::vector<uint32_t> words, const std::vector<float>& idf, const char* what) {
+  std::sort(words.begin(), words.end());
+  double sum = 0;
+  for (size_t a = 0; a < words.size();) {
+    if (words[a] >= idf.size()) {
+      throw Error(std::string(what) + " has word " + std::to_string(words[a]) +
+                  " outside the vocabulary of " + std::to_string(idf.size()) +
+                  " (features made with another model?)");
+    }
+    size_t b = a;
+    while (b < words.size() && words[b] == words[a]) ++b;
+    const double c = static_cast<double>(b - a) * idf[words[a]];
+    sum += c * c;
+    a = b;
+  }
+  return std::sqrt(sum);
+}
+
 }  // namespace
 
 BowFeatures BowModel::Describe(const DescriptorMatrix& descriptors) const {
@@ -230,46 +250,19 @@ InvertedFile::InvertedFile(int words, const std::vector<BowFeatures>& database,
             : 0.0f;
   }
   norms_.resize(database.size());
-  for (size_t i = 0; i < database.size(); ++i) {
-    std::vector<uint32_t> w = database[i].words;
-    std::sort(w.begin(), w.end());
-    double sum = 0;
-    for (size_t a = 0; a < w.size();) {
-      size_t b = a;
-      while (b < w.size() && w[b] == w[a]) ++b;
-      const double c = static_cast<double>(b - a) * idf_[w[a]];
-      sum += c * c;
-      a = b;
-    }
-    norms_[i] = static_cast<float>(std::sqrt(sum));
-  }
+  for (size_t i = 0; i < database.size(); ++i)
+    norms_[i] = static_cast<float>(IdfNorm(database[i].words, idf_, "BoW database image"));
 }
 
 std::vector<Neighbour> InvertedFile::Search(const BowFeatures& query, int k,
                                             const std::function<bool(int)>& allowed) const {
-  const int words = static_cast<int>(idf_.size());
   std::vector<char> mask;
   if (allowed) {
     mask.resize(num_images_);
     for (int i = 0; i < num_images_; ++i) mask[i] = allowed(i) ? 1 : 0;
   }
   std::vector<double> scores(num_images_, 0.0);
-  std::vector<uint32_t> sorted_words = query.words;
-  std::sort(sorted_words.begin(), sorted_words.end());
-  double query_norm = 0;
-  for (size_t a = 0; a < sorted_words.size();) {
-    size_t b = a;
-    while (b < sorted_words.size() && sorted_words[b] == sorted_words[a]) ++b;
-    if (sorted_words[a] >= static_cast<uint32_t>(words)) {
-      throw Error("BoW query has word " + std::to_string(sorted_words[a]) +
-                  " outside the vocabulary of " + std::to_string(words) +
-                  " (features made with another model?)");
-    }
-    const double c = static_cast<double>(b - a) * idf_[sorted_words[a]];
-    query_norm += c * c;
-    a = b;
-  }
-  query_norm = std::sqrt(query_norm);
+  const double query_norm = IdfNorm(query.words, idf_, "BoW query");
   if (query_norm == 0) return {};
 
   std::vector<int> histogram(kSignatureBits + 1);
@@ -317,9 +310,7 @@ std::vector<Neighbour> InvertedFile::Search(const BowFeatures& query, int k,
   }
   const size_t keep = std::min<size_t>(std::max(k, 0), out.size());
   std::partial_sort(out.begin(), out.begin() + static_cast<std::ptrdiff_t>(keep), out.end(),
-                    [](const Neighbour& a, const Neighbour& b) {
-                      return a.score > b.score || (a.score == b.score && a.index < b.index);
-                    });
+                    BetterNeighbour);
   out.resize(keep);
   return out;
 }

@@ -8,10 +8,6 @@
 namespace vloc {
 namespace {
 
-bool Better(const Neighbour& a, const Neighbour& b) {
-  return a.score > b.score || (a.score == b.score && a.index < b.index);
-}
-
 void CheckDims(Eigen::Index database, const RowMatrixXf& queries) {
   if (queries.rows() > 0 && database != queries.cols()) {
     throw Error("search: database descriptors have " + std::to_string(database) +
@@ -39,7 +35,8 @@ void ScoreBlock(const RowMatrixXf& block, int64_t first, const RowMatrixXf& quer
         candidates.push_back({index, scores(j, i)});
       }
       const size_t keep = std::min<size_t>(k, candidates.size());
-      std::partial_sort(candidates.begin(), candidates.begin() + keep, candidates.end(), Better);
+      std::partial_sort(candidates.begin(), candidates.begin() + keep, candidates.end(),
+                        BetterNeighbour);
       candidates.resize(keep);
       list = std::move(candidates);
     }

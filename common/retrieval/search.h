@@ -24,6 +24,11 @@ struct Neighbour {
   float score = 0.0f;  // inner product
 };
 
+// Shortlist order: decreasing score, ties by increasing index.
+inline bool BetterNeighbour(const Neighbour& a, const Neighbour& b) {
+  return a.score > b.score || (a.score == b.score && a.index < b.index);
+}
+
 enum class Precision { kFloat32, kFloat16, kInt8 };
 Precision ParsePrecision(const std::string& name);  // float32 | float16 | int8; UsageError
 std::string PrecisionName(Precision precision);

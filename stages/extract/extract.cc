@@ -269,10 +269,7 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
   provenance.SetCount("computed", static_cast<int64_t>(todo.size()) - failed);
   provenance.SetCount("failed", failed);
   if (!global) provenance.SetCount("keypoints", keypoints);
-  if (bow && bow_model.sift.max_keypoints != options.sift.max_keypoints) {
-    provenance.SetNote("sift", "the BoW model's SIFT settings (max_keypoints " +
-                                   std::to_string(bow_model.sift.max_keypoints) + ")");
-  }
+
   if (!failures.empty()) provenance.SetNote("failures", failures);
   provenance.AddPhaseSeconds("extract_cpu", compute_seconds);
   provenance.SetNote("seconds_per_image", todo.empty() ? 0.0 : compute_seconds / todo.size());
