@@ -90,6 +90,18 @@ void ParseSize(const std::string& text, LearnedOptions* o) {
 
 }  // namespace
 
+void AddSiftOptions(CLI::App& app, SiftOptions* sift, const std::string& what) {
+  app.add_option("--max-keypoints", sift->max_keypoints, what + ": keep the strongest N (0 = all)")
+      ->capture_default_str();
+  app.add_option("--max-image-side", sift->max_image_side,
+                 what + ": downscale to this longer side, px (0 = never)")
+      ->capture_default_str();
+  app.add_flag("--upright", sift->upright, what + ": orientation 0 (gravity-aligned images)");
+  app.add_option("--contrast-threshold", sift->contrast_threshold,
+                 what + ": DoG contrast threshold")
+      ->capture_default_str();
+}
+
 void AddExtractOptions(CLI::App& app, ExtractOptions* o) {
   app.add_option("--dataset", o->dataset, "dataset root (mapping/ + query/)")->required();
   app.add_option("--part", o->part, "mapping | query")->capture_default_str();
@@ -102,14 +114,7 @@ void AddExtractOptions(CLI::App& app, ExtractOptions* o) {
   app.add_option("--threads", o->threads, "worker threads (0 = all cores)")->capture_default_str();
   app.add_flag("--overwrite", o->overwrite, "recompute images already in the output");
   app.add_flag("--skip-unreadable", o->skip_unreadable, "record unreadable images and go on");
-  app.add_option("--max-keypoints", o->sift.max_keypoints, "SIFT: keep the strongest N (0 = all)")
-      ->capture_default_str();
-  app.add_option("--max-image-side", o->sift.max_image_side,
-                 "SIFT: downscale to this longer side, px (0 = never)")
-      ->capture_default_str();
-  app.add_flag("--upright", o->sift.upright, "SIFT: orientation 0 (gravity-aligned images)");
-  app.add_option("--contrast-threshold", o->sift.contrast_threshold, "SIFT: DoG contrast threshold")
-      ->capture_default_str();
+  AddSiftOptions(app, &o->sift, "SIFT");
   app.add_flag("!--plain-sift", o->sift.root_sift, "SIFT descriptors instead of RootSIFT");
   app.add_option_function<std::string>(
          "--dnn-size", [o](const std::string& v) { ParseSize(v, &o->learned); },

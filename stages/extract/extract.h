@@ -52,6 +52,10 @@ struct ExtractOptions {
 };
 
 void AddExtractOptions(CLI::App& app, ExtractOptions* options);
+// The detected-SIFT flags (--max-keypoints, --max-image-side, --upright,
+// --contrast-threshold), shared by vloc-extract and vloc-train --type bow; `what` prefixes the
+// help texts.
+void AddSiftOptions(CLI::App& app, SiftOptions* sift, const std::string& what);
 int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_options);
 
 // Sorted image keys (record paths) of a dataset part, and the folder they are relative to.

@@ -125,8 +125,7 @@ void AddRetrieveOptions(CLI::App& app, RetrieveOptions* o) {
 
 namespace {
 
-bool IsBowFile(const fs::path& path) {
-  const H5File file(path, H5File::Mode::kRead);
+bool IsBowFile(const H5File& file) {
   return file.HasRootAttribute("vloc_format") && file.GetRootStringAttribute("vloc_format") ==
                                                      std::string("vloc.") + kBowFeaturesFormat.name;
 }
@@ -149,16 +148,19 @@ int64_t BowWords(const H5File& file) {
 int RunRetrieve(const RetrieveOptions& options, const nlohmann::json& resolved_options) {
   Provenance provenance("vloc-retrieve", resolved_options);
   WallTimer timer;
-  const bool bow = IsBowFile(options.database);
+  // The kind of features comes from the database file's stamp; both files must agree.
+  const H5File db_file(options.database, H5File::Mode::kRead);
+  const H5File query_file(options.queries, H5File::Mode::kRead);
+  const bool bow = IsBowFile(db_file);
   const FormatId& format = bow ? kBowFeaturesFormat : kGlobalFeaturesFormat;
   if (bow && !options.faiss.empty())
     throw UsageError("--faiss indexes global descriptors; BoW features use the inverted file");
-  const H5File db_file = OpenFeatureFile(options.database, format);
-  if (IsBowFile(options.queries) != bow) {
+  db_file.CheckFormatStamp(format);
+  if (IsBowFile(query_file) != bow) {
     throw Error(options.queries.string() + " and " + options.database.string() +
                 " are different kinds of features (BoW vs global descriptors)");
   }
-  const H5File query_file = OpenFeatureFile(options.queries, format);
+  query_file.CheckFormatStamp(format);
   const std::vector<std::string> db_names =
       bow ? ListBowFeatureImages(db_file) : ListGlobalDescriptorImages(db_file);
   const std::vector<std::string> query_names =

@@ -84,15 +84,7 @@ void AddTrainOptions(CLI::App& app, TrainOptions* o) {
   app.add_option("--stride", o->dense.stride_px, "dense SIFT grid step, px")->capture_default_str();
   app.add_option("--dense-max-image-side", o->dense.max_image_side, "dense SIFT image size, px")
       ->capture_default_str();
-  app.add_option("--max-keypoints", o->sift.max_keypoints, "BoW SIFT: keep the strongest N")
-      ->capture_default_str();
-  app.add_option("--max-image-side", o->sift.max_image_side,
-                 "BoW SIFT: downscale to this longer side, px (0 = never)")
-      ->capture_default_str();
-  app.add_flag("--upright", o->sift.upright, "BoW SIFT: orientation 0");
-  app.add_option("--contrast-threshold", o->sift.contrast_threshold,
-                 "BoW SIFT: DoG contrast threshold")
-      ->capture_default_str();
+  AddSiftOptions(app, &o->sift, "BoW SIFT");
 }
 
 int RunTrain(const TrainOptions& options, const nlohmann::json& resolved_options) {
