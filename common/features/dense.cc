@@ -70,7 +70,12 @@ void DenseSiftOptions::Check() const {
               "dense SIFT max image side must be 0 or >= 32");
 }
 
-DescriptorMatrix DenseRootSift(const cv::Mat& gray, const DenseSiftOptions& options) {
+namespace {
+
+// The descriptors of every region width over the grid of the (resized) image, with the grid
+// points (pixel indices of the extraction image) that passed the contrast threshold.
+DescriptorMatrix ComputeDense(const cv::Mat& gray, const DenseSiftOptions& options,
+                              std::vector<Eigen::Vector2i>* positions) {
   if (gray.type() != CV_8UC1 || gray.empty())
     throw Error("dense SIFT needs a non-empty 8-bit grey image");
   const double factor = DownscaleFactor(gray.cols, gray.rows, options.max_image_side);
@@ -117,6 +122,7 @@ DescriptorMatrix DenseRootSift(const cv::Mat& gray, const DenseSiftOptions& opti
         }
         norm2 = std::sqrt(norm2);
         for (float v : d) values.push_back(static_cast<float>(v / norm2));
+        if (positions) positions->emplace_back(x, y);
       }
     }
   }
@@ -126,6 +132,34 @@ DescriptorMatrix DenseRootSift(const cv::Mat& gray, const DenseSiftOptions& opti
           values.data(), 128, n);
   RootSiftInPlace(&out);
   return out;
+}
+
+}  // namespace
+
+DescriptorMatrix DenseRootSift(const cv::Mat& gray, const DenseSiftOptions& options) {
+  return ComputeDense(gray, options, nullptr);
+}
+
+LocalFeatures DenseRootSiftFeatures(const cv::Mat& gray, int stride_px, int region_width_px) {
+  DenseSiftOptions options;
+  options.stride_px = stride_px;
+  options.region_widths_px = {region_width_px};
+  options.max_image_side = 0;
+  options.Check();
+  std::vector<Eigen::Vector2i> positions;
+  LocalFeatures f;
+  f.descriptors = ComputeDense(gray, options, &positions);
+  f.keypoints.resize(static_cast<Eigen::Index>(positions.size()), 2);
+  f.scales.resize(static_cast<Eigen::Index>(positions.size()));
+  f.scores = Eigen::VectorXf::Ones(static_cast<Eigen::Index>(positions.size()));
+  for (size_t i = 0; i < positions.size(); ++i) {
+    f.keypoints(static_cast<Eigen::Index>(i), 0) = static_cast<float>(positions[i].x());
+    f.keypoints(static_cast<Eigen::Index>(i), 1) = static_cast<float>(positions[i].y());
+    f.scales(static_cast<Eigen::Index>(i)) = static_cast<float>(region_width_px) / 4;
+  }
+  f.image_width = gray.cols;
+  f.image_height = gray.rows;
+  return f;
 }
 
 }  // namespace vloc

@@ -34,4 +34,11 @@ struct DenseSiftOptions {
 // D x M RootSIFT descriptors (D = 128), for all region widths, row-major over the grid.
 DescriptorMatrix DenseRootSift(const cv::Mat& gray, const DenseSiftOptions& options);
 
+// Dense RootSIFT of one region width at the image's own resolution, as local features: the
+// keypoints are the grid points (hloc pixel convention: the centre of the top-left pixel is
+// (0, 0)), row-major, low-contrast regions dropped; `scales` holds the bin size (width / 4).
+// The grid starts at x = y = region_width / 2. Used for dense matching indoors (thesis
+// Sec. 4.3.3, common/localize/dense_match.h).
+LocalFeatures DenseRootSiftFeatures(const cv::Mat& gray, int stride_px, int region_width_px);
+
 }  // namespace vloc

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <mutex>
 #include <vector>
 
 #include <OpenImageIO/imageio.h>
@@ -15,10 +16,26 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// OpenImageIO 2.4 (Debian 12 ships 2.4.7.1) is not safe when two threads open JPEG files at
+// once: JpgInput::open decodes the embedded ICC profile through decode_icc_profile, which
+// races (upstream issue #3756; phone photos carry sRGB profiles, so real data crashes
+// vloc-extract with SIGSEGV/SIGABRT). Opening a file reads only its header, so every open and
+// create goes through this one lock, and the pixel decoding (read_image, the expensive part)
+// stays parallel: each thread decodes with its own ImageInput, which OIIO supports.
+// docs/THREADS.md lists the third-party calls vloc makes from worker threads.
+std::mutex& OiioOpenMutex() {
+  static std::mutex mutex;
+  return mutex;
+}
+
 std::unique_ptr<OIIO::ImageInput> OpenInput(const fs::path& path) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) throw Error(path.string() + ": no such image file");
-  auto input = OIIO::ImageInput::open(path.string());
+  std::unique_ptr<OIIO::ImageInput> input;
+  {
+    std::lock_guard<std::mutex> lock(OiioOpenMutex());
+    input = OIIO::ImageInput::open(path.string());
+  }
   if (!input) {
     throw FormatError(path.string(), "cannot decode image (" + OIIO::geterror() + ")");
   }
@@ -35,18 +52,32 @@ void WriteWithOiio(const fs::path& path, const cv::Mat& image, OIIO::TypeDesc ty
                    int jpeg_quality) {
   AtomicFile file(path);
   // The plugin is chosen from the final name; the bytes go to the temporary.
-  auto output = OIIO::ImageOutput::create(path.string());
-  if (!output) throw Error(path.string() + ": no image writer for this extension");
+  std::unique_ptr<OIIO::ImageOutput> output;
   OIIO::ImageSpec spec(image.cols, image.rows, image.channels(), type);
   spec.attribute("CompressionQuality", jpeg_quality);
-  if (!output->open(file.temp_path().string(), spec)) {
-    throw Error(path.string() + ": cannot write (" + output->geterror() + ")");
+  {
+    std::lock_guard<std::mutex> lock(OiioOpenMutex());
+    output = OIIO::ImageOutput::create(path.string());
+    if (!output) throw Error(path.string() + ": no image writer for this extension");
+    if (!output->open(file.temp_path().string(), spec)) {
+      throw Error(path.string() + ": cannot write (" + output->geterror() + ")");
+    }
   }
   const cv::Mat contiguous = image.isContinuous() ? image : image.clone();
   const bool ok = output->write_image(type, contiguous.data);
   const bool closed = output->close();
   if (!ok || !closed) throw Error(path.string() + ": write failed (" + output->geterror() + ")");
   file.Commit();
+}
+
+// ".depth" for kapture's raw float32 maps, also under the ".depth.reg" name that kapture's
+// 7-Scenes importer writes (depth registered to the colour camera); else the extension.
+std::string DepthExtension(const fs::path& path) {
+  const std::string name = path.filename().string();
+  const std::string reg = ".depth.reg";
+  if (name.size() > reg.size() && name.compare(name.size() - reg.size(), reg.size(), reg) == 0)
+    return ".depth";
+  return Extension(path);
 }
 
 }  // namespace
@@ -122,7 +153,7 @@ std::optional<double> ExifFocalLengthPx(const fs::path& path) {
 }
 
 cv::Mat ReadDepthMap(const fs::path& path, int width, int height, double png_scale) {
-  const std::string ext = Extension(path);
+  const std::string ext = DepthExtension(path);
   if (ext == ".depth") {
     if (width <= 0 || height <= 0) {
       throw Error(path.string() + ": a .depth map needs its size from the depth sensor");
@@ -170,14 +201,14 @@ cv::Mat ReadDepthMap(const fs::path& path, int width, int height, double png_sca
     raw.convertTo(depth, CV_32FC1, png_scale);
     return depth;
   }
-  throw Error(path.string() + ": unknown depth map extension (use .depth or .png)");
+  throw Error(path.string() + ": unknown depth map extension (use .depth, .depth.reg or .png)");
 }
 
 void WriteDepthMap(const fs::path& path, const cv::Mat& depth_m, double png_scale) {
   if (depth_m.type() != CV_32FC1 || depth_m.empty()) {
     throw Error(path.string() + ": depth map must be a non-empty CV_32FC1 image in metres");
   }
-  const std::string ext = Extension(path);
+  const std::string ext = DepthExtension(path);
   if (ext == ".depth") {
     cv::Mat clean = depth_m.clone();
     for (int y = 0; y < clean.rows; ++y) {
@@ -216,7 +247,7 @@ void WriteDepthMap(const fs::path& path, const cv::Mat& depth_m, double png_scal
     WriteImage(path, raw);
     return;
   }
-  throw Error(path.string() + ": unknown depth map extension (use .depth or .png)");
+  throw Error(path.string() + ": unknown depth map extension (use .depth, .depth.reg or .png)");
 }
 
 }  // namespace vloc

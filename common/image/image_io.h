@@ -5,7 +5,8 @@
 //
 // Depth files (docs/FORMATS.md, "Depth maps"):
 //   *.depth  kapture's raw little-endian float32, row-major from the top-left pixel, metres;
-//            the size is not in the file and comes from the depth sensor in sensors.txt.
+//            the size is not in the file and comes from the depth sensor in sensors.txt;
+//   *.depth.reg  the same bytes, as kapture's 7-Scenes importer names registered depth;
 //   *.png    16-bit unsigned grey; metres = value * scale (e.g. scale 0.001: millimetres);
 //            0 = no depth.
 

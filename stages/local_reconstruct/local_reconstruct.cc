@@ -328,7 +328,9 @@ void LocalReconstructOptions::Check() const {
                   !database_features.empty() && !anchor_poses.empty() && !output.empty(),
               "--dataset, --pairs, --query-features, --database-features, --anchor-poses and "
               "--output are required");
-  CheckOption(variant == "sfm" || variant == "sfm-init", "--variant must be sfm or sfm-init");
+  CheckOption(variant == "sfm" || variant == "sfm-init" || variant == "rgbd",
+              "--variant must be sfm, sfm-init or rgbd");
+  if (variant == "rgbd") rgbd.Check();
   CheckOption(top_n >= 1 && max_images >= 2, "--top-n must be >= 1 and --max-images >= 2");
   CheckOption(radius_m > 0, "--radius-m must be > 0");
   CheckOption(threads >= 0, "--threads must be >= 0");
@@ -348,6 +350,52 @@ void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
   app.add_option("--anchor-poses", o->anchor_poses, "SR or NN poses: where to look")->required();
   app.add_option("--output,-o", o->output, "local models (JSON lines)")->required();
   app.add_option("--variant", o->variant, "sfm | sfm-init")->capture_default_str();
+  app.add_option("--poses", o->poses, "rgbd: best poses (default <output stem>.poses.txt)");
+  app.add_option_function<std::string>(
+         "--matcher", [o](const std::string& v) { o->rgbd.matcher = RgbdMatcherFromName(v); },
+         "rgbd: sparse (local features, mutual NN) | dense (coarse-to-fine dense RootSIFT)")
+      ->default_str("sparse");
+  app.add_option("--pose-candidates", o->rgbd.candidates,
+                 "rgbd: re-ranked database images posed per query")
+      ->capture_default_str();
+  app.add_option("--min-pnp-inliers", o->rgbd.min_inliers,
+                 "rgbd: PnP inliers for a usable candidate")
+      ->capture_default_str();
+  app.add_option("--pnp-solver", o->rgbd.pnp.solver, "rgbd: lo-ransac (vloc) | usac (OpenCV)")
+      ->capture_default_str();
+  app.add_option("--pnp-threshold-px", o->rgbd.pnp.max_error_px,
+                 "rgbd: PnP inlier threshold, reprojection error in px")
+      ->capture_default_str();
+  app.add_option("--pnp-max-iterations", o->rgbd.pnp.max_iterations, "rgbd: P3P samples at most")
+      ->capture_default_str();
+  app.add_option("--pnp-confidence", o->rgbd.pnp.confidence, "rgbd: RANSAC confidence")
+      ->capture_default_str();
+  app.add_option("--min-depth-m", o->rgbd.lift.min_depth_m, "rgbd: smallest valid depth, m")
+      ->capture_default_str();
+  app.add_option("--max-depth-m", o->rgbd.lift.max_depth_m,
+                 "rgbd: largest valid depth, m (0 = no limit)")
+      ->capture_default_str();
+  app.add_option("--depth-png-scale", o->rgbd.lift.png_scale,
+                 "rgbd: metres per unit of 16-bit PNG depth maps")
+      ->capture_default_str();
+  app.add_flag("--mutual,!--no-mutual", o->rgbd.match.mutual,
+               "rgbd sparse: mutual nearest neighbours only");
+  app.add_option("--dense-coarse-stride-px", o->rgbd.dense.coarse_stride_px,
+                 "rgbd dense: coarse grid step (must match the extracted dense features)")
+      ->capture_default_str();
+  app.add_option("--dense-coarse-width-px", o->rgbd.dense.coarse_width_px,
+                 "rgbd dense: coarse region width")
+      ->capture_default_str();
+  app.add_option("--dense-fine-stride-px", o->rgbd.dense.fine_stride_px,
+                 "rgbd dense: fine grid step")
+      ->capture_default_str();
+  app.add_option("--dense-fine-width-px", o->rgbd.dense.fine_width_px,
+                 "rgbd dense: fine region width")
+      ->capture_default_str();
+  app.add_option("--dense-fine-radius-px", o->rgbd.dense.fine_radius_px,
+                 "rgbd dense: fine search window half-size around a coarse match (0 = coarse "
+                 "width / 2)")
+      ->capture_default_str();
   app.add_flag("--transitive", o->transitive, "match database pairs only via the query");
   app.add_option("--transitive-min-matches", o->transitive_min_matches,
                  "query matches each image of a database pair needs (--transitive)")
@@ -383,6 +431,11 @@ void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
 }
 
 int RunLocalReconstruct(LocalReconstructOptions options, const nlohmann::json& resolved_options) {
+  if (options.variant == "rgbd") {
+    // The ratio option is shared with the sfm variants' matcher.
+    options.rgbd.match.ratio = options.match.ratio;
+    return RunRgbdLocalize(options, resolved_options);
+  }
   options.verify.model = GeometryModelFromName(options.geometry);
   Provenance provenance("vloc-local-reconstruct", resolved_options);
   CheckColmap(options.colmap);

@@ -17,6 +17,14 @@
 //       sfm-init  database images fixed at their known poses: `colmap point_triangulator`,
 //                 then `colmap image_registrator` for the query; the model is in the world
 //                 frame;
+//       rgbd      indoors (thesis Sec. 4.3.3): no reconstruction, the database depth gives the
+//                 3D points. The top --pose-candidates images of the re-ranked shortlist are
+//                 matched to the query (--matcher sparse: mutual NN of local features; dense:
+//                 coarse-to-fine on dense grids), lifted through their depth, and posed by
+//                 P3P-LO-RANSAC (common/localize/rgbd_localize.h). Writes pose candidates
+//                 (--output, vloc.pose_candidates) and the most-inliers poses (--poses) with
+//                 the anchor pose as fallback; no geo-registration follows (stages 1-4 below
+//                 describe the sfm variants);
 //     A query that cannot be reconstructed is recorded with its status (too_few_images,
 //     no_query_matches, reconstruction_failed, not_registered, colmap_error) and a message;
 //     the stage fails only if COLMAP itself fails on every query.
@@ -36,6 +44,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "common/localize/rgbd_localize.h"
 #include "common/matching/matcher.h"
 #include "common/matching/verify.h"
 #include "common/util/shard.h"
@@ -50,7 +59,11 @@ struct LocalReconstructOptions {
   std::filesystem::path matches;  // verified query-database matches (vloc-rerank)
   std::filesystem::path anchor_poses;
   std::filesystem::path output;
-  std::string variant = "sfm-init";  // sfm | sfm-init
+  std::string variant = "sfm-init";  // sfm | sfm-init | rgbd
+  // rgbd variant: candidates, matcher, depth lifting, PnP (rgbd_localize.h); --poses defaults
+  // to "<output stem>.poses.txt".
+  RgbdLocalizeOptions rgbd;
+  std::filesystem::path poses;
   bool transitive = false;
   int transitive_min_matches = 15;
   int top_n = 200;            // shortlist entries considered (thesis: top-200)
@@ -77,5 +90,9 @@ struct LocalReconstructOptions {
 
 void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* options);
 int RunLocalReconstruct(LocalReconstructOptions options, const nlohmann::json& resolved_options);
+
+// The rgbd variant (rgbd_variant.cc), called by RunLocalReconstruct.
+int RunRgbdLocalize(const LocalReconstructOptions& options, const nlohmann::json& resolved_options);
+std::filesystem::path RgbdPosesPath(const LocalReconstructOptions& options);
 
 }  // namespace vloc

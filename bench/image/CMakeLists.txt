@@ -1,0 +1,2 @@
+add_executable(bench_oiio_open_race oiio_open_race.cc)
+target_link_libraries(bench_oiio_open_race PRIVATE vloc_image OpenImageIO::OpenImageIO)

@@ -1,0 +1,75 @@
+#include "common/localize/dense_match.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+#include <set>
+
+#include <opencv2/imgproc.hpp>
+
+#include "common/features/dense.h"
+
+namespace vloc {
+namespace {
+
+// A textured grey image: blurred noise blobs at several scales.
+cv::Mat Texture(int width, int height, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  cv::Mat acc(height, width, CV_32F, cv::Scalar(0));
+  for (int scale : {3, 7, 15}) {
+    cv::Mat noise(height, width, CV_32F);
+    std::normal_distribution<float> n(0, 1);
+    for (int y = 0; y < height; ++y)
+      for (int x = 0; x < width; ++x) noise.at<float>(y, x) = n(rng);
+    cv::GaussianBlur(noise, noise, cv::Size(0, 0), scale);
+    cv::normalize(noise, noise, -1, 1, cv::NORM_MINMAX);
+    acc += noise;
+  }
+  cv::Mat out;
+  cv::normalize(acc, acc, 0, 255, cv::NORM_MINMAX);
+  acc.convertTo(out, CV_8U);
+  return out;
+}
+
+TEST(DenseMatch, MutualNearestNeighboursAreMutual) {
+  DescriptorMatrix a(2, 3), b(2, 2);
+  a << 1, 0, 0.7071f, 0, 1, 0.7071f;
+  b << 0, 1, 1, 0;
+  const MutualMatches m = MutualNearestNeighbours(a, b);
+  // a0 <-> b1 and a1 <-> b0 are mutual; a2 is nobody's nearest.
+  ASSERT_EQ(m.pairs.size(), 2u);
+  EXPECT_EQ(m.pairs[0], std::make_pair(0, 1));
+  EXPECT_EQ(m.pairs[1], std::make_pair(1, 0));
+  EXPECT_TRUE(MutualNearestNeighbours(a, DescriptorMatrix(2, 0)).pairs.empty());
+}
+
+TEST(DenseMatch, CoarseToFineFindsTheTrueShift) {
+  const cv::Mat big = Texture(360, 280, 3);
+  // The database image is the query shifted by (13, 6) px: a pixel (x, y) of the query is
+  // (x - 13, y - 6) in the database.
+  const cv::Mat q = big(cv::Rect(13, 6, 320, 240)).clone();
+  const cv::Mat database = big(cv::Rect(0, 0, 320, 240)).clone();
+  DenseMatchOptions o;
+  const LocalFeatures qc = DenseRootSiftFeatures(q, o.coarse_stride_px, o.coarse_width_px);
+  const LocalFeatures qf = DenseRootSiftFeatures(q, o.fine_stride_px, o.fine_width_px);
+  const LocalFeatures dc = DenseRootSiftFeatures(database, o.coarse_stride_px, o.coarse_width_px);
+  const LocalFeatures df = DenseRootSiftFeatures(database, o.fine_stride_px, o.fine_width_px);
+  const DenseMatchResult m = CoarseToFineMatch(qc, qf, dc, df, o);
+  EXPECT_GT(m.coarse_matches, 50);
+  ASSERT_GT(m.fine.size(), 500u);
+  int correct = 0;
+  for (const auto& [qi, di] : m.fine) {
+    const Eigen::Vector2f expected = qf.keypoints.row(qi).transpose() + Eigen::Vector2f(13, 6);
+    // The grids are 4 px apart and the shift is not a multiple of 4: within 2.5 px is exact.
+    if ((df.keypoints.row(di).transpose() - expected).norm() <= 2.9) ++correct;
+  }
+  EXPECT_GT(correct, 0.9 * m.fine.size()) << correct << " of " << m.fine.size();
+  // One-to-one.
+  std::set<int> qs, ds;
+  for (const auto& [qi, di] : m.fine) qs.insert(qi), ds.insert(di);
+  EXPECT_EQ(qs.size(), m.fine.size());
+  EXPECT_EQ(ds.size(), m.fine.size());
+}
+
+}  // namespace
+}  // namespace vloc

@@ -1,0 +1,125 @@
+#include "common/localize/rgbd_localize.h"
+
+#include "common/util/error.h"
+#include "common/util/resources.h"
+
+namespace vloc {
+namespace {
+
+nlohmann::json PoseArray(const Rigid3d& p) {
+  const auto& q = p.rotation;
+  const auto& t = p.translation;
+  return {q.w(), q.x(), q.y(), q.z(), t.x(), t.y(), t.z()};
+}
+
+}  // namespace
+
+RgbdMatcher RgbdMatcherFromName(const std::string& name) {
+  if (name == "sparse") return RgbdMatcher::kSparse;
+  if (name == "dense") return RgbdMatcher::kDense;
+  throw UsageError("--matcher must be sparse or dense, not '" + name + "'");
+}
+
+std::string RgbdMatcherName(RgbdMatcher matcher) {
+  return matcher == RgbdMatcher::kDense ? "dense" : "sparse";
+}
+
+void RgbdLocalizeOptions::Check() const {
+  CheckOption(candidates >= 1, "--pose-candidates must be >= 1");
+  CheckOption(min_inliers >= 4, "--min-pnp-inliers must be >= 4");
+  match.Check();
+  dense.Check();
+  lift.Check();
+  pnp.Check();
+}
+
+nlohmann::json PoseCandidate::ToJson() const {
+  nlohmann::json j = {{"image", image},     {"rank", rank},         {"status", status},
+                      {"matches", matches}, {"lifted", lifted},     {"inliers", inliers},
+                      {"seconds", {{"matching", matching_seconds}, {"pnp", pnp_seconds}}}};
+  if (coarse_matches > 0) j["coarse_matches"] = coarse_matches;
+  if (!message.empty()) j["message"] = message;
+  if (status == "ok" || status == "weak") {
+    j["cam_from_world"] = PoseArray(cam_from_world);
+    j["mean_error_px"] = mean_error_px;
+  }
+  return j;
+}
+
+PoseCandidate EstimateCandidatePose(const MatchView& query, const Camera& query_camera,
+                                    const MatchView& database, const RgbdLoad& load,
+                                    const std::string& image, int rank,
+                                    const RgbdLocalizeOptions& options) {
+  PoseCandidate c;
+  c.image = image;
+  c.rank = rank;
+  if (!load.image) {
+    c.status = load.status;
+    c.message = load.message;
+    return c;
+  }
+  const RgbdImage& rgbd = *load.image;
+  WallTimer timer;
+  // 2D-2D correspondences, as keypoint pairs.
+  std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> pairs;
+  if (options.matcher == RgbdMatcher::kSparse) {
+    const QueryMatcher matcher(query.features.descriptors, options.match);
+    const Matches m = matcher.Match(database.features.descriptors);
+    for (size_t i = 0; i < m.matches0.size(); ++i) {
+      if (m.matches0[i] < 0) continue;
+      pairs.emplace_back(query.features.keypoints.row(static_cast<Eigen::Index>(i)).cast<double>(),
+                         database.features.keypoints.row(m.matches0[i]).cast<double>());
+    }
+  } else {
+    const DenseMatchResult m = CoarseToFineMatch(query.features, query.fine, database.features,
+                                                 database.fine, options.dense);
+    c.coarse_matches = m.coarse_matches;
+    for (const auto& [q, d] : m.fine)
+      pairs.emplace_back(query.fine.keypoints.row(q).cast<double>(),
+                         database.fine.keypoints.row(d).cast<double>());
+  }
+  c.matches = static_cast<int>(pairs.size());
+  // Lift the database side.
+  std::vector<Eigen::Vector2d> points2d;
+  std::vector<Eigen::Vector3d> points3d;
+  for (const auto& [q, d] : pairs) {
+    const auto world = LiftKeypoint(rgbd, d, options.lift);
+    if (!world) continue;
+    points2d.push_back(query_camera.CamFromImg(ColmapFromHlocPixel(q)));
+    points3d.push_back(*world);
+    c.query_points.push_back(q);
+    c.database_points.push_back(d);
+  }
+  c.lifted = static_cast<int>(points2d.size());
+  c.matching_seconds = timer.Seconds();
+  timer.Restart();
+  const AbsolutePoseResult pose =
+      EstimateAbsolutePose(points2d, points3d, query_camera.MeanFocal(), options.pnp);
+  c.pnp_seconds = timer.Seconds();
+  c.inliers = pose.num_inliers;
+  c.inlier_mask = pose.inliers;
+  if (pose.status != "ok") {
+    c.status = pose.status;
+    return c;
+  }
+  c.cam_from_world = pose.cam_from_world;
+  c.mean_error_px = pose.mean_error_px;
+  c.status = pose.num_inliers >= options.min_inliers ? "ok" : "weak";
+  if (c.status == "weak")
+    c.message = std::to_string(pose.num_inliers) + " PnP inliers (< --min-pnp-inliers)";
+  return c;
+}
+
+int BestCandidate(const std::vector<PoseCandidate>& candidates) {
+  int best = -1;
+  for (size_t i = 0; i < candidates.size(); ++i) {
+    if (!candidates[i].usable()) continue;
+    if (best < 0 || candidates[i].inliers > candidates[best].inliers ||
+        (candidates[i].inliers == candidates[best].inliers &&
+         candidates[i].rank < candidates[best].rank))
+      best = static_cast<int>(i);
+  }
+  return best;
+}
+
+}  // namespace vloc

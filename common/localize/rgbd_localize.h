@@ -1,0 +1,91 @@
+#pragma once
+// Indoor pose estimation against RGB-D database images (thesis Sec. 4.3.3, InLoc's DensePE and
+// the SparsePE baseline of Sec. 4.5.3): for each of the query's top-k re-ranked database
+// images, 2D-2D correspondences between the query and the database image, the database side
+// lifted to 3D through its depth and pose (rgbd.h), and P3P-LO-RANSAC with the query's known
+// intrinsics (absolute_pose.h). Each candidate gives a pose with its inlier count; the
+// candidates go on to pose verification (vloc-verify) and the one with the most inliers is the
+// "DensePE"/"SparsePE" pose.
+//
+// Matchers:
+//   sparse  the query's and the database image's local features (RootSIFT), mutual nearest
+//           neighbours without a ratio test by default (thesis Sec. 4.5.3: the ratio test
+//           removes too many indoor matches);
+//   dense   coarse-to-fine mutual nearest neighbours on dense grids (dense_match.h): the coarse
+//           level is the features given (vloc-extract --feature dense-sift), the fine level is
+//           computed from the images.
+
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "common/camera/camera.h"
+#include "common/geometry/absolute_pose.h"
+#include "common/io/features_h5.h"
+#include "common/localize/dense_match.h"
+#include "common/localize/rgbd.h"
+#include "common/matching/matcher.h"
+
+namespace vloc {
+
+enum class RgbdMatcher { kSparse, kDense };
+RgbdMatcher RgbdMatcherFromName(const std::string& name);  // throws UsageError
+std::string RgbdMatcherName(RgbdMatcher matcher);
+
+struct RgbdLocalizeOptions {
+  RgbdMatcher matcher = RgbdMatcher::kSparse;
+  int candidates = 10;        // re-ranked database images posed per query (thesis: top-10)
+  int min_inliers = 12;       // a candidate pose with fewer PnP inliers is "weak": not chosen
+  MatchOptions match;         // sparse matcher (mutual NN, no ratio test: set by the stage)
+  DenseMatchOptions dense;    // dense matcher
+  LiftOptions lift;
+  AbsolutePoseOptions pnp;
+
+  void Check() const;  // throws UsageError
+};
+
+// One side of a pair: the features the matcher uses (sparse: local features; dense: the
+// coarse level) and, for the dense matcher, the fine level.
+struct MatchView {
+  LocalFeatures features;
+  LocalFeatures fine;  // dense only
+};
+
+// The outcome for one database image, as recorded in the pose-candidates artifact:
+//   ok                       a pose with >= min_inliers inliers
+//   weak                     a pose with fewer inliers (kept in the record, never chosen)
+//   no_pose / no_depth / depth_size / depth_empty   the database image cannot be lifted
+//   too_few_correspondences / degenerate / no_model  PnP outcomes (absolute_pose.h)
+struct PoseCandidate {
+  std::string image;
+  int rank = 0;  // position in the re-ranked shortlist (0-based)
+  std::string status;
+  std::string message;
+  int matches = 0;         // 2D-2D correspondences
+  int coarse_matches = 0;  // dense only
+  int lifted = 0;          // of which with valid depth
+  int inliers = 0;
+  double mean_error_px = 0;
+  Rigid3d cam_from_world;
+  double matching_seconds = 0, pnp_seconds = 0;
+  // Correspondences kept for pictures and verification: query keypoint, database keypoint
+  // (hloc pixels), and whether PnP counted it as an inlier.
+  std::vector<Eigen::Vector2d> query_points, database_points;
+  std::vector<char> inlier_mask;
+
+  bool usable() const { return status == "ok"; }
+  nlohmann::json ToJson() const;  // without the correspondences
+};
+
+// Matches, lifts and poses one candidate. `load` is the database image's RGB-D (rgbd.h).
+PoseCandidate EstimateCandidatePose(const MatchView& query, const Camera& query_camera,
+                                    const MatchView& database, const RgbdLoad& load,
+                                    const std::string& image, int rank,
+                                    const RgbdLocalizeOptions& options);
+
+// Index of the candidate with the most inliers among the usable ones (ties: better rank), or
+// -1 if none is usable.
+int BestCandidate(const std::vector<PoseCandidate>& candidates);
+
+}  // namespace vloc
