@@ -1,14 +1,18 @@
 #!/usr/bin/env python3
-"""Writes small (1/8 size) JPEG copies of photos with an embedded ICC colour profile (APP2 ICC_PROFILE
-markers, as phone cameras and photo software write them), for the OpenImageIO thread-safety
-stress test (tests/cli/icc_stress_test.sh, docs/THREADS.md).
+"""Writes small (1/16 size) JPEG copies of photos with an embedded ICC colour profile (APP2
+ICC_PROFILE markers, as phone cameras and photo software write them), for the OpenImageIO
+thread-safety test (common/image/image_io_threads_test.cc, docs/THREADS.md).
 
-    make_icc_jpegs.py OUT_DIR IMAGE.jpg [IMAGE.jpg ...]
+    make_icc_jpegs.py OUT_DIR COPIES IMAGE.jpg [IMAGE.jpg ...]
 
-The profile is a valid ICC v2 display profile built here (header, tag table, desc, cprt, wtpt,
-rXYZ/gXYZ/bXYZ with the sRGB primaries, and gamma-2.2 TRCs): what a decoder parses is the same
-kind of data as in an sRGB profile, without copying a third party's profile. Standard library
-only; the images are resized with oiiotool (openimageio-tools) before the profile goes in.
+writes COPIES files per image. Each profile is a valid ICC v2 display profile built here
+(header, tag table, desc, cprt, wtpt, rXYZ/gXYZ/bXYZ with the sRGB primaries, gamma-2.2 TRCs)
+plus private tags whose signatures differ from file to file. OpenImageIO 2.4 looks every tag
+signature up in a static map with operator[], which inserts the names it does not know: two
+threads inserting at once corrupt the map (upstream issue #3756). Real profiles carry such tags
+(chad, lumi, meas, tech, view, vendor tags); distinct ones per file make every first open of a
+file an insertion, so the race shows in a short test. No third party's profile is copied.
+Standard library only; the images are resized with oiiotool (openimageio-tools) first.
 """
 import os
 import struct
@@ -40,7 +44,7 @@ def curv_tag(gamma):
     return b"curv" + b"\0" * 4 + struct.pack(">IH", 1, int(round(gamma * 256)))
 
 
-def make_profile():
+def make_profile(unique=None, private_tags=0):
     tags = [
         (b"desc", desc_tag("vloc test sRGB-like profile")),
         (b"cprt", text_tag("No copyright, use freely")),
@@ -52,6 +56,9 @@ def make_profile():
         (b"gTRC", curv_tag(2.2)),
         (b"bTRC", curv_tag(2.2)),
     ]
+    for k in range(private_tags):  # signatures unique to this file, e.g. "Vbac"
+        sig = bytes([86 + unique % 4, 65 + (unique // 4) % 26, 97 + k % 26, 97 + (k // 26) % 26])
+        tags.append((sig, xyz_tag(0.1, 0.2, 0.3)))
     table_size = 4 + 12 * len(tags)
     offset = 128 + table_size
     table = struct.pack(">I", len(tags))
@@ -81,19 +88,22 @@ def embed(jpeg, profile):
 
 
 def main():
-    out_dir, images = sys.argv[1], sys.argv[2:]
+    out_dir, copies, images = sys.argv[1], int(sys.argv[2]), sys.argv[3:]
     os.makedirs(out_dir, exist_ok=True)
-    profile = make_profile()
+    unique = 0
     for path in images:
-        name = os.path.splitext(os.path.basename(path))[0].lower() + ".jpg"
-        tmp = os.path.join(out_dir, "tmp-" + name)
-        subprocess.run(["oiiotool", "--nosoftwareattrib", path, "--resize", "12.5%",
+        stem = os.path.splitext(os.path.basename(path))[0].lower()
+        tmp = os.path.join(out_dir, "tmp-" + stem + ".jpg")
+        subprocess.run(["oiiotool", "--nosoftwareattrib", path, "--resize", "6.25%",
                         "--compression", "jpeg:85", "-o", tmp], check=True)
         with open(tmp, "rb") as f:
-            data = embed(f.read(), profile)
+            jpeg = f.read()
         os.remove(tmp)
-        with open(os.path.join(out_dir, name), "wb") as f:
-            f.write(data)
+        for c in range(copies):
+            data = embed(jpeg, make_profile(unique, private_tags=60))
+            unique += 1
+            with open(os.path.join(out_dir, "%s-%d.jpg" % (stem, c)), "wb") as f:
+                f.write(data)
 
 
 if __name__ == "__main__":
