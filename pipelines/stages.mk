@@ -139,9 +139,11 @@ $(RUN)/report/methods.txt: FORCE
 	@mkdir -p $(@D)
 	@printf '%s\n' $(METHODS) | cmp -s - $@ || printf '%s\n' $(METHODS) >$@
 
+# Pipelines may name the evaluation preset (the indoor ones: configs/evaluate/indoor.toml).
+EVAL_PRESET ?= $(call preset,evaluate)
 $(RUN)/report/evaluation.json: $(RUN)/report/methods.txt $(method_files) $(VLOC_EVALUATE) \
-    $(call preset,evaluate)
-	$(VLOC_EVALUATE) --config $(call preset,evaluate) --dataset $(DATASET) \
+    $(EVAL_PRESET)
+	$(VLOC_EVALUATE) --config $(EVAL_PRESET) --dataset $(DATASET) \
 	  $(foreach m,$(METHODS),--method $(m)) --run-dir $(RUN) \
 	  $(foreach d,$(sort $(dir $(method_files))),--run-dir $(d)) -o $(RUN)/report \
 	  --title "vloc on $(notdir $(DATASET)): $(PIPELINES)" >/dev/null

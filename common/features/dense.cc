@@ -11,7 +11,6 @@ namespace vloc {
 namespace {
 
 constexpr int kOrientations = 8;
-constexpr double kContrastThreshold = 0.005;
 
 // The 8 orientation planes of an image in [0, 1], each filtered with the triangular kernel of
 // half-width `bin`: plane_k(x, y) is the bilinearly binned gradient energy of a bin centred at
@@ -110,7 +109,7 @@ DescriptorMatrix ComputeDense(const cv::Mat& gray, const DenseSiftOptions& optio
           }
         }
         // Mean gradient magnitude over the region (each bin holds ~bin^2 pixels' energy).
-        if (sum / (16.0 * bin * bin) < kContrastThreshold) continue;
+        if (sum / (16.0 * bin * bin) < options.contrast_threshold || !(sum > 0)) continue;
         // SIFT normalization: L2, clamp 0.2, L2.
         double norm = 0;
         for (float v : d) norm += v * v;
@@ -140,8 +139,10 @@ DescriptorMatrix DenseRootSift(const cv::Mat& gray, const DenseSiftOptions& opti
   return ComputeDense(gray, options, nullptr);
 }
 
-LocalFeatures DenseRootSiftFeatures(const cv::Mat& gray, int stride_px, int region_width_px) {
+LocalFeatures DenseRootSiftFeatures(const cv::Mat& gray, int stride_px, int region_width_px,
+                                    double contrast_threshold) {
   DenseSiftOptions options;
+  options.contrast_threshold = contrast_threshold;
   options.stride_px = stride_px;
   options.region_widths_px = {region_width_px};
   options.max_image_side = 0;

@@ -27,6 +27,9 @@ struct DenseSiftOptions {
   int stride_px = 4;                                     // grid step in the extraction image
   std::vector<int> region_widths_px = {16, 24, 32, 40};  // descriptor support (4x4 bins)
   int max_image_side = 640;                              // extraction image size (0 = original)
+  // Regions whose mean gradient magnitude (image in [0, 1]) is below this are dropped
+  // (vl_phow's 0.005 for DenseVLAD).
+  double contrast_threshold = 0.005;
 
   void Check() const;
 };
@@ -36,9 +39,12 @@ DescriptorMatrix DenseRootSift(const cv::Mat& gray, const DenseSiftOptions& opti
 
 // Dense RootSIFT of one region width at the image's own resolution, as local features: the
 // keypoints are the grid points (hloc pixel convention: the centre of the top-left pixel is
-// (0, 0)), row-major, low-contrast regions dropped; `scales` holds the bin size (width / 4).
+// (0, 0)), row-major; `scales` holds the bin size (width / 4). Matching keeps the weakly
+// textured regions that retrieval drops (indoor walls: thesis Sec. 4.3.1), so the default
+// contrast threshold is 100x lower than DenseVLAD's; regions without any gradient are dropped.
 // The grid starts at x = y = region_width / 2. Used for dense matching indoors (thesis
 // Sec. 4.3.3, common/localize/dense_match.h).
-LocalFeatures DenseRootSiftFeatures(const cv::Mat& gray, int stride_px, int region_width_px);
+LocalFeatures DenseRootSiftFeatures(const cv::Mat& gray, int stride_px, int region_width_px,
+                                    double contrast_threshold = 5e-5);
 
 }  // namespace vloc

@@ -7,6 +7,7 @@
 #include <mutex>
 #include <thread>
 
+#include "common/features/dense.h"
 #include "common/image/image_io.h"
 #include "common/io/features_h5.h"
 #include "common/io/kapture.h"
@@ -59,9 +60,12 @@ void ExtractOptions::Check() const {
   CheckOption(!dataset.empty(), "--dataset is required");
   CheckOption(part == "mapping" || part == "query", "--part must be mapping or query");
   CheckOption(
-      feature == "sift" || feature == "densevlad" || feature == "learned" || feature == "bow",
+      feature == "sift" || feature == "densevlad" || feature == "learned" || feature == "bow" ||
+          feature == "dense-sift",
       "--feature must be sift, densevlad, learned or bow");
-  CheckOption(feature == "sift" || !model.empty(),
+  CheckOption(dense_stride_px >= 1 && dense_width_px >= 8 && dense_width_px % 8 == 0,
+              "--dense-stride-px must be >= 1 and --dense-width-px a multiple of 8");
+  CheckOption(feature == "sift" || feature == "dense-sift" || !model.empty(),
               "--feature " + feature +
                   " needs --model (vloc-train's model, or the network file for learned)");
   CheckOption(!output.empty(), "--output is required");
@@ -105,7 +109,7 @@ void AddSiftOptions(CLI::App& app, SiftOptions* sift, const std::string& what) {
 void AddExtractOptions(CLI::App& app, ExtractOptions* o) {
   app.add_option("--dataset", o->dataset, "dataset root (mapping/ + query/)")->required();
   app.add_option("--part", o->part, "mapping | query")->capture_default_str();
-  app.add_option("--feature", o->feature, "sift | densevlad | learned | bow")
+  app.add_option("--feature", o->feature, "sift | densevlad | learned | bow | dense-sift")
       ->capture_default_str();
   app.add_option("--model", o->model,
                  "densevlad / bow: vloc-train's model; learned: the network (.onnx, ...)");
@@ -116,6 +120,11 @@ void AddExtractOptions(CLI::App& app, ExtractOptions* o) {
   app.add_flag("--skip-unreadable", o->skip_unreadable, "record unreadable images and go on");
   AddSiftOptions(app, &o->sift, "SIFT");
   app.add_flag("!--plain-sift", o->sift.root_sift, "SIFT descriptors instead of RootSIFT");
+  app.add_option("--dense-stride-px", o->dense_stride_px, "dense-sift: grid step, px")
+      ->capture_default_str();
+  app.add_option("--dense-width-px", o->dense_width_px,
+                 "dense-sift: region width, px (multiple of 8)")
+      ->capture_default_str();
   app.add_option_function<std::string>(
          "--dnn-size", [o](const std::string& v) { ParseSize(v, &o->learned); },
          "learned: network input WIDTHxHEIGHT (0 = the image's size, capped by "
@@ -209,6 +218,9 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
         } else if (bow) {  // the SIFT settings the vocabulary was trained with
           r.bow = bow_model.Describe(
               ExtractSift(ReadImage(path, ColorMode::kGray), bow_model.sift).descriptors);
+        } else if (options.feature == "dense-sift") {
+          r.local = DenseRootSiftFeatures(ReadImage(path, ColorMode::kGray),
+                                          options.dense_stride_px, options.dense_width_px);
         } else {
           r.local = ExtractSift(ReadImage(path, ColorMode::kGray), options.sift);
         }

@@ -7,6 +7,10 @@
 //   --feature densevlad  --model <vloc-train densevlad model>   -> vloc.global_features
 //   --feature learned    --model <network file, e.g. .onnx>     -> vloc.global_features
 //   --feature bow        --model <vloc-train bow model>         -> vloc.bow_features
+//   --feature dense-sift dense RootSIFT on a grid (--dense-stride-px, --dense-width-px), at
+//                        the image's resolution, as local features (keypoints = grid
+//                        points): the coarse level of indoor dense matching (thesis Sec.
+//                        4.3.3, common/localize/dense_match.h) -> vloc.local_features
 //
 // Reads:  <dataset>/<part>/sensors/records_camera.txt and the images; the model.
 // Writes: --output (HDF5, hloc layout for local and global features), with
@@ -31,7 +35,7 @@ struct ExtractOptions {
   std::filesystem::path dataset;
   // Which images: mapping | query.
   std::string part = "mapping";
-  // sift | densevlad | learned | bow (see above).
+  // sift | densevlad | learned | bow | dense-sift (see above).
   std::string feature = "sift";
   // The model (vloc-train's for densevlad / bow, the network file for learned).
   std::filesystem::path model;
@@ -47,6 +51,9 @@ struct ExtractOptions {
   bool skip_unreadable = false;
   SiftOptions sift;
   LearnedOptions learned;
+  // dense-sift: grid step and region width, pixels of the image.
+  int dense_stride_px = 16;
+  int dense_width_px = 48;
 
   void Check() const;
 };
