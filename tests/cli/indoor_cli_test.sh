@@ -1,0 +1,78 @@
+#!/usr/bin/env bash
+# The indoor pipelines (thesis ch. 4) through Makefile.eval on the tiny synthetic building:
+# SparsePE and DensePE rows in one table with InLoc's thresholds; the easy case (queries that
+# are database images at their own poses) localized within 5 cm / 1 deg by both; pose
+# candidates recorded per query; a database without depth records falls back and says why; a
+# corrupt depth file is a one-line error naming it.
+source "$(dirname "$0")/lib.sh"
+SRC="$(cd "$(dirname "$0")/../.." && pwd)"
+LR="$BIN/local_reconstruct/vloc-local-reconstruct"
+MK=(make --no-print-directory -C "$SRC" -f Makefile.eval NOBUILD=1 BUILD="$BUILD_DIR" CONFIG=tiny
+    DATA="$WORK/data" OUT="$WORK/out" PIPELINES="indoor-sparse indoor-dense")
+
+# The tiny building: both rows, every query with a pose, candidates recorded.
+expect_exit 0 "${MK[@]}" DATASET="$WORK/data/building-tiny"
+expect_contains "$OUT" "0.25 m, 10°" "InLoc thresholds"
+RUN="$WORK/out/building-tiny-tiny"
+for row in SparsePE DensePE; do
+  CHECKS=$((CHECKS + 1))
+  awk -v r=$row '$1 == r && $NF == "16/16" {found = 1} END {exit !found}' "$RUN/report/table.txt" ||
+    fail "$row row with 16/16 localized missing: $(cat "$RUN/report/table.txt")"
+done
+for p in sparse dense; do
+  CHECKS=$((CHECKS + 1))
+  head -1 "$RUN/indoor-$p/lr-rgbd.jsonl" | grep -q '"vloc.pose_candidates"' || fail "$p: format line"
+  CHECKS=$((CHECKS + 1))
+  [[ $(grep -c '"candidates"' "$RUN/indoor-$p/lr-rgbd.jsonl") == 16 ]] || fail "$p: 16 records"
+  CHECKS=$((CHECKS + 1))
+  [[ -s "$RUN/indoor-$p/lr-rgbd.poses.txt.prov.json" ]] || fail "$p: poses provenance"
+done
+
+# The easy case: database images as queries, at their own poses.
+/usr/bin/python3 "$SRC/tests/support/make_selfquery_dataset.py" "$WORK/data/building-tiny" \
+  "$WORK/data/selfquery" 6 60
+expect_exit 0 "${MK[@]}" DATASET="$WORK/data/selfquery"
+SELF="$WORK/out/selfquery-tiny/report/errors.csv"
+# DensePE: every query within 5 cm and 1 deg (errors.csv: method,query,localized,m,deg).
+# SparsePE: one of the six views (a blank wall) has no SIFT keypoint and falls back.
+for want in DensePE:0 SparsePE:1; do
+  row=${want%:*}
+  bad=$(awk -F, -v r=$row '$1 == r && !($3 == 1 && $4 < 0.05 && $5 < 1.0)' "$SELF" | wc -l)
+  n=$(awk -F, -v r=$row '$1 == r' "$SELF" | wc -l)
+  CHECKS=$((CHECKS + 1))
+  [[ $n == 6 && $bad -le ${want#*:} ]] || fail "$row easy case: $bad of $n queries beyond 5 cm / 1 deg"
+done
+
+# No depth records: every candidate says so, every query falls back to the SR pose, exit 0.
+cp -r "$WORK/data/selfquery" "$WORK/data/nodepth"
+head -2 "$WORK/data/selfquery/mapping/sensors/records_depth.txt" \
+  >"$WORK/data/nodepth/mapping/sensors/records_depth.txt"
+ARGS=(--config "$SRC/configs/local-reconstruct/rgbd-sparse.toml"
+      --pairs "$WORK/out/selfquery-tiny/indoor-sparse/rerank.txt"
+      --query-features "$WORK/out/selfquery-tiny/sift-query.h5"
+      --database-features "$WORK/out/selfquery-tiny/sift-mapping.h5"
+      --anchor-poses "$WORK/out/selfquery-tiny/indoor-sparse/rerank.sr.txt")
+expect_exit 0 "$LR" "${ARGS[@]}" --dataset "$WORK/data/nodepth" -o "$WORK/nodepth/lr.jsonl"
+CHECKS=$((CHECKS + 1))
+[[ $(grep -c '"status":"fallback"' "$WORK/nodepth/lr.jsonl") == 6 ]] || fail "no depth: 6 fallbacks"
+expect_contains "$(cat "$WORK/nodepth/lr.jsonl")" '"status":"no_depth"' "no_depth recorded"
+CHECKS=$((CHECKS + 1))
+[[ $(grep -vc '^#' "$WORK/nodepth/lr.poses.txt") == 6 ]] || fail "fallback poses written"
+
+# A corrupt depth map of a candidate: one line naming the file, no output.
+cp -r "$WORK/data/selfquery" "$WORK/data/corrupt"
+# The first candidate of the first query (vloc-synth names depth maps <image stem>.depth.png).
+depth=$(awk 'NR == 2 {print $2}' "$WORK/out/selfquery-tiny/indoor-sparse/rerank.txt" | sed 's/\.jpg$/.depth.png/')
+printf 'not a png' >"$WORK/data/corrupt/mapping/sensors/records_data/$depth"
+expect_exit 1 "$LR" "${ARGS[@]}" --dataset "$WORK/data/corrupt" -o "$WORK/corrupt/lr.jsonl" \
+  --log-level error
+expect_lines "$ERR" 1 "corrupt depth: one line"
+expect_contains "$ERR" "$(basename "$depth")" "corrupt depth: the file is named"
+CHECKS=$((CHECKS + 1)); [[ ! -e "$WORK/corrupt/lr.jsonl" ]] || fail "corrupt depth: output written"
+
+# Bad options are usage errors.
+expect_exit 2 "$LR" "${ARGS[@]}" --dataset "$WORK/data/selfquery" -o "$WORK/x.jsonl" --variant rgbd \
+  --matcher fancy
+expect_exit 2 "$LR" "${ARGS[@]}" --dataset "$WORK/data/selfquery" -o "$WORK/x.jsonl" \
+  --pnp-solver p4p
+finish
