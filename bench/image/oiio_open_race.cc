@@ -27,8 +27,7 @@ bool ReadUnguarded(const std::string& path) {
   auto input = OIIO::ImageInput::open(path);
   if (!input) return false;
   const OIIO::ImageSpec& spec = input->spec();
-  std::vector<unsigned char> pixels(static_cast<size_t>(spec.width) * spec.height *
-                                    spec.nchannels);
+  std::vector<unsigned char> pixels(static_cast<size_t>(spec.width) * spec.height * spec.nchannels);
   const bool ok = input->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::UINT8, pixels.data());
   input->close();
   return ok;

@@ -30,8 +30,8 @@ void ToRvecTvec(const Rigid3d& pose, cv::Mat* rvec, cv::Mat* tvec) {
   const Eigen::AngleAxisd aa(pose.rotation);
   const Eigen::Vector3d r = aa.angle() * aa.axis();
   *rvec = (cv::Mat_<double>(3, 1) << r.x(), r.y(), r.z());
-  *tvec = (cv::Mat_<double>(3, 1) << pose.translation.x(), pose.translation.y(),
-           pose.translation.z());
+  *tvec =
+      (cv::Mat_<double>(3, 1) << pose.translation.x(), pose.translation.y(), pose.translation.z());
 }
 
 struct Scored {
@@ -114,8 +114,8 @@ int RequiredIterations(int inliers, int n, double confidence, int max_iterations
 }
 
 bool RunLoRansac(const std::vector<Eigen::Vector2d>& p2, const std::vector<Eigen::Vector3d>& p3,
-                 double threshold2, const AbsolutePoseOptions& o, Rigid3d* best_pose,
-                 Scored* best, int* iterations, bool* all_degenerate) {
+                 double threshold2, const AbsolutePoseOptions& o, Rigid3d* best_pose, Scored* best,
+                 int* iterations, bool* all_degenerate) {
   const int n = static_cast<int>(p2.size());
   std::mt19937_64 rng(o.seed);
   std::uniform_int_distribution<int> pick(0, n - 1);
@@ -141,8 +141,8 @@ bool RunLoRansac(const std::vector<Eigen::Vector2d>& p2, const std::vector<Eigen
     std::vector<cv::Mat> rvecs, tvecs;
     int solutions = 0;
     try {
-      solutions = cv::solveP3P(object, image, identity, cv::noArray(), rvecs, tvecs,
-                               cv::SOLVEPNP_AP3P);
+      solutions =
+          cv::solveP3P(object, image, identity, cv::noArray(), rvecs, tvecs, cv::SOLVEPNP_AP3P);
     } catch (const cv::Exception&) {
       continue;
     }
@@ -230,7 +230,8 @@ Rigid3d Refine(const Rigid3d& start, const std::vector<Eigen::Vector2d>& p2,
   options.logging_type = ceres::SILENT;
   ceres::Solver::Summary summary;
   ceres::Solve(options, &problem, &summary);
-  if (!summary.IsSolutionUsable() || !rotation.allFinite() || !translation.allFinite()) return start;
+  if (!summary.IsSolutionUsable() || !rotation.allFinite() || !translation.allFinite())
+    return start;
   const double angle = rotation.norm();
   const Eigen::Quaterniond q = angle > 0
                                    ? Eigen::Quaterniond(Eigen::AngleAxisd(angle, rotation / angle))

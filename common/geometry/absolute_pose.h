@@ -50,9 +50,9 @@ struct AbsolutePoseResult {
   std::string status = "too_few_correspondences";
   Rigid3d cam_from_world;
   int num_inliers = 0;
-  std::vector<char> inliers;   // per correspondence
-  double mean_error_px = 0;    // over the inliers
-  int iterations = 0;          // samples drawn
+  std::vector<char> inliers;  // per correspondence
+  double mean_error_px = 0;   // over the inliers
+  int iterations = 0;         // samples drawn
 };
 
 // `points2d`: normalized image coordinates (x/z, y/z); `points3d`: world coordinates, same

@@ -25,7 +25,8 @@ namespace fs = std::filesystem;
 
 std::vector<fs::path> IccJpegs() {
   std::vector<fs::path> paths;
-  for (const auto& entry : fs::directory_iterator(fs::path(VLOC_SOURCE_DIR) / "tests/data/icc_jpegs"))
+  for (const auto& entry :
+       fs::directory_iterator(fs::path(VLOC_SOURCE_DIR) / "tests/data/icc_jpegs"))
     if (entry.path().extension() == ".jpg") paths.push_back(entry.path());
   std::sort(paths.begin(), paths.end());
   return paths;

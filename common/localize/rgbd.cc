@@ -63,7 +63,8 @@ cv::Mat RegisterDepth(const cv::Mat& sensor_depth, const Camera& sensor_camera,
       const Eigen::Vector3d in_cam = cam_from_sensor * in_sensor;
       const auto pixel = camera.Project(in_cam);
       if (!pixel) continue;
-      const int u = static_cast<int>(std::floor(pixel->x())), v = static_cast<int>(std::floor(pixel->y()));
+      const int u = static_cast<int>(std::floor(pixel->x())),
+                v = static_cast<int>(std::floor(pixel->y()));
       if (u < 0 || v < 0 || u >= out.cols || v >= out.rows) continue;
       float& z = out.at<float>(v, u);
       if (z == 0 || in_cam.z() < z) z = static_cast<float>(in_cam.z());

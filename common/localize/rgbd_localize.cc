@@ -34,8 +34,12 @@ void RgbdLocalizeOptions::Check() const {
 }
 
 nlohmann::json PoseCandidate::ToJson() const {
-  nlohmann::json j = {{"image", image},     {"rank", rank},         {"status", status},
-                      {"matches", matches}, {"lifted", lifted},     {"inliers", inliers},
+  nlohmann::json j = {{"image", image},
+                      {"rank", rank},
+                      {"status", status},
+                      {"matches", matches},
+                      {"lifted", lifted},
+                      {"inliers", inliers},
                       {"seconds", {{"matching", matching_seconds}, {"pnp", pnp_seconds}}}};
   if (coarse_matches > 0) j["coarse_matches"] = coarse_matches;
   if (!message.empty()) j["message"] = message;

@@ -35,10 +35,10 @@ std::string RgbdMatcherName(RgbdMatcher matcher);
 
 struct RgbdLocalizeOptions {
   RgbdMatcher matcher = RgbdMatcher::kSparse;
-  int candidates = 10;        // re-ranked database images posed per query (thesis: top-10)
-  int min_inliers = 12;       // a candidate pose with fewer PnP inliers is "weak": not chosen
-  MatchOptions match;         // sparse matcher (mutual NN, no ratio test: set by the stage)
-  DenseMatchOptions dense;    // dense matcher
+  int candidates = 10;      // re-ranked database images posed per query (thesis: top-10)
+  int min_inliers = 12;     // a candidate pose with fewer PnP inliers is "weak": not chosen
+  MatchOptions match;       // sparse matcher (mutual NN, no ratio test: set by the stage)
+  DenseMatchOptions dense;  // dense matcher
   LiftOptions lift;
   AbsolutePoseOptions pnp;
 

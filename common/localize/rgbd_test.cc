@@ -40,8 +40,8 @@ TEST(Rgbd, LiftingMatchesTheTruth) {
   const Scene s;
   RgbdImage image{"a", s.camera, s.cam_from_world, s.Depth(s.camera, s.cam_from_world), false};
   LiftOptions o;
-  for (const Eigen::Vector2d kp : {Eigen::Vector2d(0, 0), Eigen::Vector2d(31, 20),
-                                   Eigen::Vector2d(63, 47)}) {
+  for (const Eigen::Vector2d kp :
+       {Eigen::Vector2d(0, 0), Eigen::Vector2d(31, 20), Eigen::Vector2d(63, 47)}) {
     const auto p = LiftKeypoint(image, kp, o);
     ASSERT_TRUE(p);
     EXPECT_NEAR(p->z(), 5.0, 1e-5);

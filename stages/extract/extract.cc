@@ -59,10 +59,9 @@ std::vector<std::string> DatasetImages(const fs::path& dataset, const std::strin
 void ExtractOptions::Check() const {
   CheckOption(!dataset.empty(), "--dataset is required");
   CheckOption(part == "mapping" || part == "query", "--part must be mapping or query");
-  CheckOption(
-      feature == "sift" || feature == "densevlad" || feature == "learned" || feature == "bow" ||
-          feature == "dense-sift",
-      "--feature must be sift, densevlad, learned or bow");
+  CheckOption(feature == "sift" || feature == "densevlad" || feature == "learned" ||
+                  feature == "bow" || feature == "dense-sift",
+              "--feature must be sift, densevlad, learned or bow");
   CheckOption(dense_stride_px >= 1 && dense_width_px >= 8 && dense_width_px % 8 == 0,
               "--dense-stride-px must be >= 1 and --dense-width-px a multiple of 8");
   CheckOption(feature == "sift" || feature == "dense-sift" || !model.empty(),

@@ -86,8 +86,8 @@ int RunRgbdLocalize(const LocalReconstructOptions& options, const nlohmann::json
   std::map<std::string, double> phase_totals;
   for (const std::string& query : todo) {
     WallTimer total;
-    nlohmann::json rec = {{"name", query}, {"variant", "rgbd"},
-                          {"matcher", RgbdMatcherName(rgbd.matcher)}};
+    nlohmann::json rec = {
+        {"name", query}, {"variant", "rgbd"}, {"matcher", RgbdMatcherName(rgbd.matcher)}};
     nlohmann::json seconds = nlohmann::json::object();
     auto camera = query_cameras.find(query);
     std::vector<std::string> images;
@@ -143,8 +143,9 @@ int RunRgbdLocalize(const LocalReconstructOptions& options, const nlohmann::json
       rec["cam_from_world"] = PoseArray(a->second);
       rec["message"] = camera == query_cameras.end() || !camera->second
                            ? "the query's camera model is unknown: the anchor pose is kept"
-                       : images.empty() ? "empty shortlist: the anchor pose is kept"
-                                        : "no candidate gave a usable pose: the anchor pose is kept";
+                       : images.empty()
+                           ? "empty shortlist: the anchor pose is kept"
+                           : "no candidate gave a usable pose: the anchor pose is kept";
     } else {
       status = "unlocalized";
       rec["message"] = "no usable candidate and no anchor pose";
@@ -166,9 +167,9 @@ int RunRgbdLocalize(const LocalReconstructOptions& options, const nlohmann::json
     const auto& p = rec.at("cam_from_world");
     const std::vector<double> v = p.get<std::vector<double>>();
     if (v.size() != 7) throw FormatError(output.string(), "a cam_from_world is not 7 numbers");
-    poses.push_back({rec.at("name").get<std::string>(),
-                     Rigid3d(QuaternionFromWxyz(v[0], v[1], v[2], v[3]),
-                             Eigen::Vector3d(v[4], v[5], v[6]))});
+    poses.push_back(
+        {rec.at("name").get<std::string>(),
+         Rigid3d(QuaternionFromWxyz(v[0], v[1], v[2], v[3]), Eigen::Vector3d(v[4], v[5], v[6]))});
   }
   WritePoses(poses_path, poses);
   provenance.AddInput(options.pairs);
@@ -181,8 +182,8 @@ int RunRgbdLocalize(const LocalReconstructOptions& options, const nlohmann::json
   for (const auto& [phase, s] : phase_totals) provenance.AddPhaseSeconds(phase, s);
   provenance.WriteFor(output);
   provenance.WriteFor(poses_path);
-  VLOC_LOG(Info) << queries.size() << " queries: " << status_counts["localized"]
-                 << " localized, " << status_counts["fallback"] << " fallback; "
+  VLOC_LOG(Info) << queries.size() << " queries: " << status_counts["localized"] << " localized, "
+                 << status_counts["fallback"] << " fallback; "
                  << (todo.empty() ? 0.0 : phase_totals["total"] / todo.size()) << " s per query";
   return kExitOk;
 }

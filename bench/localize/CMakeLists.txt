@@ -1,0 +1,2 @@
+add_executable(bench_absolute_pose absolute_pose.cc)
+target_link_libraries(bench_absolute_pose PRIVATE vloc_geometry)
