@@ -30,11 +30,12 @@ $(RUN)/indoor-$(1)/rerank.txt $(RUN)/indoor-$(1)/rerank.sr.txt $(RUN)/indoor-$(1
 $(RUN)/indoor-$(1)/lr-rgbd.jsonl $(RUN)/indoor-$(1)/lr-rgbd.poses.txt &: \
     $(RUN)/indoor-$(1)/rerank.txt $(RUN)/indoor-$(1)/rerank.sr.txt $(VLOC_LOCAL_RECONSTRUCT) \
     configs/local-reconstruct/rgbd-$(1).toml
-	rm -f $(RUN)/indoor-$(1)/lr-rgbd.*
+	rm -rf $(RUN)/indoor-$(1)/lr-rgbd.*
 	$(VLOC_LOCAL_RECONSTRUCT) --config configs/local-reconstruct/rgbd-$(1).toml \
 	  --dataset $(DATASET) --pairs $(RUN)/indoor-$(1)/rerank.txt \
 	  --query-features $(RUN)/$(2)-query.h5 --database-features $(RUN)/$(2)-mapping.h5 \
-	  --anchor-poses $(RUN)/indoor-$(1)/rerank.sr.txt -o $(RUN)/indoor-$(1)/lr-rgbd.jsonl
+	  --anchor-poses $(RUN)/indoor-$(1)/rerank.sr.txt -o $(RUN)/indoor-$(1)/lr-rgbd.jsonl \
+	  --match-pictures $(RUN)/indoor-$(1)/lr-rgbd.matches
 endef
 $(eval $(call indoor_rules,sparse,sift))
 $(eval $(call indoor_rules,dense,dense))

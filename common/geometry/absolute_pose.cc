@@ -45,8 +45,12 @@ Scored Score(const Rigid3d& pose, const std::vector<Eigen::Vector2d>& p2,
   Scored s;
   s.cost = 0;
   if (inliers) inliers->assign(p2.size(), 0);
+  const Eigen::Matrix3d r = pose.rotation.toRotationMatrix();
+  const Eigen::Vector3d& t = pose.translation;
   for (size_t i = 0; i < p2.size(); ++i) {
-    const double e = SquaredReprojectionError(pose, p2[i], p3[i]);
+    const Eigen::Vector3d x = r * p3[i] + t;
+    const double e = x.z() > 1e-9 ? (x.head<2>() / x.z() - p2[i]).squaredNorm()
+                                  : std::numeric_limits<double>::infinity();
     if (e < threshold2) {
       ++s.num_inliers;
       s.cost += e;

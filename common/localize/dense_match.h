@@ -9,8 +9,8 @@
 //
 // Cost: coarse matching is one Na x Nb dot-product matrix (unit descriptors, so the largest
 // dot product is the nearest neighbour); fine matching looks only inside (2r/s)^2 cells per
-// coarse match. A fine cell matched under two coarse matches keeps its best partner
-// (one-to-one, by similarity).
+// coarse match (8 x 8 with the defaults). A fine cell matched under two coarse matches keeps its
+// best partner (one-to-one, by similarity).
 
 #include <utility>
 #include <vector>
@@ -26,14 +26,18 @@ struct DenseMatchOptions {
   int coarse_width_px = 48;   // coarse region width (dense RootSIFT support, multiple of 8)
   int fine_stride_px = 4;     // fine grid step
   int fine_width_px = 16;     // fine region width
-  // Half-size of the window around each coarse cell centre in which fine cells are matched
-  // (its receptive field); 0 = coarse_width_px / 2.
+  // Half-size of the window around each coarse cell centre in which fine cells are matched;
+  // 0 = the coarse stride: the coarse cell's footprint and half a cell around it, as InLoc
+  // restricts conv3 matches to the conv4 cell they refine.
   double fine_radius_px = 0;
+  // Dense RootSIFT regions with a mean gradient below this are not described (must agree with
+  // the extracted coarse level: vloc-extract --dense-contrast).
+  double min_contrast = 5e-5;
   // Coarse matches with a cosine similarity below this are dropped (0 = keep all mutual NN).
   double min_coarse_similarity = 0;
 
   void Check() const;  // throws UsageError
-  double FineRadius() const { return fine_radius_px > 0 ? fine_radius_px : coarse_width_px / 2.0; }
+  double FineRadius() const { return fine_radius_px > 0 ? fine_radius_px : coarse_stride_px; }
 };
 
 // Index pairs (i in a, j in b) of mutual nearest neighbours between two D x N descriptor sets

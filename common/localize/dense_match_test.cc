@@ -2,12 +2,15 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 #include <set>
 
 #include <opencv2/imgproc.hpp>
 
 #include "common/features/dense.h"
+#include "common/localize/dense_network.h"
+#include "common/util/error.h"
 
 namespace vloc {
 namespace {
@@ -69,6 +72,27 @@ TEST(DenseMatch, CoarseToFineFindsTheTrueShift) {
   for (const auto& [qi, di] : m.fine) qs.insert(qi), ds.insert(di);
   EXPECT_EQ(qs.size(), m.fine.size());
   EXPECT_EQ(ds.size(), m.fine.size());
+}
+
+TEST(DenseNetwork, FeatureMapCellsAreKeypointsAtTheirFootprintCentres) {
+  // A 1 x 2 x 3 x 4 map over a 40 x 30 image: cells of 10 x 10 pixels.
+  const int size[4] = {1, 2, 3, 4};
+  cv::Mat blob(4, size, CV_32F, cv::Scalar(0));
+  float* d = blob.ptr<float>();
+  for (int p = 0; p < 12; ++p) {
+    d[p] = static_cast<float>(p);  // channel 0
+    d[12 + p] = 1.0f;              // channel 1
+  }
+  d[0] = d[12] = 0;  // cell (0, 0) is all zero: dropped
+  const LocalFeatures f = FeatureMapToLocalFeatures(blob, 40, 30);
+  ASSERT_EQ(f.size(), 11);
+  EXPECT_FLOAT_EQ(f.keypoints(0, 0), 14.5f);  // cell (0, 1): x = 1.5 * 10 - 0.5
+  EXPECT_FLOAT_EQ(f.keypoints(0, 1), 4.5f);
+  EXPECT_FLOAT_EQ(f.keypoints(10, 0), 34.5f);  // cell (2, 3)
+  EXPECT_FLOAT_EQ(f.keypoints(10, 1), 24.5f);
+  EXPECT_NEAR(f.descriptors.col(0).norm(), 1.0, 1e-6);
+  EXPECT_NEAR(f.descriptors(0, 0), 1 / std::sqrt(2.0), 1e-6);  // (1, 1) normalized
+  EXPECT_THROW(FeatureMapToLocalFeatures(cv::Mat(3, 3, CV_32F), 10, 10), Error);
 }
 
 }  // namespace

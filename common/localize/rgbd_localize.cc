@@ -1,5 +1,7 @@
 #include "common/localize/rgbd_localize.h"
 
+#include <opencv2/imgproc.hpp>
+
 #include "common/util/error.h"
 #include "common/util/resources.h"
 
@@ -124,6 +126,50 @@ int BestCandidate(const std::vector<PoseCandidate>& candidates) {
       best = static_cast<int>(i);
   }
   return best;
+}
+
+std::string MatchPictureName(const std::string& query) {
+  std::string name = query;
+  for (char& c : name)
+    if (c == '/' || c == '\\') c = '_';
+  return name.substr(0, name.find_last_of('.')) + ".jpg";
+}
+
+cv::Mat MatchPicture(const cv::Mat& query_rgb, const cv::Mat& database_rgb,
+                     const PoseCandidate& candidate) {
+  const double s = static_cast<double>(query_rgb.rows) / database_rgb.rows;
+  cv::Mat db;
+  cv::resize(database_rgb, db, cv::Size(), s, s, cv::INTER_AREA);
+  const int caption = 22;
+  cv::Mat canvas(query_rgb.rows + caption, query_rgb.cols + db.cols, CV_8UC3,
+                 cv::Scalar(255, 255, 255));
+  query_rgb.copyTo(canvas(cv::Rect(0, 0, query_rgb.cols, query_rgb.rows)));
+  db.copyTo(canvas(cv::Rect(query_rgb.cols, 0, db.cols, db.rows)));
+  auto at = [](const Eigen::Vector2d& p, double scale, int dx) {
+    return cv::Point2d(p.x() * scale + dx, p.y() * scale);
+  };
+  std::vector<size_t> inliers, outliers;
+  for (size_t i = 0; i < candidate.query_points.size(); ++i)
+    (i < candidate.inlier_mask.size() && candidate.inlier_mask[i] ? inliers : outliers)
+        .push_back(i);
+  for (size_t k = 0; k < outliers.size(); k += std::max<size_t>(1, outliers.size() / 400)) {
+    const size_t i = outliers[k];
+    cv::circle(canvas, at(candidate.query_points[i], 1, 0), 1, cv::Scalar(220, 40, 40), -1,
+               cv::LINE_AA);
+  }
+  const size_t step = std::max<size_t>(1, inliers.size() / 400);
+  for (size_t k = 0; k < inliers.size(); k += step) {
+    const size_t i = inliers[k];
+    cv::line(canvas, at(candidate.query_points[i], 1, 0),
+             at(candidate.database_points[i], s, query_rgb.cols), cv::Scalar(40, 200, 40), 1,
+             cv::LINE_AA);
+  }
+  const std::string text = candidate.image + "  " + std::to_string(candidate.matches) +
+                           " matches, " + std::to_string(candidate.lifted) + " with depth, " +
+                           std::to_string(candidate.inliers) + " PnP inliers (green)";
+  cv::putText(canvas, text, cv::Point(4, canvas.rows - 6), cv::FONT_HERSHEY_SIMPLEX, 0.42,
+              cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  return canvas;
 }
 
 }  // namespace vloc

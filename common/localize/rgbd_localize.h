@@ -19,6 +19,7 @@
 #include <vector>
 
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
 
 #include "common/camera/camera.h"
 #include "common/geometry/absolute_pose.h"
@@ -87,5 +88,13 @@ PoseCandidate EstimateCandidatePose(const MatchView& query, const Camera& query_
 // Index of the candidate with the most inliers among the usable ones (ties: better rank), or
 // -1 if none is usable.
 int BestCandidate(const std::vector<PoseCandidate>& candidates);
+
+// A picture of a candidate's correspondences: the query (left) and the database image (right,
+// both RGB, scaled to the query's height), PnP inliers as green lines (at most 400, evenly
+// sampled), outliers as red dots, and a caption line. RGB CV_8UC3.
+cv::Mat MatchPicture(const cv::Mat& query_rgb, const cv::Mat& database_rgb,
+                     const PoseCandidate& candidate);
+// The file name of a query's match picture: the image key with '/' replaced by '_', .jpg.
+std::string MatchPictureName(const std::string& query);
 
 }  // namespace vloc

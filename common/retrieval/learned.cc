@@ -15,23 +15,28 @@ void LearnedOptions::Check() const {
   for (float s : std) CheckOption(s > 0, "--dnn-std values must be > 0");
 }
 
-LearnedDescriptor::LearnedDescriptor(const std::filesystem::path& model,
-                                     const LearnedOptions& options)
-    : path_(model), options_(options) {
+cv::dnn::Net ReadNetwork(const std::filesystem::path& model) {
   if (!std::filesystem::is_regular_file(model))
     throw Error(model.string() + ": no such model file");
+  cv::dnn::Net net;
   try {
-    net_ = cv::dnn::readNet(model.string());
+    net = cv::dnn::readNet(model.string());
   } catch (const cv::Exception& e) {
     throw FormatError(model.string(),
                       "OpenCV DNN cannot read this model (" + std::string(e.err) + ")");
   }
-  if (net_.empty()) throw FormatError(model.string(), "OpenCV DNN read an empty network");
-  net_.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
-  net_.setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
+  if (net.empty()) throw FormatError(model.string(), "OpenCV DNN read an empty network");
+  net.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
+  net.setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
+  return net;
 }
 
-cv::Mat LearnedDescriptor::Blob(const cv::Mat& rgb) const {
+LearnedDescriptor::LearnedDescriptor(const std::filesystem::path& model,
+                                     const LearnedOptions& options)
+    : path_(model), options_(options), net_(ReadNetwork(model)) {}
+
+cv::Mat NetworkInputBlob(const cv::Mat& rgb, const LearnedOptions& options) {
+  const LearnedOptions& options_ = options;
   if (rgb.type() != CV_8UC3) throw Error("learned descriptor: expected an 8-bit RGB image");
   cv::Mat resized = rgb;
   if (options_.width > 0) {
@@ -49,6 +54,10 @@ cv::Mat LearnedDescriptor::Blob(const cv::Mat& rgb) const {
   cv::Mat merged;
   cv::merge(channels, merged);
   return cv::dnn::blobFromImage(merged);  // NCHW, no further scaling or swapping
+}
+
+cv::Mat LearnedDescriptor::Blob(const cv::Mat& rgb) const {
+  return NetworkInputBlob(rgb, options_);
 }
 
 Eigen::VectorXf LearnedDescriptor::Describe(const cv::Mat& rgb) {

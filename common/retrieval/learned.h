@@ -34,6 +34,13 @@ struct LearnedOptions {
   void Check() const;
 };
 
+// The preprocessed NCHW blob of an 8-bit RGB image (the steps above). Throws Error for
+// another image type.
+cv::Mat NetworkInputBlob(const cv::Mat& rgb, const LearnedOptions& options);
+// Reads a network file with cv::dnn::readNet on OpenCV's CPU backend; throws Error /
+// FormatError naming the file.
+cv::dnn::Net ReadNetwork(const std::filesystem::path& model);
+
 // One network instance; cv::dnn::Net is not safe to share between threads, so each extraction
 // thread owns one.
 class LearnedDescriptor {

@@ -276,7 +276,26 @@ struct Table {
 
 struct Example {
   std::string query, database, caption;
+  fs::path matches;  // a match picture of the method's chosen candidate, if it wrote one
 };
+
+// Indoor poses "X.poses.txt" (vloc-local-reconstruct --variant rgbd) may have match pictures
+// in "X.matches/<query key with '/' -> '_'>.jpg".
+fs::path MatchPicturePath(const fs::path& poses, const std::string& query) {
+  const std::string stem = poses.filename().string();
+  const std::string suffix = ".poses.txt";
+  if (stem.size() <= suffix.size() ||
+      stem.compare(stem.size() - suffix.size(), suffix.size(), suffix))
+    return {};
+  std::string name = query;
+  for (char& c : name)
+    if (c == '/') c = '_';
+  name = name.substr(0, name.find_last_of('.')) + ".jpg";
+  const fs::path path =
+      poses.parent_path() / (stem.substr(0, stem.size() - suffix.size()) + ".matches") / name;
+  std::error_code ec;
+  return fs::is_regular_file(path, ec) ? path : fs::path();
+}
 
 // The database image closest to a pose (camera centre distance, viewing directions within
 // 90 degrees when possible): for NN/SR poses, the image whose pose was transferred.
@@ -489,6 +508,7 @@ int RunEvaluate(const EvaluateOptions& options, const nlohmann::json& resolved_o
     for (const QueryError* e : chosen) {
       Example ex;
       ex.query = e->name;
+      ex.matches = MatchPicturePath(m.poses, e->name);
       if (e->localized) {
         ex.database = NearestDatabaseImage(d.mapping, m.estimates.at(e->name));
         ex.caption = e->name + ": " + Fixed(e->position_m, 2) + " m, " + Fixed(e->rotation_deg, 2) +
@@ -550,6 +570,11 @@ int RunEvaluate(const EvaluateOptions& options, const nlohmann::json& resolved_o
           html << "<figure><img alt=\"database\" src=\""
                << DataUri(Thumbnail(ex.database, 320), ".jpg")
                << "\"><figcaption>nearest database view to the estimate</figcaption></figure>";
+        if (!ex.matches.empty())
+          html << "<figure><img alt=\"matches\" src=\""
+               << DataUri(Thumbnail(ex.matches, 760), ".jpg")
+               << "\"><figcaption>correspondences of the chosen candidate (PnP inliers green)"
+                  "</figcaption></figure>";
       } catch (const std::exception& e) {
         VLOC_LOG(Warning) << "example picture skipped: " << e.what();
       }

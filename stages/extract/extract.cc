@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "common/features/dense.h"
+#include "common/localize/dense_network.h"
 #include "common/image/image_io.h"
 #include "common/io/features_h5.h"
 #include "common/io/kapture.h"
@@ -60,13 +61,16 @@ void ExtractOptions::Check() const {
   CheckOption(!dataset.empty(), "--dataset is required");
   CheckOption(part == "mapping" || part == "query", "--part must be mapping or query");
   CheckOption(feature == "sift" || feature == "densevlad" || feature == "learned" ||
-                  feature == "bow" || feature == "dense-sift",
-              "--feature must be sift, densevlad, learned or bow");
+                  feature == "bow" || feature == "dense-sift" || feature == "dense-net",
+              "--feature must be sift, densevlad, learned, bow, dense-sift or dense-net");
   CheckOption(dense_stride_px >= 1 && dense_width_px >= 8 && dense_width_px % 8 == 0,
               "--dense-stride-px must be >= 1 and --dense-width-px a multiple of 8");
-  CheckOption(feature == "sift" || feature == "dense-sift" || !model.empty(),
-              "--feature " + feature +
-                  " needs --model (vloc-train's model, or the network file for learned)");
+  CheckOption(feature != "dense-net" || !dense_layer.empty(),
+              "--feature dense-net needs --dense-layer NAME");
+  CheckOption(
+      feature == "sift" || feature == "dense-sift" || !model.empty(),
+      "--feature " + feature +
+          " needs --model (vloc-train's model, or the network file for learned and dense-net)");
   CheckOption(!output.empty(), "--output is required");
   CheckOption(threads >= 0, "--threads must be >= 0");
   sift.Check();
@@ -108,7 +112,8 @@ void AddSiftOptions(CLI::App& app, SiftOptions* sift, const std::string& what) {
 void AddExtractOptions(CLI::App& app, ExtractOptions* o) {
   app.add_option("--dataset", o->dataset, "dataset root (mapping/ + query/)")->required();
   app.add_option("--part", o->part, "mapping | query")->capture_default_str();
-  app.add_option("--feature", o->feature, "sift | densevlad | learned | bow | dense-sift")
+  app.add_option("--feature", o->feature,
+                 "sift | densevlad | learned | bow | dense-sift | dense-net")
       ->capture_default_str();
   app.add_option("--model", o->model,
                  "densevlad / bow: vloc-train's model; learned: the network (.onnx, ...)");
@@ -120,6 +125,10 @@ void AddExtractOptions(CLI::App& app, ExtractOptions* o) {
   AddSiftOptions(app, &o->sift, "SIFT");
   app.add_flag("!--plain-sift", o->sift.root_sift, "SIFT descriptors instead of RootSIFT");
   app.add_option("--dense-stride-px", o->dense_stride_px, "dense-sift: grid step, px")
+      ->capture_default_str();
+  app.add_option("--dense-layer", o->dense_layer, "dense-net: the feature map's layer name");
+  app.add_option("--dense-contrast", o->dense_contrast,
+                 "dense-sift: mean gradient below which a region is not described")
       ->capture_default_str();
   app.add_option("--dense-width-px", o->dense_width_px,
                  "dense-sift: region width, px (multiple of 8)")
@@ -165,6 +174,10 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
   std::vector<std::unique_ptr<LearnedDescriptor>> networks;
   if (densevlad) model = ReadDenseVladModel(options.model);
   if (bow) bow_model = ReadBowModel(options.model);
+  std::unique_ptr<DenseNetworkPool> dense_network;
+  if (options.feature == "dense-net")
+    dense_network = std::make_unique<DenseNetworkPool>(
+        options.model, options.learned, std::vector<std::string>{options.dense_layer});
   if (learned) {
     for (int t = 0; t < threads; ++t)
       networks.push_back(std::make_unique<LearnedDescriptor>(options.model, options.learned));
@@ -217,9 +230,12 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
         } else if (bow) {  // the SIFT settings the vocabulary was trained with
           r.bow = bow_model.Describe(
               ExtractSift(ReadImage(path, ColorMode::kGray), bow_model.sift).descriptors);
+        } else if (dense_network) {
+          r.local = std::move(dense_network->Describe(ReadImage(path, ColorMode::kRgb)).at(0));
         } else if (options.feature == "dense-sift") {
-          r.local = DenseRootSiftFeatures(ReadImage(path, ColorMode::kGray),
-                                          options.dense_stride_px, options.dense_width_px);
+          r.local =
+              DenseRootSiftFeatures(ReadImage(path, ColorMode::kGray), options.dense_stride_px,
+                                    options.dense_width_px, options.dense_contrast);
         } else {
           r.local = ExtractSift(ReadImage(path, ColorMode::kGray), options.sift);
         }

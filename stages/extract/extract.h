@@ -11,6 +11,9 @@
 //                        the image's resolution, as local features (keypoints = grid
 //                        points): the coarse level of indoor dense matching (thesis Sec.
 //                        4.3.3, common/localize/dense_match.h) -> vloc.local_features
+//   --feature dense-net  --model <network> --dense-layer NAME: the cells of a network's
+//                        feature map as local features (common/localize/dense_network.h),
+//                        preprocessed as for --feature learned -> vloc.local_features
 //
 // Reads:  <dataset>/<part>/sensors/records_camera.txt and the images; the model.
 // Writes: --output (HDF5, hloc layout for local and global features), with
@@ -54,6 +57,9 @@ struct ExtractOptions {
   // dense-sift: grid step and region width, pixels of the image.
   int dense_stride_px = 16;
   int dense_width_px = 48;
+  double dense_contrast = 5e-5;  // regions with a lower mean gradient are not described
+  // dense-net: the output layer whose feature map is written.
+  std::string dense_layer;
 
   void Check() const;
 };

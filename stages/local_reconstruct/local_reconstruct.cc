@@ -331,6 +331,10 @@ void LocalReconstructOptions::Check() const {
   CheckOption(variant == "sfm" || variant == "sfm-init" || variant == "rgbd",
               "--variant must be sfm, sfm-init or rgbd");
   if (variant == "rgbd") rgbd.Check();
+  CheckOption(dense_model.empty() || (variant == "rgbd" && rgbd.matcher == RgbdMatcher::kDense &&
+                                      dense_layers.size() == 2),
+              "--dense-model needs --variant rgbd --matcher dense and --dense-layers COARSE,FINE");
+  if (!dense_model.empty()) dense_network.Check();
   CheckOption(top_n >= 1 && max_images >= 2, "--top-n must be >= 1 and --max-images >= 2");
   CheckOption(radius_m > 0, "--radius-m must be > 0");
   CheckOption(threads >= 0, "--threads must be >= 0");
@@ -351,6 +355,8 @@ void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
   app.add_option("--output,-o", o->output, "local models (JSON lines)")->required();
   app.add_option("--variant", o->variant, "sfm | sfm-init")->capture_default_str();
   app.add_option("--poses", o->poses, "rgbd: best poses (default <output stem>.poses.txt)");
+  app.add_option("--match-pictures", o->match_pictures,
+                 "rgbd: folder for a picture of the chosen candidate's matches per query");
   app.add_option_function<std::string>(
          "--matcher", [o](const std::string& v) { o->rgbd.matcher = RgbdMatcherFromName(v); },
          "rgbd: sparse (local features, mutual NN) | dense (coarse-to-fine dense RootSIFT)")
@@ -392,10 +398,21 @@ void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
   app.add_option("--dense-fine-width-px", o->rgbd.dense.fine_width_px,
                  "rgbd dense: fine region width")
       ->capture_default_str();
-  app.add_option("--dense-fine-radius-px", o->rgbd.dense.fine_radius_px,
-                 "rgbd dense: fine search window half-size around a coarse match (0 = coarse "
-                 "width / 2)")
+  app.add_option("--dense-contrast", o->rgbd.dense.min_contrast,
+                 "rgbd dense: mean gradient below which a fine region is not described")
       ->capture_default_str();
+  app.add_option("--dense-fine-radius-px", o->rgbd.dense.fine_radius_px,
+                 "rgbd dense: fine search window half-size around a coarse match (0 = the coarse "
+                 "stride)")
+      ->capture_default_str();
+  app.add_option("--dense-model", o->dense_model,
+                 "rgbd dense: a network (ONNX, ...) whose two feature maps replace dense RootSIFT");
+  app.add_option("--dense-layers", o->dense_layers, "rgbd dense: COARSE,FINE output layer names")
+      ->delimiter(',');
+  app.add_option("--dense-max-image-side", o->dense_network.max_image_side,
+                 "rgbd dense network: downscale its input to this longer side (0 = no)")
+      ->capture_default_str();
+  app.add_flag("--dense-bgr", o->dense_network.bgr, "rgbd dense network: feed B, G, R");
   app.add_flag("--transitive", o->transitive, "match database pairs only via the query");
   app.add_option("--transitive-min-matches", o->transitive_min_matches,
                  "query matches each image of a database pair needs (--transitive)")

@@ -40,11 +40,13 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
 #include "common/localize/rgbd_localize.h"
+#include "common/retrieval/learned.h"
 #include "common/matching/matcher.h"
 #include "common/matching/verify.h"
 #include "common/util/shard.h"
@@ -64,6 +66,19 @@ struct LocalReconstructOptions {
   // to "<output stem>.poses.txt".
   RgbdLocalizeOptions rgbd;
   std::filesystem::path poses;
+  // rgbd: a folder for one match picture per localized query (MatchPicture of the chosen
+  // candidate; vloc-evaluate shows those of its examples). Empty: none.
+  std::filesystem::path match_pictures;
+  // rgbd dense: a user's network gives both levels instead of dense RootSIFT
+  // (common/localize/dense_network.h): the model file, its coarse and fine output layers, and
+  // its input preprocessing (default: the image at its own size).
+  std::filesystem::path dense_model;
+  std::vector<std::string> dense_layers;
+  LearnedOptions dense_network = [] {
+    LearnedOptions o;
+    o.max_image_side = 0;
+    return o;
+  }();
   bool transitive = false;
   int transitive_min_matches = 15;
   int top_n = 200;            // shortlist entries considered (thesis: top-200)

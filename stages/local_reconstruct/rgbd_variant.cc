@@ -17,6 +17,7 @@
 #include "common/io/kapture.h"
 #include "common/io/provenance.h"
 #include "common/io/text_artifacts.h"
+#include "common/localize/dense_network.h"
 #include "common/localize/rgbd_localize.h"
 #include "common/util/error.h"
 #include "common/util/logging.h"
@@ -36,9 +37,18 @@ nlohmann::json PoseArray(const Rigid3d& p) {
   return {q.w(), q.x(), q.y(), q.z(), t.x(), t.y(), t.z()};
 }
 
-LocalFeatures FineFeatures(const fs::path& image, const DenseMatchOptions& dense) {
-  return DenseRootSiftFeatures(ReadImage(image, ColorMode::kGray), dense.fine_stride_px,
-                               dense.fine_width_px);
+// The dense levels of an image: with a network both levels from it, else the coarse level as
+// read (`view->features`) and the fine dense RootSIFT computed here.
+void DenseLevels(const fs::path& image, const DenseMatchOptions& dense, DenseNetworkPool* network,
+                 MatchView* view) {
+  if (network) {
+    std::vector<LocalFeatures> levels = network->Describe(ReadImage(image, ColorMode::kRgb));
+    view->features = std::move(levels.at(0));
+    view->fine = std::move(levels.at(1));
+    return;
+  }
+  view->fine = DenseRootSiftFeatures(ReadImage(image, ColorMode::kGray), dense.fine_stride_px,
+                                     dense.fine_width_px, dense.min_contrast);
 }
 
 }  // namespace
@@ -65,6 +75,13 @@ int RunRgbdLocalize(const LocalReconstructOptions& options, const nlohmann::json
   const fs::path query_images = RecordsDataDir(dataset.QueryRoot());
   const fs::path db_images = RecordsDataDir(dataset.MappingRoot());
   const bool dense = rgbd.matcher == RgbdMatcher::kDense;
+  std::unique_ptr<DenseNetworkPool> network;
+  RgbdLocalizeOptions rgbd_options = rgbd;
+  if (!options.dense_model.empty()) {
+    network = std::make_unique<DenseNetworkPool>(options.dense_model, options.dense_network,
+                                                 options.dense_layers);
+    provenance.AddInput(options.dense_model);
+  }
 
   std::vector<std::string> all = ListLocalFeatureImages(query_file);
   std::sort(all.begin(), all.end());
@@ -105,17 +122,21 @@ int RunRgbdLocalize(const LocalReconstructOptions& options, const nlohmann::json
       std::vector<MatchView> db_views(images.size());
       for (size_t i = 0; i < images.size(); ++i)  // HDF5 reads stay on this thread
         db_views[i].features = ReadLocalFeatures(db_file, images[i]);
-      if (dense) query_view.fine = FineFeatures(query_images / query, rgbd.dense);
+      if (dense) DenseLevels(query_images / query, rgbd.dense, network.get(), &query_view);
+      // A network's fine matches are searched within one coarse cell unless told otherwise.
+      if (network && rgbd.dense.fine_radius_px == 0 && query_view.features.size() > 0)
+        rgbd_options.dense.fine_radius_px = query_view.features.scales(0);
       seconds["import"] = phase.Seconds();
       std::vector<double> load_seconds(images.size(), 0);
       ParallelFor(static_cast<int>(images.size()), threads, [&](int i) {
         WallTimer t;
         const RgbdLoad load =
             LoadRgbdImage(dataset.mapping, dataset.MappingRoot(), images[i], rgbd.lift);
-        if (dense && load.image) db_views[i].fine = FineFeatures(db_images / images[i], rgbd.dense);
+        if (dense && load.image)
+          DenseLevels(db_images / images[i], rgbd.dense, network.get(), &db_views[i]);
         load_seconds[i] = t.Seconds();
         candidates[i] = EstimateCandidatePose(query_view, *camera->second, db_views[i], load,
-                                              images[i], i, rgbd);
+                                              images[i], i, rgbd_options);
       });
       double matching = 0, pnp = 0, load = 0;
       for (size_t i = 0; i < candidates.size(); ++i) {
@@ -133,6 +154,13 @@ int RunRgbdLocalize(const LocalReconstructOptions& options, const nlohmann::json
     rec["candidates"] = list;
     const int best = BestCandidate(candidates);
     std::string status;
+    if (best >= 0 && !options.match_pictures.empty()) {
+      fs::create_directories(options.match_pictures);
+      WriteImage(options.match_pictures / MatchPictureName(query),
+                 MatchPicture(ReadImage(query_images / query),
+                              ReadImage(db_images / candidates[best].image), candidates[best]),
+                 85);
+    }
     if (best >= 0) {
       status = "localized";
       rec["best"] = best;

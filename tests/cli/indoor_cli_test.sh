@@ -33,15 +33,48 @@ done
   "$WORK/data/selfquery" 6 60
 expect_exit 0 "${MK[@]}" DATASET="$WORK/data/selfquery"
 SELF="$WORK/out/selfquery-tiny/report/errors.csv"
-# DensePE: every query within 5 cm and 1 deg (errors.csv: method,query,localized,m,deg).
-# SparsePE: one of the six views (a blank wall) has no SIFT keypoint and falls back.
-for want in DensePE:0 SparsePE:1; do
+# Within 5 cm and 1 deg (errors.csv: method,query,localized,m,deg): five of the six views for
+# both; the sixth is a blank wall with no SIFT keypoint and no dense region above the contrast
+# threshold, so it falls back.
+for want in DensePE:1 SparsePE:1; do
   row=${want%:*}
   bad=$(awk -F, -v r=$row '$1 == r && !($3 == 1 && $4 < 0.05 && $5 < 1.0)' "$SELF" | wc -l)
   n=$(awk -F, -v r=$row '$1 == r' "$SELF" | wc -l)
   CHECKS=$((CHECKS + 1))
   [[ $n == 6 && $bad -le ${want#*:} ]] || fail "$row easy case: $bad of $n queries beyond 5 cm / 1 deg"
 done
+
+# DensePE with a user's network (a tiny two-output ONNX model the test builds): coarse level
+# extracted, fine level computed by local-reconstruct; the easy case is localized exactly.
+EXTRACT="$BIN/extract/vloc-extract"
+RERANK="$BIN/rerank/vloc-rerank"
+/usr/bin/python3 "$SRC/tests/support/make_tiny_dense_onnx.py" "$WORK/dense.onnx"
+S="$WORK/out/selfquery-tiny"
+for part in mapping query; do
+  expect_exit 0 "$EXTRACT" --dataset "$WORK/data/selfquery" --part $part --feature dense-net \
+    --model "$WORK/dense.onnx" --dense-layer coarse -o "$WORK/net/$part.h5"
+done
+expect_exit 0 "$RERANK" --config "$SRC/configs/rerank/indoor-dense.toml" --dataset "$WORK/data/selfquery" \
+  --pairs "$S/densevlad/shortlist.txt" --query-features "$WORK/net/query.h5" \
+  --database-features "$WORK/net/mapping.h5" -o "$WORK/net/rerank.txt"
+NET_ARGS=(--config "$SRC/configs/local-reconstruct/rgbd-dense.toml" --dataset "$WORK/data/selfquery"
+          --pairs "$WORK/net/rerank.txt" --query-features "$WORK/net/query.h5"
+          --database-features "$WORK/net/mapping.h5" --anchor-poses "$WORK/net/rerank.sr.txt")
+expect_exit 0 "$LR" "${NET_ARGS[@]}" -o "$WORK/net/lr.jsonl" --dense-model "$WORK/dense.onnx" \
+  --dense-layers coarse,fine
+CHECKS=$((CHECKS + 1))
+[[ $(grep -c '"status":"localized"' "$WORK/net/lr.jsonl") == 6 ]] || fail "network: 6 localized"
+expect_exit 0 "$BIN/evaluate/vloc-evaluate" --dataset "$WORK/data/selfquery" --thresholds indoor \
+  --method Net=$WORK/net/lr.poses.txt -o "$WORK/net/report"
+CHECKS=$((CHECKS + 1))
+grep -q '^Net *100.0 *100.0 *100.0' "$WORK/net/report/table.txt" || fail "network: easy case at 0.25 m: $(cat "$WORK/net/report/table.txt")"
+expect_exit 1 "$LR" "${NET_ARGS[@]}" -o "$WORK/net/bad.jsonl" --dense-model "$WORK/dense.onnx" \
+  --dense-layers coarse,conv9 --log-level error
+expect_lines "$ERR" 1 "unknown layer: one line"
+expect_contains "$ERR" "conv9" "unknown layer named"
+expect_exit 2 "$LR" "${NET_ARGS[@]}" -o "$WORK/net/bad.jsonl" --dense-model "$WORK/dense.onnx"
+expect_exit 2 "$EXTRACT" --dataset "$WORK/data/selfquery" --part query --feature dense-net \
+  --model "$WORK/dense.onnx" -o "$WORK/net/x.h5"
 
 # No depth records: every candidate says so, every query falls back to the SR pose, exit 0.
 cp -r "$WORK/data/selfquery" "$WORK/data/nodepth"
