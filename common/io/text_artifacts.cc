@@ -124,6 +124,26 @@ void CheckJsonLinesHeader(const std::string& path, const std::string& line,
 
 }  // namespace
 
+nlohmann::json PoseToJson(const Rigid3d& pose) {
+  const auto& q = pose.rotation;
+  const auto& t = pose.translation;
+  return {q.w(), q.x(), q.y(), q.z(), t.x(), t.y(), t.z()};
+}
+
+Rigid3d PoseFromJson(const nlohmann::json& j) {
+  if (!j.is_array() || j.size() != 7) throw Error("a pose must be [qw, qx, qy, qz, tx, ty, tz]");
+  double v[7];
+  for (int i = 0; i < 7; ++i) {
+    if (!j[i].is_number()) throw Error("a pose must be [qw, qx, qy, qz, tx, ty, tz] numbers");
+    v[i] = j[i].get<double>();
+  }
+  const Eigen::Quaterniond q(v[0], v[1], v[2], v[3]);
+  const Eigen::Vector3d t(v[4], v[5], v[6]);
+  if (!q.coeffs().allFinite() || !(q.norm() > 0) || !t.allFinite())
+    throw Error("a pose needs a non-zero finite quaternion and a finite translation");
+  return Rigid3d(q, t);  // normalizes the quaternion
+}
+
 std::vector<nlohmann::json> ReadJsonLines(const fs::path& path, const FormatId& format) {
   LineReader reader(path);
   std::string line;

@@ -47,6 +47,11 @@ void WritePoses(const std::filesystem::path& path, const std::vector<NamedPose>&
 
 // Reads a JSON-lines artifact: checks the header line, returns the records. A malformed line
 // is a FormatError with its line number.
+// A pose in JSON artifacts: [qw, qx, qy, qz, tx, ty, tz] (cam_from_world or cam_from_frame).
+nlohmann::json PoseToJson(const Rigid3d& pose);
+// Throws Error for anything but 7 finite numbers with a non-zero quaternion.
+Rigid3d PoseFromJson(const nlohmann::json& j);
+
 std::vector<nlohmann::json> ReadJsonLines(const std::filesystem::path& path,
                                           const FormatId& format);
 

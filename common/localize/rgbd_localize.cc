@@ -2,19 +2,11 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "common/io/text_artifacts.h"
 #include "common/util/error.h"
 #include "common/util/resources.h"
 
 namespace vloc {
-namespace {
-
-nlohmann::json PoseArray(const Rigid3d& p) {
-  const auto& q = p.rotation;
-  const auto& t = p.translation;
-  return {q.w(), q.x(), q.y(), q.z(), t.x(), t.y(), t.z()};
-}
-
-}  // namespace
 
 RgbdMatcher RgbdMatcherFromName(const std::string& name) {
   if (name == "sparse") return RgbdMatcher::kSparse;
@@ -46,7 +38,7 @@ nlohmann::json PoseCandidate::ToJson() const {
   if (coarse_matches > 0) j["coarse_matches"] = coarse_matches;
   if (!message.empty()) j["message"] = message;
   if (status == "ok" || status == "weak") {
-    j["cam_from_world"] = PoseArray(cam_from_world);
+    j["cam_from_world"] = PoseToJson(cam_from_world);
     j["mean_error_px"] = mean_error_px;
   }
   return j;

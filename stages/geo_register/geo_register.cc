@@ -20,13 +20,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-Rigid3d PoseFromJson(const nlohmann::json& j) {
-  if (!j.is_array() || j.size() != 7) throw Error("a pose must be [qw, qx, qy, qz, tx, ty, tz]");
-  return Rigid3d(Eigen::Quaterniond(j[0].get<double>(), j[1].get<double>(), j[2].get<double>(),
-                                    j[3].get<double>()),
-                 Eigen::Vector3d(j[4].get<double>(), j[5].get<double>(), j[6].get<double>()));
-}
-
 struct Geotag {
   std::optional<Eigen::Vector3d> position;  // local geo frame
   std::optional<Rigid3d> pose;              // known cam_from_world (orientation for gravity)

@@ -26,12 +26,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-nlohmann::json PoseJson(const Rigid3d& p) {
-  const auto& q = p.rotation;
-  const auto& t = p.translation;
-  return {q.w(), q.x(), q.y(), q.z(), t.x(), t.y(), t.z()};
-}
-
 struct DatabaseImage {
   std::optional<Rigid3d> pose;              // cam_from_world, if known
   std::optional<Eigen::Vector3d> position;  // camera centre or geotag, world frame
@@ -302,7 +296,7 @@ nlohmann::json ReconstructOne(const Context& c, const std::string& query) {
   nlohmann::json cams = nlohmann::json::array();
   for (const auto& [id, im] : model->images) {
     if (im.name == query) continue;
-    cams.push_back({{"image", im.name}, {"cam_from_frame", PoseJson(im.cam_from_world)}});
+    cams.push_back({{"image", im.name}, {"cam_from_frame", PoseToJson(im.cam_from_world)}});
   }
   rec["database"] = cams;
   rec["images_registered"] = static_cast<int>(cams.size());
@@ -311,7 +305,7 @@ nlohmann::json ReconstructOne(const Context& c, const std::string& query) {
   int observations = 0;
   const double error = model->MeanReprojectionError(*q, &observations);
   rec["query"] = {
-      {"cam_from_frame", PoseJson(q->cam_from_world)},
+      {"cam_from_frame", PoseToJson(q->cam_from_world)},
       {"observations", observations},
       {"reprojection_error_px", std::isfinite(error) ? nlohmann::json(error) : nullptr}};
   if (observations < o.min_observations) {
@@ -400,6 +394,9 @@ void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
       ->capture_default_str();
   app.add_option("--dense-contrast", o->rgbd.dense.min_contrast,
                  "rgbd dense: mean gradient below which a fine region is not described")
+      ->capture_default_str();
+  app.add_option("--dense-min-similarity", o->rgbd.dense.min_coarse_similarity,
+                 "rgbd dense: coarse matches below this cosine similarity are dropped")
       ->capture_default_str();
   app.add_option("--dense-fine-radius-px", o->rgbd.dense.fine_radius_px,
                  "rgbd dense: fine search window half-size around a coarse match (0 = the coarse "

@@ -31,12 +31,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-nlohmann::json PoseArray(const Rigid3d& p) {
-  const auto& q = p.rotation;
-  const auto& t = p.translation;
-  return {q.w(), q.x(), q.y(), q.z(), t.x(), t.y(), t.z()};
-}
-
 // The dense levels of an image: with a network both levels from it, else the coarse level as
 // read (`view->features`) and the fine dense RootSIFT computed here.
 void DenseLevels(const fs::path& image, const DenseMatchOptions& dense, DenseNetworkPool* network,
@@ -164,11 +158,11 @@ int RunRgbdLocalize(const LocalReconstructOptions& options, const nlohmann::json
     if (best >= 0) {
       status = "localized";
       rec["best"] = best;
-      rec["cam_from_world"] = PoseArray(candidates[best].cam_from_world);
+      rec["cam_from_world"] = PoseToJson(candidates[best].cam_from_world);
       rec["inliers"] = candidates[best].inliers;
     } else if (auto a = anchors.find(query); a != anchors.end()) {
       status = "fallback";
-      rec["cam_from_world"] = PoseArray(a->second);
+      rec["cam_from_world"] = PoseToJson(a->second);
       rec["message"] = camera == query_cameras.end() || !camera->second
                            ? "the query's camera model is unknown: the anchor pose is kept"
                        : images.empty()
