@@ -4,8 +4,10 @@
 //   bench_oiio_open_race MODE THREADS ROUNDS IMAGE...
 //     MODE unguarded   OIIO::ImageInput::open + read_image from every thread, no lock
 //                      (what vloc did before; expected to crash now and then)
+//     MODE locked-open the same OIIO calls with a lock around ImageInput::open only: the
+//                      cost of the lock alone
 //     MODE guarded     vloc::ReadImage (the open behind image_io.cc's lock, decoding in
-//                      parallel)
+//                      parallel, then the copy into an RGB cv::Mat)
 //
 // Prints "reads N seconds S images/s R". bench/image/run.sh runs it many times per mode and
 // counts the crashed runs.
@@ -15,6 +17,8 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <memory>
+#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -23,8 +27,17 @@
 
 namespace {
 
-bool ReadUnguarded(const std::string& path) {
-  auto input = OIIO::ImageInput::open(path);
+std::mutex open_mutex;
+
+// OIIO's open and decode, with or without a lock around the open (what image_io.cc does).
+bool ReadRaw(const std::string& path, bool lock_open) {
+  std::unique_ptr<OIIO::ImageInput> input;
+  if (lock_open) {
+    std::lock_guard<std::mutex> lock(open_mutex);
+    input = OIIO::ImageInput::open(path);
+  } else {
+    input = OIIO::ImageInput::open(path);
+  }
   if (!input) return false;
   const OIIO::ImageSpec& spec = input->spec();
   std::vector<unsigned char> pixels(static_cast<size_t>(spec.width) * spec.height * spec.nchannels);
@@ -43,7 +56,8 @@ int main(int argc, char** argv) {
   const std::string mode = argv[1];
   const int threads = std::atoi(argv[2]), rounds = std::atoi(argv[3]);
   std::vector<std::string> images(argv + 4, argv + argc);
-  if ((mode != "guarded" && mode != "unguarded") || threads < 1 || rounds < 1) {
+  if ((mode != "guarded" && mode != "unguarded" && mode != "locked-open") || threads < 1 ||
+      rounds < 1) {
     std::fprintf(stderr, "bad arguments\n");
     return 2;
   }
@@ -54,8 +68,8 @@ int main(int argc, char** argv) {
     workers.emplace_back([&, t] {
       for (int r = 0; r < rounds; ++r) {
         const std::string& path = images[(t + r) % images.size()];
-        if (mode == "unguarded") {
-          failures[t] += !ReadUnguarded(path);
+        if (mode == "unguarded" || mode == "locked-open") {
+          failures[t] += !ReadRaw(path, mode == "locked-open");
         } else {
           failures[t] += vloc::ReadImage(path).empty();
         }

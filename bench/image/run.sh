@@ -13,7 +13,7 @@ bin="$build/bench/image/bench_oiio_open_race"
 images=("$root"/tests/data/icc_jpegs/*.jpg)
 [[ -x $bin ]] || { echo "build first: $bin missing" >&2; exit 2; }
 printf '%-10s %5s %8s %8s %10s\n' mode runs crashed failed images/s
-for mode in unguarded guarded; do
+for mode in unguarded locked-open guarded; do
   crashed=0 failed=0 rates=()
   for ((i = 0; i < runs; i++)); do
     out=$("$bin" "$mode" "$threads" "$rounds" "${images[@]}" 2>/dev/null)

@@ -1,5 +1,6 @@
 #include "common/image/image_io.h"
 
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -86,22 +87,39 @@ cv::Mat ReadImage(const fs::path& path, ColorMode mode) {
   auto input = OpenInput(path);
   const OIIO::ImageSpec& spec = input->spec();
   const int channels = spec.nchannels;
+  // RGB files read straight into the result; others through a buffer of the file's channels.
+  const bool direct = mode == ColorMode::kRgb && channels == 3;
   cv::Mat raw(spec.height, spec.width, CV_8UC(channels));
   if (!input->read_image(0, 0, 0, channels, OIIO::TypeDesc::UINT8, raw.data)) {
     throw FormatError(path.string(), "truncated or corrupt image (" + input->geterror() + ")");
   }
   input->close();
+  if (direct) return raw;
   const int colour_channels = channels >= 3 ? 3 : 1;  // drop alpha
   cv::Mat out;
   if (mode == ColorMode::kGray) {
     out.create(raw.rows, raw.cols, CV_8UC1);
+    if (colour_channels == 1) {
+      for (int y = 0; y < raw.rows; ++y) {
+        const uint8_t* src = raw.ptr<uint8_t>(y);
+        uint8_t* dst = out.ptr<uint8_t>(y);
+        for (int x = 0; x < raw.cols; ++x, src += channels) dst[x] = src[0];
+      }
+      return out;
+    }
+    // lround(0.299 R + 0.587 G + 0.114 B) in double, through per-channel tables of the same
+    // products (the same sums, so the same bytes as computing them per pixel).
+    static const auto tables = [] {
+      std::array<std::array<double, 256>, 3> t{};
+      for (int v = 0; v < 256; ++v) t[0][v] = 0.299 * v, t[1][v] = 0.587 * v, t[2][v] = 0.114 * v;
+      return t;
+    }();
     for (int y = 0; y < raw.rows; ++y) {
       const uint8_t* src = raw.ptr<uint8_t>(y);
       uint8_t* dst = out.ptr<uint8_t>(y);
       for (int x = 0; x < raw.cols; ++x, src += channels) {
-        dst[x] = colour_channels == 1 ? src[0]
-                                      : static_cast<uint8_t>(std::lround(
-                                            0.299 * src[0] + 0.587 * src[1] + 0.114 * src[2]));
+        dst[x] = static_cast<uint8_t>(
+            std::lround(tables[0][src[0]] + tables[1][src[1]] + tables[2][src[2]]));
       }
     }
   } else {

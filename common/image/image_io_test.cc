@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
 
 #include "common/util/error.h"
@@ -43,6 +44,20 @@ TEST(ImageIo, JpegRoundTripIsClose) {
   EXPECT_LT(cv::norm(image, back, cv::NORM_L1) / image.total() / 3, 3.0);
   const cv::Mat gray = ReadImage(dir / "a.jpg", ColorMode::kGray);
   EXPECT_EQ(gray.type(), CV_8UC1);
+}
+
+TEST(ImageIo, GreyIsTheRoundedLumaOfTheRgbRead) {
+  testing::TempDir dir;
+  WriteImage(dir / "a.jpg", Gradient(64, 48), 90);
+  const cv::Mat rgb = ReadImage(dir / "a.jpg");
+  const cv::Mat gray = ReadImage(dir / "a.jpg", ColorMode::kGray);
+  int wrong = 0;
+  for (int y = 0; y < rgb.rows; ++y)
+    for (int x = 0; x < rgb.cols; ++x) {
+      const cv::Vec3b p = rgb.at<cv::Vec3b>(y, x);
+      wrong += gray.at<uint8_t>(y, x) != std::lround(0.299 * p[0] + 0.587 * p[1] + 0.114 * p[2]);
+    }
+  EXPECT_EQ(wrong, 0);
 }
 
 TEST(ImageIo, MissingAndCorruptFilesAreClearErrors) {
