@@ -1,10 +1,10 @@
 #pragma once
 // WGS84 latitude/longitude/altitude <-> UTM with GeographicLib (exact Kruger series, 5 nm
 // accuracy within a zone), and the dataset origin that keeps metric coordinates small
-// (DESIGN.md, "Geo frame"): local = (easting - E0, northing - N0, altitude - A0), i.e. an
-// x-east, y-north, z-up frame in metres. COLMAP is unstable with raw UTM magnitudes.
-// The axes are UTM grid axes: true north differs from grid north by the meridian
-// convergence (up to ~1-3 deg at zone edges), which matters for heading priors.
+// (docs/ARCHITECTURE.md, "Geo frame"): local = (easting - E0, northing - N0, altitude - A0), i.e.
+// an x-east, y-north, z-up frame in metres. COLMAP is unstable with raw UTM magnitudes. The axes
+// are UTM grid axes: true north differs from grid north by the meridian convergence (up to ~1-3 deg
+// at zone edges), which matters for heading priors.
 
 #include <string>
 

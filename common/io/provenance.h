@@ -1,9 +1,9 @@
 #pragma once
-// Provenance sidecars (DESIGN.md, "Provenance"): beside every output "<output>.prov.json"
-// (format vloc.provenance 1) records the tool and its version, the fully resolved options,
-// the command line, each input with size and checksum, the outputs, counts, per-phase wall
-// times, total wall and CPU time, and peak memory. vloc-evaluate reads these for its timing
-// table.
+// Provenance sidecars (docs/ARCHITECTURE.md, "Provenance"): beside every output
+// "<output>.prov.json" (format vloc.provenance 1) records the tool and its version, the fully
+// resolved options, the command line, each input with size and checksum, the outputs, counts,
+// per-phase wall times, total wall and CPU time, and peak memory. vloc-evaluate reads these for its
+// timing table.
 
 #include <filesystem>
 #include <map>

@@ -1,13 +1,13 @@
 #pragma once
-// Atomic outputs (DESIGN.md, "Atomic outputs"): a file that exists under its final name is
-// complete. Writers write to a temporary sibling and rename it over the final name on
-// Commit(); if the writer throws or the process dies first, the final name is untouched.
+// Atomic outputs (docs/ARCHITECTURE.md, "Atomic outputs"): a file that exists under its final name
+// is complete. Writers write to a temporary sibling and rename it over the final name on Commit();
+// if the writer throws or the process dies first, the final name is untouched.
 //
 // Two kinds of temporary:
 //  - private (default): "<dir>/.<name>.tmp.<pid>.<n>", removed by the destructor unless
 //    committed, so a failed writer leaves nothing behind;
 //  - resumable: "<final>.partial", kept when not committed, so a killed stage can reopen it
-//    and skip the items already written (see DESIGN.md, "Resume").
+//    and skip the items already written (see docs/ARCHITECTURE.md, "Resume").
 
 #include <filesystem>
 #include <functional>

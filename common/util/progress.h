@@ -1,6 +1,6 @@
 #pragma once
-// Progress of long loops (DESIGN.md, "Progress"). On a terminal (stderr is a TTY) a live bar
-// "extract [#####.....] 120/400 30% 12.3/s ETA 00:23" is redrawn at most 10 times a second;
+// Progress of long loops (docs/ARCHITECTURE.md, "Progress"). On a terminal (stderr is a TTY) a live
+// bar "extract [#####.....] 120/400 30% 12.3/s ETA 00:23" is redrawn at most 10 times a second;
 // otherwise (logs, job arrays) a plain line is printed every `interval_s` seconds and at the
 // end. Tick() may be called from several threads.
 

@@ -1,5 +1,5 @@
 #pragma once
-// Shard selection for per-item stages (DESIGN.md, "Sharding"): `--shard K/N` (0-based K)
+// Shard selection for per-item stages (docs/ARCHITECTURE.md, "Shards"): `--shard K/N` (0-based K)
 // splits the sorted work list into N contiguous ranges; shard K gets
 // [floor(size*K/N), floor(size*(K+1)/N)). Every item lands in exactly one shard, and shard
 // sizes differ by at most one. SLURM_ARRAY_TASK_ID is mapped to K by the job-array wrapper.

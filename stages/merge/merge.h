@@ -1,6 +1,6 @@
 #pragma once
-// vloc-merge: validates and concatenates the shard outputs of a stage (DESIGN.md,
-// "Sharding") into the output the unsharded run would have written:
+// vloc-merge: validates and concatenates the shard outputs of a stage (docs/ARCHITECTURE.md,
+// "Shards") into the output the unsharded run would have written:
 //   HDF5 artifacts (local features, global features, matches): every image/pair group of
 //   every shard, copied in sorted order; an item present in two shards is an error;
 //   pairs and poses text files, JSON-lines details: the shards' lines in shard order under one
