@@ -37,6 +37,14 @@ $(RUN)/indoor-$(1)/lr-rgbd.jsonl $(RUN)/indoor-$(1)/lr-rgbd.poses.txt &: \
 	  --anchor-poses $(RUN)/indoor-$(1)/rerank.sr.txt -o $(RUN)/indoor-$(1)/lr-rgbd.jsonl \
 	  --match-pictures $(RUN)/indoor-$(1)/lr-rgbd.matches
 endef
+# Pose verification of the DensePE candidates (pipelines/indoor-pv.mk):
+#   indoor-dense/verify-pv.txt (+ .details.jsonl, .pictures/)   vloc-verify   configs/verify/
+$(RUN)/indoor-dense/verify-pv.txt $(RUN)/indoor-dense/verify-pv.details.jsonl &: \
+    $(RUN)/indoor-dense/lr-rgbd.jsonl $(VLOC_VERIFY) configs/verify/densepv.toml
+	rm -rf $(RUN)/indoor-dense/verify-pv.*
+	$(VLOC_VERIFY) --config configs/verify/densepv.toml --dataset $(DATASET) \
+	  --candidates $(RUN)/indoor-dense/lr-rgbd.jsonl -o $(RUN)/indoor-dense/verify-pv.txt \
+	  --pictures $(RUN)/indoor-dense/verify-pv.pictures
 $(eval $(call indoor_rules,sparse,sift))
 $(eval $(call indoor_rules,dense,dense))
 endif

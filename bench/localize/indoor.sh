@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Indoor pose estimation benchmark (thesis Sec. 4.3.3, Tab. 4.3): SparsePE and DensePE on the
+# Indoor pose estimation benchmark (thesis Sec. 4.3.3-4.3.4, Tab. 4.3): SparsePE, DensePE and
+# DensePV (vloc-verify) on the
 # small synthetic building through Makefile.eval (generated if absent), then the per-query time
 # of each stage and the candidate oracle (best of the top-10) beside the chosen pose.
 #   bash bench/localize/indoor.sh [DATASET=data/building-small] [OUT=out]
@@ -8,7 +9,7 @@ root="$(cd "$(dirname "$0")/../.." && pwd)"
 dataset="${1:-data/building-small}"
 out="${2:-out}"
 cd "$root"
-make -f Makefile.eval DATASET="$dataset" OUT="$out" PIPELINES="indoor-sparse indoor-dense"
+make -f Makefile.eval DATASET="$dataset" OUT="$out" PIPELINES="indoor-sparse indoor-dense indoor-pv"
 run="$out/$(basename "$dataset")-default"
 echo
 echo "== candidates: chosen (most PnP inliers) vs oracle (some usable candidate), at 10 deg"

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The indoor pipelines (thesis ch. 4) through Makefile.eval on the tiny synthetic building:
 # SparsePE and DensePE rows in one table with InLoc's thresholds; the easy case (queries that
-# are database images at their own poses) localized within 5 cm / 1 deg by both; pose
+# are textured database images at their own poses) localized within 5 cm / 1 deg by both, by
+# the dense-network path and by DensePV (vloc-verify); pose
 # candidates recorded per query; a database without depth records falls back and says why; a
 # corrupt depth file is a one-line error naming it.
 source "$(dirname "$0")/lib.sh"
@@ -30,18 +31,21 @@ done
 
 # The easy case: database images as queries, at their own poses.
 /usr/bin/python3 "$SRC/tests/support/make_selfquery_dataset.py" "$WORK/data/building-tiny" \
-  "$WORK/data/selfquery" 6 60
+  "$WORK/data/selfquery" 6
 expect_exit 0 "${MK[@]}" DATASET="$WORK/data/selfquery"
 SELF="$WORK/out/selfquery-tiny/report/errors.csv"
-# Within 5 cm and 1 deg (errors.csv: method,query,localized,m,deg): five of the six views for
-# both; the sixth is a blank wall with no SIFT keypoint and no dense region above the contrast
-# threshold, so it falls back.
-for want in DensePE:1 SparsePE:1; do
-  row=${want%:*}
+# Every query within 5 cm and 1 deg (errors.csv: method,query,localized,m,deg), each localized
+# by its own candidates, not by the fallback.
+for row in DensePE SparsePE; do
   bad=$(awk -F, -v r=$row '$1 == r && !($3 == 1 && $4 < 0.05 && $5 < 1.0)' "$SELF" | wc -l)
   n=$(awk -F, -v r=$row '$1 == r' "$SELF" | wc -l)
   CHECKS=$((CHECKS + 1))
-  [[ $n == 6 && $bad -le ${want#*:} ]] || fail "$row easy case: $bad of $n queries beyond 5 cm / 1 deg"
+  [[ $n == 6 && $bad == 0 ]] || fail "$row easy case: $bad of $n queries beyond 5 cm / 1 deg"
+done
+for p in sparse dense; do
+  CHECKS=$((CHECKS + 1))
+  [[ $(grep -c '"status":"localized"' "$WORK/out/selfquery-tiny/indoor-$p/lr-rgbd.jsonl") == 6 ]] ||
+    fail "$p easy case: not every query localized by its candidates"
 done
 
 # DensePE with a user's network (a tiny two-output ONNX model the test builds): coarse level
@@ -75,6 +79,43 @@ expect_contains "$ERR" "conv9" "unknown layer named"
 expect_exit 2 "$LR" "${NET_ARGS[@]}" -o "$WORK/net/bad.jsonl" --dense-model "$WORK/dense.onnx"
 expect_exit 2 "$EXTRACT" --dataset "$WORK/data/selfquery" --part query --feature dense-net \
   --model "$WORK/dense.onnx" -o "$WORK/net/x.h5"
+
+# DensePV on the easy case: the verified pose of each query is its own database view.
+expect_exit 0 "${MK[@]}" DATASET="$WORK/data/selfquery" PIPELINES="indoor-dense indoor-pv"
+bad=$(awk -F, '$1 == "DensePV" && !($3 == 1 && $4 < 0.05 && $5 < 1.0)' "$SELF" | wc -l)
+n=$(awk -F, '$1 == "DensePV"' "$SELF" | wc -l)
+CHECKS=$((CHECKS + 1))
+[[ $n == 6 && $bad == 0 ]] || fail "DensePV easy case: $bad of $n queries beyond 5 cm / 1 deg"
+CHECKS=$((CHECKS + 1))
+[[ $(grep -c '"status":"verified"' "$WORK/out/selfquery-tiny/indoor-dense/verify-pv.details.jsonl") == 6 ]] ||
+  fail "DensePV easy case: not every query verified"
+PV="$WORK/out/selfquery-tiny/indoor-dense/verify-pv.details.jsonl"
+CHECKS=$((CHECKS + 1))
+head -1 "$PV" | grep -q '"vloc.verification"' || fail "DensePV: format line"
+CHECKS=$((CHECKS + 1))
+[[ $(ls "$WORK/out/selfquery-tiny/indoor-dense/verify-pv.pictures" | wc -l) == 6 ]] ||
+  fail "DensePV: pictures"
+# A candidate rendered from behind the scan is an empty rendering, the query falls back.
+/usr/bin/python3 - "$WORK/out/selfquery-tiny/indoor-dense/lr-rgbd.jsonl" "$WORK/behind.jsonl" <<'PY'
+import json, sys
+lines = open(sys.argv[1]).read().splitlines()
+out = [lines[0]]
+for line in lines[1:]:
+    r = json.loads(line)
+    for c in r["candidates"]:
+        if "cam_from_world" in c:
+            c["cam_from_world"][4:7] = [0.0, 0.0, -1000.0]  # 1 km in front: nothing visible
+    out.append(json.dumps(r))
+open(sys.argv[2], "w").write("\n".join(out) + "\n")
+PY
+expect_exit 0 "$BIN/verify/vloc-verify" --dataset "$WORK/data/selfquery" \
+  --candidates "$WORK/behind.jsonl" -o "$WORK/behind/pv.txt"
+CHECKS=$((CHECKS + 1))
+[[ $(grep -c '"status":"fallback_inliers"' "$WORK/behind/pv.details.jsonl") == 6 ]] ||
+  fail "empty renderings: fallback to the inlier ranking"
+expect_contains "$(cat "$WORK/behind/pv.details.jsonl")" '"empty_rendering"' "empty rendering recorded"
+expect_exit 2 "$BIN/verify/vloc-verify" --dataset "$WORK/data/selfquery" \
+  --candidates "$WORK/behind.jsonl" -o "$WORK/behind/x.txt" --pv-width-px 12
 
 # No depth records: every candidate says so, every query falls back to the SR pose, exit 0.
 cp -r "$WORK/data/selfquery" "$WORK/data/nodepth"

@@ -1,9 +1,10 @@
 #!/usr/bin/env python3
-"""Copies a vloc-synth building dataset and replaces its queries by database images at their
-own poses (every STEP-th mapping image, up to N): the easy case of indoor localization, where
-a correct pipeline must recover the pose to within millimetres (tests/cli/indoor_cli_test.sh).
+"""Copies a vloc-synth building dataset and replaces its queries by N database images at their
+own poses: the easy case of indoor localization, where a correct pipeline must recover the
+pose to within millimetres (tests/cli/indoor_cli_test.sh). The images are textured views: the
+N largest JPEG files (file size grows with texture), one per scan position.
 
-    make_selfquery_dataset.py SRC DST [N=6] [STEP=60]
+    make_selfquery_dataset.py SRC DST [N=6]
 
 Standard library only; reads kapture 1.1 text files as vloc-synth writes them.
 """
@@ -21,14 +22,23 @@ def rows(path):
 def main():
     src, dst = sys.argv[1], sys.argv[2]
     n = int(sys.argv[3]) if len(sys.argv) > 3 else 6
-    step = int(sys.argv[4]) if len(sys.argv) > 4 else 60
     shutil.rmtree(dst, ignore_errors=True)
     shutil.copytree(src, dst)
     m = os.path.join(dst, "mapping", "sensors")
     q = os.path.join(dst, "query", "sensors")
     trajectories = {int(r[0]): r[2:] for r in rows(os.path.join(m, "trajectories.txt"))}
     images = [(int(r[0]), r[2]) for r in rows(os.path.join(m, "records_camera.txt"))]
-    chosen = images[5::step][:n]
+    by_size = sorted(images, key=lambda im: (-os.path.getsize(
+        os.path.join(m, "records_data", im[1])), im[1]))
+    chosen, scans = [], set()
+    for timestamp, path in by_size:
+        scan = tuple(trajectories[timestamp][4:7])  # rig position
+        if scan in scans:
+            continue
+        scans.add(scan)
+        chosen.append((timestamp, path))
+        if len(chosen) == n:
+            break
     camera = next(r for r in rows(os.path.join(m, "sensors.txt")) if r[2] == "camera")
     shutil.rmtree(os.path.join(q, "records_data"))
     os.makedirs(os.path.join(q, "records_data", "query"))
