@@ -4,6 +4,7 @@
 
 #include "common/io/format.h"
 #include "common/util/error.h"
+#include "common/util/logging.h"
 #include "common/util/text.h"
 
 namespace vloc {
@@ -232,6 +233,17 @@ void JsonLinesWriter::Commit() {
   fs::rename(partial_path_, final_path_, ec);
   if (ec) throw Error("cannot rename " + partial_path_.string() + " to " + final_path_.string());
   committed_ = true;
+}
+
+std::vector<std::string> JsonLinesWriter::Pending(const std::vector<std::string>& items,
+                                                  const std::string& what) const {
+  std::vector<std::string> todo;
+  for (const std::string& item : items)
+    if (!done_.count(item)) todo.push_back(item);
+  if (todo.size() < items.size())
+    VLOC_LOG(Info) << "resuming: " << items.size() - todo.size() << " of " << items.size() << " "
+                   << what << " already done";
+  return todo;
 }
 
 }  // namespace vloc

@@ -63,6 +63,10 @@ class JsonLinesWriter {
   JsonLinesWriter(const std::filesystem::path& final_path, const FormatId& format, bool resume,
                   std::string key_field = "name");
   const std::set<std::string>& done() const { return done_; }
+  // The items not yet in the output, in order; logs "resuming: K of N <what> already done"
+  // when some are.
+  std::vector<std::string> Pending(const std::vector<std::string>& items,
+                                   const std::string& what = "queries") const;
   void Append(const nlohmann::json& record);
   void Commit();
 

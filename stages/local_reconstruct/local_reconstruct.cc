@@ -488,12 +488,7 @@ int RunLocalReconstruct(LocalReconstructOptions options, const nlohmann::json& r
   const std::vector<std::string> queries = SelectShard(all, options.shard);
   const fs::path output = ShardedPath(options.output.string(), options.shard);
   JsonLinesWriter out(output, kLocalModelsFormat, !options.overwrite);
-  std::vector<std::string> todo;
-  for (const std::string& q : queries)
-    if (!out.done().count(q)) todo.push_back(q);
-  if (todo.size() < queries.size())
-    VLOC_LOG(Info) << "resuming: " << queries.size() - todo.size() << " of " << queries.size()
-                   << " queries already done";
+  const std::vector<std::string> todo = out.Pending(queries);
   VLOC_LOG(Info) << options.variant << (options.transitive ? " +trans" : "") << " for "
                  << todo.size() << " queries";
   Progress progress("local-reconstruct", todo.size());

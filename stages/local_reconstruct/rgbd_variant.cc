@@ -83,12 +83,7 @@ int RunRgbdLocalize(const LocalReconstructOptions& options, const nlohmann::json
   const fs::path output = ShardedPath(options.output.string(), options.shard);
   const fs::path poses_path = ShardedPath(RgbdPosesPath(options).string(), options.shard);
   JsonLinesWriter out(output, kPoseCandidatesFormat, !options.overwrite);
-  std::vector<std::string> todo;
-  for (const std::string& q : queries)
-    if (!out.done().count(q)) todo.push_back(q);
-  if (todo.size() < queries.size())
-    VLOC_LOG(Info) << "resuming: " << queries.size() - todo.size() << " of " << queries.size()
-                   << " queries already done";
+  const std::vector<std::string> todo = out.Pending(queries);
   VLOC_LOG(Info) << "rgbd (" << RgbdMatcherName(rgbd.matcher) << " matching, P3P "
                  << rgbd.pnp.solver << ") for " << todo.size() << " queries, " << rgbd.candidates
                  << " candidates each, " << threads << " threads";

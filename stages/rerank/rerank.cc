@@ -137,13 +137,7 @@ int RunRerank(RerankOptions options, const nlohmann::json& resolved_options) {
   const fs::path matches_path = ShardedPath(options.matches.string(), options.shard);
   JsonLinesWriter details(details_path, kQueryDetailsFormat, !options.overwrite);
   H5ArtifactWriter matches_out(matches_path, kMatchesFormat, !options.overwrite);
-  std::vector<std::string> todo;
-  for (const std::string& q : queries)
-    if (!details.done().count(q)) todo.push_back(q);
-  if (todo.size() < queries.size()) {
-    VLOC_LOG(Info) << "resuming: " << queries.size() - todo.size() << " of " << queries.size()
-                   << " queries already done";
-  }
+  const std::vector<std::string> todo = details.Pending(queries);
   VLOC_LOG(Info) << "verifying up to " << options.top_n << " candidates for " << todo.size()
                  << " queries (" << options.geometry << ", " << options.verify.estimator << ")";
 

@@ -119,12 +119,7 @@ int RunVerify(VerifyStageOptions options, const nlohmann::json& resolved) {
   const fs::path details = ShardedPath(options.details.string(), options.shard);
   const fs::path output = ShardedPath(options.output.string(), options.shard);
   JsonLinesWriter out(details, kVerificationFormat, !options.overwrite);
-  std::vector<std::string> todo;
-  for (const std::string& q : queries)
-    if (!out.done().count(q)) todo.push_back(q);
-  if (todo.size() < queries.size())
-    VLOC_LOG(Info) << "resuming: " << queries.size() - todo.size() << " of " << queries.size()
-                   << " queries already done";
+  const std::vector<std::string> todo = out.Pending(queries);
   VLOC_LOG(Info) << "DensePV for " << todo.size() << " queries, up to " << options.max_candidates
                  << " candidates each, " << scans.images.size() << " scans, " << threads
                  << " threads";
