@@ -51,6 +51,120 @@ cv::Mat VerificationPicture(const cv::Mat& query, const Scored& s) {
   return out;
 }
 
+// Everything the per-query work reads, loaded once.
+struct VerifyContext {
+  const VerifyStageOptions& options;
+  const KaptureDataset& dataset;
+  const std::map<std::string, const Camera*>& query_cameras;
+  fs::path query_images;
+  const ScanIndex& scans;
+  int threads = 1;
+};
+
+// Verifies the candidates of one pose-candidates record; returns the details record.
+nlohmann::json VerifyQuery(const VerifyContext& ctx, const std::string& query,
+                           const nlohmann::json& rec, int64_t* scored) {
+  WallTimer total;
+  std::vector<Scored> cands;
+  for (const nlohmann::json& c : rec.at("candidates")) {
+    if (static_cast<int>(cands.size()) >= ctx.options.max_candidates) break;
+    Scored s;
+    s.image = c.at("image").get<std::string>();
+    s.rank = c.value("rank", static_cast<int>(cands.size()));
+    s.inliers = c.value("inliers", 0);
+    if (c.contains("cam_from_world")) {
+      s.pose = PoseFromJson(c.at("cam_from_world"));
+      s.status = "pending";
+    }
+    cands.push_back(std::move(s));
+  }
+  auto cam = ctx.query_cameras.find(query);
+  nlohmann::json result = {{"name", query}};
+  const bool can_render = cam != ctx.query_cameras.end() && cam->second;
+  WallTimer phase;
+  // The scans of the candidates, each loaded once.
+  std::vector<std::string> scan_ids;
+  for (const Scored& s : cands) {
+    if (s.status != "pending") continue;
+    auto it = ctx.scans.scan_of.find(s.image);
+    if (it == ctx.scans.scan_of.end()) throw Error(s.image + ": not a posed mapping image");
+    if (std::find(scan_ids.begin(), scan_ids.end(), it->second) == scan_ids.end())
+      scan_ids.push_back(it->second);
+  }
+  std::vector<ColouredPoints> points(scan_ids.size());
+  cv::Mat query_rgb;
+  if (can_render) {
+    query_rgb = ReadImage(ctx.query_images / query, ColorMode::kRgb);
+    ParallelFor(static_cast<int>(scan_ids.size()), ctx.threads, [&](int i) {
+      points[i] = LoadScanPoints(ctx.dataset.mapping, ctx.dataset.MappingRoot(),
+                                 ctx.scans.images.at(scan_ids[i]), ctx.options.synthesis);
+    });
+  }
+  const double load_seconds = phase.Seconds();
+  phase.Restart();
+  if (can_render) {
+    ParallelFor(static_cast<int>(cands.size()), ctx.threads, [&](int i) {
+      Scored& s = cands[i];
+      if (s.status != "pending") return;
+      WallTimer t;
+      const size_t k = std::find(scan_ids.begin(), scan_ids.end(), ctx.scans.scan_of.at(s.image)) -
+                       scan_ids.begin();
+      s.rendering = RenderPoints(points[k], *cam->second, s.pose, ctx.options.synthesis);
+      s.score = ScoreDensePv(query_rgb, s.rendering, ctx.options.synthesis);
+      s.status = s.score.cells >= ctx.options.synthesis.min_cells ? "scored" : "empty_rendering";
+      s.seconds = t.Seconds();
+    });
+  }
+  const double score_seconds = phase.Seconds();
+  int best = -1;
+  nlohmann::json list = nlohmann::json::array();
+  for (size_t i = 0; i < cands.size(); ++i) {
+    const Scored& s = cands[i];
+    nlohmann::json j = {{"image", s.image},
+                        {"rank", s.rank},
+                        {"inliers", s.inliers},
+                        {"status", s.status == "pending" ? "not_rendered" : s.status}};
+    if (s.status == "scored" || s.status == "empty_rendering") {
+      j["densepv"] = s.score.score;
+      j["cells"] = s.score.cells;
+      j["coverage"] = s.rendering.coverage;
+      j["seconds"] = s.seconds;
+    }
+    list.push_back(j);
+    if (s.status == "scored" && (best < 0 || s.score.score > cands[best].score.score))
+      best = static_cast<int>(i);
+  }
+  result["candidates"] = list;
+  std::string status;
+  if (best >= 0) {
+    status = "verified";
+    result["best"] = best;
+    result["cam_from_world"] = PoseToJson(cands[best].pose);
+    if (!ctx.options.pictures.empty()) {
+      fs::create_directories(ctx.options.pictures);
+      std::string file = query;
+      for (char& ch : file)
+        if (ch == '/') ch = '_';
+      WriteImage(ctx.options.pictures / (file.substr(0, file.find_last_of('.')) + ".jpg"),
+                 VerificationPicture(query_rgb, cands[best]), 85);
+    }
+  } else if (rec.contains("cam_from_world")) {
+    status = rec.value("status", "") == "localized" ? "fallback_inliers" : "fallback_anchor";
+    result["cam_from_world"] = rec.at("cam_from_world");
+    result["message"] = can_render ? "no candidate could be rendered and scored"
+                                   : "the query's camera model is unknown";
+  } else {
+    status = "unlocalized";
+  }
+  result["status"] = status;
+  result["seconds"] = {{"load_scans", load_seconds},
+                       {"render_and_score", score_seconds},
+                       {"total", total.Seconds()}};
+  *scored = 0;
+  for (const Scored& s : cands) *scored += s.status == "scored";
+  return result;
+}
+
 }  // namespace
 
 void VerifyStageOptions::Check() const {
@@ -127,109 +241,15 @@ int RunVerify(VerifyStageOptions options, const nlohmann::json& resolved) {
   std::map<std::string, int> status_counts;
   double load_total = 0, score_total = 0, wall_total = 0;
   int64_t candidates_scored = 0;
+  const VerifyContext context{options, dataset, query_cameras, query_images, scans, threads};
   for (const std::string& query : todo) {
-    WallTimer total;
-    const nlohmann::json& rec = records.at(query);
-    std::vector<Scored> cands;
-    for (const nlohmann::json& c : rec.at("candidates")) {
-      if (static_cast<int>(cands.size()) >= options.max_candidates) break;
-      Scored s;
-      s.image = c.at("image").get<std::string>();
-      s.rank = c.value("rank", static_cast<int>(cands.size()));
-      s.inliers = c.value("inliers", 0);
-      if (c.contains("cam_from_world")) {
-        s.pose = PoseFromJson(c.at("cam_from_world"));
-        s.status = "pending";
-      }
-      cands.push_back(std::move(s));
-    }
-    auto cam = query_cameras.find(query);
-    nlohmann::json result = {{"name", query}};
-    const bool can_render = cam != query_cameras.end() && cam->second;
-    WallTimer phase;
-    // The scans of the candidates, each loaded once.
-    std::vector<std::string> scan_ids;
-    for (const Scored& s : cands) {
-      if (s.status != "pending") continue;
-      auto it = scans.scan_of.find(s.image);
-      if (it == scans.scan_of.end()) throw Error(s.image + ": not a posed mapping image");
-      if (std::find(scan_ids.begin(), scan_ids.end(), it->second) == scan_ids.end())
-        scan_ids.push_back(it->second);
-    }
-    std::vector<ColouredPoints> points(scan_ids.size());
-    cv::Mat query_rgb;
-    if (can_render) {
-      query_rgb = ReadImage(query_images / query, ColorMode::kRgb);
-      ParallelFor(static_cast<int>(scan_ids.size()), threads, [&](int i) {
-        points[i] = LoadScanPoints(dataset.mapping, dataset.MappingRoot(),
-                                   scans.images.at(scan_ids[i]), options.synthesis);
-      });
-    }
-    const double load_seconds = phase.Seconds();
-    phase.Restart();
-    if (can_render) {
-      ParallelFor(static_cast<int>(cands.size()), threads, [&](int i) {
-        Scored& s = cands[i];
-        if (s.status != "pending") return;
-        WallTimer t;
-        const size_t k = std::find(scan_ids.begin(), scan_ids.end(), scans.scan_of.at(s.image)) -
-                         scan_ids.begin();
-        s.rendering = RenderPoints(points[k], *cam->second, s.pose, options.synthesis);
-        s.score = ScoreDensePv(query_rgb, s.rendering, options.synthesis);
-        s.status = s.score.cells >= options.synthesis.min_cells ? "scored" : "empty_rendering";
-        s.seconds = t.Seconds();
-      });
-    }
-    const double score_seconds = phase.Seconds();
-    int best = -1;
-    nlohmann::json list = nlohmann::json::array();
-    for (size_t i = 0; i < cands.size(); ++i) {
-      const Scored& s = cands[i];
-      nlohmann::json j = {{"image", s.image},
-                          {"rank", s.rank},
-                          {"inliers", s.inliers},
-                          {"status", s.status == "pending" ? "not_rendered" : s.status}};
-      if (s.status == "scored" || s.status == "empty_rendering") {
-        j["densepv"] = s.score.score;
-        j["cells"] = s.score.cells;
-        j["coverage"] = s.rendering.coverage;
-        j["seconds"] = s.seconds;
-      }
-      list.push_back(j);
-      if (s.status == "scored" && (best < 0 || s.score.score > cands[best].score.score))
-        best = static_cast<int>(i);
-    }
-    result["candidates"] = list;
-    std::string status;
-    if (best >= 0) {
-      status = "verified";
-      result["best"] = best;
-      result["cam_from_world"] = PoseToJson(cands[best].pose);
-      if (!options.pictures.empty()) {
-        fs::create_directories(options.pictures);
-        std::string file = query;
-        for (char& ch : file)
-          if (ch == '/') ch = '_';
-        WriteImage(options.pictures / (file.substr(0, file.find_last_of('.')) + ".jpg"),
-                   VerificationPicture(query_rgb, cands[best]), 85);
-      }
-    } else if (rec.contains("cam_from_world")) {
-      status = rec.value("status", "") == "localized" ? "fallback_inliers" : "fallback_anchor";
-      result["cam_from_world"] = rec.at("cam_from_world");
-      result["message"] = can_render ? "no candidate could be rendered and scored"
-                                     : "the query's camera model is unknown";
-    } else {
-      status = "unlocalized";
-    }
-    result["status"] = status;
-    result["seconds"] = {{"load_scans", load_seconds},
-                         {"render_and_score", score_seconds},
-                         {"total", total.Seconds()}};
-    status_counts[status]++;
-    load_total += load_seconds;
-    score_total += score_seconds;
-    wall_total += total.Seconds();
-    for (const Scored& s : cands) candidates_scored += s.status == "scored";
+    int64_t scored = 0;
+    const nlohmann::json result = VerifyQuery(context, query, records.at(query), &scored);
+    status_counts[result.at("status").get<std::string>()]++;
+    load_total += result.at("seconds").at("load_scans").get<double>();
+    score_total += result.at("seconds").at("render_and_score").get<double>();
+    wall_total += result.at("seconds").at("total").get<double>();
+    candidates_scored += scored;
     out.Append(result);
     progress.Tick();
   }
