@@ -45,6 +45,116 @@ void DenseLevels(const fs::path& image, const DenseMatchOptions& dense, DenseNet
                                      dense.fine_width_px, dense.min_contrast);
 }
 
+// Everything the per-query work reads, loaded once.
+struct RgbdContext {
+  const LocalReconstructOptions& options;
+  const KaptureDataset& dataset;
+  const H5File& query_file;
+  const H5File& db_file;
+  const std::map<std::string, std::vector<std::string>>& shortlists;
+  const std::map<std::string, Rigid3d>& anchors;
+  const std::map<std::string, const Camera*>& query_cameras;
+  DenseNetworkPool* network;
+  int threads;
+};
+
+// Poses the candidates of one query; returns its pose-candidates record.
+nlohmann::json LocalizeQuery(const RgbdContext& ctx, const std::string& query) {
+  const LocalReconstructOptions& options = ctx.options;
+  const RgbdLocalizeOptions& rgbd = options.rgbd;
+  RgbdLocalizeOptions rgbd_options = rgbd;
+  const KaptureDataset& dataset = ctx.dataset;
+  const auto& query_cameras = ctx.query_cameras;
+  const auto& shortlists = ctx.shortlists;
+  const auto& anchors = ctx.anchors;
+  const H5File& query_file = ctx.query_file;
+  const H5File& db_file = ctx.db_file;
+  DenseNetworkPool* network = ctx.network;
+  const int threads = ctx.threads;
+  const bool dense = rgbd.matcher == RgbdMatcher::kDense;
+  const fs::path query_images = RecordsDataDir(dataset.QueryRoot());
+  const fs::path db_images = RecordsDataDir(dataset.MappingRoot());
+  WallTimer total;
+  nlohmann::json rec = {
+      {"name", query}, {"variant", "rgbd"}, {"matcher", RgbdMatcherName(rgbd.matcher)}};
+  nlohmann::json seconds = nlohmann::json::object();
+  auto camera = query_cameras.find(query);
+  std::vector<std::string> images;
+  if (auto sl = shortlists.find(query); sl != shortlists.end()) {
+    for (const std::string& db : sl->second) {
+      if (static_cast<int>(images.size()) >= rgbd.candidates) break;
+      images.push_back(db);
+    }
+  }
+  std::vector<PoseCandidate> candidates(images.size());
+  if (camera != query_cameras.end() && camera->second && !images.empty()) {
+    WallTimer phase;
+    MatchView query_view;
+    query_view.features = ReadLocalFeatures(query_file, query);
+    std::vector<MatchView> db_views(images.size());
+    for (size_t i = 0; i < images.size(); ++i)  // HDF5 reads stay on this thread
+      db_views[i].features = ReadLocalFeatures(db_file, images[i]);
+    if (dense) DenseLevels(query_images / query, rgbd.dense, network, &query_view);
+    // A network's fine matches are searched within one coarse cell unless told otherwise.
+    if (network && rgbd.dense.fine_radius_px == 0 && query_view.features.size() > 0)
+      rgbd_options.dense.fine_radius_px = query_view.features.scales(0);
+    seconds["import"] = phase.Seconds();
+    std::vector<double> load_seconds(images.size(), 0);
+    ParallelFor(static_cast<int>(images.size()), threads, [&](int i) {
+      WallTimer t;
+      const RgbdLoad load =
+          LoadRgbdImage(dataset.mapping, dataset.MappingRoot(), images[i], rgbd.lift);
+      if (dense && load.image)
+        DenseLevels(db_images / images[i], rgbd.dense, network, &db_views[i]);
+      load_seconds[i] = t.Seconds();
+      candidates[i] = EstimateCandidatePose(query_view, *camera->second, db_views[i], load,
+                                            images[i], i, rgbd_options);
+    });
+    double matching = 0, pnp = 0, load = 0;
+    for (size_t i = 0; i < candidates.size(); ++i) {
+      matching += candidates[i].matching_seconds;
+      pnp += candidates[i].pnp_seconds;
+      load += load_seconds[i];
+    }
+    // Thread-seconds summed over the candidates (the wall time is in "total").
+    seconds["depth_and_fine_features"] = load;
+    seconds["matching"] = matching;
+    seconds["pnp"] = pnp;
+  }
+  nlohmann::json list = nlohmann::json::array();
+  for (const PoseCandidate& c : candidates) list.push_back(c.ToJson());
+  rec["candidates"] = list;
+  const int best = BestCandidate(candidates);
+  std::string status;
+  if (best >= 0 && !options.match_pictures.empty()) {
+    fs::create_directories(options.match_pictures);
+    WriteImage(options.match_pictures / MatchPictureName(query),
+               MatchPicture(ReadImage(query_images / query),
+                            ReadImage(db_images / candidates[best].image), candidates[best]),
+               85);
+  }
+  if (best >= 0) {
+    status = "localized";
+    rec["best"] = best;
+    rec["cam_from_world"] = PoseToJson(candidates[best].cam_from_world);
+    rec["inliers"] = candidates[best].inliers;
+  } else if (auto a = anchors.find(query); a != anchors.end()) {
+    status = "fallback";
+    rec["cam_from_world"] = PoseToJson(a->second);
+    rec["message"] = camera == query_cameras.end() || !camera->second
+                         ? "the query's camera model is unknown: the anchor pose is kept"
+                     : images.empty() ? "empty shortlist: the anchor pose is kept"
+                                      : "no candidate gave a usable pose: the anchor pose is kept";
+  } else {
+    status = "unlocalized";
+    rec["message"] = "no usable candidate and no anchor pose";
+  }
+  rec["status"] = status;
+  seconds["total"] = total.Seconds();
+  rec["seconds"] = seconds;
+  return rec;
+}
+
 }  // namespace
 
 fs::path RgbdPosesPath(const LocalReconstructOptions& o) {
@@ -66,11 +176,7 @@ int RunRgbdLocalize(const LocalReconstructOptions& options, const nlohmann::json
   std::map<std::string, Rigid3d> anchors;
   for (const NamedPose& p : ReadPoses(options.anchor_poses)) anchors[p.name] = p.cam_from_world;
   const auto query_cameras = dataset.query->CamerasByImage();
-  const fs::path query_images = RecordsDataDir(dataset.QueryRoot());
-  const fs::path db_images = RecordsDataDir(dataset.MappingRoot());
-  const bool dense = rgbd.matcher == RgbdMatcher::kDense;
   std::unique_ptr<DenseNetworkPool> network;
-  RgbdLocalizeOptions rgbd_options = rgbd;
   if (!options.dense_model.empty()) {
     network = std::make_unique<DenseNetworkPool>(options.dense_model, options.dense_network,
                                                  options.dense_layers);
@@ -90,88 +196,12 @@ int RunRgbdLocalize(const LocalReconstructOptions& options, const nlohmann::json
   Progress progress("local-reconstruct", todo.size());
   std::map<std::string, int> status_counts;
   std::map<std::string, double> phase_totals;
+  const RgbdContext context{options, dataset,       query_file,    db_file, shortlists,
+                            anchors, query_cameras, network.get(), threads};
   for (const std::string& query : todo) {
-    WallTimer total;
-    nlohmann::json rec = {
-        {"name", query}, {"variant", "rgbd"}, {"matcher", RgbdMatcherName(rgbd.matcher)}};
-    nlohmann::json seconds = nlohmann::json::object();
-    auto camera = query_cameras.find(query);
-    std::vector<std::string> images;
-    if (auto sl = shortlists.find(query); sl != shortlists.end()) {
-      for (const std::string& db : sl->second) {
-        if (static_cast<int>(images.size()) >= rgbd.candidates) break;
-        images.push_back(db);
-      }
-    }
-    std::vector<PoseCandidate> candidates(images.size());
-    if (camera != query_cameras.end() && camera->second && !images.empty()) {
-      WallTimer phase;
-      MatchView query_view;
-      query_view.features = ReadLocalFeatures(query_file, query);
-      std::vector<MatchView> db_views(images.size());
-      for (size_t i = 0; i < images.size(); ++i)  // HDF5 reads stay on this thread
-        db_views[i].features = ReadLocalFeatures(db_file, images[i]);
-      if (dense) DenseLevels(query_images / query, rgbd.dense, network.get(), &query_view);
-      // A network's fine matches are searched within one coarse cell unless told otherwise.
-      if (network && rgbd.dense.fine_radius_px == 0 && query_view.features.size() > 0)
-        rgbd_options.dense.fine_radius_px = query_view.features.scales(0);
-      seconds["import"] = phase.Seconds();
-      std::vector<double> load_seconds(images.size(), 0);
-      ParallelFor(static_cast<int>(images.size()), threads, [&](int i) {
-        WallTimer t;
-        const RgbdLoad load =
-            LoadRgbdImage(dataset.mapping, dataset.MappingRoot(), images[i], rgbd.lift);
-        if (dense && load.image)
-          DenseLevels(db_images / images[i], rgbd.dense, network.get(), &db_views[i]);
-        load_seconds[i] = t.Seconds();
-        candidates[i] = EstimateCandidatePose(query_view, *camera->second, db_views[i], load,
-                                              images[i], i, rgbd_options);
-      });
-      double matching = 0, pnp = 0, load = 0;
-      for (size_t i = 0; i < candidates.size(); ++i) {
-        matching += candidates[i].matching_seconds;
-        pnp += candidates[i].pnp_seconds;
-        load += load_seconds[i];
-      }
-      // Thread-seconds summed over the candidates (the wall time is in "total").
-      seconds["depth_and_fine_features"] = load;
-      seconds["matching"] = matching;
-      seconds["pnp"] = pnp;
-    }
-    nlohmann::json list = nlohmann::json::array();
-    for (const PoseCandidate& c : candidates) list.push_back(c.ToJson());
-    rec["candidates"] = list;
-    const int best = BestCandidate(candidates);
-    std::string status;
-    if (best >= 0 && !options.match_pictures.empty()) {
-      fs::create_directories(options.match_pictures);
-      WriteImage(options.match_pictures / MatchPictureName(query),
-                 MatchPicture(ReadImage(query_images / query),
-                              ReadImage(db_images / candidates[best].image), candidates[best]),
-                 85);
-    }
-    if (best >= 0) {
-      status = "localized";
-      rec["best"] = best;
-      rec["cam_from_world"] = PoseToJson(candidates[best].cam_from_world);
-      rec["inliers"] = candidates[best].inliers;
-    } else if (auto a = anchors.find(query); a != anchors.end()) {
-      status = "fallback";
-      rec["cam_from_world"] = PoseToJson(a->second);
-      rec["message"] = camera == query_cameras.end() || !camera->second
-                           ? "the query's camera model is unknown: the anchor pose is kept"
-                       : images.empty()
-                           ? "empty shortlist: the anchor pose is kept"
-                           : "no candidate gave a usable pose: the anchor pose is kept";
-    } else {
-      status = "unlocalized";
-      rec["message"] = "no usable candidate and no anchor pose";
-    }
-    rec["status"] = status;
-    seconds["total"] = total.Seconds();
-    rec["seconds"] = seconds;
-    status_counts[status]++;
-    for (const auto& [phase, s] : seconds.items()) phase_totals[phase] += s.get<double>();
+    const nlohmann::json rec = LocalizeQuery(context, query);
+    status_counts[rec.at("status").get<std::string>()]++;
+    for (const auto& [phase, s] : rec.at("seconds").items()) phase_totals[phase] += s.get<double>();
     out.Append(rec);
     progress.Tick();
   }
