@@ -11,6 +11,7 @@
 
 #include "common/util/atomic_file.h"
 #include "common/util/error.h"
+#include "common/util/logging.h"
 
 namespace vloc {
 namespace {
@@ -81,6 +82,21 @@ std::string DepthExtension(const fs::path& path) {
   return Extension(path);
 }
 
+// read_image succeeds on a truncated JPEG or PNG (the missing rows come out grey) and leaves
+// the reason in the reader's error state: a file that ended early is refused; other decoder
+// messages (extraneous bytes before a marker, ...) are warnings, as other tools treat them.
+void CheckDecoded(const fs::path& path, OIIO::ImageInput& input) {
+  if (!input.has_error()) return;
+  const std::string message = input.geterror();
+  for (const char* fatal : {"Premature end", "premature end", "truncated", "Truncated",
+                            "Not enough image data", "ran out of data"}) {
+    if (message.find(fatal) != std::string::npos) {
+      throw FormatError(path.string(), "truncated image (" + message + ")");
+    }
+  }
+  VLOC_LOG(Warning) << path.string() << ": " << message;
+}
+
 }  // namespace
 
 cv::Mat ReadImage(const fs::path& path, ColorMode mode) {
@@ -93,6 +109,7 @@ cv::Mat ReadImage(const fs::path& path, ColorMode mode) {
   if (!input->read_image(0, 0, 0, channels, OIIO::TypeDesc::UINT8, raw.data)) {
     throw FormatError(path.string(), "truncated or corrupt image (" + input->geterror() + ")");
   }
+  CheckDecoded(path, *input);
   input->close();
   if (direct) return raw;
   const int colour_channels = channels >= 3 ? 3 : 1;  // drop alpha
@@ -215,6 +232,7 @@ cv::Mat ReadDepthMap(const fs::path& path, int width, int height, double png_sca
     if (!input->read_image(0, 0, 0, 1, OIIO::TypeDesc::UINT16, raw.data)) {
       throw FormatError(path.string(), "truncated or corrupt depth PNG");
     }
+    CheckDecoded(path, *input);
     cv::Mat depth;
     raw.convertTo(depth, CV_32FC1, png_scale);
     return depth;

@@ -1,11 +1,15 @@
 #include "common/io/features_h5.h"
 
 #include <algorithm>
+#include <chrono>
+#include <cstdio>
 #include <memory>
 
+#include "common/io/provenance.h"
 #include "common/util/atomic_file.h"
 #include "common/util/error.h"
 #include "common/util/logging.h"
+#include "common/util/text.h"
 
 namespace vloc {
 namespace {
@@ -98,14 +102,21 @@ LocalFeatures ReadLocalFeatures(const H5File& file, const std::string& image) {
   }
   const auto n = static_cast<Eigen::Index>(dims[0]);
   f.keypoints = Eigen::Map<KeypointMatrix>(keypoints.data(), n, 2);
-  if (file.Exists(image + "/descriptors")) {
-    std::vector<float> descriptors = file.ReadFloat(image + "/descriptors", &dims);
-    if (dims.size() != 2 || static_cast<Eigen::Index>(dims[1]) != n) {
-      throw FormatError(file.path(),
-                        "'" + image + "/descriptors' must be D x N with N = " + std::to_string(n));
-    }
-    f.descriptors =
-        Eigen::Map<DescriptorMatrix>(descriptors.data(), static_cast<Eigen::Index>(dims[0]), n);
+  // hloc and vloc always write descriptors: a group without them is a damaged file, not an
+  // image without features (that is N = 0 with a 128 x 0 dataset).
+  if (!file.Exists(image + "/descriptors")) {
+    throw FormatError(file.path(), "image '" + image + "' has keypoints but no 'descriptors'");
+  }
+  std::vector<float> descriptors = file.ReadFloat(image + "/descriptors", &dims);
+  if (dims.size() != 2 || static_cast<Eigen::Index>(dims[1]) != n) {
+    throw FormatError(file.path(),
+                      "'" + image + "/descriptors' must be D x N with N = " + std::to_string(n));
+  }
+  f.descriptors =
+      Eigen::Map<DescriptorMatrix>(descriptors.data(), static_cast<Eigen::Index>(dims[0]), n);
+  if (!f.keypoints.allFinite() || !f.descriptors.allFinite()) {
+    throw FormatError(file.path(), "image '" + image + "' has NaN or infinite " +
+                                       (f.keypoints.allFinite() ? "descriptors" : "keypoints"));
   }
   if (file.Exists(image + "/scores")) f.scores = ReadVector(file, image + "/scores", n);
   if (file.Exists(image + "/scales")) f.scales = ReadVector(file, image + "/scales", n);
@@ -137,7 +148,13 @@ Eigen::VectorXf ReadGlobalDescriptor(const H5File& file, const std::string& imag
   if (!HasGlobalDescriptor(file, image)) {
     throw FormatError(file.path(), "no global descriptor for image '" + image + "'");
   }
-  return ReadVector(file, image + "/global_descriptor", static_cast<size_t>(-1));
+  Eigen::VectorXf descriptor =
+      ReadVector(file, image + "/global_descriptor", static_cast<size_t>(-1));
+  if (!descriptor.allFinite()) {
+    throw FormatError(file.path(),
+                      "global descriptor of '" + image + "' has NaN or infinite values");
+  }
+  return descriptor;
 }
 
 bool HasGlobalDescriptor(const H5File& file, const std::string& image) {
@@ -184,35 +201,216 @@ bool HasMatches(const H5File& file, const std::string& name0, const std::string&
   return file.Exists(MatchPairKey(name0, name1) + "/matches0");
 }
 
-H5ArtifactWriter::H5ArtifactWriter(const fs::path& final_path, const FormatId& format, bool resume)
-    : final_path_(final_path), partial_path_(PartialPath(final_path)) {
-  std::error_code ec;
-  if (!final_path.parent_path().empty()) fs::create_directories(final_path.parent_path(), ec);
-  if (resume && !fs::exists(partial_path_) && fs::exists(final_path_)) {
-    fs::rename(final_path_, partial_path_, ec);  // reopen a finished output to extend it
-  }
-  if (resume && fs::exists(partial_path_)) {
-    try {
-      file_ = std::make_unique<H5File>(
-          OpenFeatureFile(partial_path_, format, H5File::Mode::kReadWrite));
-      return;
-    } catch (const FormatError& e) {
-      VLOC_LOG(Warning) << "cannot resume from " << partial_path_.string() << " (" << e.what()
-                        << "); starting afresh";
+const char* ItemLeafDataset(const FormatId& format) {
+  const std::string name = format.name;
+  if (name == kLocalFeaturesFormat.name) return "keypoints";
+  if (name == kGlobalFeaturesFormat.name) return "global_descriptor";
+  if (name == kMatchesFormat.name) return "matches0";
+  if (name == kBowFeaturesFormat.name) return "signatures";
+  throw Error(std::string("vloc.") + format.name + " is not an itemized HDF5 artifact");
+}
+
+const FormatId& DetectArtifactFormat(const H5File& file) {
+  if (file.HasRootAttribute("vloc_format")) {
+    const std::string name = file.GetRootStringAttribute("vloc_format");
+    for (const FormatId* f :
+         {&kLocalFeaturesFormat, &kGlobalFeaturesFormat, &kMatchesFormat, &kBowFeaturesFormat}) {
+      if (name == std::string("vloc.") + f->name) {
+        file.CheckFormatStamp(*f);
+        return *f;
+      }
     }
   }
-  file_ = std::make_unique<H5File>(OpenFeatureFile(partial_path_, format, H5File::Mode::kCreate));
+  throw FormatError(file.path(), "not a vloc features, global features or matches file");
+}
+
+int64_t MergeArtifactFiles(const std::vector<fs::path>& inputs, const fs::path& output,
+                           DuplicateItems duplicates,
+                           const std::map<std::string, int64_t>& attributes) {
+  if (inputs.empty()) throw Error("nothing to merge into " + output.string());
+  std::vector<H5File> files;
+  for (const fs::path& s : inputs) files.emplace_back(s, H5File::Mode::kRead);
+  const FormatId& format = DetectArtifactFormat(files[0]);
+  std::map<std::string, size_t> owner;  // item -> input
+  for (size_t k = 0; k < files.size(); ++k) {
+    const FormatId& other = DetectArtifactFormat(files[k]);
+    if (std::string(other.name) != format.name) {
+      throw FormatError(inputs[k].string(), std::string("is vloc.") + other.name + ", " +
+                                                inputs[0].string() + " is vloc." + format.name);
+    }
+    for (const std::string& item : files[k].GroupsWithDataset(ItemLeafDataset(format))) {
+      auto [it, inserted] = owner.emplace(item, k);
+      if (inserted) continue;
+      if (duplicates == DuplicateItems::kDisjoint) {
+        throw FormatError(inputs[k].string(),
+                          "item '" + item + "' is also in " + inputs[it->second].string() +
+                              " (shards overlap: were they made with the same N?)");
+      }
+      it->second = k;
+    }
+  }
+  AtomicFile file(output);
+  {
+    H5File out(file.temp_path(), H5File::Mode::kCreate);
+    out.StampFormat(format);
+    // BoW features carry their vocabulary size; every input must agree.
+    if (files[0].HasRootAttribute(kBowWordsAttribute)) {
+      const int64_t words = files[0].GetRootIntAttribute(kBowWordsAttribute);
+      for (size_t k = 1; k < files.size(); ++k) {
+        if (!files[k].HasRootAttribute(kBowWordsAttribute) ||
+            files[k].GetRootIntAttribute(kBowWordsAttribute) != words) {
+          throw FormatError(inputs[k].string(),
+                            "made with another BoW vocabulary than " + inputs[0].string());
+        }
+      }
+      out.SetRootAttribute(kBowWordsAttribute, words);
+    }
+    for (const auto& [name, value] : attributes) out.SetRootAttribute(name, value);
+    for (const auto& [item, k] : owner) out.CopyFrom(files[k], item);  // sorted order
+    out.Flush();
+  }
+  file.Commit();
+  return static_cast<int64_t>(owner.size());
+}
+
+namespace {
+
+double SteadySeconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+bool IsSealedChunkName(const std::string& name) {
+  return name.size() == std::string("chunk-000000.h5").size() && StartsWith(name, "chunk-") &&
+         name.compare(name.size() - 3, 3, ".h5") == 0;
+}
+
+}  // namespace
+
+H5ArtifactWriter::H5ArtifactWriter(const fs::path& final_path, const FormatId& format, bool resume)
+    : final_path_(final_path), partial_path_(PartialPath(final_path)), format_(&format) {
+  ItemLeafDataset(format);  // itemized formats only
+  std::error_code ec;
+  if (!final_path.parent_path().empty()) fs::create_directories(final_path.parent_path(), ec);
+  if (!resume) fs::remove_all(partial_path_, ec);
+  // A partial of older vloc versions is one HDF5 file: keep it as the first chunk if readable.
+  if (fs::is_regular_file(partial_path_, ec)) {
+    const fs::path old = partial_path_.string() + ".old";
+    fs::rename(partial_path_, old);
+    fs::create_directories(partial_path_);
+    fs::rename(old, ChunkPath(0));
+  }
+  fs::create_directories(partial_path_, ec);
+  if (ec) throw Error(partial_path_.string() + ": cannot create folder: " + ec.message());
+  if (resume && fs::exists(final_path_)) {
+    // Extend a finished output: it becomes a chunk (numbered before every other).
+    fs::rename(final_path_, partial_path_ / "chunk-extend.h5.tmp");
+    std::vector<fs::path> existing;
+    for (const auto& entry : fs::directory_iterator(partial_path_)) {
+      if (IsSealedChunkName(entry.path().filename().string())) existing.push_back(entry.path());
+    }
+    std::sort(existing.rbegin(), existing.rend());  // renumber upwards, highest first
+    for (const fs::path& p : existing) {
+      const int n = std::stoi(p.filename().string().substr(6, 6));
+      fs::rename(p, ChunkPath(n + 1));
+    }
+    fs::rename(partial_path_ / "chunk-extend.h5.tmp", ChunkPath(0));
+    fs::remove(ProvenancePath(final_path_), ec);
+  }
+  std::vector<fs::path> chunks;
+  for (const auto& entry : fs::directory_iterator(partial_path_)) {
+    const std::string name = entry.path().filename().string();
+    if (resume && IsSealedChunkName(name)) {
+      chunks.push_back(entry.path());
+    } else {
+      fs::remove_all(entry.path(), ec);  // a chunk that was open when the stage was killed
+    }
+  }
+  std::sort(chunks.begin(), chunks.end());
+  for (const fs::path& chunk : chunks) {
+    try {
+      const H5File h5 = OpenFeatureFile(chunk, format, H5File::Mode::kRead);
+      for (const std::string& item : h5.GroupsWithDataset(ItemLeafDataset(format))) {
+        done_.insert(item);
+      }
+      sealed_.push_back(chunk);
+    } catch (const FormatError& e) {
+      VLOC_LOG(Warning) << "dropping unreadable chunk " << chunk.string() << " (" << e.what()
+                        << ")";
+      fs::remove(chunk, ec);
+    }
+  }
+}
+
+H5ArtifactWriter::~H5ArtifactWriter() {
+  // Not committed: the open chunk is discarded, sealed chunks stay for the rerun.
+  open_.reset();
+  std::error_code ec;
+  if (!open_temp_.empty()) fs::remove(open_temp_, ec);
+}
+
+fs::path H5ArtifactWriter::ChunkPath(int index) const {
+  char name[32];
+  std::snprintf(name, sizeof(name), "chunk-%06d.h5", index);
+  return partial_path_ / name;
+}
+
+bool H5ArtifactWriter::Done(const std::string& item) const { return done_.count(item) > 0; }
+
+void H5ArtifactWriter::RequireRootAttribute(const std::string& name, int64_t value) {
+  for (const fs::path& chunk : sealed_) {
+    const H5File h5(chunk, H5File::Mode::kRead);
+    if (!h5.HasRootAttribute(name) || h5.GetRootIntAttribute(name) != value) {
+      throw Error(partial_path_.string() + " was made with another " + name + " (" +
+                  (h5.HasRootAttribute(name) ? std::to_string(h5.GetRootIntAttribute(name))
+                                             : std::string("none")) +
+                  ", now " + std::to_string(value) + "); remove it or pass --overwrite");
+    }
+  }
+  attributes_[name] = value;
+  if (open_) open_->SetRootAttribute(name, value);
+}
+
+H5File& H5ArtifactWriter::file() {
+  if (!open_) {
+    const int index =
+        sealed_.empty() ? 0 : std::stoi(sealed_.back().filename().string().substr(6, 6)) + 1;
+    open_temp_ = partial_path_ / (".chunk-" + std::to_string(index) + ".h5.tmp");
+    open_ = std::make_unique<H5File>(OpenFeatureFile(open_temp_, *format_, H5File::Mode::kCreate));
+    for (const auto& [name, value] : attributes_) open_->SetRootAttribute(name, value);
+    open_since_ = SteadySeconds();
+  }
+  return *open_;
+}
+
+void H5ArtifactWriter::Checkpoint() {
+  if (!open_) return;
+  open_->Flush();
+  const std::vector<std::string> items = open_->GroupsWithDataset(ItemLeafDataset(*format_));
+  open_.reset();  // closes the file
+  const int index =
+      sealed_.empty() ? 0 : std::stoi(sealed_.back().filename().string().substr(6, 6)) + 1;
+  const fs::path chunk = ChunkPath(index);
+  std::error_code ec;
+  fs::rename(open_temp_, chunk, ec);
+  if (ec) throw Error("cannot rename " + open_temp_.string() + " to " + chunk.string());
+  open_temp_.clear();
+  sealed_.push_back(chunk);
+  done_.insert(items.begin(), items.end());
+}
+
+void H5ArtifactWriter::CheckpointAfter(double seconds) {
+  if (open_ && SteadySeconds() - open_since_ > seconds) Checkpoint();
 }
 
 void H5ArtifactWriter::Commit() {
-  if (!file_) return;
-  file_->Flush();
-  file_.reset();
+  Checkpoint();
+  if (sealed_.empty()) {  // no items: an empty, stamped file
+    file();
+    Checkpoint();
+  }
+  MergeArtifactFiles(sealed_, final_path_, DuplicateItems::kLastWins, attributes_);
   std::error_code ec;
-  fs::rename(partial_path_, final_path_, ec);
-  if (ec)
-    throw Error("cannot rename " + partial_path_.string() + " to " + final_path_.string() + ": " +
-                ec.message());
+  fs::remove_all(partial_path_, ec);
 }
 
 }  // namespace vloc

@@ -19,6 +19,9 @@
 // the root with vloc_format/vloc_format_version (format.h); unstamped files from hloc are read.
 
 #include <filesystem>
+#include <map>
+#include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -74,22 +77,63 @@ void WriteMatches(H5File& file, const std::string& name0, const std::string& nam
 Matches ReadMatches(const H5File& file, const std::string& name0, const std::string& name1);
 bool HasMatches(const H5File& file, const std::string& name0, const std::string& name1);
 
-// An HDF5 artifact being written by a stage: the data goes to "<final>.partial" and appears
-// under the final name only on Commit(). With `resume`, an existing partial file (or a
-// finished output) is reopened so the stage can skip the items already present; a partial
-// file that cannot be opened (killed mid-write) is started afresh with a warning.
+// The dataset whose presence marks one item's group in an artifact of `format` ("keypoints",
+// "global_descriptor", "matches0", "signatures"); throws for a format that is not itemized.
+const char* ItemLeafDataset(const FormatId& format);
+
+// The stamped format of a vloc HDF5 artifact (local, global, BoW features or matches).
+const FormatId& DetectArtifactFormat(const H5File& file);
+
+// Copies every item of `inputs` (artifacts of one format) into a new file `output`, stamped,
+// in sorted item order, so the bytes depend only on the items, not on how they were split.
+// Items in several inputs: an error naming both (kDisjoint: shards must not overlap), or the
+// last input's copy is kept (kLastWins: chunks of a resumed run). BoW features must agree on
+// their vocabulary size. `attributes` are set on the output's root. Returns the number of items.
+enum class DuplicateItems { kDisjoint, kLastWins };
+int64_t MergeArtifactFiles(const std::vector<std::filesystem::path>& inputs,
+                           const std::filesystem::path& output, DuplicateItems duplicates,
+                           const std::map<std::string, int64_t>& attributes = {});
+
+// An HDF5 artifact being written by a stage, resumable and safe against kill -9
+// (docs/RELIABILITY.md). Items go into chunk files "<final>.partial/chunk-NNNNNN.h5"; a chunk
+// is sealed (closed, then renamed into place) by Checkpoint(), so a killed stage loses only the
+// chunk it had open. With `resume`, sealed chunks (and a finished output, to extend it) are
+// kept and Done() reports their items. Commit() merges the chunks into the final name
+// (MergeArtifactFiles, sorted order): the bytes do not depend on where a run was interrupted.
 class H5ArtifactWriter {
  public:
   H5ArtifactWriter(const std::filesystem::path& final_path, const FormatId& format, bool resume);
-  H5File& file() { return *file_; }
-  const std::filesystem::path& final_path() const { return final_path_; }
-  // Flushes, closes and renames over the final name.
+  ~H5ArtifactWriter();
+  H5ArtifactWriter(const H5ArtifactWriter&) = delete;
+  H5ArtifactWriter& operator=(const H5ArtifactWriter&) = delete;
+
+  // The item is in a sealed chunk (an item is a group holding the format's leaf dataset).
+  bool Done(const std::string& item) const;
+  // The open chunk (opened on first use); write items here.
+  H5File& file();
+  // A root attribute every chunk and the final file carry; sealed chunks of a resumed run
+  // must agree (Error naming the partial otherwise).
+  void RequireRootAttribute(const std::string& name, int64_t value);
+  // Seals the open chunk, if any; its items then survive a kill.
+  void Checkpoint();
+  // Seals the open chunk if it was opened more than `seconds` ago.
+  void CheckpointAfter(double seconds);
+  // Seals, merges every chunk into the final name, removes the partial folder.
   void Commit();
+  const std::filesystem::path& final_path() const { return final_path_; }
+  const std::filesystem::path& partial_path() const { return partial_path_; }
 
  private:
+  std::filesystem::path ChunkPath(int index) const;
   std::filesystem::path final_path_;
-  std::filesystem::path partial_path_;
-  std::unique_ptr<H5File> file_;
+  std::filesystem::path partial_path_;  // a folder
+  const FormatId* format_;
+  std::vector<std::filesystem::path> sealed_;
+  std::set<std::string> done_;
+  std::map<std::string, int64_t> attributes_;
+  std::unique_ptr<H5File> open_;
+  std::filesystem::path open_temp_;
+  double open_since_ = 0;
 };
 
 }  // namespace vloc

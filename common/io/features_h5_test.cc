@@ -2,8 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
+#include <iterator>
 
+#include "common/util/atomic_file.h"
 #include "common/util/error.h"
 #include "tests/support/temp_dir.h"
 
@@ -141,35 +144,128 @@ TEST(FeaturesH5, InconsistentFeaturesAreRefused) {
   EXPECT_FALSE(HasLocalFeatures(file, "a.jpg"));
 }
 
-TEST(H5ArtifactWriter, AppearsOnlyOnCommitAndResumes) {
+std::vector<std::string> Items(const fs::path& path) {
+  return ListLocalFeatureImages(OpenFeatureFile(path, kLocalFeaturesFormat));
+}
+
+TEST(H5ArtifactWriter, SealedChunksSurviveAKillAndResume) {
   testing::TempDir dir;
   const fs::path out = dir / "features.h5";
   {
     H5ArtifactWriter writer(out, kLocalFeaturesFormat, /*resume=*/true);
     WriteLocalFeatures(writer.file(), "a.jpg", MakeFeatures(5, 8, 0));
-    // "killed" here: no Commit.
+    writer.Checkpoint();
+    WriteLocalFeatures(writer.file(), "b.jpg", MakeFeatures(5, 8, 1));
+    // "killed" here: b.jpg is in the open chunk, no Commit.
   }
   EXPECT_FALSE(fs::exists(out));
-  EXPECT_TRUE(fs::exists(dir / "features.h5.partial"));
+  EXPECT_TRUE(fs::is_directory(dir / "features.h5.partial"));
   {
     H5ArtifactWriter writer(out, kLocalFeaturesFormat, /*resume=*/true);
-    EXPECT_TRUE(HasLocalFeatures(writer.file(), "a.jpg")) << "resumed";
+    EXPECT_TRUE(writer.Done("a.jpg")) << "sealed chunk kept";
+    EXPECT_FALSE(writer.Done("b.jpg")) << "the open chunk is lost";
     WriteLocalFeatures(writer.file(), "b.jpg", MakeFeatures(5, 8, 1));
+    WriteLocalFeatures(writer.file(), "c.jpg", MakeFeatures(5, 8, 2));
     writer.Commit();
   }
-  EXPECT_TRUE(fs::exists(out));
   EXPECT_FALSE(fs::exists(dir / "features.h5.partial"));
-  EXPECT_EQ(ListLocalFeatureImages(OpenFeatureFile(out, kLocalFeaturesFormat)).size(), 2u);
+  EXPECT_EQ(Items(out), (std::vector<std::string>{"a.jpg", "b.jpg", "c.jpg"}));
+  {  // extending a finished output
+    H5ArtifactWriter writer(out, kLocalFeaturesFormat, /*resume=*/true);
+    EXPECT_TRUE(writer.Done("c.jpg"));
+    WriteLocalFeatures(writer.file(), "d.jpg", MakeFeatures(5, 8, 3));
+    writer.Commit();
+  }
+  EXPECT_EQ(Items(out).size(), 4u);
   {
     H5ArtifactWriter writer(out, kLocalFeaturesFormat, /*resume=*/false);
+    EXPECT_FALSE(writer.Done("a.jpg"));
     writer.Commit();
   }
-  EXPECT_TRUE(ListLocalFeatureImages(OpenFeatureFile(out, kLocalFeaturesFormat)).empty())
-      << "overwrite";
-  // A corrupt partial file is started afresh.
-  std::ofstream(dir / "features.h5.partial") << "torn";
-  H5ArtifactWriter writer(out, kLocalFeaturesFormat, /*resume=*/true);
-  EXPECT_TRUE(ListLocalFeatureImages(writer.file()).empty());
+  EXPECT_TRUE(Items(out).empty()) << "overwrite";
+}
+
+TEST(H5ArtifactWriter, BytesDoNotDependOnWhereARunWasInterrupted) {
+  testing::TempDir dir;
+  const std::vector<std::string> names = {"x/3.jpg", "a.jpg", "x/1.jpg", "b/c/d.jpg"};
+  for (const bool every_item : {false, true}) {
+    H5ArtifactWriter writer(dir / (every_item ? "chunked.h5" : "one.h5"), kLocalFeaturesFormat,
+                            true);
+    for (size_t i = 0; i < names.size(); ++i) {
+      WriteLocalFeatures(writer.file(), names[i], MakeFeatures(4 + i, 8, i));
+      if (every_item) writer.Checkpoint();
+    }
+    writer.Commit();
+  }
+  std::ifstream one(dir / "one.h5", std::ios::binary),
+      chunked(dir / "chunked.h5", std::ios::binary);
+  const std::string a((std::istreambuf_iterator<char>(one)), {});
+  const std::string b((std::istreambuf_iterator<char>(chunked)), {});
+  EXPECT_FALSE(a.empty());
+  EXPECT_TRUE(a == b) << "one chunk and four chunks give different bytes";
+}
+
+TEST(H5ArtifactWriter, ARecomputedItemReplacesTheOlderCopy) {
+  testing::TempDir dir;
+  H5ArtifactWriter writer(dir / "f.h5", kLocalFeaturesFormat, true);
+  WriteLocalFeatures(writer.file(), "a.jpg", MakeFeatures(5, 8, 0));
+  writer.Checkpoint();
+  WriteLocalFeatures(writer.file(), "a.jpg", MakeFeatures(6, 8, 0));
+  writer.Commit();
+  EXPECT_EQ(ReadLocalFeatures(OpenFeatureFile(dir / "f.h5", kLocalFeaturesFormat), "a.jpg").size(),
+            6);
+}
+
+TEST(H5ArtifactWriter, OldStylePartialFilesAndAttributes) {
+  testing::TempDir dir;
+  const fs::path out = dir / "f.h5";
+  {  // a partial file of older vloc versions: kept as a chunk when readable
+    H5File old = OpenFeatureFile(PartialPath(out), kLocalFeaturesFormat, H5File::Mode::kCreate);
+    WriteLocalFeatures(old, "a.jpg", MakeFeatures(5, 8, 0));
+  }
+  {
+    H5ArtifactWriter writer(out, kLocalFeaturesFormat, true);
+    EXPECT_TRUE(writer.Done("a.jpg"));
+  }
+  fs::remove_all(PartialPath(out));
+  std::ofstream(PartialPath(out)) << "torn";  // ... and dropped when not
+  {
+    H5ArtifactWriter writer(out, kLocalFeaturesFormat, true);
+    EXPECT_FALSE(writer.Done("a.jpg"));
+    writer.RequireRootAttribute("words", 100);
+    WriteLocalFeatures(writer.file(), "b.jpg", MakeFeatures(5, 8, 0));
+    writer.Checkpoint();
+  }
+  H5ArtifactWriter writer(out, kLocalFeaturesFormat, true);
+  EXPECT_THROW(writer.RequireRootAttribute("words", 200), Error) << "another vocabulary";
+  writer.RequireRootAttribute("words", 100);
+  writer.Commit();
+  EXPECT_EQ(OpenFeatureFile(out, kLocalFeaturesFormat).GetRootIntAttribute("words"), 100);
+}
+
+TEST(MergeArtifactFiles, OverlappingShardsAreRefused) {
+  testing::TempDir dir;
+  for (const char* name : {"s0.h5", "s1.h5"}) {
+    H5File f = OpenFeatureFile(dir / name, kLocalFeaturesFormat, H5File::Mode::kCreate);
+    WriteLocalFeatures(f, "same.jpg", MakeFeatures(3, 8, 0));
+  }
+  EXPECT_THROW(
+      MergeArtifactFiles({dir / "s0.h5", dir / "s1.h5"}, dir / "m.h5", DuplicateItems::kDisjoint),
+      FormatError);
+  EXPECT_FALSE(fs::exists(dir / "m.h5"));
+}
+
+TEST(FeaturesH5, DamagedFeatureFilesAreRefused) {
+  testing::TempDir dir;
+  {
+    H5File f = OpenFeatureFile(dir / "f.h5", kLocalFeaturesFormat, H5File::Mode::kCreate);
+    WriteLocalFeatures(f, "nan.jpg", MakeFeatures(3, 8, std::nanf("")));
+    WriteLocalFeatures(f, "nodesc.jpg", MakeFeatures(3, 8, 0));
+    f.Delete("nodesc.jpg/descriptors");
+  }
+  const H5File f = OpenFeatureFile(dir / "f.h5", kLocalFeaturesFormat);
+  EXPECT_THROW(ReadLocalFeatures(f, "nan.jpg"), FormatError);
+  EXPECT_THROW(ReadLocalFeatures(f, "nodesc.jpg"), FormatError);
 }
 
 }  // namespace

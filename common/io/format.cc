@@ -48,7 +48,7 @@ nlohmann::json ReadJsonArtifact(const std::filesystem::path& path, const FormatI
   nlohmann::json json;
   try {
     json = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {
     throw FormatError(path.string(), std::string("invalid JSON (") + e.what() + ")");
   }
   if (!json.is_object() || !json.contains("format") || !json["format"].is_string() ||

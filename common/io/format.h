@@ -28,6 +28,9 @@ inline constexpr FormatId kGeoOriginFormat{"geo_origin", 1};
 inline constexpr FormatId kLocalFeaturesFormat{"local_features", 1};
 inline constexpr FormatId kGlobalFeaturesFormat{"global_features", 1};
 inline constexpr FormatId kMatchesFormat{"matches", 1};
+inline constexpr FormatId kBowFeaturesFormat{"bow_features", 1};
+// Root attribute of a bow_features file: the vocabulary size of the model that made it.
+inline constexpr const char* kBowWordsAttribute = "vloc_bow_words";
 inline constexpr FormatId kEvaluationFormat{"evaluation", 1};
 inline constexpr FormatId kLocalModelsFormat{"local_models", 1};
 inline constexpr FormatId kPoseCandidatesFormat{"pose_candidates", 1};

@@ -3,6 +3,8 @@
 #include <hdf5.h>
 
 #include <algorithm>
+#include <cerrno>
+#include <cstring>
 #include <mutex>
 
 #include "common/util/error.h"
@@ -17,7 +19,12 @@ std::recursive_mutex& H5Mutex() {
 
 void SilenceHdf5() {
   static std::once_flag once;
-  std::call_once(once, [] { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); });
+  std::call_once(once, [] {
+    // Every file is closed by its H5File. A file whose close failed (a full disk) stays open
+    // inside the library, and the library's exit handler would crash closing it again.
+    H5dont_atexit();
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  });
 }
 
 // Closes an HDF5 handle with the matching function on scope exit.
@@ -37,9 +44,15 @@ class Handle {
   herr_t (*close_)(hid_t);
 };
 
+// ": <strerror>" when the last failing HDF5 call left errno set (a full disk: ENOSPC).
+std::string SystemReason() {
+  return errno != 0 ? std::string(": ") + std::strerror(errno) : std::string();
+}
+
 void Write(hid_t file, const std::string& file_path, const std::string& object_path,
            const std::vector<uint64_t>& dims, hid_t mem_type, hid_t file_type, const void* data) {
   std::vector<hsize_t> h5_dims(dims.begin(), dims.end());
+  errno = 0;
   Handle space(H5Screate_simple(static_cast<int>(h5_dims.size()), h5_dims.data(), nullptr),
                H5Sclose);
   Handle link_props(H5Pcreate(H5P_LINK_CREATE), H5Pclose);
@@ -47,16 +60,19 @@ void Write(hid_t file, const std::string& file_path, const std::string& object_p
   if (H5Lexists(file, object_path.c_str(), H5P_DEFAULT) > 0) {
     H5Ldelete(file, object_path.c_str(), H5P_DEFAULT);
   }
+  // No object timestamps: identical runs give identical bytes (checksums in provenance).
+  Handle create_props(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
+  H5Pset_obj_track_times(create_props.get(), 0);
   Handle dataset(H5Dcreate2(file, object_path.c_str(), file_type, space.get(), link_props.get(),
-                            H5P_DEFAULT, H5P_DEFAULT),
+                            create_props.get(), H5P_DEFAULT),
                  H5Dclose);
   if (!space.ok() || !dataset.ok()) {
-    throw Error(file_path + ": cannot create dataset '" + object_path + "'");
+    throw Error(file_path + ": cannot create dataset '" + object_path + "'" + SystemReason());
   }
   uint64_t count = 1;
   for (uint64_t d : dims) count *= d;
   if (count > 0 && H5Dwrite(dataset.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0) {
-    throw Error(file_path + ": cannot write dataset '" + object_path + "'");
+    throw Error(file_path + ": cannot write dataset '" + object_path + "'" + SystemReason());
   }
 }
 
@@ -107,8 +123,9 @@ H5File::H5File(const std::filesystem::path& path, Mode mode) : path_(path.string
   std::lock_guard<std::recursive_mutex> lock(H5Mutex());
   SilenceHdf5();
   if (mode == Mode::kCreate) {
+    errno = 0;
     file_ = H5Fcreate(path_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
-    if (file_ < 0) throw Error(path_ + ": cannot create HDF5 file");
+    if (file_ < 0) throw Error(path_ + ": cannot create HDF5 file" + SystemReason());
     return;
   }
   std::error_code ec;
@@ -156,7 +173,8 @@ void H5File::Delete(const std::string& object_path) {
 
 void H5File::Flush() {
   std::lock_guard<std::recursive_mutex> lock(H5Mutex());
-  if (H5Fflush(file_, H5F_SCOPE_GLOBAL) < 0) throw Error(path_ + ": flush failed");
+  errno = 0;
+  if (H5Fflush(file_, H5F_SCOPE_GLOBAL) < 0) throw Error(path_ + ": flush failed" + SystemReason());
 }
 
 void H5File::WriteFloat(const std::string& object_path, const std::vector<uint64_t>& dims,
@@ -278,9 +296,11 @@ void H5File::CopyFrom(const H5File& source, const std::string& object_path) {
   if (Exists(object_path)) throw Error(path_ + ": '" + object_path + "' exists already");
   Handle link_props(H5Pcreate(H5P_LINK_CREATE), H5Pclose);
   H5Pset_create_intermediate_group(link_props.get(), 1);
+  errno = 0;
   if (H5Ocopy(source.file_, object_path.c_str(), file_, object_path.c_str(), H5P_DEFAULT,
               link_props.get()) < 0) {
-    throw Error("cannot copy '" + object_path + "' from " + source.path_ + " to " + path_);
+    throw Error("cannot copy '" + object_path + "' from " + source.path_ + " to " + path_ +
+                SystemReason());
   }
 }
 

@@ -1,5 +1,6 @@
 #include "common/io/kapture.h"
 
+#include <cmath>
 #include <algorithm>
 #include <sstream>
 
@@ -461,6 +462,10 @@ GeoOrigin ReadGeoOrigin(const fs::path& path) {
   const nlohmann::json json = ReadJsonArtifact(path, kGeoOriginFormat);
   try {
     GeoOrigin origin;
+    if (!json.at("utm_zone").is_number_integer()) {
+      throw FormatError(path.string(),
+                        "utm_zone must be an integer 1..60, not " + json.at("utm_zone").dump());
+    }
     origin.zone = json.at("utm_zone").get<int>();
     const std::string hemisphere = json.at("hemisphere").get<std::string>();
     if (hemisphere != "N" && hemisphere != "S") {
@@ -472,6 +477,30 @@ GeoOrigin ReadGeoOrigin(const fs::path& path) {
     origin.altitude_m = json.at("altitude_m").get<double>();
     if (origin.zone < 1 || origin.zone > 60)
       throw FormatError(path.string(), "utm_zone must be 1..60");
+    if (!std::isfinite(origin.easting_m) || !std::isfinite(origin.northing_m) ||
+        !std::isfinite(origin.altitude_m) || origin.easting_m < 0 || origin.easting_m > 1e6 ||
+        origin.northing_m < 0 || origin.northing_m > 1e7) {
+      throw FormatError(path.string(),
+                        "easting_m must be in [0, 1e6] and northing_m in "
+                        "[0, 1e7] (UTM metres, false easting/northing included)");
+    }
+    // The WGS84 position vloc writes beside the UTM one: both must name the same place (a
+    // flipped hemisphere or a wrong zone moves the origin by thousands of kilometres).
+    if (json.contains("latitude_deg") || json.contains("longitude_deg")) {
+      const LatLonAlt wgs84 = Wgs84FromUtm(
+          {origin.zone, origin.northern, origin.easting_m, origin.northing_m}, origin.altitude_m);
+      const double lat = json.at("latitude_deg").get<double>();
+      const double lon = json.at("longitude_deg").get<double>();
+      const double dlon = std::remainder(lon - wgs84.longitude_deg, 360.0);
+      if (!(std::abs(lat - wgs84.latitude_deg) < 1e-4 && std::abs(dlon) < 1e-4)) {
+        throw FormatError(
+            path.string(),
+            "the UTM origin (zone " + std::to_string(origin.zone) + (origin.northern ? "N" : "S") +
+                ") is at latitude " + std::to_string(wgs84.latitude_deg) + ", longitude " +
+                std::to_string(wgs84.longitude_deg) + " but latitude_deg/" + "longitude_deg say " +
+                std::to_string(lat) + ", " + std::to_string(lon) + " (wrong zone or hemisphere?)");
+      }
+    }
     return origin;
   } catch (const nlohmann::json::exception& e) {
     throw FormatError(path.string(), std::string("missing or invalid field (") + e.what() + ")");

@@ -34,7 +34,10 @@ std::string HostName() {
 fs::path ProvenancePath(const fs::path& output) { return fs::path(output.string() + ".prov.json"); }
 
 Provenance::Provenance(std::string tool, nlohmann::json options)
-    : tool_(std::move(tool)), options_(std::move(options)), started_at_(UtcNow()) {}
+    : tool_(std::move(tool)),
+      options_(std::move(options)),
+      command_line_(StageCommandLine()),
+      started_at_(UtcNow()) {}
 
 void Provenance::SetCommandLine(int argc, const char* const* argv) {
   command_line_.assign(argv, argv + argc);
@@ -86,7 +89,26 @@ nlohmann::json Provenance::ToJson() const {
 }
 
 void Provenance::WriteFor(const fs::path& output) const {
-  WriteJsonArtifact(ProvenancePath(output), kProvenanceFormat, ToJson());
+  try {
+    nlohmann::json json = ToJson();
+    // The checksum of each output as it stands now: vloc-merge checks a shard against it (a
+    // truncated, torn or swapped shard no longer matches its sidecar).
+    nlohmann::json checksums = nlohmann::json::object();
+    for (const std::string& path : outputs_) {
+      std::error_code ec;
+      if (fs::is_regular_file(path, ec))
+        checksums[fs::path(path).filename().string()] = FileChecksum(path);
+    }
+    json["output_checksums"] = checksums;
+    WriteJsonArtifact(ProvenancePath(output), kProvenanceFormat, json);
+  } catch (const std::exception& e) {
+    // An output without its sidecar is incomplete (make would take it as done): remove them.
+    std::error_code ec;
+    fs::remove(output, ec);
+    for (const std::string& path : outputs_) fs::remove(path, ec);
+    throw Error(std::string(e.what()) + "; removed " + output.string() +
+                " and the other outputs of this run, rerun when fixed");
+  }
 }
 
 nlohmann::json ReadProvenance(const fs::path& sidecar) {

@@ -20,7 +20,8 @@ std::filesystem::path ProvenancePath(const std::filesystem::path& output);
 
 class Provenance {
  public:
-  // Starts the wall clock. `options` is usually ResolvedOptions(app).
+  // Starts the wall clock. `options` is usually ResolvedOptions(app); the command line is the
+  // stage's argv (StageCommandLine()) unless SetCommandLine replaces it.
   Provenance(std::string tool, nlohmann::json options);
 
   void SetCommandLine(int argc, const char* const* argv);

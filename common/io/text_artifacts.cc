@@ -113,7 +113,7 @@ void CheckJsonLinesHeader(const std::string& path, const std::string& line,
   nlohmann::json header;
   try {
     header = nlohmann::json::parse(line);
-  } catch (const nlohmann::json::parse_error&) {
+  } catch (const nlohmann::json::exception&) {
     throw FormatError(path, 1, "first line is not a JSON header");
   }
   if (!header.is_object() || !header.contains("format") || !header["format"].is_string() ||
@@ -155,7 +155,7 @@ std::vector<nlohmann::json> ReadJsonLines(const fs::path& path, const FormatId& 
     if (Trim(line).empty()) continue;
     try {
       records.push_back(nlohmann::json::parse(line));
-    } catch (const nlohmann::json::parse_error&) {
+    } catch (const nlohmann::json::exception&) {
       reader.Fail("malformed JSON line");
     }
   }
@@ -197,7 +197,7 @@ JsonLinesWriter::JsonLinesWriter(const fs::path& final_path, const FormatId& for
           done_.insert(record[key_field_].get<std::string>());
         }
         valid_bytes += lines[i].size() + 1;
-      } catch (const nlohmann::json::parse_error&) {
+      } catch (const nlohmann::json::exception&) {
         break;  // everything from a corrupt line on is redone
       }
     }

@@ -49,10 +49,7 @@
 namespace vloc {
 
 inline constexpr FormatId kBowModelFormat{"bow_model", 1};
-inline constexpr FormatId kBowFeaturesFormat{"bow_features", 1};
 inline constexpr int kSignatureBits = 64;
-// Root attribute of a bow_features file: the vocabulary size of the model that made it.
-inline constexpr const char* kBowWordsAttribute = "vloc_bow_words";
 
 struct BowFeatures {
   std::vector<uint32_t> words;

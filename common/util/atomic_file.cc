@@ -1,5 +1,7 @@
 #include "common/util/atomic_file.h"
 
+#include <cerrno>
+#include <cstring>
 #include <unistd.h>
 
 #include <atomic>
@@ -64,11 +66,15 @@ void AtomicFile::Commit() {
 void WriteTextFileAtomic(const fs::path& path, const std::function<void(std::ostream&)>& write) {
   AtomicFile file(path);
   {
+    errno = 0;
     std::ofstream out(file.temp_path(), std::ios::binary | std::ios::trunc);
     if (!out) throw Error("cannot open " + file.temp_path().string() + " for writing");
     write(out);
     out.flush();
-    if (!out) throw Error("write failed for " + path.string() + " (disk full?)");
+    if (!out) {
+      throw Error("write failed for " + path.string() +
+                  (errno != 0 ? std::string(": ") + std::strerror(errno) : " (disk full?)"));
+    }
   }
   file.Commit();
 }

@@ -5,9 +5,39 @@
 
 #include "common/util/error.h"
 #include "common/util/logging.h"
+#include "common/util/signals.h"
 #include "common/util/version.h"
 
 namespace vloc {
+namespace {
+
+std::vector<std::string>& MutableStageCommandLine() {
+  static std::vector<std::string> command_line;
+  return command_line;
+}
+
+// CLI11 reports an unknown preset key as "INI was not able to parse <key>"; say which file,
+// which key, and which keys the stage knows.
+std::string UnknownConfigKeyMessage(const CLI::App& app, const std::string& what) {
+  const std::string prefix = "INI was not able to parse ";
+  if (what.rfind(prefix, 0) != 0) return what;
+  std::string known;
+  for (const CLI::Option* option : app.get_options()) {
+    if (option->get_lnames().empty() || !option->get_configurable()) continue;
+    const std::string& name = option->get_lnames().front();
+    if (name == "help" || name == "help-all" || name == "version" || name == "config") continue;
+    known += (known.empty() ? "" : ", ") + name;
+  }
+  std::string file = "--config";
+  if (const CLI::Option* config = app.get_config_ptr(); config != nullptr && config->count() > 0) {
+    file = config->as<std::string>();
+  }
+  return file + ": unknown key '" + what.substr(prefix.size()) + "' (known keys: " + known + ")";
+}
+
+}  // namespace
+
+const std::vector<std::string>& StageCommandLine() { return MutableStageCommandLine(); }
 
 std::string VersionString() {
   return std::string("vloc ") + VLOC_VERSION + " (" + VLOC_GIT_COMMIT + ")";
@@ -17,6 +47,7 @@ std::unique_ptr<CLI::App> MakeStageApp(const std::string& name, const std::strin
   auto app = std::make_unique<CLI::App>(description, name);
   app->set_version_flag("--version", VersionString());
   app->set_config("--config", "", "TOML preset (configs/); keys are long flag names");
+  app->allow_config_extras(CLI::config_extras_mode::error);
   app->add_option_function<std::string>(
          "--log-level", [](const std::string& level) { SetLogLevel(ParseLogLevel(level)); },
          "debug | info | warning | error (default: info, or $VLOC_LOG_LEVEL)")
@@ -28,6 +59,7 @@ std::unique_ptr<CLI::App> MakeStageApp(const std::string& name, const std::strin
 int RunStage(CLI::App& app, int argc, char** argv, const std::function<int()>& run) {
   const std::string name = app.get_name();
   SetLogToolName(name);
+  MutableStageCommandLine().assign(argv, argv + argc);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -37,6 +69,10 @@ int RunStage(CLI::App& app, int argc, char** argv, const std::function<int()>& r
   } catch (const CLI::CallForVersion& e) {
     app.exit(e);
     return kExitOk;
+  } catch (const CLI::ConfigError& e) {
+    std::fprintf(stderr, "%s: error: %s\n", name.c_str(),
+                 UnknownConfigKeyMessage(app, e.what()).c_str());
+    return kExitUsageError;
   } catch (const CLI::ParseError& e) {
     std::fprintf(stderr, "%s: error: %s (see --help)\n", name.c_str(), e.what());
     return kExitUsageError;
@@ -46,6 +82,9 @@ int RunStage(CLI::App& app, int argc, char** argv, const std::function<int()>& r
   }
   try {
     return run();
+  } catch (const Interrupted& e) {
+    std::fprintf(stderr, "%s: stopped: %s\n", name.c_str(), e.what());
+    return 128 + e.signal();
   } catch (const UsageError& e) {
     std::fprintf(stderr, "%s: error: %s\n", name.c_str(), e.what());
     return kExitUsageError;

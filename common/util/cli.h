@@ -16,11 +16,13 @@
 //   }
 //
 // Every stage gets --log-level, --version and --config FILE (a TOML preset from configs/ whose
-// keys are the long flag names; flags on the command line win).
+// keys are the long flag names; flags on the command line win). A key that names no flag of the
+// stage is a usage error listing the known keys, so a typo in a preset cannot pass silently.
 
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -33,12 +35,16 @@ std::unique_ptr<CLI::App> MakeStageApp(const std::string& name, const std::strin
 
 // Parses the command line, then calls `run`. Maps the outcome to the exit codes of error.h:
 // --help/--version -> 0; parse errors and UsageError -> 2; Error and other exceptions -> 1,
-// each with one line "<name>: error: <what>" on stderr.
+// each with one line "<name>: error: <what>" on stderr; Interrupted (signals.h) -> 128 + signal
+// with "<name>: stopped: <what>".
 int RunStage(CLI::App& app, int argc, char** argv, const std::function<int()>& run);
 
 // Every option's resolved value (command line, config file or default) keyed by its long
 // name, for provenance sidecars. Help, version and config flags are left out.
 nlohmann::json ResolvedOptions(const CLI::App& app);
+
+// The argv of the running stage as RunStage received it (empty outside RunStage), for provenance.
+const std::vector<std::string>& StageCommandLine();
 
 // Adds `--shard K/N` bound to `shard`.
 void AddShardOption(CLI::App& app, Shard* shard);

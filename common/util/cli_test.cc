@@ -5,6 +5,7 @@
 #include <fstream>
 
 #include "common/util/error.h"
+#include "common/util/signals.h"
 #include "tests/support/temp_dir.h"
 
 namespace vloc {
@@ -82,6 +83,37 @@ TEST(Cli, ConfigPresetSetsOptionsAndCommandLineWins) {
       kExitOk);
   EXPECT_EQ(options.count, 7);
   EXPECT_EQ(options.name, "cli");
+}
+
+TEST(Cli, UnknownPresetKeyIsAUsageErrorListingTheKnownKeys) {
+  testing::TempDir dir;
+  std::ofstream(dir / "typo.toml") << "count = 7\nnmae = \"typo\"\n";
+  ToyOptions options;
+  nlohmann::json resolved;
+  ::testing::internal::CaptureStderr();
+  EXPECT_EQ(RunToy({"--config", (dir / "typo.toml").string()}, &options, &resolved),
+            kExitUsageError);
+  const std::string err = ::testing::internal::GetCapturedStderr();
+  EXPECT_NE(err.find("typo.toml: unknown key 'nmae' (known keys: log-level, count, name, fast, "
+                     "shard)"),
+            std::string::npos)
+      << err;
+}
+
+TEST(Cli, CommandLineIsKeptForProvenanceAndSignalsGiveTheirExitCode) {
+  ToyOptions options;
+  nlohmann::json resolved;
+  EXPECT_EQ(RunToy({"--count", "4"}, &options, &resolved), kExitOk);
+  EXPECT_EQ(StageCommandLine(), (std::vector<std::string>{"vloc-toy", "--count", "4"}));
+  auto app = MakeStageApp("vloc-toy", "toy");
+  char name[] = "vloc-toy";
+  char* argv[] = {name};
+  ::testing::internal::CaptureStderr();
+  const int code =
+      RunStage(*app, 1, argv, []() -> int { throw Interrupted(15, "signal 15 after 3 items"); });
+  EXPECT_EQ(::testing::internal::GetCapturedStderr(),
+            "vloc-toy: stopped: signal 15 after 3 items\n");
+  EXPECT_EQ(code, 143);
 }
 
 }  // namespace

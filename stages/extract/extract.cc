@@ -20,6 +20,7 @@
 #include "common/util/logging.h"
 #include "common/util/progress.h"
 #include "common/util/resources.h"
+#include "common/util/signals.h"
 
 namespace vloc {
 namespace {
@@ -73,6 +74,7 @@ void ExtractOptions::Check() const {
           " needs --model (vloc-train's model, or the network file for learned and dense-net)");
   CheckOption(!output.empty(), "--output is required");
   CheckOption(threads >= 0, "--threads must be >= 0");
+  CheckOption(checkpoint_seconds >= 0, "--checkpoint-seconds must be >= 0");
   sift.Check();
   learned.Check();
 }
@@ -121,6 +123,9 @@ void AddExtractOptions(CLI::App& app, ExtractOptions* o) {
   AddShardOption(app, &o->shard);
   app.add_option("--threads", o->threads, "worker threads (0 = all cores)")->capture_default_str();
   app.add_flag("--overwrite", o->overwrite, "recompute images already in the output");
+  app.add_option("--checkpoint-seconds", o->checkpoint_seconds,
+                 "seal finished images into the partial output this often (a kill loses less)")
+      ->capture_default_str();
   app.add_flag("--skip-unreadable", o->skip_unreadable, "record unreadable images and go on");
   AddSiftOptions(app, &o->sift, "SIFT");
   app.add_flag("!--plain-sift", o->sift.root_sift, "SIFT descriptors instead of RootSIFT");
@@ -186,22 +191,10 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
   const FormatId format =
       global ? kGlobalFeaturesFormat : (bow ? kBowFeaturesFormat : kLocalFeaturesFormat);
   H5ArtifactWriter writer(output, format, !options.overwrite);
-  if (bow) {
-    const H5File& f = writer.file();
-    if (f.HasRootAttribute(kBowWordsAttribute) &&
-        f.GetRootIntAttribute(kBowWordsAttribute) != bow_model.words()) {
-      throw Error(output.string() + ".partial was made with another BoW vocabulary (" +
-                  std::to_string(f.GetRootIntAttribute(kBowWordsAttribute)) +
-                  " words); remove it or pass --overwrite");
-    }
-    writer.file().SetRootAttribute(kBowWordsAttribute, static_cast<int64_t>(bow_model.words()));
-  }
+  if (bow) writer.RequireRootAttribute(kBowWordsAttribute, bow_model.words());
   std::vector<std::string> todo;
   for (const std::string& image : images) {
-    const bool present = global ? HasGlobalDescriptor(writer.file(), image)
-                         : bow  ? HasBowFeatures(writer.file(), image)
-                                : HasLocalFeatures(writer.file(), image);
-    if (!present) todo.push_back(image);
+    if (!writer.Done(image)) todo.push_back(image);
   }
   if (todo.size() < images.size()) {
     VLOC_LOG(Info) << "resuming: " << images.size() - todo.size() << " of " << images.size()
@@ -215,8 +208,9 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
   std::mutex ready_mutex;
   std::condition_variable ready_signal;
   std::atomic<size_t> next{0};
+  std::atomic<bool> quit{false};
   auto worker = [&](int thread) {
-    while (true) {
+    while (!quit) {
       const size_t i = next++;
       if (i >= todo.size()) return;
       Result& r = results[i];
@@ -251,9 +245,21 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
       ready_signal.notify_all();
     }
   };
+  // The workers stop and are joined however this function is left (a write failing on a full
+  // disk, a signal): no std::thread is destroyed joinable.
   std::vector<std::thread> pool;
+  struct Joiner {
+    std::vector<std::thread>* pool;
+    std::atomic<bool>* quit;
+    ~Joiner() {
+      *quit = true;
+      for (std::thread& t : *pool) t.join();
+    }
+  } joiner{&pool, &quit};
+  const StopOnSignal stop_on_signal;
   for (int t = 0; t < threads; ++t) pool.emplace_back(worker, t);
-  // Write in order as results arrive; keep memory bounded by writing eagerly.
+  // Write in order as results arrive; keep memory bounded by writing eagerly. Finished images
+  // are sealed into a chunk of the partial every few seconds, so a kill loses only those.
   Progress progress("extract", todo.size());
   int failed = 0;
   int64_t keypoints = 0;
@@ -261,6 +267,13 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
   nlohmann::json failures = nlohmann::json::array();
   std::string fatal;
   for (size_t i = 0; i < todo.size(); ++i) {
+    if (const int signal = StopRequested()) {
+      writer.Checkpoint();
+      throw Interrupted(signal, "signal " + std::to_string(signal) + " after " + std::to_string(i) +
+                                    " of " + std::to_string(todo.size()) +
+                                    " images; they are kept in " + writer.partial_path().string() +
+                                    " and a rerun resumes");
+    }
     {
       std::unique_lock<std::mutex> lock(ready_mutex);
       ready_signal.wait(lock, [&] { return ready[i] != 0; });
@@ -282,14 +295,14 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
         keypoints += r.local.size();
         WriteLocalFeatures(writer.file(), todo[i], r.local);
       }
+      writer.CheckpointAfter(options.checkpoint_seconds);
     }
     r = Result();  // free memory
     progress.Tick();
   }
-  for (std::thread& t : pool) t.join();
   progress.Finish();
   if (!fatal.empty()) {
-    writer.file().Flush();  // keep what was done for a rerun
+    writer.Checkpoint();  // keep what was done for a rerun
     throw Error(
         "cannot extract " + failures[0]["image"].get<std::string>() + " (" + fatal +
         "); fix the image or pass --skip-unreadable; finished images are kept for the rerun");

@@ -48,6 +48,8 @@ struct ExtractOptions {
   Shard shard;
   // Worker threads (0 = all cores).
   int threads = 0;
+  // Finished images are sealed into the partial output (surviving a kill) this often.
+  double checkpoint_seconds = 10;
   // Recompute images already present in the output.
   bool overwrite = false;
   // Record unreadable images and go on instead of failing.

@@ -155,81 +155,85 @@ int RunGeoRegister(GeoRegisterStageOptions options, const nlohmann::json& resolv
   std::vector<NamedPose> poses;
   std::vector<nlohmann::json> details;
   std::map<std::string, int> sources;
-  for (const nlohmann::json& rec : models) {
-    const std::string name = rec.at("name");
-    nlohmann::json d = {{"name", name}, {"model_status", rec.at("status")}};
-    std::optional<Rigid3d> pose;
-    std::string why;
-    if (rec.at("status") != "registered") {
-      why = rec.value("message", rec.at("status").get<std::string>());
-    } else if (rec.at("frame") == "world") {
-      pose = PoseFromJson(rec.at("query").at("cam_from_frame"));
-      d["registration"] = "known database poses (world frame)";
-    } else if (options.engine == "colmap") {
-      pose = AlignWithColmap(options.colmap, rec, tags, options.registration.threshold_m, &why);
-      d["registration"] = "colmap model_aligner";
-    } else {
-      std::vector<Eigen::Vector3d> src, dst;
-      std::vector<Eigen::Quaterniond> cam_from_model, cam_from_world;
-      for (const nlohmann::json& cam : rec.at("database")) {
-        auto t = tags.find(cam.at("image").get<std::string>());
-        if (t == tags.end() || !t->second.position) continue;
-        const Rigid3d m = PoseFromJson(cam.at("cam_from_frame"));
-        src.push_back(CameraCenter(m));
-        dst.push_back(*t->second.position);
-        if (!options.registration.use_altitude) dst.back().z() = 0;
-        if (t->second.pose) {
-          cam_from_model.push_back(m.rotation);
-          cam_from_world.push_back(t->second.pose->rotation);
-        }
-      }
-      GeoRegisterOptions ro = options.registration;
-      if (ro.model == "5dof" && cam_from_model.empty()) {
-        ro.model = "7dof";  // no known orientation: no gravity
-        d["note"] = "no database orientation known: 7DoF instead of 5DoF";
-      }
-      const Eigen::Vector3d gravity = ro.model == "5dof"
-                                          ? MedianGravity(cam_from_model, cam_from_world)
-                                          : Eigen::Vector3d(0, 0, -1);
-      const GeoRegistration g = GeoRegister(src, dst, gravity, ro);
-      d["registration"] = ro.model;
-      d["geotagged_cameras"] = static_cast<int>(src.size());
-      d["inliers"] = g.num_inliers;
-      d["distinct_positions"] = g.distinct_positions;
-      d["rms_residual_m"] = g.rms_residual_m;
-      if (g.ok) {
-        pose =
-            TransformPose(g.world_from_model, PoseFromJson(rec.at("query").at("cam_from_frame")));
-        d["scale"] = g.world_from_model.scale;
+  for (size_t index = 0; index < models.size(); ++index) try {
+      const nlohmann::json& rec = models[index];
+      const std::string name = rec.at("name");
+      nlohmann::json d = {{"name", name}, {"model_status", rec.at("status")}};
+      std::optional<Rigid3d> pose;
+      std::string why;
+      if (rec.at("status") != "registered") {
+        why = rec.value("message", rec.at("status").get<std::string>());
+      } else if (rec.at("frame") == "world") {
+        pose = PoseFromJson(rec.at("query").at("cam_from_frame"));
+        d["registration"] = "known database poses (world frame)";
+      } else if (options.engine == "colmap") {
+        pose = AlignWithColmap(options.colmap, rec, tags, options.registration.threshold_m, &why);
+        d["registration"] = "colmap model_aligner";
       } else {
-        why = g.message;
-      }
-    }
-    if (pose && options.max_jump_m > 0) {
-      if (auto f = fallback.find(name); f != fallback.end()) {
-        const double jump = PositionError(f->second, *pose);
-        d["distance_from_fallback_m"] = jump;
-        if (jump > options.max_jump_m) {
-          pose.reset();
-          why = "registered pose " + FormatDouble(jump) +
-                " m from the fallback pose (> --max-jump-m)";
+        std::vector<Eigen::Vector3d> src, dst;
+        std::vector<Eigen::Quaterniond> cam_from_model, cam_from_world;
+        for (const nlohmann::json& cam : rec.at("database")) {
+          auto t = tags.find(cam.at("image").get<std::string>());
+          if (t == tags.end() || !t->second.position) continue;
+          const Rigid3d m = PoseFromJson(cam.at("cam_from_frame"));
+          src.push_back(CameraCenter(m));
+          dst.push_back(*t->second.position);
+          if (!options.registration.use_altitude) dst.back().z() = 0;
+          if (t->second.pose) {
+            cam_from_model.push_back(m.rotation);
+            cam_from_world.push_back(t->second.pose->rotation);
+          }
+        }
+        GeoRegisterOptions ro = options.registration;
+        if (ro.model == "5dof" && cam_from_model.empty()) {
+          ro.model = "7dof";  // no known orientation: no gravity
+          d["note"] = "no database orientation known: 7DoF instead of 5DoF";
+        }
+        const Eigen::Vector3d gravity = ro.model == "5dof"
+                                            ? MedianGravity(cam_from_model, cam_from_world)
+                                            : Eigen::Vector3d(0, 0, -1);
+        const GeoRegistration g = GeoRegister(src, dst, gravity, ro);
+        d["registration"] = ro.model;
+        d["geotagged_cameras"] = static_cast<int>(src.size());
+        d["inliers"] = g.num_inliers;
+        d["distinct_positions"] = g.distinct_positions;
+        d["rms_residual_m"] = g.rms_residual_m;
+        if (g.ok) {
+          pose =
+              TransformPose(g.world_from_model, PoseFromJson(rec.at("query").at("cam_from_frame")));
+          d["scale"] = g.world_from_model.scale;
+        } else {
+          why = g.message;
         }
       }
+      if (pose && options.max_jump_m > 0) {
+        if (auto f = fallback.find(name); f != fallback.end()) {
+          const double jump = PositionError(f->second, *pose);
+          d["distance_from_fallback_m"] = jump;
+          if (jump > options.max_jump_m) {
+            pose.reset();
+            why = "registered pose " + FormatDouble(jump) +
+                  " m from the fallback pose (> --max-jump-m)";
+          }
+        }
+      }
+      if (pose) {
+        d["source"] = "local_model";
+      } else if (auto f = fallback.find(name); f != fallback.end()) {
+        pose = f->second;
+        d["source"] = "fallback_" + options.fallback_label;
+        d["reason"] = why;
+      } else {
+        d["source"] = "none";
+        d["reason"] = why;
+      }
+      sources[d["source"].get<std::string>()]++;
+      if (pose) poses.push_back({name, *pose});
+      details.push_back(std::move(d));
+    } catch (const std::exception& e) {  // a field missing or invalid: name the file and record
+      throw FormatError(options.models.string(),
+                        "record " + std::to_string(index + 1) + ": " + e.what());
     }
-    if (pose) {
-      d["source"] = "local_model";
-    } else if (auto f = fallback.find(name); f != fallback.end()) {
-      pose = f->second;
-      d["source"] = "fallback_" + options.fallback_label;
-      d["reason"] = why;
-    } else {
-      d["source"] = "none";
-      d["reason"] = why;
-    }
-    sources[d["source"].get<std::string>()]++;
-    if (pose) poses.push_back({name, *pose});
-    details.push_back(std::move(d));
-  }
   WritePoses(options.output, poses);
   JsonLinesWriter details_out(options.details, kQueryDetailsFormat, /*resume=*/false);
   for (const nlohmann::json& d : details) details_out.Append(d);

@@ -1,14 +1,16 @@
 #include "stages/merge/merge.h"
 
+#include <algorithm>
 #include <fstream>
+#include <optional>
 #include <set>
 
 #include "common/io/features_h5.h"
 #include "common/io/format.h"
 #include "common/io/provenance.h"
 #include "common/io/text_artifacts.h"
-#include "common/retrieval/bow.h"
 #include "common/util/atomic_file.h"
+#include "common/util/checksum.h"
 #include "common/util/error.h"
 #include "common/util/logging.h"
 #include "common/util/shard.h"
@@ -19,65 +21,58 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct Kind {
-  const FormatId* format;
-  const char* leaf;  // dataset that marks an item's group
-};
-
-// The artifact kind of an HDF5 shard, from its stamp.
-Kind DetectKind(const H5File& file) {
-  for (const Kind& k :
-       {Kind{&kLocalFeaturesFormat, "keypoints"}, Kind{&kGlobalFeaturesFormat, "global_descriptor"},
-        Kind{&kMatchesFormat, "matches0"}, Kind{&kBowFeaturesFormat, "signatures"}}) {
-    if (file.HasRootAttribute("vloc_format") &&
-        file.GetRootStringAttribute("vloc_format") == std::string("vloc.") + k.format->name) {
-      file.CheckFormatStamp(*k.format);
-      return k;
-    }
+// The sidecar that records `shard`: its own, else a sibling output's that lists it.
+std::optional<nlohmann::json> FindSidecar(const fs::path& shard) {
+  const std::string name = shard.filename().string();
+  if (fs::exists(ProvenancePath(shard))) return ReadProvenance(ProvenancePath(shard));
+  std::error_code ec;
+  const fs::path dir = shard.parent_path().empty() ? fs::path(".") : shard.parent_path();
+  std::vector<fs::path> sidecars;
+  for (const auto& entry : fs::directory_iterator(dir, ec)) {
+    const std::string other = entry.path().filename().string();
+    if (other.size() > 10 && other.compare(other.size() - 10, 10, ".prov.json") == 0)
+      sidecars.push_back(entry.path());
   }
-  throw FormatError(file.path(), "not a vloc features, global features or matches file");
+  std::sort(sidecars.begin(), sidecars.end());
+  for (const fs::path& sidecar : sidecars) {
+    const nlohmann::json json = ReadProvenance(sidecar);
+    if (json.contains("output_checksums") && json["output_checksums"].contains(name)) return json;
+  }
+  return std::nullopt;
+}
+
+// Refuses a shard that is not what its stage wrote as shard k of n.
+void CheckShard(const fs::path& shard, int k, int n) {
+  const std::optional<nlohmann::json> sidecar = FindSidecar(shard);
+  const std::string what =
+      "shard " + std::to_string(k) + "/" + std::to_string(n) + " " + shard.string();
+  if (!sidecar) {
+    throw Error(what +
+                " has no provenance sidecar recording it, so it cannot be checked (did "
+                "its stage finish? --unchecked merges anyway)");
+  }
+  const std::string want = std::to_string(k) + "/" + std::to_string(n);
+  const nlohmann::json& options = (*sidecar)["options"];
+  if (options.contains("shard") && options["shard"].is_string() && options["shard"] != want) {
+    throw Error(what + ": its sidecar says it was made as shard " +
+                options["shard"].get<std::string>() + " (a copy of another shard?)");
+  }
+  const nlohmann::json& checksums = sidecar->value("output_checksums", nlohmann::json::object());
+  const std::string name = shard.filename().string();
+  if (!checksums.contains(name)) {
+    VLOC_LOG(Warning) << what << ": its sidecar records no checksum (older vloc); not checked";
+    return;
+  }
+  if (checksums[name] != FileChecksum(shard)) {
+    throw Error(what +
+                " changed after its stage wrote it (checksum differs from its sidecar: "
+                "truncated, torn or replaced); rerun that shard");
+  }
 }
 
 void MergeHdf5(const std::vector<fs::path>& shards, const fs::path& output,
                Provenance* provenance) {
-  std::vector<H5File> files;
-  for (const fs::path& s : shards) files.emplace_back(s, H5File::Mode::kRead);
-  const Kind kind = DetectKind(files[0]);
-  std::map<std::string, size_t> owner;  // item -> shard
-  for (size_t k = 0; k < files.size(); ++k) {
-    const Kind other = DetectKind(files[k]);
-    if (other.format != kind.format) {
-      throw FormatError(shards[k].string(), std::string("is vloc.") + other.format->name +
-                                                ", shard 0 is vloc." + kind.format->name);
-    }
-    for (const std::string& item : files[k].GroupsWithDataset(kind.leaf)) {
-      auto [it, inserted] = owner.emplace(item, k);
-      if (!inserted) {
-        throw FormatError(shards[k].string(),
-                          "item '" + item + "' is also in " + shards[it->second].string() +
-                              " (shards overlap: were they made with the same N?)");
-      }
-    }
-  }
-  AtomicFile file(output);
-  {
-    H5File out(file.temp_path(), H5File::Mode::kCreate);
-    out.StampFormat(*kind.format);
-    // BoW features carry their vocabulary size; every shard must agree.
-    if (files[0].HasRootAttribute(kBowWordsAttribute)) {
-      const int64_t words = files[0].GetRootIntAttribute(kBowWordsAttribute);
-      for (size_t k = 1; k < files.size(); ++k) {
-        if (!files[k].HasRootAttribute(kBowWordsAttribute) ||
-            files[k].GetRootIntAttribute(kBowWordsAttribute) != words) {
-          throw FormatError(shards[k].string(), "made with another BoW vocabulary than shard 0");
-        }
-      }
-      out.SetRootAttribute(kBowWordsAttribute, words);
-    }
-    for (const auto& [item, k] : owner) out.CopyFrom(files[k], item);  // sorted order
-  }
-  file.Commit();
-  provenance->SetCount("items", static_cast<int64_t>(owner.size()));
+  provenance->SetCount("items", MergeArtifactFiles(shards, output, DuplicateItems::kDisjoint));
 }
 
 void MergeText(const std::vector<fs::path>& shards, const fs::path& output,
@@ -122,6 +117,8 @@ void AddMergeOptions(CLI::App& app, MergeOptions* o) {
       ->required();
   app.add_option("--shards", o->shards, "number of shards N")->required();
   app.add_flag("--remove-shards", o->remove_shards, "delete the shard files after merging");
+  app.add_flag("--unchecked", o->unchecked,
+               "merge shards that have no provenance sidecar without checking them");
 }
 
 int RunMerge(const MergeOptions& options, const nlohmann::json& resolved_options) {
@@ -135,6 +132,7 @@ int RunMerge(const MergeOptions& options, const nlohmann::json& resolved_options
       throw Error("shard " + std::to_string(k) + "/" + std::to_string(options.shards) +
                   " is missing: " + shard.string() + why);
     }
+    if (!options.unchecked) CheckShard(shard, k, options.shards);
     shards.push_back(shard);
     provenance.AddInput(shard);
   }

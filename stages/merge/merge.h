@@ -6,7 +6,10 @@
 //   pairs and poses text files, JSON-lines details: the shards' lines in shard order under one
 //   header.
 // All N shard files <stem>.shard-K-of-N.<ext> must exist, be complete (not .partial) and
-// of the same format.
+// of the same format. Each shard is checked against the provenance sidecar its stage wrote
+// when it finished (its own, or a sibling output's that lists it): the sidecar must say it ran
+// as shard K/N and the file's checksum must still be the one recorded, so a truncated or torn
+// shard, or a copy of another shard, is refused (--unchecked merges shards without sidecars).
 
 #include <filesystem>
 
@@ -22,6 +25,8 @@ struct MergeOptions {
   int shards = 0;
   // Delete the shard files after a successful merge.
   bool remove_shards = false;
+  // Merge shards that have no provenance sidecar (made by hand or by another tool) unchecked.
+  bool unchecked = false;
 
   void Check() const;
 };

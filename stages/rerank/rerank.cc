@@ -220,7 +220,7 @@ int RunRerank(RerankOptions options, const nlohmann::json& resolved_options) {
     record["verified"] = num_verified;
     record["candidates"] = std::move(list);
     record["seconds"] = query_timer.Seconds();
-    matches_out.file().Flush();  // matches before the record that says they exist
+    matches_out.Checkpoint();  // matches sealed before the record that says they exist
     details.Append(record);
     progress.Tick();
   }
