@@ -1,5 +1,6 @@
 #include "common/colmap/colmap.h"
 
+#include <csignal>
 #include <spawn.h>
 #include <sqlite3.h>
 #include <sys/wait.h>
@@ -403,8 +404,18 @@ int Spawn(const std::vector<std::string>& argv, const fs::path& log, bool* not_f
   std::vector<char*> args;
   for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
   args.push_back(nullptr);
+  // glog (COLMAP's and Ceres's logger) writes log files into $TMPDIR that nobody removes, two
+  // per run: put them beside our log, in the workspace, which is removed with it.
+  std::vector<std::string> env_strings;
+  if (!log.empty()) env_strings.push_back("GLOG_log_dir=" + log.parent_path().string());
+  for (char** e = environ; *e != nullptr; ++e) {
+    if (log.empty() || !StartsWith(*e, "GLOG_log_dir=")) env_strings.push_back(*e);
+  }
+  std::vector<char*> env;
+  for (std::string& e : env_strings) env.push_back(e.data());
+  env.push_back(nullptr);
   pid_t pid = 0;
-  const int rc = posix_spawnp(&pid, args[0], &actions, nullptr, args.data(), environ);
+  const int rc = posix_spawnp(&pid, args[0], &actions, nullptr, args.data(), env.data());
   posix_spawn_file_actions_destroy(&actions);
   *not_found = false;
   if (rc != 0) {
@@ -449,6 +460,13 @@ int RunColmap(const ColmapRun& run, const std::string& subcommand,
   if (not_found) {
     throw Error("cannot run '" + run.executable.string() +
                 "': COLMAP not found (apt-get install colmap, or pass --colmap PATH)");
+  }
+  // Killed from outside (the job stopped: Slurm's SIGTERM, Ctrl-C, a kill -9 or the OOM killer):
+  // not an outcome of this problem, so not something to record as one.
+  if (rc == 128 + SIGTERM || rc == 128 + SIGINT || rc == 128 + SIGKILL || rc == 128 + SIGHUP) {
+    throw Error("colmap " + subcommand + " was killed by signal " + std::to_string(rc - 128) +
+                " (the job was stopped, or memory ran out); nothing is recorded for this "
+                "problem and a rerun resumes here");
   }
   if (rc != 0 && message) {
     *message = "colmap " + subcommand + " exited " + std::to_string(rc) + ": " +

@@ -249,6 +249,23 @@ int64_t MergeArtifactFiles(const std::vector<fs::path>& inputs, const fs::path& 
       it->second = k;
     }
   }
+  // HDF5 1.10's H5Ocopy crashes when the disk fills up under it: make sure it cannot. The output
+  // needs about the inputs' size; check before starting and while copying.
+  uintmax_t need = 0;
+  for (const fs::path& s : inputs) need += fs::file_size(s);
+  const fs::path dir = output.parent_path().empty() ? fs::path(".") : output.parent_path();
+  auto check_space = [&](uintmax_t want) {
+    std::error_code ec;
+    const fs::space_info space = fs::space(dir, ec);
+    if (!ec && space.available < want) {
+      throw Error(output.string() + ": No space left on device for merging (about " +
+                  std::to_string(need >> 20) + " MB needed, " +
+                  std::to_string(space.available >> 20) +
+                  " MB free); the inputs are kept: free space and rerun");
+    }
+  };
+  constexpr uintmax_t kReserve = 4u << 20;
+  check_space(need + need / 16 + kReserve);
   AtomicFile file(output);
   {
     H5File out(file.temp_path(), H5File::Mode::kCreate);
@@ -266,7 +283,10 @@ int64_t MergeArtifactFiles(const std::vector<fs::path>& inputs, const fs::path& 
       out.SetRootAttribute(kBowWordsAttribute, words);
     }
     for (const auto& [name, value] : attributes) out.SetRootAttribute(name, value);
-    for (const auto& [item, k] : owner) out.CopyFrom(files[k], item);  // sorted order
+    for (const auto& [item, k] : owner) {  // sorted order
+      check_space(kReserve);
+      out.CopyFrom(files[k], item);
+    }
     out.Flush();
   }
   file.Commit();

@@ -2,6 +2,9 @@
 
 #include <cstdio>
 #include <exception>
+#include <filesystem>
+#include <utility>
+#include <vector>
 
 #include "common/util/error.h"
 #include "common/util/logging.h"
@@ -10,6 +13,8 @@
 
 namespace vloc {
 namespace {
+
+namespace fs = std::filesystem;
 
 std::vector<std::string>& MutableStageCommandLine() {
   static std::vector<std::string> command_line;
@@ -33,6 +38,65 @@ std::string UnknownConfigKeyMessage(const CLI::App& app, const std::string& what
     file = config->as<std::string>();
   }
   return file + ": unknown key '" + what.substr(prefix.size()) + "' (known keys: " + known + ")";
+}
+
+// The long names of the options through which stages write; every other option naming an
+// existing path is an input.
+bool IsOutputOption(const std::string& name) {
+  for (const char* o : {"output", "details", "matches", "sr-poses", "nn-poses", "poses", "pictures",
+                        "match-pictures", "output-dir", "json"}) {
+    if (name == o) return true;
+  }
+  return false;
+}
+
+fs::path Resolved(const std::string& value) {
+  std::error_code ec;
+  fs::path p = fs::weakly_canonical(fs::absolute(value, ec), ec);
+  return ec ? fs::path(value) : p;
+}
+
+// Refuses a command line whose output would overwrite one of its inputs (the shortlist, the
+// model, a file of the dataset): the stage would destroy what it reads and exit 0.
+void CheckOutputsAreNotInputs(const CLI::App& app) {
+  std::vector<std::pair<std::string, fs::path>> inputs, outputs;
+  std::vector<fs::path> datasets;
+  for (const CLI::Option* option : app.get_options()) {
+    if (option->get_lnames().empty() || option->get_items_expected_max() == 0) continue;
+    const std::string name = option->get_lnames().front();
+    if (name == "config") continue;
+    for (std::string value : option->reduced_results()) {
+      if (value.empty()) continue;
+      if (IsOutputOption(name)) {
+        outputs.emplace_back(name, Resolved(value));
+        continue;
+      }
+      // "NAME=path" (vloc-evaluate's methods) names the path after '='.
+      if (const size_t eq = value.find('='); eq != std::string::npos && !fs::exists(value))
+        value = value.substr(eq + 1);
+      std::error_code ec;
+      if (!fs::exists(value, ec)) continue;
+      inputs.emplace_back(name, Resolved(value));
+      if (name == "dataset") datasets.push_back(inputs.back().second);
+    }
+  }
+  for (const auto& [out_name, out] : outputs) {
+    for (const auto& [in_name, in] : inputs) {
+      if (out == in) {
+        throw UsageError("--" + out_name + " " + out.string() + " is also the input --" + in_name +
+                         ": writing it would destroy what the stage reads");
+      }
+    }
+    for (const fs::path& dataset : datasets) {
+      for (const char* part : {"mapping", "query", "geo_origin.json"}) {
+        const std::string inside = (dataset / part).string();
+        if (out.string() == inside || out.string().rfind(inside + "/", 0) == 0) {
+          throw UsageError("--" + out_name + " " + out.string() + " would write into the dataset " +
+                           dataset.string());
+        }
+      }
+    }
+  }
 }
 
 }  // namespace
@@ -81,6 +145,7 @@ int RunStage(CLI::App& app, int argc, char** argv, const std::function<int()>& r
     return kExitUsageError;
   }
   try {
+    CheckOutputsAreNotInputs(app);
     return run();
   } catch (const Interrupted& e) {
     std::fprintf(stderr, "%s: stopped: %s\n", name.c_str(), e.what());

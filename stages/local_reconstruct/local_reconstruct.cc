@@ -1,5 +1,7 @@
 #include "stages/local_reconstruct/local_reconstruct.h"
 
+#include <cerrno>
+#include <csignal>
 #include <unistd.h>
 
 #include <algorithm>
@@ -45,10 +47,45 @@ struct Context {
   int threads = 1;
 };
 
+std::string HostTag() {
+  char host[256] = {0};
+  if (gethostname(host, sizeof(host) - 1) != 0) return "host";
+  std::string tag;
+  for (const char* c = host; *c != 0; ++c)
+    tag += std::isalnum(static_cast<unsigned char>(*c)) ? *c : '_';
+  return tag;
+}
+
+// "vloc-lr-<host>-<pid>-<query>": the host and pid say whose workspace it is.
 std::string WorkspaceName(const std::string& query) {
-  std::string s = "vloc-lr-" + std::to_string(getpid()) + "-";
+  std::string s = "vloc-lr-" + HostTag() + "-" + std::to_string(getpid()) + "-";
   for (char c : query) s += std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
   return s;
+}
+
+// Removes the workspaces that a killed run of this host left under `root` (their process is
+// gone); a live run's workspaces are left alone. Returns how many were removed.
+int RemoveStaleWorkspaces(const fs::path& root) {
+  const std::string prefix = "vloc-lr-" + HostTag() + "-";
+  int removed = 0;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(root, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind(prefix, 0) != 0 || !entry.is_directory(ec)) continue;
+    const std::string rest = name.substr(prefix.size());
+    const size_t dash = rest.find('-');
+    if (dash == std::string::npos || dash == 0) continue;
+    pid_t pid = 0;
+    try {
+      pid = static_cast<pid_t>(std::stol(rest.substr(0, dash)));
+    } catch (const std::exception&) {
+      continue;
+    }
+    if (pid == getpid() || kill(pid, 0) == 0 || errno != ESRCH) continue;
+    fs::remove_all(entry.path(), ec);
+    if (!ec) ++removed;
+  }
+  return removed;
 }
 
 struct PairMatches {
@@ -453,6 +490,10 @@ int RunLocalReconstruct(LocalReconstructOptions options, const nlohmann::json& r
   options.verify.model = GeometryModelFromName(options.geometry);
   Provenance provenance("vloc-local-reconstruct", resolved_options);
   CheckColmap(options.colmap);
+  if (const int stale = RemoveStaleWorkspaces(
+          options.workspace_root.empty() ? fs::temp_directory_path() : options.workspace_root)) {
+    VLOC_LOG(Info) << "removed " << stale << " workspaces left by killed runs";
+  }
   Context c;
   c.options = &options;
   c.colmap.executable = options.colmap;

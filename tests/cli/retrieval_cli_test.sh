@@ -52,7 +52,27 @@ CHECKS=$((CHECKS + 1)); [[ ! -e "$WORK/db2.shard-0-of-2.h5" ]] || fail "--remove
 # Overlapping shards are refused.
 cp "$WORK/query.h5" "$WORK/dup.shard-0-of-2.h5"; cp "$WORK/query.h5" "$WORK/dup.shard-1-of-2.h5"
 expect_exit 1 "$MERGE" -o "$WORK/dup.h5" --shards 2
+expect_contains "$ERR" "no provenance sidecar" "shards without sidecars are not merged unchecked"
+expect_exit 1 "$MERGE" -o "$WORK/dup.h5" --shards 2 --unchecked
 expect_contains "$ERR" "shards overlap" "overlap detected"
+# Shards are checked against their sidecars: a copy of another shard (sidecar and all), a
+# truncated shard and a torn last line are refused, and nothing is written.
+for k in 0 1; do
+  expect_exit 0 "$RETRIEVE" --database "$WORK/mapping.h5" --queries "$WORK/query.h5" -o "$WORK/chk.txt" --top-k 20 --shard $k/2
+done
+cp "$WORK/chk.shard-0-of-2.txt" "$WORK/keep.txt"; cp "$WORK/chk.shard-1-of-2.txt" "$WORK/keep1.txt"
+cp "$WORK/chk.shard-1-of-2.txt.prov.json" "$WORK/keep1.prov.json"
+cp "$WORK/chk.shard-0-of-2.txt" "$WORK/chk.shard-1-of-2.txt"; cp "$WORK/chk.shard-0-of-2.txt.prov.json" "$WORK/chk.shard-1-of-2.txt.prov.json"
+expect_exit 1 "$MERGE" -o "$WORK/chk.txt" --shards 2
+expect_contains "$ERR" "made as shard 0/2" "a copy of shard 0 posing as shard 1"
+cp "$WORK/keep1.txt" "$WORK/chk.shard-1-of-2.txt"; cp "$WORK/keep1.prov.json" "$WORK/chk.shard-1-of-2.txt.prov.json"
+head -c 1000 "$WORK/keep.txt" >"$WORK/chk.shard-0-of-2.txt"
+expect_exit 1 "$MERGE" -o "$WORK/chk.txt" --shards 2
+expect_contains "$ERR" "checksum differs" "a torn shard"
+expect_lines "$ERR" 1 "torn shard: one line"
+CHECKS=$((CHECKS + 1)); [[ ! -e "$WORK/chk.txt" ]] || fail "a refused merge wrote its output"
+cp "$WORK/keep.txt" "$WORK/chk.shard-0-of-2.txt"
+expect_exit 0 "$MERGE" -o "$WORK/chk.txt" --shards 2
 
 # GPS prior: every candidate lies within the radius of the query's prior (checked by recall
 # tool indirectly: a 1 m radius leaves (almost) nobody a candidate).
