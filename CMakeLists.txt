@@ -65,7 +65,21 @@ function(vloc_stage name lib main)
   install(TARGETS vloc-${name} RUNTIME DESTINATION bin)
 endfunction()
 
+# A fuzzing build (clang): instrument every vloc source for libFuzzer and AddressSanitizer.
+option(VLOC_FUZZ "build the libFuzzer targets of tests/fuzz (clang only)" OFF)
+if(VLOC_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "VLOC_FUZZ needs clang: CC=clang CXX=clang++ cmake -DVLOC_FUZZ=ON ...")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address)
+endif()
+
 add_subdirectory(common)
+if(VLOC_FUZZ)  # the fuzz build needs the readers only
+  add_subdirectory(tests/fuzz)
+  return()
+endif()
 add_subdirectory(stages)
 add_subdirectory(tests)
 add_subdirectory(bench/image)

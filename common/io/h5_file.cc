@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
+#include <filesystem>
 #include <mutex>
 
 #include "common/util/error.h"
@@ -89,8 +90,22 @@ std::vector<T> Read(hid_t file, const std::string& file_path, const std::string&
   if (rank < 0) throw FormatError(file_path, "corrupt dataspace of '" + object_path + "'");
   std::vector<hsize_t> h5_dims(rank);
   H5Sget_simple_extent_dims(space.get(), h5_dims.data(), nullptr);
+  // A corrupt header can claim any size: refuse one the file cannot hold (vloc and hloc store
+  // uncompressed; a compressed dataset stays far below 1000x the file size) before allocating.
   uint64_t count = 1;
-  for (hsize_t d : h5_dims) count *= d;
+  std::error_code ec;
+  const uint64_t limit = (std::filesystem::file_size(file_path, ec) + (1u << 20)) * 1000;
+  for (hsize_t d : h5_dims) {
+    if (d != 0 && count > limit / d) {
+      throw FormatError(file_path, "dataset '" + object_path +
+                                       "' claims more values than the file can hold (corrupt)");
+    }
+    count *= d;
+  }
+  if (count > limit / sizeof(T)) {
+    throw FormatError(file_path, "dataset '" + object_path +
+                                     "' claims more values than the file can hold (corrupt)");
+  }
   std::vector<T> data(count);
   if (count > 0 &&
       H5Dread(dataset.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data()) < 0) {

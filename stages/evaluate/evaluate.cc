@@ -475,6 +475,18 @@ int RunEvaluate(const EvaluateOptions& options, const nlohmann::json& resolved_o
   rot_plot.title = "Queries localized within an orientation error";
   const cv::Mat pos_img = PlotCdf(pos_series, pos_plot);
   const cv::Mat rot_img = PlotCdf(rot_series, rot_plot);
+  // The report is all or nothing: files written by a run that then fails (a full disk) are
+  // removed again, so a report folder never mixes a new table with old pictures.
+  struct RemoveUnlessDone {
+    std::vector<fs::path> files;
+    bool done = false;
+    ~RemoveUnlessDone() {
+      std::error_code ec;
+      for (const fs::path& f : files)
+        if (!done) fs::remove(f, ec);
+    }
+  } written;
+  written.files = {out / "cdf_position.png", out / "cdf_orientation.png"};
   WritePlot((out / "cdf_position.png").string(), pos_img);
   WritePlot((out / "cdf_orientation.png").string(), rot_img);
 
@@ -585,7 +597,9 @@ int RunEvaluate(const EvaluateOptions& options, const nlohmann::json& resolved_o
   html << "<h2>Time and memory per stage</h2>\n" << timing_table.Html() << "</body></html>\n";
 
   auto write = [&](const std::string& name, const std::string& text) {
+    written.files.push_back(out / name);
     WriteTextFileAtomic(out / name, [&](std::ostream& s) { s << text; });
+    provenance.AddOutput(out / name);
   };
   write("table.md", recall_table.Markdown());
   write("table.txt", recall_table.Text() + "\n" + timing_table.Text());
@@ -593,6 +607,7 @@ int RunEvaluate(const EvaluateOptions& options, const nlohmann::json& resolved_o
   write("report.md", md.str());
   write("report.html", html.str());
   const fs::path json_path = out / "evaluation.json";
+  written.files.push_back(json_path);
   WriteJsonArtifact(json_path, kEvaluationFormat,
                     {{"reference", reference_source},
                      {"position_2d", options.position_2d},
@@ -600,6 +615,7 @@ int RunEvaluate(const EvaluateOptions& options, const nlohmann::json& resolved_o
                      {"stages", json_timings}});
   provenance.AddOutput(json_path);
   provenance.WriteFor(json_path);
+  written.done = true;
 
   std::cout << recall_table.Text() << "\n" << timing_table.Text() << std::flush;
   VLOC_LOG(Info) << "report: " << (out / "report.html").string();

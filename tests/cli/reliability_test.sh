@@ -125,6 +125,10 @@ if mount -t tmpfs -o size=3m tmpfs "$DISK" 2>/dev/null; then
   mount -o remount,size=1m "$DISK"
   expect_exit 0 "$GEO" "${GARGS[@]}" -o "$DISK/poses.txt"
   CHECKS=$((CHECKS + 1)); cmp -s "$DISK/poses.txt" "$RUN/densevlad/lr-sfm-init.5dof.txt" || fail "geo-register after a full disk differs"
+  rm -rf "$DISK"/* "$DISK"/.[!.]*; mount -o remount,size=200k "$DISK"
+  full_disk evaluate "$BIN/evaluate/vloc-evaluate" --dataset "$D" -m "SR=$RUN/densevlad/rerank.sr.txt" \
+    -o "$DISK/report" --log-level error
+  CHECKS=$((CHECKS + 1)); [[ -z "$(ls -A "$DISK/report" 2>/dev/null)" ]] || fail "a half report was left: $(ls "$DISK/report")"
   umount "$DISK"
 else
   echo "cannot mount a tmpfs here (not root?): full-disk cases skipped"
