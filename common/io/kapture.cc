@@ -1,12 +1,14 @@
 #include "common/io/kapture.h"
 
-#include <cmath>
 #include <algorithm>
+#include <cmath>
+#include <set>
 #include <sstream>
 
 #include "common/io/format.h"
 #include "common/util/atomic_file.h"
 #include "common/util/error.h"
+#include "common/util/logging.h"
 #include "common/util/text.h"
 
 namespace vloc {
@@ -54,10 +56,21 @@ class KaptureFileReader {
     }
   }
 
+  // Empty fields are what kapture's own reader accepts as "no rotation" (all four quaternion
+  // fields empty: identity) and "no translation" (all three empty: zero).
   Rigid3d ParsePose(const std::vector<std::string>& f, size_t first) {
-    double v[7];
+    double v[7] = {1, 0, 0, 0, 0, 0, 0};
     static const char* kNames[] = {"qw", "qx", "qy", "qz", "tx", "ty", "tz"};
-    for (int i = 0; i < 7; ++i) v[i] = reader_.ParseDouble(f[first + i], kNames[i]);
+    auto all_empty = [&](int from, int to) {
+      for (int i = from; i < to; ++i)
+        if (!f[first + i].empty()) return false;
+      return true;
+    };
+    const bool no_rotation = all_empty(0, 4), no_translation = all_empty(4, 7);
+    for (int i = 0; i < 7; ++i) {
+      if ((i < 4 && no_rotation) || (i >= 4 && no_translation)) continue;
+      v[i] = reader_.ParseDouble(f[first + i], kNames[i]);
+    }
     try {
       return Rigid3d(QuaternionFromWxyz(v[0], v[1], v[2], v[3]), Eigen::Vector3d(v[4], v[5], v[6]));
     } catch (const Error& e) {
@@ -142,8 +155,15 @@ void ReadRigs(const fs::path& path, Kapture* kapture) {
     file.ExpectFields(f, 9, "rig_device_id, sensor_device_id, qw, qx, qy, qz, tx, ty, tz");
     if (kapture->sensors.count(f[0]))
       file.lines().Fail("rig id '" + f[0] + "' is also a sensor id");
-    if (!kapture->sensors.count(f[1]))
-      file.lines().Fail("rig sensor '" + f[1] + "' is not in sensors.txt");
+    if (!kapture->sensors.count(f[1])) {
+      // Real datasets list rig members they do not ship (kapture's reader keeps them): keep it,
+      // say so once per sensor; records of it would still be refused.
+      static std::set<std::string> warned;
+      if (warned.insert(path.string() + "|" + f[1]).second) {
+        VLOC_LOG(Warning) << path.string() << ":" << file.lines().line_number() << ": rig sensor '"
+                          << f[1] << "' is not in sensors.txt (kept)";
+      }
+    }
     kapture->rigs[f[0]][f[1]] = file.ParsePose(f, 2);
   }
 }
@@ -152,13 +172,20 @@ void ReadTrajectories(const fs::path& path, Kapture* kapture) {
   KaptureFileReader file(path);
   ReadOptionalVersion(file, path);
   std::vector<std::string> f;
+  int64_t dropped = 0;
   while (file.Next(&f)) {
     file.ExpectFields(f, 9, "timestamp, device_id, qw, qx, qy, qz, tx, ty, tz");
-    const uint32_t timestamp = file.lines().ParseUint32(f[0], "timestamp");
+    const uint64_t timestamp = file.lines().ParseUint64(f[0], "timestamp");
     if (!kapture->sensors.count(f[1]) && !kapture->rigs.count(f[1])) {
-      file.lines().Fail("device '" + f[1] + "' is neither in sensors.txt nor in rigs.txt");
+      // A pose of a device nothing refers to (kapture's reader loads it): dropped, counted.
+      ++dropped;
+      continue;
     }
     kapture->trajectories[{timestamp, f[1]}] = file.ParsePose(f, 2);
+  }
+  if (dropped > 0) {
+    VLOC_LOG(Warning) << path.string() << ": " << dropped
+                      << " poses of devices in neither sensors.txt nor rigs.txt ignored";
   }
 }
 
@@ -170,7 +197,7 @@ void ReadRecords(const fs::path& path, const Kapture& kapture, const char* synta
   while (file.Next(&f)) {
     file.ExpectFields(f, 3, syntax);
     KaptureRecord record;
-    record.timestamp = file.lines().ParseUint32(f[0], "timestamp");
+    record.timestamp = file.lines().ParseUint64(f[0], "timestamp");
     record.device_id = f[1];
     record.path = f[2];
     if (!kapture.sensors.count(record.device_id)) {
@@ -188,7 +215,7 @@ void ReadGnss(const fs::path& path, Kapture* kapture) {
   while (file.Next(&f)) {
     file.ExpectFields(f, 7, "timestamp, device_id, x, y, z, utc, dop");
     KaptureGnssRecord r;
-    r.timestamp = file.lines().ParseUint32(f[0], "timestamp");
+    r.timestamp = file.lines().ParseUint64(f[0], "timestamp");
     r.device_id = f[1];
     if (!kapture->sensors.count(r.device_id)) {
       file.lines().Fail("device '" + r.device_id + "' is not in sensors.txt");
@@ -196,7 +223,7 @@ void ReadGnss(const fs::path& path, Kapture* kapture) {
     r.x = file.lines().ParseDouble(f[2], "x");
     r.y = file.lines().ParseDouble(f[3], "y");
     r.z = file.lines().ParseDouble(f[4], "z");
-    r.utc = file.lines().ParseUint32(f[5], "utc");
+    r.utc = file.lines().ParseUint64(f[5], "utc");
     r.dop = file.lines().ParseDouble(f[6], "dop");
     kapture->records_gnss.push_back(r);
   }
@@ -317,7 +344,7 @@ void WriteKapture(const fs::path& root, const Kapture& kapture) {
   }
 }
 
-std::optional<Rigid3d> Kapture::SensorFromWorld(uint32_t timestamp,
+std::optional<Rigid3d> Kapture::SensorFromWorld(uint64_t timestamp,
                                                 const std::string& sensor_id) const {
   auto it = trajectories.find({timestamp, sensor_id});
   if (it != trajectories.end()) return it->second;
@@ -391,8 +418,8 @@ const KaptureGnssRecord* Kapture::GnssForImage(const KaptureRecord& image) const
 namespace {
 
 template <typename Record>
-std::vector<size_t> RecordsAt(const std::vector<Record>& records, uint32_t timestamp,
-                              const std::map<uint32_t, std::vector<size_t>>& index,
+std::vector<size_t> RecordsAt(const std::vector<Record>& records, uint64_t timestamp,
+                              const std::map<uint64_t, std::vector<size_t>>& index,
                               size_t indexed) {
   if (indexed == records.size()) {
     auto it = index.find(timestamp);
@@ -406,8 +433,8 @@ std::vector<size_t> RecordsAt(const std::vector<Record>& records, uint32_t times
 }
 
 template <typename Record>
-std::map<uint32_t, std::vector<size_t>> IndexByTime(const std::vector<Record>& records) {
-  std::map<uint32_t, std::vector<size_t>> index;
+std::map<uint64_t, std::vector<size_t>> IndexByTime(const std::vector<Record>& records) {
+  std::map<uint64_t, std::vector<size_t>> index;
   for (size_t i = 0; i < records.size(); ++i) index[records[i].timestamp].push_back(i);
   return index;
 }
@@ -421,11 +448,11 @@ void Kapture::BuildIndex() {
   indexed_gnss_ = records_gnss.size();
 }
 
-std::vector<size_t> Kapture::DepthAt(uint32_t timestamp) const {
+std::vector<size_t> Kapture::DepthAt(uint64_t timestamp) const {
   return RecordsAt(records_depth, timestamp, depth_by_time_, indexed_depth_);
 }
 
-std::vector<size_t> Kapture::GnssAt(uint32_t timestamp) const {
+std::vector<size_t> Kapture::GnssAt(uint64_t timestamp) const {
   return RecordsAt(records_gnss, timestamp, gnss_by_time_, indexed_gnss_);
 }
 

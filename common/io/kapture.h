@@ -41,20 +41,20 @@ struct KaptureSensor {
 };
 
 struct KaptureRecord {
-  uint32_t timestamp = 0;
+  uint64_t timestamp = 0;
   std::string device_id;
   std::string path;  // relative to sensors/records_data/
 };
 
 struct KaptureGnssRecord {
-  uint32_t timestamp = 0;
+  uint64_t timestamp = 0;
   std::string device_id;
   double x = 0, y = 0, z = 0;  // EPSG:4326: longitude deg, latitude deg, altitude m
-  uint32_t utc = 0;            // 0 if not available
+  uint64_t utc = 0;            // 0 if not available
   double dop = 0;              // 0 if not available
 };
 
-using TrajectoryKey = std::pair<uint32_t, std::string>;  // (timestamp, device_id)
+using TrajectoryKey = std::pair<uint64_t, std::string>;  // (timestamp, device_id)
 
 struct Kapture {
   std::string version = "1.1";
@@ -67,7 +67,7 @@ struct Kapture {
 
   // sensor_from_world at a timestamp: the sensor's own trajectory, or its rig's composed with
   // the rig calibration. nullopt if neither is known.
-  std::optional<Rigid3d> SensorFromWorld(uint32_t timestamp, const std::string& sensor_id) const;
+  std::optional<Rigid3d> SensorFromWorld(uint64_t timestamp, const std::string& sensor_id) const;
   // The camera record for an image path, or nullptr.
   const KaptureRecord* FindImage(const std::string& image_path) const;
   // Camera of a sensor; throws Error if missing or of an unsupported model.
@@ -91,10 +91,10 @@ struct Kapture {
 
  private:
   // Record positions per timestamp, in file order; valid while the sizes match.
-  std::map<uint32_t, std::vector<size_t>> depth_by_time_, gnss_by_time_;
+  std::map<uint64_t, std::vector<size_t>> depth_by_time_, gnss_by_time_;
   size_t indexed_depth_ = static_cast<size_t>(-1), indexed_gnss_ = static_cast<size_t>(-1);
-  std::vector<size_t> DepthAt(uint32_t timestamp) const;
-  std::vector<size_t> GnssAt(uint32_t timestamp) const;
+  std::vector<size_t> DepthAt(uint64_t timestamp) const;
+  std::vector<size_t> GnssAt(uint64_t timestamp) const;
 };
 
 // Reads <root>/sensors/*.txt. Throws FormatError with file and line for malformed lines,

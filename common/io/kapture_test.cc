@@ -172,6 +172,49 @@ TEST(Kapture, RejectsDanglingReferences) {
       << error;
 }
 
+// What real datasets write and kapture's own reader loads: microsecond/nanosecond
+// timestamps, rig members missing from sensors.txt, empty rig poses, trajectories of devices
+// nothing refers to.
+TEST(Kapture, AcceptsWhatRealDatasetsWrite) {
+  testing::TempDir dir;
+  WriteFile(dir / "sensors/sensors.txt",
+            "# kapture format: 1.1\n"
+            "cam0, , camera, PINHOLE, 640, 480, 500, 500, 320, 240\n");
+  WriteFile(dir / "sensors/rigs.txt",
+            "# kapture format: 1.1\n"
+            "rig, cam0, , , , , , , \n"
+            "rig, lidar_not_shipped, 1, 0, 0, 0, 0.1, 0, 0\n");
+  WriteFile(dir / "sensors/trajectories.txt",
+            "# kapture format: 1.1\n"
+            "1639139283123456789, rig, 1, 0, 0, 0, 1, 2, 3\n"
+            "1639139283123456789, imu_nobody_knows, 1, 0, 0, 0, 0, 0, 0\n");
+  WriteFile(dir / "sensors/records_camera.txt",
+            "# kapture format: 1.1\n1639139283123456789, cam0, cam0/a.jpg\n");
+  const Kapture k = ReadKapture(dir.path());
+  ASSERT_EQ(k.records_camera.size(), 1u);
+  EXPECT_EQ(k.records_camera[0].timestamp, 1639139283123456789ull);
+  const std::optional<Rigid3d> pose = k.SensorFromWorld(1639139283123456789ull, "cam0");
+  ASSERT_TRUE(pose.has_value()) << "empty rig pose = identity";
+  EXPECT_NEAR((pose->translation - Eigen::Vector3d(1, 2, 3)).norm(), 0, 1e-12);
+  EXPECT_EQ(k.trajectories.size(), 1u) << "the pose of an unknown device is dropped";
+  EXPECT_EQ(k.rigs.at("rig").size(), 2u) << "the rig member without a sensor is kept";
+  WriteFile(dir / "sensors/records_depth.txt",
+            "# kapture format: 1.1\n1639139283123456789, cam0, cam0/a.depth\n");
+  const Kapture with_depth = ReadKapture(dir.path());
+  EXPECT_NE(with_depth.DepthForImage(with_depth.records_camera[0]), nullptr) << "64-bit keys";
+  KaptureRecord truncated = with_depth.records_camera[0];
+  truncated.timestamp &= 0xffffffffull;
+  EXPECT_EQ(with_depth.DepthForImage(truncated), nullptr);
+  // Still refused: a timestamp beyond 64 bits, a negative one.
+  WriteFile(dir / "sensors/records_camera.txt",
+            "# kapture format: 1.1\n18446744073709551616, cam0, cam0/a.jpg\n");
+  EXPECT_NE(ErrorOf([&] { ReadKapture(dir.path()); }).find("not an unsigned 64-bit integer"),
+            std::string::npos);
+  WriteFile(dir / "sensors/records_camera.txt", "# kapture format: 1.1\n-5, cam0, cam0/a.jpg\n");
+  EXPECT_NE(ErrorOf([&] { ReadKapture(dir.path()); }).find("records_camera.txt:2"),
+            std::string::npos);
+}
+
 TEST(Kapture, RejectsUnknownVersionAndMissingHeader) {
   testing::TempDir dir;
   WriteSpecExample(dir.path());

@@ -94,6 +94,17 @@ int64_t LineReader::ParseInt(const std::string& text, const char* what) const {
   return value;
 }
 
+uint64_t LineReader::ParseUint64(const std::string& text, const char* what) const {
+  char* end = nullptr;
+  errno = 0;
+  const unsigned long long value = std::strtoull(text.c_str(), &end, 10);
+  if (text.empty() || text[0] == '-' || text[0] == '+' || end != text.c_str() + text.size() ||
+      errno == ERANGE) {
+    Fail(std::string(what) + ": '" + text + "' is not an unsigned 64-bit integer");
+  }
+  return static_cast<uint64_t>(value);
+}
+
 uint32_t LineReader::ParseUint32(const std::string& text, const char* what) const {
   const int64_t value = ParseInt(text, what);
   if (value < 0 || value > std::numeric_limits<uint32_t>::max()) {

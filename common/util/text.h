@@ -31,6 +31,8 @@ class LineReader {
   double ParseDouble(const std::string& text, const char* what) const;
   int64_t ParseInt(const std::string& text, const char* what) const;
   uint32_t ParseUint32(const std::string& text, const char* what) const;
+  // 0 .. 2^64-1 (kapture timestamps in microseconds or nanoseconds need 64 bits).
+  uint64_t ParseUint64(const std::string& text, const char* what) const;
   // Throws FormatError at the current line.
   [[noreturn]] void Fail(const std::string& what) const;
 
