@@ -40,10 +40,18 @@ void CheckName(const std::string& name) {
 std::vector<RetrievalPair> ReadPairs(const fs::path& path) {
   std::vector<RetrievalPair> pairs;
   ForEachDataLine(path, kPairsFormat,
-                  [&](const LineReader& reader, const std::vector<std::string>& f) {
+                  [&](const LineReader& reader, const std::vector<std::string>& fields) {
+                    // kapture-localization's pairsfile: "query, map, score" (names have no
+                    // commas in kapture).
+                    std::vector<std::string> f = fields;
+                    std::string joined;
+                    for (const std::string& v : fields) joined += (joined.empty() ? "" : " ") + v;
+                    if (joined.find(',') != std::string::npos) f = SplitCsv(joined);
                     if (f.size() != 2 && f.size() != 3) {
-                      reader.Fail("expected '<query> <database> [<score>]', got " +
-                                  std::to_string(f.size()) + " fields");
+                      reader.Fail(
+                          "expected '<query> <database> [<score>]' (or 'query, map, "
+                          "score'), got " +
+                          std::to_string(f.size()) + " fields");
                     }
                     RetrievalPair pair{f[0], f[1], NAN};
                     if (f.size() == 3) pair.score = reader.ParseDouble(f[2], "score");
@@ -52,16 +60,22 @@ std::vector<RetrievalPair> ReadPairs(const fs::path& path) {
   return pairs;
 }
 
-void WritePairs(const fs::path& path, const std::vector<RetrievalPair>& pairs) {
+PairsStyle ParsePairsStyle(const std::string& name) {
+  if (name == "vloc") return PairsStyle::kVloc;
+  if (name == "hloc") return PairsStyle::kHloc;
+  throw UsageError("--pairs-format must be vloc or hloc, not '" + name + "'");
+}
+
+void WritePairs(const fs::path& path, const std::vector<RetrievalPair>& pairs, PairsStyle style) {
   for (const RetrievalPair& p : pairs) {
     CheckName(p.query);
     CheckName(p.database);
   }
   WriteTextFileAtomic(path, [&](std::ostream& out) {
-    out << TextFormatHeader(kPairsFormat) << "\n";
+    if (style == PairsStyle::kVloc) out << TextFormatHeader(kPairsFormat) << "\n";
     for (const RetrievalPair& p : pairs) {
       out << p.query << " " << p.database;
-      if (std::isfinite(p.score)) out << " " << FormatDouble(p.score);
+      if (style == PairsStyle::kVloc && std::isfinite(p.score)) out << " " << FormatDouble(p.score);
       out << "\n";
     }
   });

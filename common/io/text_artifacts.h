@@ -37,8 +37,15 @@ struct NamedPose {
   Rigid3d cam_from_world;
 };
 
+// Reads vloc's pairs (stamped, optional score), hloc's (`<query> <database>`, no header) and
+// kapture-localization's pairsfiles (`# kapture format` header, `query, map, score` lines).
 std::vector<RetrievalPair> ReadPairs(const std::filesystem::path& path);
-void WritePairs(const std::filesystem::path& path, const std::vector<RetrievalPair>& pairs);
+// kVloc: the stamped format with scores (docs/FORMATS.md); kHloc: two columns and nothing
+// else, the only form hloc's parse_retrieval reads (scores are not kept).
+enum class PairsStyle { kVloc, kHloc };
+PairsStyle ParsePairsStyle(const std::string& name);  // "vloc" | "hloc"; UsageError otherwise
+void WritePairs(const std::filesystem::path& path, const std::vector<RetrievalPair>& pairs,
+                PairsStyle style = PairsStyle::kVloc);
 
 std::vector<NamedPose> ReadPoses(const std::filesystem::path& path);
 // `header` = false writes the bare benchmark format (for submission).

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 
 #include "common/util/error.h"
@@ -31,6 +32,40 @@ TEST(Pairs, ReadsHlocPairsWithoutHeader) {
   testing::TempDir dir;
   std::ofstream(dir / "pairs.txt") << "q.jpg db1.jpg\nq.jpg db2.jpg\n";
   EXPECT_EQ(ReadPairs(dir / "pairs.txt").size(), 2u);
+}
+
+// kapture-localization's pairsfile, as its tools write it.
+TEST(Pairs, ReadsKapturePairsfiles) {
+  testing::TempDir dir;
+  std::ofstream(dir / "pairs.txt") << "# kapture format: 1.1\n# query_image, map_image, score\n"
+                                      "query/q.jpg, mapping/a.jpg, 0.75\n"
+                                      "query/q.jpg,mapping/b.jpg\n";
+  const auto pairs = ReadPairs(dir / "pairs.txt");
+  ASSERT_EQ(pairs.size(), 2u);
+  EXPECT_EQ(pairs[0].query, "query/q.jpg");
+  EXPECT_EQ(pairs[0].database, "mapping/a.jpg");
+  EXPECT_EQ(pairs[0].score, 0.75);
+  EXPECT_EQ(pairs[1].database, "mapping/b.jpg");
+}
+
+// The hloc style is what hloc's parse_retrieval reads: every line exactly `q r` (it splits each
+// line on whitespace into two names, and has no comment syntax).
+TEST(Pairs, HlocStyleIsTwoColumnsOnly) {
+  testing::TempDir dir;
+  WritePairs(dir / "pairs.txt",
+             {{"query/q1.jpg", "db/a.jpg", 0.875}, {"query/q1.jpg", "db/b.jpg", 3}},
+             PairsStyle::kHloc);
+  std::ifstream in(dir / "pairs.txt");
+  std::string line;
+  int lines = 0;
+  while (std::getline(in, line)) {
+    ++lines;
+    EXPECT_EQ(std::count(line.begin(), line.end(), ' '), 1) << line;
+    EXPECT_NE(line[0], '#') << line;
+  }
+  EXPECT_EQ(lines, 2);
+  EXPECT_EQ(ReadPairs(dir / "pairs.txt")[1].database, "db/b.jpg");
+  EXPECT_THROW(ParsePairsStyle("kapture"), UsageError);
 }
 
 TEST(Pairs, RejectsFutureVersionWrongFormatAndMalformedLines) {

@@ -71,6 +71,10 @@ void AddRerankOptions(CLI::App& app, RerankOptions* o) {
   app.add_option("--database-features", o->database_features, "database local features (HDF5)")
       ->required();
   app.add_option("--output,-o", o->output, "re-ranked shortlist")->required();
+  app.add_option("--pairs-format", o->pairs_format,
+                 "vloc (stamped, with scores) | hloc (two columns, for hloc's parse_retrieval)")
+      ->check(CLI::IsMember({"vloc", "hloc"}))
+      ->capture_default_str();
   app.add_option("--matches", o->matches, "verified matches (default <stem>.matches.h5)");
   app.add_option("--details", o->details, "per-query details (default <stem>.details.jsonl)");
   app.add_option("--nn-poses", o->nn_poses, "NN poses (default <stem>.nn.txt)");
@@ -277,7 +281,7 @@ int RunRerank(RerankOptions options, const nlohmann::json& resolved_options) {
   const fs::path output = ShardedPath(options.output.string(), options.shard);
   const fs::path nn_path = ShardedPath(options.nn_poses.string(), options.shard);
   const fs::path sr_path = ShardedPath(options.sr_poses.string(), options.shard);
-  WritePairs(output, reranked);
+  WritePairs(output, reranked, ParsePairsStyle(options.pairs_format));
   WritePoses(nn_path, nn);
   WritePoses(sr_path, sr);
 

@@ -40,6 +40,9 @@ struct RerankOptions {
   std::filesystem::path query_features;
   std::filesystem::path database_features;
   std::filesystem::path output;
+  // Style of the pairs file written: "vloc" (stamped, scores) or "hloc" (two columns, what
+  // hloc's parse_retrieval reads).
+  std::string pairs_format = "vloc";
   // Default: beside --output, "<stem>.matches.h5", "<stem>.details.jsonl", "<stem>.nn.txt",
   // "<stem>.sr.txt".
   std::filesystem::path matches, details, nn_poses, sr_poses;

@@ -30,7 +30,10 @@ struct RetrieveOptions {
   std::filesystem::path database;  // global descriptors of the database images
   std::filesystem::path queries;   // global descriptors of the queries
   std::filesystem::path output;    // pairs file
-  int top_k = 100;                 // shortlist length
+  // Style of the pairs file written: "vloc" (stamped, scores) or "hloc" (two columns, what
+  // hloc's parse_retrieval reads).
+  std::string pairs_format = "vloc";
+  int top_k = 100;  // shortlist length
   // GPS prior: keep database images within this 2D distance of the query's prior, metres
   // (0 = no prior). Needs --dataset.
   double gps_radius_m = 0;

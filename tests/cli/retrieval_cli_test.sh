@@ -74,6 +74,24 @@ CHECKS=$((CHECKS + 1)); [[ ! -e "$WORK/chk.txt" ]] || fail "a refused merge wrot
 cp "$WORK/keep.txt" "$WORK/chk.shard-0-of-2.txt"
 expect_exit 0 "$MERGE" -o "$WORK/chk.txt" --shards 2
 
+# hloc's parse_retrieval (hloc/utils/parsers.py, both its `split()` and older `split(' ')`
+# versions) reads the hloc style and refuses vloc's stamped one; kapture pairsfiles are read.
+expect_exit 0 "$RETRIEVE" --database "$WORK/mapping.h5" --queries "$WORK/query.h5" -o "$WORK/hloc.txt" --top-k 20 --pairs-format hloc
+expect_exit 0 /usr/bin/python3 - "$WORK/hloc.txt" <<'PY'
+import sys
+from collections import defaultdict
+retrieval = defaultdict(list)
+with open(sys.argv[1]) as f:
+    for p in f.read().rstrip('\n').split('\n'):
+        q, r = p.split(' ')
+        retrieval[q].append(r)
+assert len(retrieval) == 24 and all(len(v) == 20 for v in retrieval.values()), len(retrieval)
+PY
+awk '!/^#/ {print $1 ", " $2 ", " $3}' "$WORK/pairs.unsharded.txt" | { echo "# kapture format: 1.1"; cat; } >"$WORK/kapture-pairs.txt"
+expect_exit 0 "$RECALL" "$D" "$WORK/pairs.unsharded.txt"; vloc_recall="${OUT#* }"
+expect_exit 0 "$RECALL" "$D" "$WORK/kapture-pairs.txt"
+CHECKS=$((CHECKS + 1)); [[ "${OUT#* }" == "$vloc_recall" ]] || fail "kapture pairsfile read differently: $OUT vs $vloc_recall"
+
 # GPS prior: every candidate lies within the radius of the query's prior (checked by recall
 # tool indirectly: a 1 m radius leaves (almost) nobody a candidate).
 expect_exit 0 "$RETRIEVE" --database "$WORK/mapping.h5" --queries "$WORK/query.h5" -o "$WORK/gps.txt" \
