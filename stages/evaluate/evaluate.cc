@@ -27,6 +27,18 @@
 namespace vloc {
 namespace {
 
+// The report is all or nothing: the files a run wrote are removed again if it then fails (a
+// full disk), so a report folder never mixes a new table with old pictures.
+struct RemoveUnlessDone {
+  std::vector<fs::path> files;
+  bool done = false;
+  ~RemoveUnlessDone() {
+    std::error_code ec;
+    for (const fs::path& f : files)
+      if (!done) fs::remove(f, ec);
+  }
+};
+
 namespace fs = std::filesystem;
 
 struct Method {
@@ -475,17 +487,7 @@ int RunEvaluate(const EvaluateOptions& options, const nlohmann::json& resolved_o
   rot_plot.title = "Queries localized within an orientation error";
   const cv::Mat pos_img = PlotCdf(pos_series, pos_plot);
   const cv::Mat rot_img = PlotCdf(rot_series, rot_plot);
-  // The report is all or nothing: files written by a run that then fails (a full disk) are
-  // removed again, so a report folder never mixes a new table with old pictures.
-  struct RemoveUnlessDone {
-    std::vector<fs::path> files;
-    bool done = false;
-    ~RemoveUnlessDone() {
-      std::error_code ec;
-      for (const fs::path& f : files)
-        if (!done) fs::remove(f, ec);
-    }
-  } written;
+  RemoveUnlessDone written;
   written.files = {out / "cdf_position.png", out / "cdf_orientation.png"};
   WritePlot((out / "cdf_position.png").string(), pos_img);
   WritePlot((out / "cdf_orientation.png").string(), rot_img);

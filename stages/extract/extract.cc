@@ -29,6 +29,16 @@ namespace fs = std::filesystem;
 
 // Results are computed in parallel but written in list order, so the file does not depend
 // on thread timing.
+// Stops the workers and joins them when the writing loop is left, however it is left.
+struct StopAndJoin {
+  std::vector<std::thread>* pool;
+  std::atomic<bool>* quit;
+  ~StopAndJoin() {
+    *quit = true;
+    for (std::thread& t : *pool) t.join();
+  }
+};
+
 struct Result {
   bool ok = false;
   std::string error;
@@ -248,14 +258,7 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
   // The workers stop and are joined however this function is left (a write failing on a full
   // disk, a signal): no std::thread is destroyed joinable.
   std::vector<std::thread> pool;
-  struct Joiner {
-    std::vector<std::thread>* pool;
-    std::atomic<bool>* quit;
-    ~Joiner() {
-      *quit = true;
-      for (std::thread& t : *pool) t.join();
-    }
-  } joiner{&pool, &quit};
+  const StopAndJoin joiner{&pool, &quit};
   const StopOnSignal stop_on_signal;
   for (int t = 0; t < threads; ++t) pool.emplace_back(worker, t);
   // Write in order as results arrive; keep memory bounded by writing eagerly. Finished images
