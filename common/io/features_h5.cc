@@ -304,6 +304,9 @@ bool IsSealedChunkName(const std::string& name) {
          name.compare(name.size() - 3, 3, ".h5") == 0;
 }
 
+// N of a sealed chunk's name "chunk-NNNNNN.h5".
+int ChunkIndex(const fs::path& chunk) { return std::stoi(chunk.filename().string().substr(6, 6)); }
+
 }  // namespace
 
 H5ArtifactWriter::H5ArtifactWriter(const fs::path& final_path, const FormatId& format, bool resume)
@@ -330,8 +333,7 @@ H5ArtifactWriter::H5ArtifactWriter(const fs::path& final_path, const FormatId& f
     }
     std::sort(existing.rbegin(), existing.rend());  // renumber upwards, highest first
     for (const fs::path& p : existing) {
-      const int n = std::stoi(p.filename().string().substr(6, 6));
-      fs::rename(p, ChunkPath(n + 1));
+      fs::rename(p, ChunkPath(ChunkIndex(p) + 1));
     }
     fs::rename(partial_path_ / "chunk-extend.h5.tmp", ChunkPath(0));
     fs::remove(ProvenancePath(final_path_), ec);
@@ -374,6 +376,10 @@ fs::path H5ArtifactWriter::ChunkPath(int index) const {
   return partial_path_ / name;
 }
 
+int H5ArtifactWriter::NextChunkIndex() const {
+  return sealed_.empty() ? 0 : ChunkIndex(sealed_.back()) + 1;
+}
+
 bool H5ArtifactWriter::Done(const std::string& item) const { return done_.count(item) > 0; }
 
 void H5ArtifactWriter::RequireRootAttribute(const std::string& name, int64_t value) {
@@ -392,9 +398,7 @@ void H5ArtifactWriter::RequireRootAttribute(const std::string& name, int64_t val
 
 H5File& H5ArtifactWriter::file() {
   if (!open_) {
-    const int index =
-        sealed_.empty() ? 0 : std::stoi(sealed_.back().filename().string().substr(6, 6)) + 1;
-    open_temp_ = partial_path_ / (".chunk-" + std::to_string(index) + ".h5.tmp");
+    open_temp_ = partial_path_ / (".chunk-" + std::to_string(NextChunkIndex()) + ".h5.tmp");
     open_ = std::make_unique<H5File>(OpenFeatureFile(open_temp_, *format_, H5File::Mode::kCreate));
     for (const auto& [name, value] : attributes_) open_->SetRootAttribute(name, value);
     open_since_ = SteadySeconds();
@@ -407,9 +411,7 @@ void H5ArtifactWriter::Checkpoint() {
   open_->Flush();
   const std::vector<std::string> items = open_->GroupsWithDataset(ItemLeafDataset(*format_));
   open_.reset();  // closes the file
-  const int index =
-      sealed_.empty() ? 0 : std::stoi(sealed_.back().filename().string().substr(6, 6)) + 1;
-  const fs::path chunk = ChunkPath(index);
+  const fs::path chunk = ChunkPath(NextChunkIndex());
   std::error_code ec;
   fs::rename(open_temp_, chunk, ec);
   if (ec) throw Error("cannot rename " + open_temp_.string() + " to " + chunk.string());

@@ -125,6 +125,7 @@ class H5ArtifactWriter {
 
  private:
   std::filesystem::path ChunkPath(int index) const;
+  int NextChunkIndex() const;  // after the last sealed chunk
   std::filesystem::path final_path_;
   std::filesystem::path partial_path_;  // a folder
   const FormatId* format_;
