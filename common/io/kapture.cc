@@ -406,6 +406,20 @@ const KaptureRecord* Kapture::DepthForImage(const KaptureRecord& image) const {
   return same_rig;
 }
 
+std::optional<ImagePosition> PositionOfImage(const Kapture& kapture, const KaptureRecord& image,
+                                             const std::optional<GeoOrigin>& origin,
+                                             bool use_trajectory) {
+  if (origin) {
+    if (const KaptureGnssRecord* g = kapture.GnssForImage(image))
+      return ImagePosition{origin->LocalFromWgs84({g->y, g->x, g->z}), PositionSource::kGnss};
+  }
+  if (use_trajectory) {
+    if (auto pose = kapture.SensorFromWorld(image.timestamp, image.device_id))
+      return ImagePosition{CameraCenter(*pose), PositionSource::kTrajectory};
+  }
+  return std::nullopt;
+}
+
 const KaptureGnssRecord* Kapture::GnssForImage(const KaptureRecord& image) const {
   const std::string rig = RigOf(image.device_id);
   for (size_t i : GnssAt(image.timestamp)) {

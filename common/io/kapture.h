@@ -120,6 +120,25 @@ KaptureDataset ReadKaptureDataset(const std::filesystem::path& root);
 // Writes <root>/mapping, <root>/query and <root>/geo_origin.json.
 void WriteKaptureDataset(const KaptureDataset& dataset);
 
+// Where an image was taken, in the local world frame — the one rule every stage uses for
+// database geotags (the GPS prior of vloc-retrieve, the selection of vloc-local-reconstruct,
+// the geotags vloc-geo-register aligns to):
+//   1. its GNSS record (GnssForImage), placed in the local frame by the geo origin — what a
+//      geotagged collection provides, and what geo-registration is defined against
+//      (thesis Sec. 3.4.3);
+//   2. else, when `use_trajectory`, the camera centre of its trajectory pose (SensorFromWorld);
+//   3. else none.
+// A GNSS record without a geo origin cannot be placed, so rule 2 applies to it.
+// Queries use GNSS only (`use_trajectory` false): their trajectories are the reference.
+enum class PositionSource { kGnss, kTrajectory };
+struct ImagePosition {
+  Eigen::Vector3d local;  // x east, y north, z up, metres
+  PositionSource source = PositionSource::kGnss;
+};
+std::optional<ImagePosition> PositionOfImage(const Kapture& kapture, const KaptureRecord& image,
+                                             const std::optional<GeoOrigin>& origin,
+                                             bool use_trajectory = true);
+
 // geo_origin.json (format "vloc.geo_origin", version 1).
 GeoOrigin ReadGeoOrigin(const std::filesystem::path& path);
 void WriteGeoOrigin(const std::filesystem::path& path, const GeoOrigin& origin);

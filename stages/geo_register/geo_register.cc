@@ -139,11 +139,7 @@ int RunGeoRegister(GeoRegisterStageOptions options, const nlohmann::json& resolv
   for (const KaptureRecord& r : dataset.mapping.records_camera) {
     Geotag t;
     t.pose = dataset.mapping.SensorFromWorld(r.timestamp, r.device_id);
-    if (const KaptureGnssRecord* g = dataset.mapping.GnssForImage(r); g && dataset.geo_origin) {
-      t.position = dataset.geo_origin->LocalFromWgs84({g->y, g->x, g->z});
-    } else if (t.pose) {
-      t.position = CameraCenter(*t.pose);
-    }
+    if (auto p = PositionOfImage(dataset.mapping, r, dataset.geo_origin)) t.position = p->local;
     tags[r.path] = t;
   }
   std::map<std::string, Rigid3d> fallback;

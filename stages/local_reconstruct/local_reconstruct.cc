@@ -1,17 +1,11 @@
 #include "stages/local_reconstruct/local_reconstruct.h"
 
-#include <cerrno>
-#include <csignal>
-#include <unistd.h>
-
 #include <algorithm>
-#include <atomic>
 #include <map>
 #include <optional>
-#include <set>
 #include <thread>
 
-#include "common/colmap/colmap.h"
+#include "common/localize/local_sfm.h"
 #include "common/io/features_h5.h"
 #include "common/io/kapture.h"
 #include "common/io/provenance.h"
@@ -28,12 +22,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct DatabaseImage {
-  std::optional<Rigid3d> pose;              // cam_from_world, if known
-  std::optional<Eigen::Vector3d> position;  // camera centre or geotag, world frame
-  const Camera* camera = nullptr;
-};
-
 // Everything the per-query work reads, loaded once.
 struct Context {
   const LocalReconstructOptions* options;
@@ -43,73 +31,18 @@ struct Context {
   std::map<std::string, Rigid3d> anchors;
   std::map<std::string, DatabaseImage> database;
   std::map<std::string, const Camera*> query_cameras;
-  ColmapRun colmap;
   int threads = 1;
 };
 
-std::string HostTag() {
-  char host[256] = {0};
-  if (gethostname(host, sizeof(host) - 1) != 0) return "host";
-  std::string tag;
-  for (const char* c = host; *c != 0; ++c)
-    tag += std::isalnum(static_cast<unsigned char>(*c)) ? *c : '_';
-  return tag;
-}
-
-// "vloc-lr-<host>-<pid>-<query>": the host and pid say whose workspace it is.
-std::string WorkspaceName(const std::string& query) {
-  std::string s = "vloc-lr-" + HostTag() + "-" + std::to_string(getpid()) + "-";
-  for (char c : query) s += std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
-  return s;
-}
-
-// Removes the workspaces that a killed run of this host left under `root` (their process is
-// gone); a live run's workspaces are left alone. Returns how many were removed.
-int RemoveStaleWorkspaces(const fs::path& root) {
-  const std::string prefix = "vloc-lr-" + HostTag() + "-";
-  int removed = 0;
-  std::error_code ec;
-  for (const auto& entry : fs::directory_iterator(root, ec)) {
-    const std::string name = entry.path().filename().string();
-    if (name.rfind(prefix, 0) != 0 || !entry.is_directory(ec)) continue;
-    const std::string rest = name.substr(prefix.size());
-    const size_t dash = rest.find('-');
-    if (dash == std::string::npos || dash == 0) continue;
-    pid_t pid = 0;
-    try {
-      pid = static_cast<pid_t>(std::stol(rest.substr(0, dash)));
-    } catch (const std::exception&) {
-      continue;
-    }
-    if (pid == getpid() || kill(pid, 0) == 0 || errno != ESRCH) continue;
-    fs::remove_all(entry.path(), ec);
-    if (!ec) ++removed;
-  }
-  return removed;
-}
-
-struct PairMatches {
-  int a = 0, b = 0;  // indices into the image list (0 = query)
-  Matches inliers;
-  int num_inliers = 0;
-  bool reused = false;  // verified by vloc-rerank, read from --matches
-};
-
-std::vector<std::string> ColmapMapperFlags(int threads) {
-  return {"--Mapper.ba_refine_focal_length",
-          "0",
-          "--Mapper.ba_refine_principal_point",
-          "0",
-          "--Mapper.ba_refine_extra_params",
-          "0",
-          "--Mapper.num_threads",
-          std::to_string(threads)};
-}
-
-nlohmann::json ReconstructOne(const Context& c, const std::string& query) {
-  const LocalReconstructOptions& o = *c.options;
+// One query's local model (vloc.local_models record, docs/FORMATS.md): selection, matching and
+// reconstruction by common/localize/local_sfm.h, then the query's registration.
+nlohmann::json ReconstructOne(const Context& ctx, const std::string& query) {
+  const LocalReconstructOptions& options = *ctx.options;
+  const bool sfm_init = options.variant == LocalReconstructVariant::kSfmInit;
   WallTimer total;
-  nlohmann::json rec = {{"name", query}, {"variant", o.variant}, {"transitive", o.transitive}};
+  nlohmann::json rec = {{"name", query},
+                        {"variant", NameOf(LocalReconstructVariants(), options.variant)},
+                        {"transitive", options.transitive}};
   nlohmann::json seconds = nlohmann::json::object();
   auto finish = [&](const std::string& status, const std::string& message = "") {
     rec["status"] = status;
@@ -118,234 +51,108 @@ nlohmann::json ReconstructOne(const Context& c, const std::string& query) {
     rec["seconds"] = seconds;
     return rec;
   };
-  auto anchor = c.anchors.find(query);
-  if (anchor == c.anchors.end()) return finish("no_anchor", "no anchor pose for this query");
-  const Eigen::Vector3d centre = CameraCenter(anchor->second);
+  auto anchor = ctx.anchors.find(query);
+  if (anchor == ctx.anchors.end()) return finish("no_anchor", "no anchor pose for this query");
 
   // 1. Selection.
+  LocalSelectionOptions selection;
+  selection.top_n = options.top_n;
+  selection.radius_m = options.radius_m;
+  selection.max_images = options.max_images;
+  selection.require_pose = sfm_init;
   std::vector<std::string> images = {query};
-  auto sl = c.shortlists.find(query);
-  if (sl != c.shortlists.end()) {
-    int considered = 0;
-    for (const std::string& db : sl->second) {
-      if (considered++ >= o.top_n || static_cast<int>(images.size()) > o.max_images) break;
-      auto d = c.database.find(db);
-      if (d == c.database.end() || !d->second.position || !d->second.camera) continue;
-      if (o.variant == "sfm-init" && !d->second.pose) continue;
-      if ((d->second.position->head<2>() - centre.head<2>()).norm() > o.radius_m) continue;
-      images.push_back(db);
-    }
+  if (auto shortlist = ctx.shortlists.find(query); shortlist != ctx.shortlists.end()) {
+    for (std::string& db : SelectLocalImages(shortlist->second, ctx.database,
+                                             CameraCenter(anchor->second), selection))
+      images.push_back(std::move(db));
   }
   rec["images_selected"] = static_cast<int>(images.size()) - 1;
   if (images.size() < 3)
     return finish("too_few_images", "fewer than 2 database images near the anchor");
-  const Camera* query_camera = nullptr;
-  if (auto qc = c.query_cameras.find(query); qc != c.query_cameras.end()) query_camera = qc->second;
-  if (!query_camera) return finish("no_camera", "the query's camera model is unknown");
+  auto query_camera = ctx.query_cameras.find(query);
+  if (query_camera == ctx.query_cameras.end() || !query_camera->second)
+    return finish("no_camera", "the query's camera model is unknown");
 
   // 2a. Import features.
   WallTimer phase;
   std::vector<LocalFeatures> features(images.size());
-  features[0] = ReadLocalFeatures(*c.query_file, query);
-  for (size_t i = 1; i < images.size(); ++i) features[i] = ReadLocalFeatures(*c.db_file, images[i]);
+  features[0] = ReadLocalFeatures(*ctx.query_file, query);
+  for (size_t i = 1; i < images.size(); ++i)
+    features[i] = ReadLocalFeatures(*ctx.db_file, images[i]);
   seconds["import"] = phase.Seconds();
 
   // 2b. Matching: query-database pairs (reused from vloc-rerank when it verified them), then
   // database-database pairs.
   phase.Restart();
-  auto camera_of = [&](size_t i) {
-    return i == 0 ? query_camera : c.database.at(images[i]).camera;
-  };
-  std::vector<PairMatches> pairs;
-  std::vector<PairMatches> query_pairs(images.size() - 1);
-  int reused = 0;
+  std::vector<const Camera*> cameras = {query_camera->second};
+  std::vector<std::optional<Matches>> verified(images.size() - 1);
   for (size_t i = 1; i < images.size(); ++i) {
-    query_pairs[i - 1].a = 0, query_pairs[i - 1].b = static_cast<int>(i);
-    if (c.matches_file && HasMatches(*c.matches_file, query, images[i])) {
-      query_pairs[i - 1].inliers = ReadMatches(*c.matches_file, query, images[i]);
-      query_pairs[i - 1].num_inliers = query_pairs[i - 1].inliers.NumMatches();
-      query_pairs[i - 1].reused = true;
-      ++reused;
-    }
+    cameras.push_back(ctx.database.at(images[i]).camera);
+    if (ctx.matches_file && HasMatches(*ctx.matches_file, query, images[i]))
+      verified[i - 1] = ReadMatches(*ctx.matches_file, query, images[i]);
   }
-  {
-    const QueryMatcher qm(features[0].descriptors, o.match);
-    ParallelFor(static_cast<int>(query_pairs.size()), c.threads, [&](int k) {
-      PairMatches& p = query_pairs[k];
-      if (p.reused) return;
-      const VerifyResult v = VerifyMatches(features[0].keypoints, features[p.b].keypoints,
-                                           qm.Match(features[p.b].descriptors), camera_of(0),
-                                           camera_of(p.b), o.verify);
-      p.inliers = v.inliers;
-      p.num_inliers = v.num_inliers;
-    });
-  }
-  std::vector<std::pair<int, int>> db_pairs;
-  for (size_t i = 1; i < images.size(); ++i) {
-    for (size_t j = i + 1; j < images.size(); ++j) {
-      if (o.transitive && (query_pairs[i - 1].num_inliers < o.transitive_min_matches ||
-                           query_pairs[j - 1].num_inliers < o.transitive_min_matches))
-        continue;
-      db_pairs.emplace_back(static_cast<int>(i), static_cast<int>(j));
-    }
-  }
-  {
-    // Index each database image once (as the query in vloc-rerank) and match its later partners.
-    std::vector<PairMatches> results(db_pairs.size());
-    std::map<int, std::vector<int>> by_first;
-    for (size_t k = 0; k < db_pairs.size(); ++k)
-      by_first[db_pairs[k].first].push_back(static_cast<int>(k));
-    std::vector<int> firsts;
-    for (const auto& [i, ks] : by_first) firsts.push_back(i);
-    ParallelFor(static_cast<int>(firsts.size()), c.threads, [&](int f) {
-      const int i = firsts[f];
-      const QueryMatcher m(features[i].descriptors, o.match);
-      for (int k : by_first.at(i)) {
-        const int j = db_pairs[k].second;
-        const VerifyResult v =
-            VerifyMatches(features[i].keypoints, features[j].keypoints,
-                          m.Match(features[j].descriptors), camera_of(i), camera_of(j), o.verify);
-        results[k] = {i, j, v.inliers, v.num_inliers};
-      }
-    });
-    for (PairMatches& p : query_pairs)
-      if (p.num_inliers >= o.min_pair_inliers) pairs.push_back(std::move(p));
-    const int query_links = static_cast<int>(pairs.size());
-    for (PairMatches& p : results)
-      if (p.num_inliers >= o.min_pair_inliers) pairs.push_back(std::move(p));
-    rec["query_pairs_verified"] = query_links;
-    rec["query_pairs_reused"] = reused;
-    rec["database_pairs_matched"] = static_cast<int>(db_pairs.size());
-    rec["database_pairs_verified"] = static_cast<int>(pairs.size()) - query_links;
-    if (query_links == 0) {
-      seconds["matching"] = phase.Seconds();
-      return finish("no_query_matches", "no selected image has verified matches with the query");
-    }
-  }
+  LocalMatchOptions matching;
+  matching.match = options.match;
+  matching.verify = options.verify;
+  matching.transitive = options.transitive;
+  matching.transitive_min_matches = options.transitive_min_matches;
+  matching.min_pair_inliers = options.min_pair_inliers;
+  matching.threads = ctx.threads;
+  const LocalMatching matched = MatchLocalProblem(features, cameras, std::move(verified), matching);
+  rec["query_pairs_verified"] = matched.query_pairs_verified;
+  rec["query_pairs_reused"] = matched.query_pairs_reused;
+  rec["database_pairs_matched"] = matched.database_pairs_matched;
+  rec["database_pairs_verified"] = matched.database_pairs_verified;
   seconds["matching"] = phase.Seconds();
+  if (matched.query_pairs_verified == 0)
+    return finish("no_query_matches", "no selected image has verified matches with the query");
 
-  // 2c. The COLMAP workspace.
-  phase.Restart();
-  const fs::path root = o.workspace_root.empty() ? fs::temp_directory_path() : o.workspace_root;
-  const fs::path ws = root / WorkspaceName(query);
-  fs::remove_all(ws);
-  fs::create_directories(ws / "images");
-  struct Cleanup {
-    fs::path dir;
-    bool keep;
-    ~Cleanup() {
-      std::error_code ec;
-      if (!keep) fs::remove_all(dir, ec);
-    }
-  } cleanup{ws, o.keep_workspace};
-  if (o.keep_workspace) rec["workspace"] = ws.string();
-  const fs::path query_root = RecordsDataDir(c.dataset.QueryRoot());
-  const fs::path db_root = RecordsDataDir(c.dataset.MappingRoot());
-  std::vector<int> ids(images.size());
-  ColmapModel input;
-  {
-    ColmapDatabase db(ws / "database.db");
-    db.Begin();
-    for (size_t i = 0; i < images.size(); ++i) {
-      const fs::path link = ws / "images" / images[i];
-      fs::create_directories(link.parent_path());
-      std::error_code ec;
-      fs::create_symlink(fs::absolute((i == 0 ? query_root : db_root) / images[i]), link, ec);
-      const int cam = db.AddCamera(*camera_of(i));
-      ids[i] = db.AddImage(images[i], cam);
-      db.AddKeypoints(ids[i], features[i]);
-      if (i > 0 && o.variant == "sfm-init") {
-        input.cameras[cam] = *camera_of(i);
-        ColmapImage im;
-        im.image_id = ids[i], im.camera_id = cam, im.name = images[i];
-        im.cam_from_world = *c.database.at(images[i]).pose;
-        input.images[ids[i]] = im;
-      }
-    }
-    const TwoViewConfig config =
-        o.verify.model == GeometryModel::kEssential    ? TwoViewConfig::kCalibrated
-        : o.verify.model == GeometryModel::kHomography ? TwoViewConfig::kPlanar
-                                                       : TwoViewConfig::kUncalibrated;
-    for (const PairMatches& p : pairs)
-      db.AddMatches(ids[p.a], ids[p.b], p.inliers.matches0, true, config);
-    db.Commit();
+  // 2c, 3. The COLMAP workspace and the reconstruction.
+  LocalProblem problem;
+  problem.images = images;
+  problem.cameras = cameras;
+  problem.features = &features;
+  problem.pairs = &matched.pairs;
+  const fs::path query_root = RecordsDataDir(ctx.dataset.QueryRoot());
+  const fs::path db_root = RecordsDataDir(ctx.dataset.MappingRoot());
+  for (size_t i = 0; i < images.size(); ++i) {
+    problem.files.push_back((i == 0 ? query_root : db_root) / images[i]);
+    problem.poses.push_back(i == 0 ? std::nullopt : ctx.database.at(images[i]).pose);
   }
-  if (o.variant == "sfm-init") WriteColmapModelText(ws / "input", input);
-  seconds["import"] = seconds["import"].get<double>() + phase.Seconds();
+  LocalSfmOptions sfm;
+  sfm.engine = sfm_init ? LocalSfmEngine::kSfmInit : LocalSfmEngine::kSfm;
+  sfm.geometry = options.verify.model;
+  sfm.colmap = options.colmap;
+  sfm.workspace_root = options.workspace_root;
+  sfm.keep_workspace = options.keep_workspace;
+  sfm.colmap_threads = options.colmap_threads;
+  const LocalSfmResult result = ReconstructLocalProblem(problem, sfm);
+  if (options.keep_workspace) rec["workspace"] = result.workspace.string();
+  seconds["import"] = seconds["import"].get<double>() + result.import_seconds;
+  seconds["reconstruction"] = result.reconstruction_seconds;
+  if (result.status != "ok") return finish(result.status, result.message);
 
-  // 3. Reconstruction.
-  phase.Restart();
-  ColmapRun run = c.colmap;
-  run.log = ws / "colmap.log";
-  const std::string database = (ws / "database.db").string(), image_path = (ws / "images").string();
-  std::string message;
-  std::optional<ColmapModel> model;
-  auto with_flags = [&](std::vector<std::string> args) {
-    for (const std::string& f : ColmapMapperFlags(o.colmap_threads)) args.push_back(f);
-    return args;
-  };
-  if (o.variant == "sfm-init") {
-    fs::create_directories(ws / "triangulated");
-    fs::create_directories(ws / "registered");
-    if (RunColmap(
-            run, "point_triangulator",
-            with_flags({"--database_path", database, "--image_path", image_path, "--input_path",
-                        (ws / "input").string(), "--output_path", (ws / "triangulated").string()}),
-            &message) != 0 ||
-        RunColmap(
-            run, "image_registrator",
-            with_flags({"--database_path", database, "--input_path", (ws / "triangulated").string(),
-                        "--output_path", (ws / "registered").string()}),
-            &message) != 0) {
-      seconds["reconstruction"] = phase.Seconds();
-      return finish("colmap_error", message);
-    }
-    model = ReadColmapModelAnyFormat(run, ws / "registered");
-  } else {
-    fs::create_directories(ws / "sparse");
-    if (RunColmap(
-            run, "mapper",
-            // A local model has ~10-20 images: COLMAP's default minimum model size (10)
-            // would discard most of them.
-            with_flags({"--database_path", database, "--image_path", image_path, "--output_path",
-                        (ws / "sparse").string(), "--Mapper.min_model_size", "3"}),
-            &message) != 0) {
-      seconds["reconstruction"] = phase.Seconds();
-      // COLMAP 3.8's mapper exits 1 when it finds no initial pair: a failed reconstruction
-      // (the query falls back), not a broken tool.
-      const bool no_model = message.find("failed to create sparse model") != std::string::npos;
-      return finish(no_model ? "reconstruction_failed" : "colmap_error", message);
-    }
-    // Models sparse/0, sparse/1, ...: the largest one that contains the query.
-    for (const auto& entry : fs::directory_iterator(ws / "sparse")) {
-      if (!entry.is_directory() ||
-          entry.path().filename().string().find("_txt") != std::string::npos)
-        continue;
-      ColmapModel m = ReadColmapModelAnyFormat(run, entry.path());
-      if (m.FindImage(query) && (!model || m.images.size() > model->images.size()))
-        model = std::move(m);
-    }
-  }
-  seconds["reconstruction"] = phase.Seconds();
-  rec["frame"] = o.variant == "sfm-init" ? "world" : "model";
+  // 4. The query's registration.
+  rec["frame"] = sfm_init ? "world" : "model";
+  const std::optional<ColmapModel>& model = result.model;
   if (!model) return finish("not_registered", "COLMAP built no model containing the query");
   rec["points"] = static_cast<int64_t>(model->points.size());
   nlohmann::json cams = nlohmann::json::array();
-  for (const auto& [id, im] : model->images) {
-    if (im.name == query) continue;
-    cams.push_back({{"image", im.name}, {"cam_from_frame", PoseToJson(im.cam_from_world)}});
+  for (const auto& [id, image] : model->images) {
+    if (image.name == query) continue;
+    cams.push_back({{"image", image.name}, {"cam_from_frame", PoseToJson(image.cam_from_world)}});
   }
   rec["database"] = cams;
   rec["images_registered"] = static_cast<int>(cams.size());
-  const ColmapImage* q = model->FindImage(query);
-  if (!q) return finish("not_registered", "COLMAP did not register the query");
+  const ColmapImage* registered = model->FindImage(query);
+  if (!registered) return finish("not_registered", "COLMAP did not register the query");
   int observations = 0;
-  const double error = model->MeanReprojectionError(*q, &observations);
+  const double error = model->MeanReprojectionError(*registered, &observations);
   rec["query"] = {
-      {"cam_from_frame", PoseToJson(q->cam_from_world)},
+      {"cam_from_frame", PoseToJson(registered->cam_from_world)},
       {"observations", observations},
       {"reprojection_error_px", std::isfinite(error) ? nlohmann::json(error) : nullptr}};
-  if (observations < o.min_observations) {
+  if (observations < options.min_observations) {
     return finish("not_registered", "the query has only " + std::to_string(observations) +
                                         " triangulated observations (< --min-observations)");
   }
@@ -354,15 +161,21 @@ nlohmann::json ReconstructOne(const Context& c, const std::string& query) {
 
 }  // namespace
 
+const NameTable<LocalReconstructVariant>& LocalReconstructVariants() {
+  static const NameTable<LocalReconstructVariant> table = {
+      {"sfm", LocalReconstructVariant::kSfm},
+      {"sfm-init", LocalReconstructVariant::kSfmInit},
+      {"rgbd", LocalReconstructVariant::kRgbd}};
+  return table;
+}
+
 void LocalReconstructOptions::Check() const {
   CheckOption(!dataset.empty() && !pairs.empty() && !query_features.empty() &&
                   !database_features.empty() && !anchor_poses.empty() && !output.empty(),
               "--dataset, --pairs, --query-features, --database-features, --anchor-poses and "
               "--output are required");
-  CheckOption(variant == "sfm" || variant == "sfm-init" || variant == "rgbd",
-              "--variant must be sfm, sfm-init or rgbd");
-  if (variant == "rgbd") rgbd.Check();
-  CheckOption(dense_model.empty() || (variant == "rgbd" && rgbd.matcher == RgbdMatcher::kDense &&
+  if (variant == LocalReconstructVariant::kRgbd) rgbd.Check();
+  CheckOption(dense_model.empty() || (variant == LocalReconstructVariant::kRgbd && rgbd.matcher == RgbdMatcher::kDense &&
                                       dense_layers.size() == 2),
               "--dense-model needs --variant rgbd --matcher dense and --dense-layers COARSE,FINE");
   if (!dense_model.empty()) dense_network.Check();
@@ -384,7 +197,8 @@ void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
   app.add_option("--matches", o->matches, "verified query matches (vloc-rerank)");
   app.add_option("--anchor-poses", o->anchor_poses, "SR or NN poses: where to look")->required();
   app.add_option("--output,-o", o->output, "local models (JSON lines)")->required();
-  app.add_option("--variant", o->variant, "sfm | sfm-init")->capture_default_str();
+  AddNamedOption(app, "--variant", &o->variant, LocalReconstructVariants(),
+                 "SfM from scratch, SfM with the database poses fixed, or PnP on RGB-D depth");
   app.add_option("--poses", o->poses, "rgbd: best poses (default <output stem>.poses.txt)");
   app.add_option("--match-pictures", o->match_pictures,
                  "rgbd: folder for a picture of the chosen candidate's matches per query");
@@ -482,7 +296,7 @@ void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
 }
 
 int RunLocalReconstruct(LocalReconstructOptions options, const nlohmann::json& resolved_options) {
-  if (options.variant == "rgbd") {
+  if (options.variant == LocalReconstructVariant::kRgbd) {
     // The ratio option is shared with the sfm variants' matcher.
     options.rgbd.match.ratio = options.match.ratio;
     return RunRgbdLocalize(options, resolved_options);
@@ -496,7 +310,6 @@ int RunLocalReconstruct(LocalReconstructOptions options, const nlohmann::json& r
   }
   Context c;
   c.options = &options;
-  c.colmap.executable = options.colmap;
   c.threads =
       options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency());
   c.dataset = ReadKaptureDataset(options.dataset);
@@ -516,11 +329,7 @@ int RunLocalReconstruct(LocalReconstructOptions options, const nlohmann::json& r
   for (const KaptureRecord& r : mapping.records_camera) {
     DatabaseImage d;
     d.pose = mapping.SensorFromWorld(r.timestamp, r.device_id);
-    if (d.pose) {
-      d.position = CameraCenter(*d.pose);
-    } else if (const KaptureGnssRecord* g = mapping.GnssForImage(r); g && c.dataset.geo_origin) {
-      d.position = c.dataset.geo_origin->LocalFromWgs84({g->y, g->x, g->z});
-    }
+    if (auto p = PositionOfImage(mapping, r, c.dataset.geo_origin)) d.position = p->local;
     d.camera = db_cameras.at(r.path);
     c.database[r.path] = d;
   }
@@ -530,7 +339,7 @@ int RunLocalReconstruct(LocalReconstructOptions options, const nlohmann::json& r
   const fs::path output = ShardedPath(options.output.string(), options.shard);
   JsonLinesWriter out(output, kLocalModelsFormat, !options.overwrite);
   const std::vector<std::string> todo = out.Pending(queries);
-  VLOC_LOG(Info) << options.variant << (options.transitive ? " +trans" : "") << " for "
+  VLOC_LOG(Info) << NameOf(LocalReconstructVariants(), options.variant) << (options.transitive ? " +trans" : "") << " for "
                  << todo.size() << " queries";
   Progress progress("local-reconstruct", todo.size());
   std::map<std::string, int> status_counts;

@@ -49,9 +49,13 @@
 #include "common/retrieval/learned.h"
 #include "common/matching/matcher.h"
 #include "common/matching/verify.h"
+#include "common/util/cli.h"
 #include "common/util/shard.h"
 
 namespace vloc {
+
+enum class LocalReconstructVariant { kSfm, kSfmInit, kRgbd };
+const NameTable<LocalReconstructVariant>& LocalReconstructVariants();  // sfm, sfm-init, rgbd
 
 struct LocalReconstructOptions {
   std::filesystem::path dataset;
@@ -61,7 +65,7 @@ struct LocalReconstructOptions {
   std::filesystem::path matches;  // verified query-database matches (vloc-rerank)
   std::filesystem::path anchor_poses;
   std::filesystem::path output;
-  std::string variant = "sfm-init";  // sfm | sfm-init | rgbd
+  LocalReconstructVariant variant = LocalReconstructVariant::kSfmInit;
   // rgbd variant: candidates, matcher, depth lifting, PnP (rgbd_localize.h); --poses defaults
   // to "<output stem>.poses.txt".
   RgbdLocalizeOptions rgbd;

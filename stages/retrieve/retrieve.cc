@@ -58,19 +58,13 @@ DescriptorStore LoadStore(const H5File& file, const std::vector<std::string>& na
   return std::move(*store);
 }
 
-// 2D positions (local geo frame) by image key: GNSS tags, else camera centres from poses.
-std::map<std::string, Eigen::Vector2d> Positions(const Kapture& kapture, const GeoOrigin& origin,
-                                                 bool use_poses) {
+// 2D positions (local geo frame) by image key, by the one rule of kapture.h (PositionOfImage).
+std::map<std::string, Eigen::Vector2d> Positions(const KaptureDataset& dataset, const Kapture& kapture,
+                                                 bool use_trajectory) {
   std::map<std::string, Eigen::Vector2d> positions;
-  for (const KaptureRecord& image : kapture.records_camera) {
-    if (const KaptureGnssRecord* g = kapture.GnssForImage(image)) {
-      positions[image.path] = origin.LocalFromWgs84({g->y, g->x, g->z}).head<2>();
-    } else if (use_poses) {
-      if (auto pose = kapture.SensorFromWorld(image.timestamp, image.device_id)) {
-        positions[image.path] = CameraCenter(*pose).head<2>();
-      }
-    }
-  }
+  for (const KaptureRecord& image : kapture.records_camera)
+    if (auto p = PositionOfImage(kapture, image, dataset.geo_origin, use_trajectory))
+      positions[image.path] = p->local.head<2>();
   return positions;
 }
 
@@ -207,8 +201,8 @@ int RunRetrieve(const RetrieveOptions& options, const nlohmann::json& resolved_o
                   ": the GPS prior needs geo_origin.json and a query part");
     }
     const Eigen::Vector2d unknown = Eigen::Vector2d::Constant(NAN);
-    const auto db_positions = Positions(dataset.mapping, *dataset.geo_origin, true);
-    const auto query_positions = Positions(*dataset.query, *dataset.geo_origin, false);
+    const auto db_positions = Positions(dataset, dataset.mapping, true);
+    const auto query_positions = Positions(dataset, *dataset.query, false);
     for (const std::string& name : db_names) {
       auto p = db_positions.find(name);
       db_xy.push_back(p == db_positions.end() ? unknown : p->second);

@@ -1,0 +1,280 @@
+#include "common/localize/local_sfm.h"
+
+#include <cerrno>
+#include <csignal>
+#include <unistd.h>
+
+#include <cctype>
+
+#include "common/util/parallel.h"
+#include "common/util/resources.h"
+
+namespace vloc {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string HostTag() {
+  char host[256] = {0};
+  if (gethostname(host, sizeof(host) - 1) != 0) return "host";
+  std::string tag;
+  for (const char* ch = host; *ch != 0; ++ch)
+    tag += std::isalnum(static_cast<unsigned char>(*ch)) ? *ch : '_';
+  return tag;
+}
+
+std::vector<std::string> ColmapMapperFlags(int threads) {
+  return {"--Mapper.ba_refine_focal_length",
+          "0",
+          "--Mapper.ba_refine_principal_point",
+          "0",
+          "--Mapper.ba_refine_extra_params",
+          "0",
+          "--Mapper.num_threads",
+          std::to_string(threads)};
+}
+
+TwoViewConfig TwoViewConfigOf(GeometryModel model) {
+  switch (model) {
+    case GeometryModel::kEssential:
+      return TwoViewConfig::kCalibrated;
+    case GeometryModel::kHomography:
+      return TwoViewConfig::kPlanar;
+    default:
+      return TwoViewConfig::kUncalibrated;
+  }
+}
+
+// Removes the workspace on every way out unless it is to be kept.
+struct WorkspaceCleanup {
+  fs::path dir;
+  bool keep;
+  ~WorkspaceCleanup() {
+    std::error_code ec;
+    if (!keep) fs::remove_all(dir, ec);
+  }
+};
+
+// database.db (cameras, images, keypoints, verified matches) and, for sfm-init, the input
+// model with the database images at their known poses.
+void ImportLocalProblem(const LocalProblem& problem, const LocalSfmOptions& options,
+                        const fs::path& workspace) {
+  const std::vector<std::string>& images = problem.images;
+  std::vector<int> ids(images.size());
+  ColmapModel input;
+  {
+    ColmapDatabase db(workspace / "database.db");
+    db.Begin();
+    for (size_t i = 0; i < images.size(); ++i) {
+      const fs::path link = workspace / "images" / images[i];
+      fs::create_directories(link.parent_path());
+      std::error_code ec;
+      fs::create_symlink(fs::absolute(problem.files[i]), link, ec);
+      const int camera_id = db.AddCamera(*problem.cameras[i]);
+      ids[i] = db.AddImage(images[i], camera_id);
+      db.AddKeypoints(ids[i], (*problem.features)[i]);
+      if (i > 0 && options.engine == LocalSfmEngine::kSfmInit) {
+        input.cameras[camera_id] = *problem.cameras[i];
+        ColmapImage image;
+        image.image_id = ids[i], image.camera_id = camera_id, image.name = images[i];
+        image.cam_from_world = problem.poses.at(i).value();
+        input.images[ids[i]] = image;
+      }
+    }
+    const TwoViewConfig config = TwoViewConfigOf(options.geometry);
+    for (const LocalPair& p : *problem.pairs)
+      db.AddMatches(ids[p.a], ids[p.b], p.inliers.matches0, true, config);
+    db.Commit();
+  }
+  if (options.engine == LocalSfmEngine::kSfmInit) WriteColmapModelText(workspace / "input", input);
+}
+
+}  // namespace
+
+std::vector<std::string> SelectLocalImages(const std::vector<std::string>& shortlist,
+                                           const std::map<std::string, DatabaseImage>& database,
+                                           const Eigen::Vector3d& anchor_centre,
+                                           const LocalSelectionOptions& options) {
+  std::vector<std::string> selected;
+  int considered = 0;
+  for (const std::string& name : shortlist) {
+    if (considered++ >= options.top_n || static_cast<int>(selected.size()) >= options.max_images)
+      break;
+    auto found = database.find(name);
+    if (found == database.end()) continue;
+    const DatabaseImage& image = found->second;
+    if (!image.position || !image.camera || (options.require_pose && !image.pose)) continue;
+    if ((image.position->head<2>() - anchor_centre.head<2>()).norm() > options.radius_m) continue;
+    selected.push_back(name);
+  }
+  return selected;
+}
+
+LocalMatching MatchLocalProblem(const std::vector<LocalFeatures>& features,
+                                const std::vector<const Camera*>& cameras,
+                                std::vector<std::optional<Matches>> verified_query_matches,
+                                const LocalMatchOptions& options) {
+  const size_t n = features.size();
+  LocalMatching out;
+  // Query-database pairs: reused where vloc-rerank verified them, matched here otherwise.
+  std::vector<LocalPair> query_pairs(n > 0 ? n - 1 : 0);
+  for (size_t i = 1; i < n; ++i) {
+    LocalPair& p = query_pairs[i - 1];
+    p.a = 0, p.b = static_cast<int>(i);
+    if (i - 1 < verified_query_matches.size() && verified_query_matches[i - 1]) {
+      p.inliers = std::move(*verified_query_matches[i - 1]);
+      p.num_inliers = p.inliers.NumMatches();
+      p.reused = true;
+      ++out.query_pairs_reused;
+    }
+  }
+  auto verify = [&](const QueryMatcher& matcher, int i, LocalPair* p) {
+    const VerifyResult v =
+        VerifyMatches(features[i].keypoints, features[p->b].keypoints,
+                      matcher.Match(features[p->b].descriptors), cameras[i], cameras[p->b],
+                      options.verify);
+    p->inliers = v.inliers;
+    p->num_inliers = v.num_inliers;
+  };
+  if (n > 0) {
+    const QueryMatcher matcher(features[0].descriptors, options.match);
+    ParallelFor(static_cast<int>(query_pairs.size()), options.threads, [&](int k) {
+      if (!query_pairs[k].reused) verify(matcher, 0, &query_pairs[k]);
+    });
+  }
+  std::vector<LocalPair> database_pairs;
+  for (size_t i = 1; i < n; ++i) {
+    for (size_t j = i + 1; j < n; ++j) {
+      if (options.transitive &&
+          (query_pairs[i - 1].num_inliers < options.transitive_min_matches ||
+           query_pairs[j - 1].num_inliers < options.transitive_min_matches))
+        continue;
+      LocalPair p;
+      p.a = static_cast<int>(i), p.b = static_cast<int>(j);
+      database_pairs.push_back(std::move(p));
+    }
+  }
+  std::map<int, std::vector<LocalPair*>> by_first;
+  for (LocalPair& p : database_pairs) by_first[p.a].push_back(&p);
+  std::vector<int> firsts;
+  for (const auto& [i, partners] : by_first) firsts.push_back(i);
+  // Each database image is indexed once (as the query in vloc-rerank) and matched to its later
+  // partners.
+  ParallelFor(static_cast<int>(firsts.size()), options.threads, [&](int f) {
+    const QueryMatcher matcher(features[firsts[f]].descriptors, options.match);
+    for (LocalPair* p : by_first.at(firsts[f])) verify(matcher, firsts[f], p);
+  });
+
+  for (LocalPair& p : query_pairs)
+    if (p.num_inliers >= options.min_pair_inliers) out.pairs.push_back(std::move(p));
+  out.query_pairs_verified = static_cast<int>(out.pairs.size());
+  for (LocalPair& p : database_pairs)
+    if (p.num_inliers >= options.min_pair_inliers) out.pairs.push_back(std::move(p));
+  out.database_pairs_matched = static_cast<int>(database_pairs.size());
+  out.database_pairs_verified = static_cast<int>(out.pairs.size()) - out.query_pairs_verified;
+  return out;
+}
+
+LocalSfmResult ReconstructLocalProblem(const LocalProblem& problem, const LocalSfmOptions& options) {
+  LocalSfmResult result;
+  WallTimer phase;
+  const fs::path root =
+      options.workspace_root.empty() ? fs::temp_directory_path() : options.workspace_root;
+  const std::string& query = problem.images.at(0);
+  const fs::path ws = root / LocalWorkspaceName(query);
+  result.workspace = ws;
+  fs::remove_all(ws);
+  fs::create_directories(ws / "images");
+  const WorkspaceCleanup cleanup{ws, options.keep_workspace};
+  ImportLocalProblem(problem, options, ws);
+  result.import_seconds = phase.Seconds();
+
+  phase.Restart();
+  ColmapRun run;
+  run.executable = options.colmap;
+  run.log = ws / "colmap.log";
+  const std::string database = (ws / "database.db").string(), image_path = (ws / "images").string();
+  auto with_flags = [&](std::vector<std::string> args) {
+    for (const std::string& flag : ColmapMapperFlags(options.colmap_threads)) args.push_back(flag);
+    return args;
+  };
+  auto fail = [&](const std::string& status) {
+    result.status = status;
+    result.reconstruction_seconds = phase.Seconds();
+    return result;
+  };
+  if (options.engine == LocalSfmEngine::kSfmInit) {
+    fs::create_directories(ws / "triangulated");
+    fs::create_directories(ws / "registered");
+    if (RunColmap(
+            run, "point_triangulator",
+            with_flags({"--database_path", database, "--image_path", image_path, "--input_path",
+                        (ws / "input").string(), "--output_path", (ws / "triangulated").string()}),
+            &result.message) != 0 ||
+        RunColmap(
+            run, "image_registrator",
+            with_flags({"--database_path", database, "--input_path", (ws / "triangulated").string(),
+                        "--output_path", (ws / "registered").string()}),
+            &result.message) != 0) {
+      return fail("colmap_error");
+    }
+    result.model = ReadColmapModelAnyFormat(run, ws / "registered");
+  } else {
+    fs::create_directories(ws / "sparse");
+    if (RunColmap(
+            run, "mapper",
+            // A local model has ~10-20 images: COLMAP's default minimum model size (10)
+            // would discard most of them.
+            with_flags({"--database_path", database, "--image_path", image_path, "--output_path",
+                        (ws / "sparse").string(), "--Mapper.min_model_size", "3"}),
+            &result.message) != 0) {
+      // COLMAP 3.8's mapper exits 1 when it finds no initial pair: a failed reconstruction
+      // (the query falls back), not a broken tool.
+      const bool no_model =
+          result.message.find("failed to create sparse model") != std::string::npos;
+      return fail(no_model ? "reconstruction_failed" : "colmap_error");
+    }
+    // Models sparse/0, sparse/1, ...: the largest one that contains the query.
+    for (const auto& entry : fs::directory_iterator(ws / "sparse")) {
+      if (!entry.is_directory() ||
+          entry.path().filename().string().find("_txt") != std::string::npos)
+        continue;
+      ColmapModel m = ReadColmapModelAnyFormat(run, entry.path());
+      if (m.FindImage(query) && (!result.model || m.images.size() > result.model->images.size()))
+        result.model = std::move(m);
+    }
+  }
+  result.reconstruction_seconds = phase.Seconds();
+  return result;
+}
+
+std::string LocalWorkspaceName(const std::string& query) {
+  std::string name = "vloc-lr-" + HostTag() + "-" + std::to_string(getpid()) + "-";
+  for (char ch : query) name += std::isalnum(static_cast<unsigned char>(ch)) ? ch : '_';
+  return name;
+}
+
+int RemoveStaleWorkspaces(const fs::path& root) {
+  const std::string prefix = "vloc-lr-" + HostTag() + "-";
+  int removed = 0;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(root, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind(prefix, 0) != 0 || !entry.is_directory(ec)) continue;
+    const std::string rest = name.substr(prefix.size());
+    const size_t dash = rest.find('-');
+    if (dash == std::string::npos || dash == 0) continue;
+    pid_t pid = 0;
+    try {
+      pid = static_cast<pid_t>(std::stol(rest.substr(0, dash)));
+    } catch (const std::exception&) {
+      continue;
+    }
+    if (pid == getpid() || kill(pid, 0) == 0 || errno != ESRCH) continue;
+    fs::remove_all(entry.path(), ec);
+    if (!ec) ++removed;
+  }
+  return removed;
+}
+
+}  // namespace vloc

@@ -1,0 +1,139 @@
+#pragma once
+// SfM on the fly around one query (thesis Sec. 3.4.2, Tables 3.2-3.4): the pieces that
+// vloc-local-reconstruct composes per query, kept here so that other localizers (the indoor
+// RGB-D variant, the 3D-structure baseline) reuse them instead of growing a stage.
+//
+//   SelectLocalImages        the database images of the re-ranked shortlist near the anchor
+//                            pose (thesis: top-200, 25 m in the ground plane);
+//   MatchLocalProblem        query-database pairs (reusing vloc-rerank's verified matches) and
+//                            database-database pairs (all, or "+trans.": only pairs whose two
+//                            images both match the query), each matched and verified;
+//   ReconstructLocalProblem  the COLMAP workspace (database.db from our features and matches,
+//                            image links, the known poses for sfm-init) and the reconstruction:
+//                              sfm       `colmap mapper` from scratch (a model in its own frame);
+//                              sfm-init  database images fixed at their known poses:
+//                                        `colmap point_triangulator`, then
+//                                        `colmap image_registrator` for the query (world frame);
+//                            with the outcome as a status, never an exception for a COLMAP
+//                            failure on one query.
+//
+// Workspaces are named "vloc-lr-<host>-<pid>-<query>" so that RemoveStaleWorkspaces can tell
+// the leftovers of a killed run (its process is gone) from a live run's.
+
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "common/camera/camera.h"
+#include "common/colmap/colmap.h"
+#include "common/geometry/pose.h"
+#include "common/io/features_h5.h"
+#include "common/matching/matcher.h"
+#include "common/matching/verify.h"
+
+namespace vloc {
+
+// What the local problem knows of a database image.
+struct DatabaseImage {
+  std::optional<Rigid3d> pose;              // cam_from_world, if the trajectories give it
+  std::optional<Eigen::Vector3d> position;  // its geotag in the local frame (kapture.h)
+  const Camera* camera = nullptr;
+};
+
+struct LocalSelectionOptions {
+  int top_n = 200;             // shortlist entries considered (thesis: top-200)
+  double radius_m = 25;        // around the anchor, in the ground plane (thesis: 25 m)
+  int max_images = 20;         // database images per local model
+  bool require_pose = false;   // sfm-init: only images with a known pose
+};
+
+// The database images among the first top_n entries of `shortlist` (re-ranked order) that have
+// a position and a camera (and a pose if required) and lie within radius_m of `anchor_centre`
+// in the x-y plane; at most max_images, in shortlist order.
+std::vector<std::string> SelectLocalImages(const std::vector<std::string>& shortlist,
+                                           const std::map<std::string, DatabaseImage>& database,
+                                           const Eigen::Vector3d& anchor_centre,
+                                           const LocalSelectionOptions& options);
+
+// A verified pair of the local problem.
+struct LocalPair {
+  int a = 0, b = 0;  // indices into the problem's images (0 = the query)
+  Matches inliers;
+  int num_inliers = 0;
+  bool reused = false;  // verified by vloc-rerank, not here
+};
+
+struct LocalMatchOptions {
+  MatchOptions match;
+  VerifyOptions verify;
+  bool transitive = false;         // database pairs only between images that match the query
+  int transitive_min_matches = 15; // query inliers each image of such a pair needs
+  int min_pair_inliers = 15;       // a pair with fewer inliers is left out of the problem
+  int threads = 1;
+};
+
+struct LocalMatching {
+  std::vector<LocalPair> pairs;  // kept pairs: query pairs first, then database pairs
+  int query_pairs_verified = 0;  // kept query-database pairs
+  int query_pairs_reused = 0;    // query pairs whose matches came from `verified_query_matches`
+  int database_pairs_matched = 0;
+  int database_pairs_verified = 0;  // kept database-database pairs
+};
+
+// Matches the local problem. features[0] and cameras[0] are the query's; the others the
+// selected database images'. verified_query_matches[i - 1], when set, are vloc-rerank's
+// verified matches of the query with image i and are used as they are. Database images are
+// each indexed once and matched to their later partners, in parallel over `threads`.
+LocalMatching MatchLocalProblem(const std::vector<LocalFeatures>& features,
+                                const std::vector<const Camera*>& cameras,
+                                std::vector<std::optional<Matches>> verified_query_matches,
+                                const LocalMatchOptions& options);
+
+enum class LocalSfmEngine { kSfm, kSfmInit };
+
+struct LocalSfmOptions {
+  LocalSfmEngine engine = LocalSfmEngine::kSfmInit;
+  GeometryModel geometry = GeometryModel::kFundamental;  // written as the pairs' two-view config
+  std::filesystem::path colmap = "colmap";
+  std::filesystem::path workspace_root;  // default: the system temporary folder
+  bool keep_workspace = false;
+  int colmap_threads = 1;  // -1 = all cores
+};
+
+// One local problem: images[0] is the query. Files are linked into the workspace; poses[i]
+// (i >= 1) are required for sfm-init.
+struct LocalProblem {
+  std::vector<std::string> images;  // image keys, as in the features files
+  std::vector<std::filesystem::path> files;
+  std::vector<const Camera*> cameras;
+  const std::vector<LocalFeatures>* features = nullptr;
+  std::vector<std::optional<Rigid3d>> poses;
+  const std::vector<LocalPair>* pairs = nullptr;
+};
+
+// The outcome of the reconstruction:
+//   ok                     COLMAP ran; `model` is the model containing the query, if any
+//                          (sfm: the largest such of the mapper's models)
+//   reconstruction_failed  the mapper found no initial pair (COLMAP 3.8 exits 1)
+//   colmap_error           COLMAP failed otherwise (`message`: the command and its log tail)
+struct LocalSfmResult {
+  std::string status = "ok";
+  std::string message;
+  std::optional<ColmapModel> model;
+  std::filesystem::path workspace;  // removed on return unless keep_workspace
+  double import_seconds = 0, reconstruction_seconds = 0;
+};
+
+LocalSfmResult ReconstructLocalProblem(const LocalProblem& problem, const LocalSfmOptions& options);
+
+// The workspace folder name of a query in this process.
+std::string LocalWorkspaceName(const std::string& query);
+// Removes the workspaces that killed runs of this host left under `root` (their process is
+// gone); a live run's are left alone. Returns how many were removed.
+int RemoveStaleWorkspaces(const std::filesystem::path& root);
+
+}  // namespace vloc

@@ -1,0 +1,204 @@
+#include "common/localize/local_sfm.h"
+
+#include <unistd.h>
+
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "tests/support/sfm_scene.h"
+#include "tests/support/temp_dir.h"
+
+namespace vloc {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::MakeScene;
+using testing::Scene;
+using testing::TempDir;
+using testing::TrueMatches;
+
+TEST(LocalSfm, SelectionKeepsShortlistOrderRadiusAndCaps) {
+  const Camera camera = Camera::CreatePinhole(640, 480, 500, 500, 320, 240);
+  std::map<std::string, DatabaseImage> database;
+  auto add = [&](const std::string& name, double x, bool pose, bool with_camera = true) {
+    DatabaseImage image;
+    image.position = Eigen::Vector3d(x, 0, 50);  // height is ignored
+    if (pose) image.pose = Rigid3d();
+    image.camera = with_camera ? &camera : nullptr;
+    database[name] = image;
+  };
+  add("near_a", 3, true);
+  add("far", 40, true);
+  add("near_no_pose", 5, false);
+  add("near_b", 10, true);
+  add("near_no_camera", 1, true, false);
+  add("near_c", 24.9, true);
+  database["no_position"].camera = &camera;
+  const std::vector<std::string> shortlist = {"near_c",  "far",          "unknown",
+                                              "near_a",  "near_no_pose", "no_position",
+                                              "near_b",  "near_no_camera"};
+  LocalSelectionOptions options;
+  EXPECT_EQ(SelectLocalImages(shortlist, database, Eigen::Vector3d::Zero(), options),
+            (std::vector<std::string>{"near_c", "near_a", "near_no_pose", "near_b"}));
+  options.require_pose = true;
+  EXPECT_EQ(SelectLocalImages(shortlist, database, Eigen::Vector3d::Zero(), options),
+            (std::vector<std::string>{"near_c", "near_a", "near_b"}));
+  options.max_images = 2;
+  EXPECT_EQ(SelectLocalImages(shortlist, database, Eigen::Vector3d::Zero(), options),
+            (std::vector<std::string>{"near_c", "near_a"}));
+  options.max_images = 20;
+  options.top_n = 3;  // only near_c, far, unknown are considered
+  EXPECT_EQ(SelectLocalImages(shortlist, database, Eigen::Vector3d::Zero(), options),
+            (std::vector<std::string>{"near_c"}));
+  options.top_n = 200;
+  options.radius_m = 4;
+  EXPECT_EQ(SelectLocalImages(shortlist, database, Eigen::Vector3d::Zero(), options),
+            (std::vector<std::string>{"near_a"}));
+}
+
+LocalMatchOptions SceneMatchOptions() {
+  LocalMatchOptions options;
+  options.match.ratio = 0.9;
+  options.verify.threshold_px = 2;
+  options.threads = 2;
+  return options;
+}
+
+TEST(LocalSfm, MatchingFindsTheTrueCorrespondencesReusesAndIsTransitive) {
+  const Scene s = MakeScene(5);
+  const std::vector<const Camera*> cameras(5, &s.camera);
+  const LocalMatching all = MatchLocalProblem(s.features, cameras, {}, SceneMatchOptions());
+  EXPECT_EQ(all.query_pairs_verified, 4);
+  EXPECT_EQ(all.query_pairs_reused, 0);
+  EXPECT_EQ(all.database_pairs_matched, 6);
+  EXPECT_EQ(all.database_pairs_verified, 6);
+  ASSERT_EQ(all.pairs.size(), 10u);
+  for (size_t k = 0; k < all.pairs.size(); ++k) {
+    const LocalPair& p = all.pairs[k];
+    EXPECT_EQ(p.a == 0, k < 4) << "query pairs come first";
+    const std::vector<int32_t> truth = TrueMatches(s, p.a, p.b);
+    int correct = 0, shared = 0;
+    for (size_t i = 0; i < truth.size(); ++i) {
+      shared += truth[i] >= 0;
+      correct += truth[i] >= 0 && p.inliers.matches0[i] == truth[i];
+      if (p.inliers.matches0[i] >= 0) EXPECT_EQ(p.inliers.matches0[i], truth[i]);
+    }
+    EXPECT_GE(correct, shared * 9 / 10) << p.a << "-" << p.b;
+    EXPECT_EQ(p.num_inliers, p.inliers.NumMatches());
+  }
+
+  // Matches verified elsewhere are used as given; a weak pair is left out.
+  std::vector<std::optional<Matches>> verified(4);
+  verified[1] = Matches{TrueMatches(s, 0, 2), {}};
+  verified[2] = Matches{std::vector<int32_t>(s.features[0].size(), -1), {}};
+  verified[2]->matches0[0] = 0;
+  const LocalMatching reused = MatchLocalProblem(s.features, cameras, verified, SceneMatchOptions());
+  EXPECT_EQ(reused.query_pairs_reused, 2);
+  EXPECT_EQ(reused.query_pairs_verified, 3);
+  ASSERT_GE(reused.pairs.size(), 2u);
+  EXPECT_TRUE(reused.pairs[1].reused);
+  EXPECT_EQ(reused.pairs[1].inliers.matches0, TrueMatches(s, 0, 2));
+
+  // +trans.: image 3 has one query match, so none of its database pairs is matched.
+  LocalMatchOptions transitive = SceneMatchOptions();
+  transitive.transitive = true;
+  const LocalMatching trans = MatchLocalProblem(s.features, cameras, verified, transitive);
+  EXPECT_EQ(trans.database_pairs_matched, 3);  // 1-2, 1-4, 2-4
+}
+
+// A local problem over a scene: `query` first, then the other cameras as database images.
+struct SceneLocalProblem {
+  std::vector<LocalFeatures> features;
+  std::vector<LocalPair> pairs;
+  LocalProblem problem;
+
+  SceneLocalProblem(const Scene& s, int query) {
+    std::vector<int> order = {query};
+    for (int c = 0; c < static_cast<int>(s.poses.size()); ++c)
+      if (c != query) order.push_back(c);
+    for (int c : order) {
+      problem.images.push_back(c == query ? "query.jpg" : "db/" + std::to_string(c) + ".jpg");
+      problem.files.push_back("/nonexistent/" + problem.images.back());
+      problem.cameras.push_back(&s.camera);
+      problem.poses.push_back(c == query ? std::nullopt : std::optional<Rigid3d>(s.poses[c]));
+      features.push_back(s.features[c]);
+    }
+    problem.features = &features;
+    problem.pairs = &pairs;
+  }
+  SceneLocalProblem(const SceneLocalProblem&) = delete;
+};
+
+// The sfm-init path with the real COLMAP: database images fixed at their poses, the query
+// registered within 1 cm.
+TEST(LocalSfm, SfmInitRegistersTheQueryWithColmap) {
+  TempDir dir;
+  const Scene s = MakeScene(6);
+  const int query = 3;
+  SceneLocalProblem local(s, query);
+  local.pairs =
+      MatchLocalProblem(local.features, local.problem.cameras, {}, SceneMatchOptions()).pairs;
+  LocalSfmOptions options;
+  options.workspace_root = dir.path();
+  const LocalSfmResult result = ReconstructLocalProblem(local.problem, options);
+  ASSERT_EQ(result.status, "ok") << result.message;
+  ASSERT_TRUE(result.model);
+  const ColmapImage* q = result.model->FindImage("query.jpg");
+  ASSERT_NE(q, nullptr);
+  EXPECT_LT(PositionError(s.poses[query], q->cam_from_world), 0.01);
+  EXPECT_LT(RotationErrorDeg(s.poses[query], q->cam_from_world), 0.05);
+  EXPECT_FALSE(fs::exists(result.workspace)) << "the workspace is temporary";
+  EXPECT_EQ(result.workspace.filename().string(), LocalWorkspaceName("query.jpg"));
+}
+
+// COLMAP's outcomes become statuses (a fake colmap that fails the way COLMAP 3.8 does), and
+// --keep-workspace keeps the workspace with its database and links.
+TEST(LocalSfm, ColmapFailuresAreStatuses) {
+  TempDir dir;
+  const Scene s = MakeScene(3);
+  const SceneLocalProblem local(s, 0);
+  const LocalProblem& problem = local.problem;
+  auto fake = [&](const std::string& name, const std::string& body) {
+    const fs::path path = dir.path() / name;
+    std::ofstream(path) << "#!/bin/sh\n" << body << "\n";
+    fs::permissions(path, fs::perms::owner_all);
+    return path;
+  };
+  LocalSfmOptions options;
+  options.workspace_root = dir.path();
+  options.engine = LocalSfmEngine::kSfm;
+  options.colmap = fake("no_pair", "echo 'failed to create sparse model' >&2; exit 1");
+  LocalSfmResult result = ReconstructLocalProblem(problem, options);
+  EXPECT_EQ(result.status, "reconstruction_failed") << result.message;
+  options.colmap = fake("abort", "echo 'Check failed: bundle_adjuster.Solve' >&2; exit 134");
+  result = ReconstructLocalProblem(problem, options);
+  EXPECT_EQ(result.status, "colmap_error");
+  EXPECT_NE(result.message.find("colmap mapper exited 134"), std::string::npos) << result.message;
+  options.engine = LocalSfmEngine::kSfmInit;
+  options.keep_workspace = true;
+  result = ReconstructLocalProblem(problem, options);
+  EXPECT_EQ(result.status, "colmap_error");
+  EXPECT_NE(result.message.find("point_triangulator"), std::string::npos) << result.message;
+  EXPECT_TRUE(fs::exists(result.workspace / "database.db"));
+  EXPECT_TRUE(fs::exists(result.workspace / "input" / "images.txt"));
+  EXPECT_TRUE(fs::is_symlink(result.workspace / "images" / "db" / "1.jpg"));
+}
+
+TEST(LocalSfm, StaleWorkspacesOfDeadProcessesAreRemoved) {
+  TempDir dir;
+  const std::string mine = LocalWorkspaceName("q.jpg");
+  const std::string prefix = mine.substr(0, mine.find(std::to_string(getpid())));
+  fs::create_directories(dir / mine);
+  fs::create_directories(dir / (prefix + "999999999-q_jpg"));  // no such process
+  fs::create_directories(dir / (prefix + "1-q_jpg"));          // init: alive
+  fs::create_directories(dir / "vloc-lr-otherhost-999999999-q_jpg");
+  EXPECT_EQ(RemoveStaleWorkspaces(dir.path()), 1);
+  EXPECT_TRUE(fs::exists(dir / mine));
+  EXPECT_TRUE(fs::exists(dir / (prefix + "1-q_jpg")));
+  EXPECT_TRUE(fs::exists(dir / "vloc-lr-otherhost-999999999-q_jpg"));
+  EXPECT_FALSE(fs::exists(dir / (prefix + "999999999-q_jpg")));
+}
+
+}  // namespace
+}  // namespace vloc
