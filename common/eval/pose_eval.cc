@@ -109,4 +109,25 @@ double Quantile(std::vector<double> values, double q) {
   return values[lo] + frac * (values[hi] - values[lo]);
 }
 
+std::vector<const QueryError*> ChooseExamples(const std::vector<QueryError>& errors, int n) {
+  std::vector<const QueryError*> sorted, chosen;
+  const QueryError* failure = nullptr;
+  for (const QueryError& e : errors) {
+    if (e.localized)
+      sorted.push_back(&e);
+    else if (!failure)
+      failure = &e;
+  }
+  std::sort(sorted.begin(), sorted.end(), [](const QueryError* a, const QueryError* b) {
+    return a->position_m < b->position_m;
+  });
+  for (int k = 0; k < n && !sorted.empty(); ++k) {
+    const size_t i = n == 1 ? sorted.size() / 2 : (sorted.size() - 1) * k / (n - 1);
+    if (std::find(chosen.begin(), chosen.end(), sorted[i]) == chosen.end())
+      chosen.push_back(sorted[i]);
+  }
+  if (failure && n > 0) chosen.push_back(failure);
+  return chosen;
+}
+
 }  // namespace vloc

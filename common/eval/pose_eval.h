@@ -48,4 +48,8 @@ double Recall(const std::vector<QueryError>& errors, const ThresholdPair& thresh
 // empty list.
 double Quantile(std::vector<double> values, double q);
 
+// The queries a report shows: up to n localized ones spread evenly from the smallest to the
+// largest position error (n = 1: the median), then the first failure, if any.
+std::vector<const QueryError*> ChooseExamples(const std::vector<QueryError>& errors, int n);
+
 }  // namespace vloc

@@ -33,6 +33,8 @@ struct EvaluateOptions {
   std::vector<std::filesystem::path> run_dirs;
   int examples = 3;  // per-query examples in the report (needs --dataset)
   std::string title = "vloc evaluation";
+  // Report templates (common/eval/report.h); empty: the compiled-in ones.
+  std::filesystem::path html_template, markdown_template;
 
   void Check() const;
 };

@@ -1,0 +1,98 @@
+#include "common/eval/report.h"
+
+#include <gtest/gtest.h>
+
+#include "common/eval/pose_eval.h"
+#include "common/eval/stage_costs.h"
+#include "common/util/error.h"
+
+namespace vloc {
+namespace {
+
+TEST(Report, TemplatesReplaceNamesAndRefuseUnknownOnes) {
+  EXPECT_EQ(RenderTemplate("a {{x}} b {{y}}{{x}}", {{"x", "1"}, {"y", "<2>"}}), "a 1 b <2>1");
+  EXPECT_EQ(RenderTemplate("no names { } }}", {}), "no names { } }}");
+  try {
+    RenderTemplate("{{recal_table}}", {{"recall_table", ""}});
+    FAIL() << "an unknown name must be refused";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("'{{recal_table}}' (known: recall_table)"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_THROW(RenderTemplate("x {{title", {{"title", ""}}), Error);
+}
+
+Report SmallReport() {
+  Report r;
+  r.title = "A & B";
+  r.reference = "gt.txt";
+  r.recall = {{"method", "5 m, 5°"}, {{"SR", "50.0"}, {"SR-SfM", "100.0"}}};
+  r.quantiles = {{"method", "pos 50%"}, {{"SR", "1.00"}}};
+  r.timings = {{"stage", "wall s"}, {{"vloc-rerank", "1.5"}}};
+  r.recall_note = "note <b>";
+  r.position_cdf = r.orientation_cdf = cv::Mat(4, 4, CV_8UC3, cv::Scalar(255, 255, 255));
+  r.examples_method = "SR-SfM";
+  r.examples.push_back({"q1: 0.5 m", {{cv::Mat(8, 8, CV_8UC3), "query", "the query"}}});
+  return r;
+}
+
+TEST(Report, DefaultTemplatesRenderEverySection) {
+  const Report r = SmallReport();
+  const std::string html = RenderReport(r, ReportFormat::kHtml);
+  EXPECT_NE(html.find("<title>A &amp; B</title>"), std::string::npos);
+  EXPECT_NE(html.find("<td class=l>SR-SfM</td><td>100.0</td>"), std::string::npos);
+  EXPECT_NE(html.find("note &lt;b&gt;"), std::string::npos);
+  EXPECT_NE(html.find("src=\"data:image/png;base64,"), std::string::npos);
+  EXPECT_NE(html.find("<h2>Examples (SR-SfM)</h2>"), std::string::npos);
+  EXPECT_NE(html.find("<figcaption>the query</figcaption>"), std::string::npos);
+  EXPECT_LT(html.find("Examples"), html.find("Time and memory"));
+  const std::string md = RenderReport(r, ReportFormat::kMarkdown);
+  EXPECT_EQ(md.rfind("# A & B\n", 0), 0u);
+  EXPECT_NE(md.find("| SR-SfM | 100.0 |"), std::string::npos);
+  EXPECT_NE(md.find("![position](cdf_position.png)"), std::string::npos);
+  EXPECT_NE(md.find("## Examples (SR-SfM)\n\n- q1: 0.5 m\n"), std::string::npos);
+  EXPECT_EQ(md.find("{{"), std::string::npos);
+  // A user's template.
+  EXPECT_EQ(RenderReport(r, ReportFormat::kMarkdown, "{{title}}: {{recall_note}}"),
+            "A & B: note <b>");
+}
+
+TEST(Report, TextTablesAlignByCodePoints) {
+  const ReportTable t{{"method", "5 m, 5°"}, {{"SR", "50.0"}, {"longer", "100.0"}}};
+  EXPECT_EQ(t.Text(), "method  5 m, 5°\nSR         50.0\nlonger    100.0\n");
+}
+
+TEST(Report, ExamplesSpreadFromBestToWorstThenAFailure) {
+  std::vector<QueryError> errors;
+  for (int i = 0; i < 5; ++i) errors.push_back({"q" + std::to_string(i), true, 5.0 - i, 1});
+  errors.push_back({"lost", false});
+  errors.push_back({"lost2", false});
+  std::vector<std::string> names;
+  for (const QueryError* e : ChooseExamples(errors, 3)) names.push_back(e->name);
+  EXPECT_EQ(names, (std::vector<std::string>{"q4", "q2", "q0", "lost"}));
+  names.clear();
+  for (const QueryError* e : ChooseExamples(errors, 1)) names.push_back(e->name);
+  EXPECT_EQ(names, (std::vector<std::string>{"q2", "lost"}));
+  EXPECT_TRUE(ChooseExamples(errors, 0).empty());
+}
+
+TEST(StageCosts, LineageFollowsInputsBackFromTheEvaluatedFiles) {
+  auto row = [](const std::string& tool, std::set<std::string> in, std::set<std::string> out) {
+    StageCost c;
+    c.tool = tool, c.inputs = std::move(in), c.outputs = std::move(out);
+    return c;
+  };
+  const std::vector<StageCost> rows = {
+      row("extract", {"/d"}, {"/r/f.h5"}),
+      row("retrieve", {"/r/f.h5"}, {"/r/short.txt"}),
+      row("retrieve-old", {"/r/f.h5"}, {"/r/old.txt"}),
+      row("rerank", {"/r/short.txt", "/r/f.h5"}, {"/r/sr.txt"})};
+  std::vector<std::string> tools;
+  for (const StageCost& c : Lineage(rows, {"/r/sr.txt"})) tools.push_back(c.tool);
+  EXPECT_EQ(tools, (std::vector<std::string>{"extract", "retrieve", "rerank"}));
+  EXPECT_TRUE(Lineage(rows, {"/elsewhere.txt"}).empty());
+}
+
+}  // namespace
+}  // namespace vloc
