@@ -47,7 +47,7 @@ int main(int argc, char** argv) {
         Eigen::Vector3d g = model_from_world.rotation * Eigen::Vector3d(0, 0, -1);
         g += 0.017 * Eigen::Vector3d(u(rng), u(rng), u(rng));
         GeoRegisterOptions o;
-        o.model = model;
+        o.model = FromName(GeoModelNames(), model, "model");
         const GeoRegistration reg = GeoRegister(src, dst, g.normalized(), o);
         const Eigen::Vector3d query_world(5, 8, 1.6);
         if (!reg.ok) {

@@ -27,7 +27,7 @@ int main(int argc, char** argv) {
   std::printf("%-10s %9s %9s %12s %12s %10s\n", "solver", "outliers", "success", "median cm",
               "median deg", "ms/problem");
   for (const double outliers : {0.2, 0.5, 0.7, 0.9}) {
-    for (const std::string solver : {"lo-ransac", "usac"}) {
+    for (const auto& [solver, solver_value] : PnpSolverNames()) {
       std::vector<double> pos, rot;
       int ok = 0;
       double seconds = 0;
@@ -53,7 +53,7 @@ int main(int argc, char** argv) {
           }
         }
         AbsolutePoseOptions o;
-        o.solver = solver;
+        o.solver = solver_value;
         o.seed = p;
         const auto start = std::chrono::steady_clock::now();
         const AbsolutePoseResult r = EstimateAbsolutePose(p2, p3, focal, o);

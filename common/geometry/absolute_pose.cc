@@ -245,8 +245,13 @@ Rigid3d Refine(const Rigid3d& start, const std::vector<Eigen::Vector2d>& p2,
 
 }  // namespace
 
+const NameTable<PnpSolver>& PnpSolverNames() {
+  static const NameTable<PnpSolver> table = {{"lo-ransac", PnpSolver::kLoRansac},
+                                             {"usac", PnpSolver::kUsac}};
+  return table;
+}
+
 void AbsolutePoseOptions::Check() const {
-  CheckOption(solver == "lo-ransac" || solver == "usac", "--pnp-solver must be lo-ransac or usac");
   CheckOption(max_error_px > 0, "--pnp-threshold-px must be > 0");
   CheckOption(confidence > 0 && confidence < 1, "--pnp-confidence must be in (0, 1)");
   CheckOption(max_iterations >= 1 && min_iterations >= 0,
@@ -272,7 +277,7 @@ AbsolutePoseResult EstimateAbsolutePose(const std::vector<Eigen::Vector2d>& poin
   const double threshold2 = threshold * threshold;
   Rigid3d pose;
   bool found = false;
-  if (options.solver == "usac") {
+  if (options.solver == PnpSolver::kUsac) {
     found = RunUsac(points2d, points3d, focal_px, options, &pose, &result.iterations);
     if (!found) {
       result.status = "no_model";

@@ -26,11 +26,15 @@
 #include <Eigen/Core>
 
 #include "common/geometry/pose.h"
+#include "common/util/names.h"
 
 namespace vloc {
 
+enum class PnpSolver { kLoRansac, kUsac };
+const NameTable<PnpSolver>& PnpSolverNames();  // lo-ransac, usac
+
 struct AbsolutePoseOptions {
-  std::string solver = "lo-ransac";  // lo-ransac | usac
+  PnpSolver solver = PnpSolver::kLoRansac;
   double max_error_px = 8.0;         // inlier threshold: reprojection error, pixels
   double confidence = 0.9999;        // RANSAC stopping confidence
   int max_iterations = 10000;        // samples drawn at most

@@ -43,10 +43,10 @@ Problem MakeProblem(int n, double outlier_fraction, double noise_px, double foca
 }
 
 TEST(AbsolutePose, RecoversPlantedPoseExactlyWithOutliers) {
-  for (const std::string solver : {"lo-ransac", "usac"}) {
+  for (const auto& [solver, solver_value] : PnpSolverNames()) {
     const Problem p = MakeProblem(300, 0.5, 0.0, 500, 7);
     AbsolutePoseOptions o;
-    o.solver = solver;
+    o.solver = solver_value;
     const AbsolutePoseResult r = EstimateAbsolutePose(p.p2, p.p3, 500, o);
     ASSERT_EQ(r.status, "ok") << solver;
     EXPECT_LT(PositionError(p.truth, r.cam_from_world), 1e-6) << solver;

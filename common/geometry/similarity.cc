@@ -154,8 +154,12 @@ Eigen::Vector3d MedianGravity(const std::vector<Eigen::Quaterniond>& cam_from_mo
   return g.normalized();
 }
 
+const NameTable<GeoModel>& GeoModelNames() {
+  static const NameTable<GeoModel> table = {{"5dof", GeoModel::k5Dof}, {"7dof", GeoModel::k7Dof}};
+  return table;
+}
+
 void GeoRegisterOptions::Check() const {
-  CheckOption(model == "5dof" || model == "7dof", "--model must be 5dof or 7dof");
   CheckOption(threshold_m > 0, "--threshold-m must be > 0");
   CheckOption(max_iterations >= 1, "--max-iterations must be >= 1");
   CheckOption(confidence > 0 && confidence < 1, "--confidence must be in (0, 1)");
@@ -168,7 +172,7 @@ GeoRegistration GeoRegister(const std::vector<Eigen::Vector3d>& model_centres,
   GeoRegistration out;
   const int n = static_cast<int>(model_centres.size());
   if (geo_centres.size() != model_centres.size()) throw Error("geo-register: sizes differ");
-  const bool five = o.model == "5dof";
+  const bool five = o.model == GeoModel::k5Dof;
   const int sample_size = five ? 2 : 3;
   if (n < sample_size) {
     out.message = "too few geotagged cameras (" + std::to_string(n) + ", need " +

@@ -24,6 +24,7 @@
 #include <Eigen/Core>
 
 #include "common/geometry/pose.h"
+#include "common/util/names.h"
 
 namespace vloc {
 
@@ -48,8 +49,13 @@ std::optional<Sim3d> EstimateSim3Upright(const std::vector<Eigen::Vector3d>& src
 Eigen::Vector3d MedianGravity(const std::vector<Eigen::Quaterniond>& cam_from_model,
                               const std::vector<Eigen::Quaterniond>& cam_from_world);
 
+// 5dof: gravity known (the model's up from cameras of known orientation), so yaw, scale and
+// translation; 7dof: a full similarity.
+enum class GeoModel { k5Dof, k7Dof };
+const NameTable<GeoModel>& GeoModelNames();  // 5dof, 7dof
+
 struct GeoRegisterOptions {
-  std::string model = "5dof";  // 5dof | 7dof
+  GeoModel model = GeoModel::k5Dof;
   double threshold_m = 1.0;    // inlier threshold on camera centre residuals (thesis: 1 m)
   int max_iterations = 1000;
   double confidence = 0.999;

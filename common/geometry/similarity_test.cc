@@ -78,7 +78,7 @@ TEST(Similarity, LoRansacWithOutliersBothModels) {
   const Scene s = MakeScene(30, 9, 0.05, false, &rng);
   for (const char* model : {"7dof", "5dof"}) {
     GeoRegisterOptions o;
-    o.model = model;
+    o.model = FromName(GeoModelNames(), model, "model");
     const GeoRegistration r = GeoRegister(s.src, s.dst, s.gravity, o);
     ASSERT_TRUE(r.ok) << model << ": " << r.message;
     EXPECT_EQ(r.num_inliers, 21) << model;
@@ -101,7 +101,7 @@ TEST(Similarity, CollinearCamerasBreak7DofNot5Dof) {
   ASSERT_TRUE(r5.ok) << r5.message;
   EXPECT_LT(Error(r5.world_from_model, query), 0.5);
   GeoRegisterOptions o7;
-  o7.model = "7dof";
+  o7.model = GeoModel::k7Dof;
   const GeoRegistration r7 = GeoRegister(s.src, s.dst, s.gravity, o7);
   EXPECT_TRUE(!r7.ok || Error(r7.world_from_model, query) > 1.0)
       << "7DoF error " << Error(r7.world_from_model, query);

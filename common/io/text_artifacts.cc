@@ -60,10 +60,10 @@ std::vector<RetrievalPair> ReadPairs(const fs::path& path) {
   return pairs;
 }
 
-PairsStyle ParsePairsStyle(const std::string& name) {
-  if (name == "vloc") return PairsStyle::kVloc;
-  if (name == "hloc") return PairsStyle::kHloc;
-  throw UsageError("--pairs-format must be vloc or hloc, not '" + name + "'");
+const NameTable<PairsStyle>& PairsStyleNames() {
+  static const NameTable<PairsStyle> table = {{"vloc", PairsStyle::kVloc},
+                                              {"hloc", PairsStyle::kHloc}};
+  return table;
 }
 
 void WritePairs(const fs::path& path, const std::vector<RetrievalPair>& pairs, PairsStyle style) {

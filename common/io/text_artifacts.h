@@ -23,6 +23,7 @@
 #include "common/geometry/pose.h"
 #include "common/io/format.h"
 #include "common/util/atomic_file.h"
+#include "common/util/names.h"
 
 namespace vloc {
 
@@ -43,7 +44,7 @@ std::vector<RetrievalPair> ReadPairs(const std::filesystem::path& path);
 // kVloc: the stamped format with scores (docs/FORMATS.md); kHloc: two columns and nothing
 // else, the only form hloc's parse_retrieval reads (scores are not kept).
 enum class PairsStyle { kVloc, kHloc };
-PairsStyle ParsePairsStyle(const std::string& name);  // "vloc" | "hloc"; UsageError otherwise
+const NameTable<PairsStyle>& PairsStyleNames();  // vloc, hloc
 void WritePairs(const std::filesystem::path& path, const std::vector<RetrievalPair>& pairs,
                 PairsStyle style = PairsStyle::kVloc);
 

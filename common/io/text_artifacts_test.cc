@@ -65,7 +65,7 @@ TEST(Pairs, HlocStyleIsTwoColumnsOnly) {
   }
   EXPECT_EQ(lines, 2);
   EXPECT_EQ(ReadPairs(dir / "pairs.txt")[1].database, "db/b.jpg");
-  EXPECT_THROW(ParsePairsStyle("kapture"), UsageError);
+  EXPECT_THROW(FromName(PairsStyleNames(), "kapture", "--pairs-format"), UsageError);
 }
 
 TEST(Pairs, RejectsFutureVersionWrongFormatAndMalformedLines) {

@@ -8,15 +8,13 @@
 
 namespace vloc {
 
-RgbdMatcher RgbdMatcherFromName(const std::string& name) {
-  if (name == "sparse") return RgbdMatcher::kSparse;
-  if (name == "dense") return RgbdMatcher::kDense;
-  throw UsageError("--matcher must be sparse or dense, not '" + name + "'");
+const NameTable<RgbdMatcher>& RgbdMatcherNames() {
+  static const NameTable<RgbdMatcher> table = {{"sparse", RgbdMatcher::kSparse},
+                                               {"dense", RgbdMatcher::kDense}};
+  return table;
 }
 
-std::string RgbdMatcherName(RgbdMatcher matcher) {
-  return matcher == RgbdMatcher::kDense ? "dense" : "sparse";
-}
+std::string RgbdMatcherName(RgbdMatcher matcher) { return NameOf(RgbdMatcherNames(), matcher); }
 
 void RgbdLocalizeOptions::Check() const {
   CheckOption(candidates >= 1, "--pose-candidates must be >= 1");

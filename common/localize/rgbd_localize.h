@@ -27,11 +27,12 @@
 #include "common/localize/dense_match.h"
 #include "common/localize/rgbd.h"
 #include "common/matching/matcher.h"
+#include "common/util/names.h"
 
 namespace vloc {
 
 enum class RgbdMatcher { kSparse, kDense };
-RgbdMatcher RgbdMatcherFromName(const std::string& name);  // throws UsageError
+const NameTable<RgbdMatcher>& RgbdMatcherNames();  // sparse, dense
 std::string RgbdMatcherName(RgbdMatcher matcher);
 
 struct RgbdLocalizeOptions {

@@ -6,25 +6,18 @@
 
 namespace vloc {
 
-GeometryModel GeometryModelFromName(const std::string& name) {
-  if (name == "homography") return GeometryModel::kHomography;
-  if (name == "fundamental") return GeometryModel::kFundamental;
-  if (name == "essential") return GeometryModel::kEssential;
-  throw UsageError("unknown geometry model '" + name +
-                   "' (expected homography, fundamental or essential)");
+const NameTable<GeometryModel>& GeometryModelNames() {
+  static const NameTable<GeometryModel> table = {{"homography", GeometryModel::kHomography},
+                                                 {"fundamental", GeometryModel::kFundamental},
+                                                 {"essential", GeometryModel::kEssential}};
+  return table;
 }
 
-std::string GeometryModelName(GeometryModel model) {
-  switch (model) {
-    case GeometryModel::kHomography:
-      return "homography";
-    case GeometryModel::kFundamental:
-      return "fundamental";
-    case GeometryModel::kEssential:
-      return "essential";
-  }
-  return "?";
+GeometryModel GeometryModelFromName(const std::string& name) {
+  return FromName(GeometryModelNames(), name, "--geometry");
 }
+
+std::string GeometryModelName(GeometryModel model) { return NameOf(GeometryModelNames(), model); }
 
 namespace {
 

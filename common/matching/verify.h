@@ -16,10 +16,12 @@
 
 #include "common/camera/camera.h"
 #include "common/io/features_h5.h"
+#include "common/util/names.h"
 
 namespace vloc {
 
 enum class GeometryModel { kHomography, kFundamental, kEssential };
+const NameTable<GeometryModel>& GeometryModelNames();  // homography, fundamental, essential
 GeometryModel GeometryModelFromName(const std::string& name);  // throws UsageError
 std::string GeometryModelName(GeometryModel model);
 

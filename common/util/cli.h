@@ -27,7 +27,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
-#include "common/util/error.h"
+#include "common/util/names.h"
 #include "common/util/shard.h"
 
 namespace vloc {
@@ -49,36 +49,6 @@ const std::vector<std::string>& StageCommandLine();
 
 // Adds `--shard K/N` bound to `shard`.
 void AddShardOption(CLI::App& app, Shard* shard);
-
-// Modes are types: an option whose values are names (--variant, --engine, ...) is parsed once,
-// at the option boundary, into an enum; its accepted names are listed in --help and in the
-// error for any other name, and provenance records the name.
-template <typename E>
-using NameTable = std::vector<std::pair<std::string, E>>;
-
-// "a | b | c".
-template <typename E>
-std::string JoinNames(const NameTable<E>& table) {
-  std::string out;
-  for (const auto& [name, value] : table) out += (out.empty() ? "" : " | ") + name;
-  return out;
-}
-
-// The value named `name`; throws UsageError "<what> must be a | b | c, not 'name'".
-template <typename E>
-E FromName(const NameTable<E>& table, const std::string& name, const std::string& what) {
-  for (const auto& [n, value] : table)
-    if (n == name) return value;
-  throw UsageError(what + " must be " + JoinNames(table) + ", not '" + name + "'");
-}
-
-// The name of `value` (every value of E is in its table).
-template <typename E>
-const std::string& NameOf(const NameTable<E>& table, E value) {
-  for (const auto& [n, v] : table)
-    if (v == value) return n;
-  throw Error("a value without a name in its table");
-}
 
 // `flag` bound to `target` through `table`; the current value is the default shown.
 template <typename E>

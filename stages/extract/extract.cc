@@ -48,14 +48,111 @@ struct Result {
   double seconds = 0;
 };
 
+bool IsGlobal(FeatureKind feature) {
+  return feature == FeatureKind::kDenseVlad || feature == FeatureKind::kLearned;
+}
+
+// The models of one run and the per-image computation of every --feature. Loading happens in
+// the constructor, so a bad model is reported before any work.
+class Describer {
+ public:
+  Describer(const ExtractOptions& options, int threads) : options_(options) {
+    switch (options.feature) {
+      case FeatureKind::kDenseVlad:
+        densevlad_ = ReadDenseVladModel(options.model);
+        break;
+      case FeatureKind::kBow:
+        bow_ = ReadBowModel(options.model);
+        break;
+      case FeatureKind::kDenseNet:
+        dense_network_ = std::make_unique<DenseNetworkPool>(
+            options.model, options.learned, std::vector<std::string>{options.dense_layer});
+        break;
+      case FeatureKind::kLearned:
+        // One network per thread: cv::dnn::Net is not thread-safe.
+        for (int t = 0; t < threads; ++t)
+          networks_.push_back(std::make_unique<LearnedDescriptor>(options.model, options.learned));
+        break;
+      default:
+        break;
+    }
+  }
+
+  const FormatId& format() const {
+    if (IsGlobal(options_.feature)) return kGlobalFeaturesFormat;
+    return options_.feature == FeatureKind::kBow ? kBowFeaturesFormat : kLocalFeaturesFormat;
+  }
+  const BowModel& bow() const { return bow_; }
+
+  // Fills r.local, r.global or r.bow; throws on an unreadable image.
+  void Describe(int thread, const fs::path& path, Result* r) const {
+    switch (options_.feature) {
+      case FeatureKind::kLearned:
+        r->global = networks_[thread]->Describe(ReadImage(path, ColorMode::kRgb));
+        return;
+      case FeatureKind::kDenseVlad:
+        r->global = densevlad_.Describe(ReadImage(path, ColorMode::kGray));
+        return;
+      case FeatureKind::kBow:  // the SIFT settings the vocabulary was trained with
+        r->bow = bow_.Describe(ExtractSift(ReadImage(path, ColorMode::kGray), bow_.sift).descriptors);
+        return;
+      case FeatureKind::kDenseNet:
+        r->local = std::move(dense_network_->Describe(ReadImage(path, ColorMode::kRgb)).at(0));
+        return;
+      case FeatureKind::kDenseSift:
+        r->local = DenseRootSiftFeatures(ReadImage(path, ColorMode::kGray), options_.dense_stride_px,
+                                         options_.dense_width_px, options_.dense_contrast);
+        return;
+      case FeatureKind::kSift:
+        r->local = ExtractSift(ReadImage(path, ColorMode::kGray), options_.sift);
+        return;
+    }
+  }
+
+  // Writes a result; returns its keypoints (BoW: words) for the counts.
+  int64_t Write(H5File& file, const std::string& image, const Result& r) const {
+    if (IsGlobal(options_.feature)) {
+      WriteGlobalDescriptor(file, image, r.global);
+      return 0;
+    }
+    if (options_.feature == FeatureKind::kBow) {
+      WriteBowFeatures(file, image, r.bow);
+      return static_cast<int64_t>(r.bow.words.size());
+    }
+    WriteLocalFeatures(file, image, r.local);
+    return r.local.size();
+  }
+
+ private:
+  const ExtractOptions& options_;
+  DenseVladModel densevlad_;
+  BowModel bow_;
+  std::unique_ptr<DenseNetworkPool> dense_network_;
+  std::vector<std::unique_ptr<LearnedDescriptor>> networks_;
+};
+
 }  // namespace
 
-std::vector<std::string> DatasetImages(const fs::path& dataset, const std::string& part,
+const NameTable<DatasetPart>& DatasetPartNames() {
+  static const NameTable<DatasetPart> table = {{"mapping", DatasetPart::kMapping},
+                                               {"query", DatasetPart::kQuery}};
+  return table;
+}
+
+const NameTable<FeatureKind>& FeatureKindNames() {
+  static const NameTable<FeatureKind> table = {
+      {"sift", FeatureKind::kSift},           {"densevlad", FeatureKind::kDenseVlad},
+      {"learned", FeatureKind::kLearned},     {"bow", FeatureKind::kBow},
+      {"dense-sift", FeatureKind::kDenseSift}, {"dense-net", FeatureKind::kDenseNet}};
+  return table;
+}
+
+std::vector<std::string> DatasetImages(const fs::path& dataset, DatasetPart part,
                                        fs::path* records_root) {
   const KaptureDataset d = ReadKaptureDataset(dataset);
   const Kapture* k = &d.mapping;
   fs::path root = d.MappingRoot();
-  if (part == "query") {
+  if (part == DatasetPart::kQuery) {
     if (!d.query) throw Error(dataset.string() + ": dataset has no query part");
     k = &*d.query;
     root = d.QueryRoot();
@@ -70,17 +167,13 @@ std::vector<std::string> DatasetImages(const fs::path& dataset, const std::strin
 
 void ExtractOptions::Check() const {
   CheckOption(!dataset.empty(), "--dataset is required");
-  CheckOption(part == "mapping" || part == "query", "--part must be mapping or query");
-  CheckOption(feature == "sift" || feature == "densevlad" || feature == "learned" ||
-                  feature == "bow" || feature == "dense-sift" || feature == "dense-net",
-              "--feature must be sift, densevlad, learned, bow, dense-sift or dense-net");
   CheckOption(dense_stride_px >= 1 && dense_width_px >= 8 && dense_width_px % 8 == 0,
               "--dense-stride-px must be >= 1 and --dense-width-px a multiple of 8");
-  CheckOption(feature != "dense-net" || !dense_layer.empty(),
+  CheckOption(feature != FeatureKind::kDenseNet || !dense_layer.empty(),
               "--feature dense-net needs --dense-layer NAME");
   CheckOption(
-      feature == "sift" || feature == "dense-sift" || !model.empty(),
-      "--feature " + feature +
+      feature == FeatureKind::kSift || feature == FeatureKind::kDenseSift || !model.empty(),
+      "--feature " + NameOf(FeatureKindNames(), feature) +
           " needs --model (vloc-train's model, or the network file for learned and dense-net)");
   CheckOption(!output.empty(), "--output is required");
   CheckOption(threads >= 0, "--threads must be >= 0");
@@ -123,10 +216,8 @@ void AddSiftOptions(CLI::App& app, SiftOptions* sift, const std::string& what) {
 
 void AddExtractOptions(CLI::App& app, ExtractOptions* o) {
   app.add_option("--dataset", o->dataset, "dataset root (mapping/ + query/)")->required();
-  app.add_option("--part", o->part, "mapping | query")->capture_default_str();
-  app.add_option("--feature", o->feature,
-                 "sift | densevlad | learned | bow | dense-sift | dense-net")
-      ->capture_default_str();
+  AddNamedOption(app, "--part", &o->part, DatasetPartNames(), "which images");
+  AddNamedOption(app, "--feature", &o->feature, FeatureKindNames(), "what to compute");
   app.add_option("--model", o->model,
                  "densevlad / bow: vloc-train's model; learned: the network (.onnx, ...)");
   app.add_option("--output,-o", o->output, "output HDF5 file")->required();
@@ -176,32 +267,14 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
   const std::vector<std::string> all = DatasetImages(options.dataset, options.part, &records_root);
   const std::vector<std::string> images = SelectShard(all, options.shard);
   const fs::path output = ShardedPath(options.output.string(), options.shard);
-  DenseVladModel model;
-  BowModel bow_model;
-  const bool densevlad = options.feature == "densevlad";
-  const bool learned = options.feature == "learned";
-  const bool bow = options.feature == "bow";
-  const bool global = densevlad || learned;
+  const bool global = IsGlobal(options.feature);
   const int threads =
       options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency());
-  // Learned: one network per thread (cv::dnn::Net is not thread-safe); loading the first here
-  // reports a bad model before any work.
-  std::vector<std::unique_ptr<LearnedDescriptor>> networks;
-  if (densevlad) model = ReadDenseVladModel(options.model);
-  if (bow) bow_model = ReadBowModel(options.model);
-  std::unique_ptr<DenseNetworkPool> dense_network;
-  if (options.feature == "dense-net")
-    dense_network = std::make_unique<DenseNetworkPool>(
-        options.model, options.learned, std::vector<std::string>{options.dense_layer});
-  if (learned) {
-    for (int t = 0; t < threads; ++t)
-      networks.push_back(std::make_unique<LearnedDescriptor>(options.model, options.learned));
-  }
+  const Describer describer(options, threads);
   if (!options.model.empty()) provenance.AddInput(options.model);
-  const FormatId format =
-      global ? kGlobalFeaturesFormat : (bow ? kBowFeaturesFormat : kLocalFeaturesFormat);
-  H5ArtifactWriter writer(output, format, !options.overwrite);
-  if (bow) writer.RequireRootAttribute(kBowWordsAttribute, bow_model.words());
+  H5ArtifactWriter writer(output, describer.format(), !options.overwrite);
+  if (options.feature == FeatureKind::kBow)
+    writer.RequireRootAttribute(kBowWordsAttribute, describer.bow().words());
   std::vector<std::string> todo;
   for (const std::string& image : images) {
     if (!writer.Done(image)) todo.push_back(image);
@@ -210,8 +283,8 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
     VLOC_LOG(Info) << "resuming: " << images.size() - todo.size() << " of " << images.size()
                    << " images already done";
   }
-  VLOC_LOG(Info) << options.feature << " for " << todo.size() << " " << options.part
-                 << " images -> " << output.string();
+  VLOC_LOG(Info) << NameOf(FeatureKindNames(), options.feature) << " for " << todo.size() << " "
+                 << NameOf(DatasetPartNames(), options.part) << " images -> " << output.string();
 
   std::vector<Result> results(todo.size());
   std::vector<char> ready(todo.size(), 0);  // guarded by ready_mutex
@@ -226,23 +299,7 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
       Result& r = results[i];
       WallTimer timer;
       try {
-        const fs::path path = records_root / todo[i];
-        if (learned) {
-          r.global = networks[thread]->Describe(ReadImage(path, ColorMode::kRgb));
-        } else if (densevlad) {
-          r.global = model.Describe(ReadImage(path, ColorMode::kGray));
-        } else if (bow) {  // the SIFT settings the vocabulary was trained with
-          r.bow = bow_model.Describe(
-              ExtractSift(ReadImage(path, ColorMode::kGray), bow_model.sift).descriptors);
-        } else if (dense_network) {
-          r.local = std::move(dense_network->Describe(ReadImage(path, ColorMode::kRgb)).at(0));
-        } else if (options.feature == "dense-sift") {
-          r.local =
-              DenseRootSiftFeatures(ReadImage(path, ColorMode::kGray), options.dense_stride_px,
-                                    options.dense_width_px, options.dense_contrast);
-        } else {
-          r.local = ExtractSift(ReadImage(path, ColorMode::kGray), options.sift);
-        }
+        describer.Describe(thread, records_root / todo[i], &r);
         r.ok = true;
       } catch (const std::exception& e) {
         r.error = e.what();
@@ -289,15 +346,7 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
       if (!options.skip_unreadable && fatal.empty()) fatal = r.error;
       VLOC_LOG(Warning) << todo[i] << ": " << r.error;
     } else if (fatal.empty()) {
-      if (global) {
-        WriteGlobalDescriptor(writer.file(), todo[i], r.global);
-      } else if (bow) {
-        keypoints += static_cast<int64_t>(r.bow.words.size());
-        WriteBowFeatures(writer.file(), todo[i], r.bow);
-      } else {
-        keypoints += r.local.size();
-        WriteLocalFeatures(writer.file(), todo[i], r.local);
-      }
+      keypoints += describer.Write(writer.file(), todo[i], r);
       writer.CheckpointAfter(options.checkpoint_seconds);
     }
     r = Result();  // free memory

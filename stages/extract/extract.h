@@ -29,17 +29,23 @@
 
 #include "common/features/sift.h"
 #include "common/retrieval/learned.h"
+#include "common/util/names.h"
 #include "common/util/shard.h"
 
 namespace vloc {
 
+enum class DatasetPart { kMapping, kQuery };
+const NameTable<DatasetPart>& DatasetPartNames();  // mapping, query
+enum class FeatureKind { kSift, kDenseVlad, kLearned, kBow, kDenseSift, kDenseNet };
+const NameTable<FeatureKind>& FeatureKindNames();  // sift, densevlad, learned, bow, dense-sift, dense-net
+
 struct ExtractOptions {
   // Dataset root (mapping/ + query/ kaptures).
   std::filesystem::path dataset;
-  // Which images: mapping | query.
-  std::string part = "mapping";
-  // sift | densevlad | learned | bow | dense-sift (see above).
-  std::string feature = "sift";
+  // Which images.
+  DatasetPart part = DatasetPart::kMapping;
+  // What to compute (see above).
+  FeatureKind feature = FeatureKind::kSift;
   // The model (vloc-train's for densevlad / bow, the network file for learned).
   std::filesystem::path model;
   // Output HDF5 file.
@@ -75,7 +81,7 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
 
 // Sorted image keys (record paths) of a dataset part, and the folder they are relative to.
 std::vector<std::string> DatasetImages(const std::filesystem::path& dataset,
-                                       const std::string& part,
+                                       DatasetPart part,
                                        std::filesystem::path* records_root);
 
 }  // namespace vloc

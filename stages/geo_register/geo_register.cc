@@ -93,10 +93,15 @@ std::optional<Rigid3d> AlignWithColmap(const fs::path& colmap, const nlohmann::j
 
 }  // namespace
 
+const NameTable<GeoEngine>& GeoEngineNames() {
+  static const NameTable<GeoEngine> table = {{"vloc", GeoEngine::kVloc},
+                                             {"colmap", GeoEngine::kColmap}};
+  return table;
+}
+
 void GeoRegisterStageOptions::Check() const {
   CheckOption(!models.empty() && !dataset.empty() && !output.empty(),
               "--models, --dataset and --output are required");
-  CheckOption(engine == "vloc" || engine == "colmap", "--engine must be vloc or colmap");
   CheckOption(max_jump_m >= 0, "--max-jump-m must be >= 0");
   registration.Check();
 }
@@ -109,8 +114,10 @@ void AddGeoRegisterOptions(CLI::App& app, GeoRegisterStageOptions* o) {
       ->capture_default_str();
   app.add_option("--output,-o", o->output, "poses")->required();
   app.add_option("--details", o->details, "per-query details (default <stem>.details.jsonl)");
-  app.add_option("--engine", o->engine, "vloc | colmap (model_aligner)")->capture_default_str();
-  app.add_option("--model", o->registration.model, "5dof | 7dof")->capture_default_str();
+  AddNamedOption(app, "--engine", &o->engine, GeoEngineNames(),
+                 "vloc's LO-RANSAC, or COLMAP's model_aligner");
+  AddNamedOption(app, "--model", &o->registration.model, GeoModelNames(),
+                 "gravity known (yaw, scale, translation) or a full similarity");
   app.add_option("--threshold-m", o->registration.threshold_m, "LO-RANSAC inlier threshold, m")
       ->capture_default_str();
   app.add_option("--max-iterations", o->registration.max_iterations, "LO-RANSAC iterations")
@@ -133,7 +140,7 @@ int RunGeoRegister(GeoRegisterStageOptions options, const nlohmann::json& resolv
     options.details =
         options.output.parent_path() / (options.output.stem().string() + ".details.jsonl");
   Provenance provenance("vloc-geo-register", resolved_options);
-  if (options.engine == "colmap") CheckColmap(options.colmap);
+  if (options.engine == GeoEngine::kColmap) CheckColmap(options.colmap);
   const KaptureDataset dataset = ReadKaptureDataset(options.dataset);
   std::map<std::string, Geotag> tags;
   for (const KaptureRecord& r : dataset.mapping.records_camera) {
@@ -162,7 +169,7 @@ int RunGeoRegister(GeoRegisterStageOptions options, const nlohmann::json& resolv
       } else if (rec.at("frame") == "world") {
         pose = PoseFromJson(rec.at("query").at("cam_from_frame"));
         d["registration"] = "known database poses (world frame)";
-      } else if (options.engine == "colmap") {
+      } else if (options.engine == GeoEngine::kColmap) {
         pose = AlignWithColmap(options.colmap, rec, tags, options.registration.threshold_m, &why);
         d["registration"] = "colmap model_aligner";
       } else {
@@ -181,15 +188,15 @@ int RunGeoRegister(GeoRegisterStageOptions options, const nlohmann::json& resolv
           }
         }
         GeoRegisterOptions ro = options.registration;
-        if (ro.model == "5dof" && cam_from_model.empty()) {
-          ro.model = "7dof";  // no known orientation: no gravity
+        if (ro.model == GeoModel::k5Dof && cam_from_model.empty()) {
+          ro.model = GeoModel::k7Dof;  // no known orientation: no gravity
           d["note"] = "no database orientation known: 7DoF instead of 5DoF";
         }
-        const Eigen::Vector3d gravity = ro.model == "5dof"
+        const Eigen::Vector3d gravity = ro.model == GeoModel::k5Dof
                                             ? MedianGravity(cam_from_model, cam_from_world)
                                             : Eigen::Vector3d(0, 0, -1);
         const GeoRegistration g = GeoRegister(src, dst, gravity, ro);
-        d["registration"] = ro.model;
+        d["registration"] = NameOf(GeoModelNames(), ro.model);
         d["geotagged_cameras"] = static_cast<int>(src.size());
         d["inliers"] = g.num_inliers;
         d["distinct_positions"] = g.distinct_positions;

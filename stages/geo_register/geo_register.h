@@ -29,6 +29,11 @@
 
 namespace vloc {
 
+// vloc: LO-RANSAC over the cameras' geotags (common/geometry/similarity.h); colmap: COLMAP's
+// model_aligner (the peer baseline).
+enum class GeoEngine { kVloc, kColmap };
+const NameTable<GeoEngine>& GeoEngineNames();  // vloc, colmap
+
 struct GeoRegisterStageOptions {
   std::filesystem::path models;
   std::filesystem::path dataset;
@@ -36,7 +41,7 @@ struct GeoRegisterStageOptions {
   std::string fallback_label = "SR";     // recorded in the details
   std::filesystem::path output;
   std::filesystem::path details;
-  std::string engine = "vloc";  // vloc | colmap (model_aligner)
+  GeoEngine engine = GeoEngine::kVloc;
   // A registered pose farther than this from the fallback pose (the anchor the local model
   // was built around) is refused as a failed registration; 0 disables the check.
   double max_jump_m = 50;

@@ -183,7 +183,6 @@ void LocalReconstructOptions::Check() const {
   CheckOption(radius_m > 0, "--radius-m must be > 0");
   CheckOption(threads >= 0, "--threads must be >= 0");
   CheckOption(colmap_threads == -1 || colmap_threads >= 1, "--colmap-threads must be -1 or >= 1");
-  GeometryModelFromName(geometry);
   match.Check();
   verify.Check();
 }
@@ -202,18 +201,16 @@ void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
   app.add_option("--poses", o->poses, "rgbd: best poses (default <output stem>.poses.txt)");
   app.add_option("--match-pictures", o->match_pictures,
                  "rgbd: folder for a picture of the chosen candidate's matches per query");
-  app.add_option_function<std::string>(
-         "--matcher", [o](const std::string& v) { o->rgbd.matcher = RgbdMatcherFromName(v); },
-         "rgbd: sparse (local features, mutual NN) | dense (coarse-to-fine dense RootSIFT)")
-      ->default_str("sparse");
+  AddNamedOption(app, "--matcher", &o->rgbd.matcher, RgbdMatcherNames(),
+                 "rgbd: local features with mutual NN, or coarse-to-fine dense RootSIFT");
   app.add_option("--pose-candidates", o->rgbd.candidates,
                  "rgbd: re-ranked database images posed per query")
       ->capture_default_str();
   app.add_option("--min-pnp-inliers", o->rgbd.min_inliers,
                  "rgbd: PnP inliers for a usable candidate")
       ->capture_default_str();
-  app.add_option("--pnp-solver", o->rgbd.pnp.solver, "rgbd: lo-ransac (vloc) | usac (OpenCV)")
-      ->capture_default_str();
+  AddNamedOption(app, "--pnp-solver", &o->rgbd.pnp.solver, PnpSolverNames(),
+                 "rgbd: vloc's P3P-LO-RANSAC or OpenCV's USAC");
   app.add_option("--pnp-threshold-px", o->rgbd.pnp.max_error_px,
                  "rgbd: PnP inlier threshold, reprojection error in px")
       ->capture_default_str();
@@ -275,8 +272,8 @@ void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
   app.add_option("--min-observations", o->min_observations,
                  "2D-3D inliers to accept the query's registration")
       ->capture_default_str();
-  app.add_option("--geometry", o->geometry, "homography | fundamental | essential")
-      ->capture_default_str();
+  AddNamedOption(app, "--geometry", &o->verify.model, GeometryModelNames(),
+                 "two-view geometry verified");
   app.add_option("--threshold-px", o->verify.threshold_px, "verification threshold, px")
       ->capture_default_str();
   app.add_option("--max-iterations", o->verify.max_iterations, "RANSAC iterations")
@@ -301,7 +298,6 @@ int RunLocalReconstruct(LocalReconstructOptions options, const nlohmann::json& r
     options.rgbd.match.ratio = options.match.ratio;
     return RunRgbdLocalize(options, resolved_options);
   }
-  options.verify.model = GeometryModelFromName(options.geometry);
   Provenance provenance("vloc-local-reconstruct", resolved_options);
   CheckColmap(options.colmap);
   if (const int stale = RemoveStaleWorkspaces(

@@ -92,7 +92,6 @@ struct LocalReconstructOptions {
   int min_observations = 12;  // query registrations with fewer 2D-3D inliers are rejected
   MatchOptions match;
   VerifyOptions verify;
-  std::string geometry = "fundamental";
   std::filesystem::path colmap = "colmap";
   std::filesystem::path workspace_root;  // default: the system temporary folder
   bool keep_workspace = false;

@@ -191,7 +191,7 @@ int RunRgbdLocalize(const LocalReconstructOptions& options, const nlohmann::json
   JsonLinesWriter out(output, kPoseCandidatesFormat, !options.overwrite);
   const std::vector<std::string> todo = out.Pending(queries);
   VLOC_LOG(Info) << "rgbd (" << RgbdMatcherName(rgbd.matcher) << " matching, P3P "
-                 << rgbd.pnp.solver << ") for " << todo.size() << " queries, " << rgbd.candidates
+                 << NameOf(PnpSolverNames(), rgbd.pnp.solver) << ") for " << todo.size() << " queries, " << rgbd.candidates
                  << " candidates each, " << threads << " threads";
   Progress progress("local-reconstruct", todo.size());
   std::map<std::string, int> status_counts;

@@ -51,13 +51,11 @@ void RerankOptions::Check() const {
   CheckOption(top_n >= 1, "--top-n must be >= 1");
   CheckOption(min_inliers >= 1, "--min-inliers must be >= 1");
   CheckOption(threads >= 0, "--threads must be >= 0");
-  GeometryModelFromName(geometry);
   match.Check();
   verify.Check();
 }
 
 void RerankOptions::Resolve() {
-  verify.model = GeometryModelFromName(geometry);
   if (matches.empty()) matches = Beside(output, ".matches.h5");
   if (details.empty()) details = Beside(output, ".details.jsonl");
   if (nn_poses.empty()) nn_poses = Beside(output, ".nn.txt");
@@ -71,10 +69,8 @@ void AddRerankOptions(CLI::App& app, RerankOptions* o) {
   app.add_option("--database-features", o->database_features, "database local features (HDF5)")
       ->required();
   app.add_option("--output,-o", o->output, "re-ranked shortlist")->required();
-  app.add_option("--pairs-format", o->pairs_format,
-                 "vloc (stamped, with scores) | hloc (two columns, for hloc's parse_retrieval)")
-      ->check(CLI::IsMember({"vloc", "hloc"}))
-      ->capture_default_str();
+  AddNamedOption(app, "--pairs-format", &o->pairs_format, PairsStyleNames(),
+                 "vloc (stamped, with scores) or hloc (two columns, for hloc's parse_retrieval)");
   app.add_option("--matches", o->matches, "verified matches (default <stem>.matches.h5)");
   app.add_option("--details", o->details, "per-query details (default <stem>.details.jsonl)");
   app.add_option("--nn-poses", o->nn_poses, "NN poses (default <stem>.nn.txt)");
@@ -82,8 +78,8 @@ void AddRerankOptions(CLI::App& app, RerankOptions* o) {
   app.add_option("--top-n", o->top_n, "candidates verified per query")->capture_default_str();
   app.add_option("--min-inliers", o->min_inliers, "inliers for a verified candidate")
       ->capture_default_str();
-  app.add_option("--geometry", o->geometry, "homography | fundamental | essential")
-      ->capture_default_str();
+  AddNamedOption(app, "--geometry", &o->verify.model, GeometryModelNames(),
+                 "two-view geometry verified");
   app.add_option("--estimator", o->verify.estimator, "magsac | lo-ransac | gc-ransac")
       ->capture_default_str();
   app.add_option("--threshold-px", o->verify.threshold_px, "inlier threshold, pixels")
@@ -143,7 +139,7 @@ int RunRerank(RerankOptions options, const nlohmann::json& resolved_options) {
   H5ArtifactWriter matches_out(matches_path, kMatchesFormat, !options.overwrite);
   const std::vector<std::string> todo = details.Pending(queries);
   VLOC_LOG(Info) << "verifying up to " << options.top_n << " candidates for " << todo.size()
-                 << " queries (" << options.geometry << ", " << options.verify.estimator << ")";
+                 << " queries (" << GeometryModelName(options.verify.model) << ", " << options.verify.estimator << ")";
 
   const int threads =
       options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency());
@@ -281,7 +277,7 @@ int RunRerank(RerankOptions options, const nlohmann::json& resolved_options) {
   const fs::path output = ShardedPath(options.output.string(), options.shard);
   const fs::path nn_path = ShardedPath(options.nn_poses.string(), options.shard);
   const fs::path sr_path = ShardedPath(options.sr_poses.string(), options.shard);
-  WritePairs(output, reranked, ParsePairsStyle(options.pairs_format));
+  WritePairs(output, reranked, options.pairs_format);
   WritePoses(nn_path, nn);
   WritePoses(sr_path, sr);
 

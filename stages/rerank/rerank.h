@@ -28,6 +28,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "common/io/text_artifacts.h"
 #include "common/matching/matcher.h"
 #include "common/matching/verify.h"
 #include "common/util/shard.h"
@@ -42,13 +43,12 @@ struct RerankOptions {
   std::filesystem::path output;
   // Style of the pairs file written: "vloc" (stamped, scores) or "hloc" (two columns, what
   // hloc's parse_retrieval reads).
-  std::string pairs_format = "vloc";
+  PairsStyle pairs_format = PairsStyle::kVloc;
   // Default: beside --output, "<stem>.matches.h5", "<stem>.details.jsonl", "<stem>.nn.txt",
   // "<stem>.sr.txt".
   std::filesystem::path matches, details, nn_poses, sr_poses;
   int top_n = 200;                       // candidates verified per query (thesis: top-200)
   int min_inliers = 15;                  // a candidate with fewer inliers is not verified
-  std::string geometry = "fundamental";  // homography | fundamental | essential
   MatchOptions match;
   VerifyOptions verify;
   int threads = 0;  // 0 = all cores; parallel over the pairs of a query

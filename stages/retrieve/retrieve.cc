@@ -92,10 +92,8 @@ void AddRetrieveOptions(CLI::App& app, RetrieveOptions* o) {
   app.add_option("--queries", o->queries, "query global descriptors (HDF5)")->required();
   app.add_option("--output,-o", o->output, "pairs file")->required();
   app.add_option("--top-k", o->top_k, "shortlist length")->capture_default_str();
-  app.add_option("--pairs-format", o->pairs_format,
-                 "vloc (stamped, with scores) | hloc (two columns, for hloc's parse_retrieval)")
-      ->check(CLI::IsMember({"vloc", "hloc"}))
-      ->capture_default_str();
+  AddNamedOption(app, "--pairs-format", &o->pairs_format, PairsStyleNames(),
+                 "vloc (stamped, with scores) or hloc (two columns, for hloc's parse_retrieval)");
   app.add_option("--gps-radius-m", o->gps_radius_m, "GPS prior radius, metres (0 = no prior)")
       ->capture_default_str();
   app.add_option("--dataset", o->dataset, "dataset root (GNSS records, for the GPS prior)");
@@ -280,7 +278,7 @@ int RunRetrieve(const RetrieveOptions& options, const nlohmann::json& resolved_o
     VLOC_LOG(Warning) << empty
                       << " queries have an empty shortlist (no database image within the prior)";
   const fs::path output = ShardedPath(options.output.string(), options.shard);
-  WritePairs(output, pairs, ParsePairsStyle(options.pairs_format));
+  WritePairs(output, pairs, options.pairs_format);
   provenance.AddInput(options.database);
   provenance.AddInput(options.queries);
   provenance.AddOutput(output);

@@ -21,6 +21,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "common/io/text_artifacts.h"
 #include "common/retrieval/bow.h"
 #include "common/util/shard.h"
 
@@ -32,7 +33,7 @@ struct RetrieveOptions {
   std::filesystem::path output;    // pairs file
   // Style of the pairs file written: "vloc" (stamped, scores) or "hloc" (two columns, what
   // hloc's parse_retrieval reads).
-  std::string pairs_format = "vloc";
+  PairsStyle pairs_format = PairsStyle::kVloc;
   int top_k = 100;  // shortlist length
   // GPS prior: keep database images within this 2D distance of the query's prior, metres
   // (0 = no prior). Needs --dataset.

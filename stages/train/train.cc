@@ -9,6 +9,7 @@
 #include "common/retrieval/densevlad.h"
 #include "common/retrieval/kmeans.h"
 #include "common/retrieval/vlad.h"
+#include "common/util/cli.h"
 #include "common/util/error.h"
 #include "common/util/logging.h"
 #include "common/util/progress.h"
@@ -49,9 +50,14 @@ void ParallelFor(size_t n, int threads, const char* label,
 
 }  // namespace
 
+const NameTable<TrainType>& TrainTypeNames() {
+  static const NameTable<TrainType> table = {{"densevlad", TrainType::kDenseVlad},
+                                             {"bow", TrainType::kBow}};
+  return table;
+}
+
 void TrainOptions::Check() const {
   CheckOption(!dataset.empty() && !output.empty(), "--dataset and --output are required");
-  CheckOption(type == "densevlad" || type == "bow", "--type must be densevlad or bow");
   CheckOption(clusters >= 2 && clusters <= 4096, "--clusters must be 2..4096");
   CheckOption(words >= 2, "--words must be >= 2");
   CheckOption(codebook_images >= 1 && descriptors_per_image >= 1,
@@ -66,7 +72,7 @@ void TrainOptions::Check() const {
 void AddTrainOptions(CLI::App& app, TrainOptions* o) {
   app.add_option("--dataset", o->dataset, "dataset root (its mapping images are used)")->required();
   app.add_option("--output,-o", o->output, "output model (HDF5)")->required();
-  app.add_option("--type", o->type, "densevlad | bow")->capture_default_str();
+  AddNamedOption(app, "--type", &o->type, TrainTypeNames(), "the model trained");
   app.add_option("--clusters", o->clusters, "DenseVLAD codebook size")->capture_default_str();
   app.add_option("--words", o->words, "BoW vocabulary size")->capture_default_str();
   app.add_option("--codebook-images", o->codebook_images, "images sampled for k-means")
@@ -91,13 +97,13 @@ int RunTrain(const TrainOptions& options, const nlohmann::json& resolved_options
   Provenance provenance("vloc-train", resolved_options);
   WallTimer timer;
   fs::path records_root;
-  const std::vector<std::string> images = DatasetImages(options.dataset, "mapping", &records_root);
+  const std::vector<std::string> images = DatasetImages(options.dataset, DatasetPart::kMapping, &records_root);
   if (images.empty()) throw Error(options.dataset.string() + ": no database images to train on");
   const int threads =
       options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency());
 
   // 1. Codebook: k-means over a sample of dense RootSIFT descriptors (BoW: detected RootSIFT).
-  const bool bow = options.type == "bow";
+  const bool bow = options.type == TrainType::kBow;
   SiftOptions sift = options.sift;
   sift.root_sift = true;
   const std::vector<std::string> codebook_images = Spread(images, options.codebook_images);

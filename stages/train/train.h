@@ -18,16 +18,20 @@
 
 #include "common/features/dense.h"
 #include "common/features/sift.h"
+#include "common/util/names.h"
 
 namespace vloc {
+
+enum class TrainType { kDenseVlad, kBow };
+const NameTable<TrainType>& TrainTypeNames();  // densevlad, bow
 
 struct TrainOptions {
   // Dataset root; training uses its mapping (database) images only.
   std::filesystem::path dataset;
   // Output model file.
   std::filesystem::path output;
-  // densevlad | bow
-  std::string type = "densevlad";
+  // DenseVLAD codebook + PCA, or a BoW vocabulary.
+  TrainType type = TrainType::kDenseVlad;
   // Codebook size (thesis: 128).
   int clusters = 128;
   // BoW vocabulary size (thesis, Disloc on San Francisco: 200k; scale with the database).
