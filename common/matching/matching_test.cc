@@ -240,5 +240,22 @@ TEST(Verify, DegenerateAndTooFewMatchesAreRecordedOutcomes) {
   EXPECT_THROW(GeometryModelFromName("affine"), UsageError);
 }
 
+// Thesis Eq. 1.3: verified first by inliers (ties by retrieval rank), then the rest in
+// retrieval order.
+TEST(Verify, RerankByInliersIsEquationOnePointThree) {
+  std::vector<RankedCandidate> candidates;
+  for (int inliers : {3, 40, 15, 0, 40, 14, 99}) {
+    RankedCandidate c;
+    c.retrieval_rank = static_cast<int>(candidates.size());
+    c.image = "db" + std::to_string(c.retrieval_rank);
+    c.result.num_inliers = inliers;
+    candidates.push_back(c);
+  }
+  RerankByInliers(&candidates, 15);
+  std::vector<std::string> order;
+  for (const RankedCandidate& c : candidates) order.push_back(c.image);
+  EXPECT_EQ(order, (std::vector<std::string>{"db6", "db1", "db4", "db2", "db0", "db3", "db5"}));
+}
+
 }  // namespace
 }  // namespace vloc

@@ -1,5 +1,7 @@
 #include "common/matching/verify.h"
 
+#include <algorithm>
+
 #include <opencv2/calib3d.hpp>
 
 #include "common/util/error.h"
@@ -141,6 +143,19 @@ VerifyResult VerifyMatches(const KeypointMatrix& keypoints0, const KeypointMatri
     ++result.num_inliers;
   }
   return result;
+}
+
+void RerankByInliers(std::vector<RankedCandidate>* candidates, int min_inliers) {
+  auto verified = [min_inliers](const RankedCandidate& c) {
+    return c.result.num_inliers >= min_inliers;
+  };
+  std::stable_sort(candidates->begin(), candidates->end(),
+                   [&](const RankedCandidate& a, const RankedCandidate& b) {
+                     if (verified(a) != verified(b)) return verified(a);
+                     if (verified(a) && a.result.num_inliers != b.result.num_inliers)
+                       return a.result.num_inliers > b.result.num_inliers;
+                     return a.retrieval_rank < b.retrieval_rank;
+                   });
 }
 
 }  // namespace vloc

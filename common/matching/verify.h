@@ -54,4 +54,17 @@ VerifyResult VerifyMatches(const KeypointMatrix& keypoints0, const KeypointMatri
                            const Matches& matches, const Camera* camera0, const Camera* camera1,
                            const VerifyOptions& options);
 
+// A shortlist entry under spatial verification.
+struct RankedCandidate {
+  std::string image;
+  int retrieval_rank = 0;  // position in the retrieval shortlist (0-based)
+  double retrieval_score = 0;
+  VerifyResult result;
+  double seconds = 0;  // matching and verification
+};
+
+// Spatial re-ranking (thesis Eq. 1.3): the verified candidates (>= min_inliers inliers) first,
+// by inlier count (ties: retrieval rank), then the others in retrieval order. Stable.
+void RerankByInliers(std::vector<RankedCandidate>* candidates, int min_inliers);
+
 }  // namespace vloc

@@ -91,6 +91,50 @@ std::optional<Rigid3d> AlignWithColmap(const fs::path& colmap, const nlohmann::j
   return q->cam_from_world;
 }
 
+// vloc's registration of a local model to the geotags of its database cameras (thesis
+// Sec. 3.4.3): LO-RANSAC over camera centres, 5DoF with gravity from the cameras of known
+// orientation (7DoF when none is known, noted in the details `d`). The query's pose in the
+// world frame, or nullopt with `why` set.
+std::optional<Rigid3d> RegisterToGeotags(const nlohmann::json& rec,
+                                         const std::map<std::string, Geotag>& tags,
+                                         const GeoRegisterOptions& registration, nlohmann::json* d,
+                                         std::string* why) {
+  std::vector<Eigen::Vector3d> src, dst;
+  std::vector<Eigen::Quaterniond> cam_from_model, cam_from_world;
+  for (const nlohmann::json& cam : rec.at("database")) {
+    auto t = tags.find(cam.at("image").get<std::string>());
+    if (t == tags.end() || !t->second.position) continue;
+    const Rigid3d m = PoseFromJson(cam.at("cam_from_frame"));
+    src.push_back(CameraCenter(m));
+    dst.push_back(*t->second.position);
+    if (!registration.use_altitude) dst.back().z() = 0;
+    if (t->second.pose) {
+      cam_from_model.push_back(m.rotation);
+      cam_from_world.push_back(t->second.pose->rotation);
+    }
+  }
+  GeoRegisterOptions ro = registration;
+  if (ro.model == GeoModel::k5Dof && cam_from_model.empty()) {
+    ro.model = GeoModel::k7Dof;  // no known orientation: no gravity
+    (*d)["note"] = "no database orientation known: 7DoF instead of 5DoF";
+  }
+  const Eigen::Vector3d gravity = ro.model == GeoModel::k5Dof
+                                      ? MedianGravity(cam_from_model, cam_from_world)
+                                      : Eigen::Vector3d(0, 0, -1);
+  const GeoRegistration g = GeoRegister(src, dst, gravity, ro);
+  (*d)["registration"] = NameOf(GeoModelNames(), ro.model);
+  (*d)["geotagged_cameras"] = static_cast<int>(src.size());
+  (*d)["inliers"] = g.num_inliers;
+  (*d)["distinct_positions"] = g.distinct_positions;
+  (*d)["rms_residual_m"] = g.rms_residual_m;
+  if (g.ok) {
+    (*d)["scale"] = g.world_from_model.scale;
+    return TransformPose(g.world_from_model, PoseFromJson(rec.at("query").at("cam_from_frame")));
+  }
+  *why = g.message;
+  return std::nullopt;
+}
+
 }  // namespace
 
 const NameTable<GeoEngine>& GeoEngineNames() {
@@ -173,41 +217,7 @@ int RunGeoRegister(GeoRegisterStageOptions options, const nlohmann::json& resolv
         pose = AlignWithColmap(options.colmap, rec, tags, options.registration.threshold_m, &why);
         d["registration"] = "colmap model_aligner";
       } else {
-        std::vector<Eigen::Vector3d> src, dst;
-        std::vector<Eigen::Quaterniond> cam_from_model, cam_from_world;
-        for (const nlohmann::json& cam : rec.at("database")) {
-          auto t = tags.find(cam.at("image").get<std::string>());
-          if (t == tags.end() || !t->second.position) continue;
-          const Rigid3d m = PoseFromJson(cam.at("cam_from_frame"));
-          src.push_back(CameraCenter(m));
-          dst.push_back(*t->second.position);
-          if (!options.registration.use_altitude) dst.back().z() = 0;
-          if (t->second.pose) {
-            cam_from_model.push_back(m.rotation);
-            cam_from_world.push_back(t->second.pose->rotation);
-          }
-        }
-        GeoRegisterOptions ro = options.registration;
-        if (ro.model == GeoModel::k5Dof && cam_from_model.empty()) {
-          ro.model = GeoModel::k7Dof;  // no known orientation: no gravity
-          d["note"] = "no database orientation known: 7DoF instead of 5DoF";
-        }
-        const Eigen::Vector3d gravity = ro.model == GeoModel::k5Dof
-                                            ? MedianGravity(cam_from_model, cam_from_world)
-                                            : Eigen::Vector3d(0, 0, -1);
-        const GeoRegistration g = GeoRegister(src, dst, gravity, ro);
-        d["registration"] = NameOf(GeoModelNames(), ro.model);
-        d["geotagged_cameras"] = static_cast<int>(src.size());
-        d["inliers"] = g.num_inliers;
-        d["distinct_positions"] = g.distinct_positions;
-        d["rms_residual_m"] = g.rms_residual_m;
-        if (g.ok) {
-          pose =
-              TransformPose(g.world_from_model, PoseFromJson(rec.at("query").at("cam_from_frame")));
-          d["scale"] = g.world_from_model.scale;
-        } else {
-          why = g.message;
-        }
+        pose = RegisterToGeotags(rec, tags, options.registration, &d, &why);
       }
       if (pose && options.max_jump_m > 0) {
         if (auto f = fallback.find(name); f != fallback.end()) {

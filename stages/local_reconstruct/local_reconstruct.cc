@@ -34,6 +34,36 @@ struct Context {
   int threads = 1;
 };
 
+// Step 4 of ReconstructOne: the model's database cameras and the query's registration into
+// `rec`; returns the query's status and its message.
+std::pair<std::string, std::string> RecordRegistration(const std::optional<ColmapModel>& model,
+                                                       const std::string& query,
+                                                       const LocalReconstructOptions& options,
+                                                       nlohmann::json* rec) {
+  if (!model) return {"not_registered", "COLMAP built no model containing the query"};
+  (*rec)["points"] = static_cast<int64_t>(model->points.size());
+  nlohmann::json cams = nlohmann::json::array();
+  for (const auto& [id, image] : model->images) {
+    if (image.name == query) continue;
+    cams.push_back({{"image", image.name}, {"cam_from_frame", PoseToJson(image.cam_from_world)}});
+  }
+  (*rec)["database"] = cams;
+  (*rec)["images_registered"] = static_cast<int>(cams.size());
+  const ColmapImage* registered = model->FindImage(query);
+  if (!registered) return {"not_registered", "COLMAP did not register the query"};
+  int observations = 0;
+  const double error = model->MeanReprojectionError(*registered, &observations);
+  (*rec)["query"] = {
+      {"cam_from_frame", PoseToJson(registered->cam_from_world)},
+      {"observations", observations},
+      {"reprojection_error_px", std::isfinite(error) ? nlohmann::json(error) : nullptr}};
+  if (observations < options.min_observations) {
+    return {"not_registered", "the query has only " + std::to_string(observations) +
+                                  " triangulated observations (< --min-observations)"};
+  }
+  return {"registered", ""};
+}
+
 // One query's local model (vloc.local_models record, docs/FORMATS.md): selection, matching and
 // reconstruction by common/localize/local_sfm.h, then the query's registration.
 nlohmann::json ReconstructOne(const Context& ctx, const std::string& query) {
@@ -134,29 +164,8 @@ nlohmann::json ReconstructOne(const Context& ctx, const std::string& query) {
 
   // 4. The query's registration.
   rec["frame"] = sfm_init ? "world" : "model";
-  const std::optional<ColmapModel>& model = result.model;
-  if (!model) return finish("not_registered", "COLMAP built no model containing the query");
-  rec["points"] = static_cast<int64_t>(model->points.size());
-  nlohmann::json cams = nlohmann::json::array();
-  for (const auto& [id, image] : model->images) {
-    if (image.name == query) continue;
-    cams.push_back({{"image", image.name}, {"cam_from_frame", PoseToJson(image.cam_from_world)}});
-  }
-  rec["database"] = cams;
-  rec["images_registered"] = static_cast<int>(cams.size());
-  const ColmapImage* registered = model->FindImage(query);
-  if (!registered) return finish("not_registered", "COLMAP did not register the query");
-  int observations = 0;
-  const double error = model->MeanReprojectionError(*registered, &observations);
-  rec["query"] = {
-      {"cam_from_frame", PoseToJson(registered->cam_from_world)},
-      {"observations", observations},
-      {"reprojection_error_px", std::isfinite(error) ? nlohmann::json(error) : nullptr}};
-  if (observations < options.min_observations) {
-    return finish("not_registered", "the query has only " + std::to_string(observations) +
-                                        " triangulated observations (< --min-observations)");
-  }
-  return finish("registered");
+  const auto [status, message] = RecordRegistration(result.model, query, options, &rec);
+  return finish(status, message);
 }
 
 }  // namespace

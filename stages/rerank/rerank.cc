@@ -28,17 +28,141 @@ fs::path Beside(const fs::path& output, const std::string& suffix) {
   return output.parent_path() / (output.stem().string() + suffix);
 }
 
-struct Candidate {
-  std::string image;
-  int retrieval_rank = 0;
-  double retrieval_score = 0;
-  VerifyResult result;
-  double seconds = 0;
-};
-
 const Camera* Lookup(const std::map<std::string, const Camera*>& cameras, const std::string& name) {
   auto it = cameras.find(name);
   return it == cameras.end() ? nullptr : it->second;
+}
+
+// Everything the per-query work reads, loaded once.
+struct RerankContext {
+  const RerankOptions& options;
+  const H5File& query_file;
+  const H5File& db_file;
+  const std::map<std::string, std::vector<RetrievalPair>>& shortlists;
+  const std::map<std::string, const Camera*>& query_cameras;
+  const std::map<std::string, const Camera*>& db_cameras;
+  int threads;
+};
+
+// Matches and verifies one query's top-n candidates, re-ranks them (thesis Eq. 1.3), writes the
+// verified pairs' inliers to `matches` and returns the query's details record. `match_seconds`
+// accumulates the thread-seconds of matching and verification.
+nlohmann::json RerankQuery(const RerankContext& ctx, const std::string& query,
+                           H5ArtifactWriter* matches, double* match_seconds) {
+  const RerankOptions& options = ctx.options;
+  WallTimer query_timer;
+  nlohmann::json record = {{"name", query}};
+  const LocalFeatures query_features = ReadLocalFeatures(ctx.query_file, query);
+  record["keypoints"] = query_features.size();
+  std::vector<RankedCandidate> candidates;
+  if (auto shortlist = ctx.shortlists.find(query); shortlist != ctx.shortlists.end()) {
+    for (const RetrievalPair& p : shortlist->second) {
+      if (static_cast<int>(candidates.size()) >= options.top_n) break;
+      RankedCandidate c;
+      c.image = p.database;
+      c.retrieval_rank = static_cast<int>(candidates.size());
+      c.retrieval_score = std::isnan(p.score) ? 0.0 : p.score;
+      candidates.push_back(std::move(c));
+    }
+  }
+  const Camera* query_camera = Lookup(ctx.query_cameras, query);
+  const QueryMatcher matcher(query_features.descriptors, options.match);
+  try {
+    ParallelFor(static_cast<int>(candidates.size()), ctx.threads, [&](int i) {
+      RankedCandidate& c = candidates[i];
+      WallTimer t;
+      try {
+        const LocalFeatures database_features = ReadLocalFeatures(ctx.db_file, c.image);
+        c.result = VerifyMatches(query_features.keypoints, database_features.keypoints,
+                                 matcher.Match(database_features.descriptors), query_camera,
+                                 Lookup(ctx.db_cameras, c.image), options.verify);
+      } catch (const std::exception& e) {
+        throw Error(c.image + ": " + e.what());
+      }
+      c.seconds = t.Seconds();
+    });
+  } catch (const Error& e) {
+    throw Error("query " + query + " vs " + e.what());
+  }
+  RerankByInliers(&candidates, options.min_inliers);
+  nlohmann::json list = nlohmann::json::array();
+  int num_verified = 0;
+  for (const RankedCandidate& c : candidates) {
+    nlohmann::json j = {{"image", c.image},
+                        {"retrieval_rank", c.retrieval_rank},
+                        {"retrieval_score", c.retrieval_score},
+                        {"matches", c.result.num_matches},
+                        {"inliers", c.result.num_inliers},
+                        {"outcome", c.result.status}};
+    if (!c.result.message.empty()) j["message"] = c.result.message;
+    list.push_back(std::move(j));
+    *match_seconds += c.seconds;
+    if (c.result.num_inliers >= options.min_inliers) {
+      ++num_verified;
+      WriteMatches(matches->file(), query, c.image, c.result.inliers);
+    }
+  }
+  record["status"] = candidates.empty() ? "empty_shortlist"
+                     : num_verified > 0 ? "verified"
+                                        : "unverified";
+  record["verified"] = num_verified;
+  record["candidates"] = std::move(list);
+  record["seconds"] = query_timer.Seconds();
+  return record;
+}
+
+// What the details records say, as the stage's other outputs: the re-ranked shortlist, and the
+// NN (retrieval rank 0) and SR (re-ranked first) poses — the database poses transferred.
+struct RerankOutputs {
+  std::vector<RetrievalPair> reranked;
+  std::vector<NamedPose> nn, sr;
+  std::map<std::string, int> status_counts;
+  int missing_db_pose = 0;
+};
+
+RerankOutputs OutputsFromRecords(const std::vector<nlohmann::json>& records, const Kapture& mapping) {
+  RerankOutputs out;
+  auto pose_of = [&](const std::string& image) -> std::optional<Rigid3d> {
+    const KaptureRecord* r = mapping.FindImage(image);
+    if (r == nullptr) return std::nullopt;
+    return mapping.SensorFromWorld(r->timestamp, r->device_id);
+  };
+  for (const nlohmann::json& r : records) {
+    const std::string name = r.at("name");
+    out.status_counts[r.at("status").get<std::string>()]++;
+    const nlohmann::json& list = r.at("candidates");
+    if (list.empty()) continue;
+    for (const nlohmann::json& c : list)
+      out.reranked.push_back({name, c.at("image"), c.at("inliers").get<double>()});
+    const std::string nn_image = [&] {
+      for (const nlohmann::json& c : list)
+        if (c.at("retrieval_rank") == 0) return c.at("image").get<std::string>();
+      return list[0].at("image").get<std::string>();
+    }();
+    const auto nn_pose = pose_of(nn_image);
+    const auto sr_pose = pose_of(list[0].at("image"));
+    if (!nn_pose || !sr_pose) ++out.missing_db_pose;
+    if (nn_pose) out.nn.push_back({name, *nn_pose});
+    if (sr_pose) out.sr.push_back({name, *sr_pose});
+  }
+  return out;
+}
+
+// Every record of the shard (resumed ones included), in query order.
+std::vector<nlohmann::json> RecordsInOrder(const fs::path& details_path,
+                                           const std::vector<std::string>& queries) {
+  std::map<std::string, nlohmann::json> by_name;
+  for (nlohmann::json& r : ReadJsonLines(details_path, kQueryDetailsFormat)) {
+    const std::string name = r.at("name");
+    by_name[name] = std::move(r);
+  }
+  std::vector<nlohmann::json> out;
+  for (const std::string& q : queries) {
+    auto it = by_name.find(q);
+    if (it == by_name.end()) throw Error(details_path.string() + ": no record for " + q);
+    out.push_back(it->second);
+  }
+  return out;
 }
 
 }  // namespace
@@ -143,134 +267,23 @@ int RunRerank(RerankOptions options, const nlohmann::json& resolved_options) {
 
   const int threads =
       options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency());
+  const RerankContext ctx{options,      query_file, db_file, shortlists, query_cameras,
+                          db_cameras, threads};
   Progress progress("rerank", todo.size());
   int64_t pairs_verified = 0;
   double match_seconds = 0;
   for (const std::string& query : todo) {
-    WallTimer query_timer;
-    nlohmann::json record = {{"name", query}};
-    const LocalFeatures qf = ReadLocalFeatures(query_file, query);
-    record["keypoints"] = qf.size();
-    std::vector<Candidate> candidates;
-    auto it = shortlists.find(query);
-    if (it != shortlists.end()) {
-      for (const RetrievalPair& p : it->second) {
-        if (static_cast<int>(candidates.size()) >= options.top_n) break;
-        Candidate c;
-        c.image = p.database;
-        c.retrieval_rank = static_cast<int>(candidates.size());
-        c.retrieval_score = std::isnan(p.score) ? 0.0 : p.score;
-        candidates.push_back(std::move(c));
-      }
-    }
-    const Camera* query_camera = Lookup(query_cameras, query);
-    const QueryMatcher matcher(qf.descriptors, options.match);
-    try {
-      ParallelFor(static_cast<int>(candidates.size()), threads, [&](int i) {
-        Candidate& c = candidates[i];
-        WallTimer t;
-        try {
-          const LocalFeatures df = ReadLocalFeatures(db_file, c.image);
-          const Matches tentative = matcher.Match(df.descriptors);
-          c.result = VerifyMatches(qf.keypoints, df.keypoints, tentative, query_camera,
-                                   Lookup(db_cameras, c.image), options.verify);
-        } catch (const std::exception& e) {
-          throw Error(c.image + ": " + e.what());
-        }
-        c.seconds = t.Seconds();
-      });
-    } catch (const Error& e) {
-      throw Error("query " + query + " vs " + e.what());
-    }
-
-    // Eq. 1.3: verified candidates first by inlier count (ties: retrieval rank), then the rest
-    // in retrieval order.
-    const int min_inliers = options.min_inliers;
-    auto verified = [min_inliers](const Candidate& c) {
-      return c.result.num_inliers >= min_inliers;
-    };
-    std::stable_sort(candidates.begin(), candidates.end(),
-                     [&](const Candidate& a, const Candidate& b) {
-                       if (verified(a) != verified(b)) return verified(a);
-                       if (verified(a) && a.result.num_inliers != b.result.num_inliers)
-                         return a.result.num_inliers > b.result.num_inliers;
-                       return a.retrieval_rank < b.retrieval_rank;
-                     });
-    nlohmann::json list = nlohmann::json::array();
-    int num_verified = 0;
-    for (const Candidate& c : candidates) {
-      nlohmann::json j = {{"image", c.image},
-                          {"retrieval_rank", c.retrieval_rank},
-                          {"retrieval_score", c.retrieval_score},
-                          {"matches", c.result.num_matches},
-                          {"inliers", c.result.num_inliers},
-                          {"outcome", c.result.status}};
-      if (!c.result.message.empty()) j["message"] = c.result.message;
-      list.push_back(std::move(j));
-      match_seconds += c.seconds;
-      if (verified(c)) {
-        ++num_verified;
-        WriteMatches(matches_out.file(), query, c.image, c.result.inliers);
-      }
-    }
-    pairs_verified += static_cast<int64_t>(candidates.size());
-    record["status"] = candidates.empty() ? "empty_shortlist"
-                       : num_verified > 0 ? "verified"
-                                          : "unverified";
-    record["verified"] = num_verified;
-    record["candidates"] = std::move(list);
-    record["seconds"] = query_timer.Seconds();
+    const nlohmann::json record = RerankQuery(ctx, query, &matches_out, &match_seconds);
+    pairs_verified += static_cast<int64_t>(record.at("candidates").size());
     matches_out.Checkpoint();  // matches sealed before the record that says they exist
     details.Append(record);
     progress.Tick();
   }
   progress.Finish();
 
-  // Outputs from every record of the shard (resumed ones included), in query order.
-  const std::vector<nlohmann::json> records = [&] {
-    std::map<std::string, nlohmann::json> by_name;
-    fs::path done_file = details_path;
-    // Re-read what the writer holds so far: earlier runs' records and this run's.
-    details.Commit();
-    for (nlohmann::json& r : ReadJsonLines(done_file, kQueryDetailsFormat)) {
-      const std::string name = r.at("name");
-      by_name[name] = std::move(r);
-    }
-    std::vector<nlohmann::json> out;
-    for (const std::string& q : queries) {
-      auto it = by_name.find(q);
-      if (it == by_name.end()) throw Error(details_path.string() + ": no record for " + q);
-      out.push_back(it->second);
-    }
-    return out;
-  }();
-  std::vector<RetrievalPair> reranked;
-  std::vector<NamedPose> nn, sr;
-  int missing_db_pose = 0;
-  std::map<std::string, int> status_counts;
-  auto pose_of = [&](const std::string& image) -> std::optional<Rigid3d> {
-    const KaptureRecord* r = dataset.mapping.FindImage(image);
-    if (r == nullptr) return std::nullopt;
-    return dataset.mapping.SensorFromWorld(r->timestamp, r->device_id);
-  };
-  for (const nlohmann::json& r : records) {
-    const std::string name = r.at("name");
-    status_counts[r.at("status").get<std::string>()]++;
-    const nlohmann::json& list = r.at("candidates");
-    if (list.empty()) continue;
-    for (const nlohmann::json& c : list)
-      reranked.push_back({name, c.at("image"), c.at("inliers").get<double>()});
-    const std::string nn_image = [&] {
-      for (const nlohmann::json& c : list)
-        if (c.at("retrieval_rank") == 0) return c.at("image").get<std::string>();
-      return list[0].at("image").get<std::string>();
-    }();
-    const auto nn_pose = pose_of(nn_image);
-    const auto sr_pose = pose_of(list[0].at("image"));
-    if (!nn_pose || !sr_pose) ++missing_db_pose;
-    if (nn_pose) nn.push_back({name, *nn_pose});
-    if (sr_pose) sr.push_back({name, *sr_pose});
-  }
+  details.Commit();
+  RerankOutputs outputs = OutputsFromRecords(RecordsInOrder(details_path, queries), dataset.mapping);
+  auto& [reranked, nn, sr, status_counts, missing_db_pose] = outputs;
   if (missing_db_pose > 0)
     VLOC_LOG(Warning) << missing_db_pose << " queries: top database image without a pose";
   matches_out.Commit();

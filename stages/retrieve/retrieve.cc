@@ -1,7 +1,9 @@
 #include "stages/retrieve/retrieve.h"
 
 #include <cmath>
+#include <functional>
 #include <map>
+#include <optional>
 #include <memory>
 
 #include "common/io/features_h5.h"
@@ -139,6 +141,77 @@ int64_t BowWords(const H5File& file) {
   return file.GetRootIntAttribute(kBowWordsAttribute);
 }
 
+// The GPS prior (thesis Sec. 3.5.2): per database row its position, per query its prior;
+// the filter tests the distance on the fly (no queries x database table). NaN: unknown.
+struct GpsPrior {
+  std::vector<Eigen::Vector2d> db_xy, prior_xy;
+  double radius_m = 0;
+  int without_prior = 0;  // queries without a GNSS record: searched against the whole database
+
+  bool Allowed(int query, int database) const {
+    if (std::isnan(prior_xy[query].x())) return true;
+    return !std::isnan(db_xy[database].x()) &&
+           (db_xy[database] - prior_xy[query]).norm() <= radius_m;
+  }
+};
+
+GpsPrior MakeGpsPrior(const RetrieveOptions& options, const std::vector<std::string>& db_names,
+                      const std::vector<std::string>& query_names) {
+  const KaptureDataset dataset = ReadKaptureDataset(options.dataset);
+  if (!dataset.geo_origin || !dataset.query) {
+    throw Error(options.dataset.string() + ": the GPS prior needs geo_origin.json and a query part");
+  }
+  GpsPrior prior;
+  prior.radius_m = options.gps_radius_m;
+  const Eigen::Vector2d unknown = Eigen::Vector2d::Constant(NAN);
+  const auto db_positions = Positions(dataset, dataset.mapping, true);
+  const auto query_positions = Positions(dataset, *dataset.query, false);
+  for (const std::string& name : db_names) {
+    auto p = db_positions.find(name);
+    prior.db_xy.push_back(p == db_positions.end() ? unknown : p->second);
+  }
+  for (const std::string& name : query_names) {
+    auto p = query_positions.find(name);
+    if (p == query_positions.end()) ++prior.without_prior;
+    prior.prior_xy.push_back(p == query_positions.end() ? unknown : p->second);
+  }
+  if (prior.without_prior > 0)
+    VLOC_LOG(Warning) << prior.without_prior
+                      << " queries have no GPS prior: searched the whole database";
+  return prior;
+}
+
+// FAISS search (its time in `search_seconds`, the index's in the provenance): the index read from --index-file when it exists (and matches the database),
+// else built and, with --index-file, written.
+std::vector<std::vector<Neighbour>> SearchFaiss(const RetrieveOptions& options,
+                                                const RowMatrixXf& db, const RowMatrixXf& queries,
+                                                const std::function<bool(int, int)>& allowed,
+                                                Provenance* provenance, double* search_seconds) {
+  WallTimer timer;
+  std::unique_ptr<FaissIndex> index;
+  if (!options.index_file.empty() && fs::exists(options.index_file)) {
+    index = std::make_unique<FaissIndex>(options.index_file, options.nprobe);
+    if (index->size() != db.rows() || index->dims() != db.cols()) {
+      throw Error(options.index_file.string() + ": index holds " + std::to_string(index->size()) +
+                  " vectors of " + std::to_string(index->dims()) + " dims, the database " +
+                  std::to_string(db.rows()) + " of " + std::to_string(db.cols()) +
+                  "; delete it to rebuild");
+    }
+  } else {
+    FaissOptions faiss_options;
+    faiss_options.factory = options.faiss;
+    faiss_options.nprobe = options.nprobe;
+    index = std::make_unique<FaissIndex>(db, db, faiss_options);
+    if (!options.index_file.empty()) index->Write(options.index_file);
+  }
+  provenance->AddPhaseSeconds("index", timer.Seconds());
+  provenance->SetCount("index_bytes", index->MemoryBytes());
+  timer.Restart();
+  std::vector<std::vector<Neighbour>> results = index->Search(queries, options.top_k, allowed);
+  *search_seconds = timer.Seconds();
+  return results;
+}
+
 }  // namespace
 
 int RunRetrieve(const RetrieveOptions& options, const nlohmann::json& resolved_options) {
@@ -187,37 +260,11 @@ int RunRetrieve(const RetrieveOptions& options, const nlohmann::json& resolved_o
   }
   provenance.AddPhaseSeconds("load", timer.Seconds());
 
-  // GPS prior: per-database-row positions and per-query priors; the filter tests the distance
-  // on the fly (no queries x database table). NaN marks "unknown".
+  std::optional<GpsPrior> prior;
   std::function<bool(int, int)> allowed;
-  std::vector<Eigen::Vector2d> db_xy, prior_xy;
-  int without_prior = 0;
   if (options.gps_radius_m > 0) {
-    const KaptureDataset dataset = ReadKaptureDataset(options.dataset);
-    if (!dataset.geo_origin || !dataset.query) {
-      throw Error(options.dataset.string() +
-                  ": the GPS prior needs geo_origin.json and a query part");
-    }
-    const Eigen::Vector2d unknown = Eigen::Vector2d::Constant(NAN);
-    const auto db_positions = Positions(dataset, dataset.mapping, true);
-    const auto query_positions = Positions(dataset, *dataset.query, false);
-    for (const std::string& name : db_names) {
-      auto p = db_positions.find(name);
-      db_xy.push_back(p == db_positions.end() ? unknown : p->second);
-    }
-    for (const std::string& name : query_names) {
-      auto p = query_positions.find(name);
-      if (p == query_positions.end()) ++without_prior;  // no prior: the whole database
-      prior_xy.push_back(p == query_positions.end() ? unknown : p->second);
-    }
-    const double radius = options.gps_radius_m;
-    allowed = [&db_xy, &prior_xy, radius](int q, int i) {
-      if (std::isnan(prior_xy[q].x())) return true;
-      return !std::isnan(db_xy[i].x()) && (db_xy[i] - prior_xy[q]).norm() <= radius;
-    };
-    if (without_prior > 0)
-      VLOC_LOG(Warning) << without_prior
-                        << " queries have no GPS prior: searched the whole database";
+    prior = MakeGpsPrior(options, db_names, query_names);
+    allowed = [&prior](int q, int i) { return prior->Allowed(q, i); };
   }
   timer.Restart();
   std::vector<std::vector<Neighbour>> results;
@@ -245,27 +292,7 @@ int RunRetrieve(const RetrieveOptions& options, const nlohmann::json& resolved_o
     results = SearchTopK(db, queries, options.top_k, allowed);
     search_seconds = timer.Seconds();
   } else {
-    std::unique_ptr<FaissIndex> index;
-    if (!options.index_file.empty() && fs::exists(options.index_file)) {
-      index = std::make_unique<FaissIndex>(options.index_file, options.nprobe);
-      if (index->size() != db.rows() || index->dims() != db.cols()) {
-        throw Error(options.index_file.string() + ": index holds " + std::to_string(index->size()) +
-                    " vectors of " + std::to_string(index->dims()) + " dims, the database " +
-                    std::to_string(db.rows()) + " of " + std::to_string(db.cols()) +
-                    "; delete it to rebuild");
-      }
-    } else {
-      FaissOptions faiss_options;
-      faiss_options.factory = options.faiss;
-      faiss_options.nprobe = options.nprobe;
-      index = std::make_unique<FaissIndex>(db, db, faiss_options);
-      if (!options.index_file.empty()) index->Write(options.index_file);
-    }
-    provenance.AddPhaseSeconds("index", timer.Seconds());
-    provenance.SetCount("index_bytes", index->MemoryBytes());
-    timer.Restart();
-    results = index->Search(queries, options.top_k, allowed);
-    search_seconds = timer.Seconds();
+    results = SearchFaiss(options, db, queries, allowed, &provenance, &search_seconds);
   }
   std::vector<RetrievalPair> pairs;
   int empty = 0;
@@ -285,7 +312,7 @@ int RunRetrieve(const RetrieveOptions& options, const nlohmann::json& resolved_o
   provenance.SetCount("queries", static_cast<int64_t>(query_names.size()));
   provenance.SetCount("database_images", static_cast<int64_t>(db_names.size()));
   provenance.SetCount("empty_shortlists", empty);
-  provenance.SetCount("queries_without_prior", without_prior);
+  provenance.SetCount("queries_without_prior", prior ? prior->without_prior : 0);
   provenance.SetCount("database_bytes", database_bytes);
   provenance.AddPhaseSeconds("search", search_seconds);
   provenance.SetNote("ms_per_query",
