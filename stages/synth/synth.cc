@@ -170,7 +170,10 @@ void WriteContactSheet(const fs::path& root, const GeneratedScene& scene) {
   WriteImage(root / "contact_sheet.jpg", sheet, 90);
 }
 
-void RenderAll(const fs::path& root, const GeneratedScene& scene,
+
+}  // namespace
+
+void RenderViews(const fs::path& root, const GeneratedScene& scene,
                const std::vector<const View*>& todo, int threads) {
   Progress progress("render", todo.size());
   std::atomic<size_t> next{0};
@@ -205,7 +208,6 @@ void RenderAll(const fs::path& root, const GeneratedScene& scene,
   if (!first_error.empty()) throw Error("rendering failed: " + first_error);
 }
 
-}  // namespace
 
 void SynthOptions::Check() const {
   CheckOption(scene == "city" || scene == "building" || scene == "panoramas" || scene == "slants",
@@ -398,7 +400,7 @@ int RunSynth(const SynthOptions& options, const nlohmann::json& resolved_options
   if (skipped > 0) VLOC_LOG(Info) << "resuming: " << skipped << " views already rendered";
   const int threads =
       options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency());
-  RenderAll(partial, scene, todo, threads);
+  RenderViews(partial, scene, todo, threads);
   provenance.AddPhaseSeconds("render", timer.Seconds());
 
   // Shard bookkeeping; the shard that completes the set renames the folder.

@@ -70,6 +70,11 @@ GeneratedScene GenerateScene(const std::string& scene, const std::string& size, 
 void WriteDatasetFiles(const std::filesystem::path& root, const GeneratedScene& scene,
                        const SynthOptions& options);
 
+// Renders `views` of the scene into the dataset folder `root` (their images, and depth maps
+// where a view has one), in parallel; throws Error naming the first view that failed.
+void RenderViews(const std::filesystem::path& root, const GeneratedScene& scene,
+                 const std::vector<const View*>& views, int threads);
+
 // Renders one view: the developed photograph (CV_8UC3 RGB) and, if requested, its depth.
 void RenderView(const GeneratedScene& scene, const View& view, cv::Mat* image, cv::Mat* depth);
 
