@@ -246,7 +246,7 @@ std::vector<std::string> Tokens(const std::string& line) {
   return out;
 }
 
-double ParseD(const std::string& s, LineReader& r) {
+double ParseNumber(const std::string& s, LineReader& r) {
   try {
     size_t used = 0;
     const double v = std::stod(s, &used);
@@ -269,7 +269,7 @@ ColmapModel ReadColmapModelText(const fs::path& dir) {
       const auto t = Tokens(line);
       if (t.size() < 5) r.Fail("camera line needs ID MODEL WIDTH HEIGHT PARAMS");
       std::vector<double> params;
-      for (size_t i = 4; i < t.size(); ++i) params.push_back(ParseD(t[i], r));
+      for (size_t i = 4; i < t.size(); ++i) params.push_back(ParseNumber(t[i], r));
       try {
         m.cameras[std::stoi(t[0])] =
             Camera::Create(CameraModelFromName(t[1]), std::stoi(t[2]), std::stoi(t[3]), params);
@@ -292,8 +292,8 @@ ColmapModel ReadColmapModelText(const fs::path& dir) {
         current = ColmapImage();
         current.image_id = std::stoi(t[0]);
         current.cam_from_world = Rigid3d(
-            Eigen::Quaterniond(ParseD(t[1], r), ParseD(t[2], r), ParseD(t[3], r), ParseD(t[4], r)),
-            Eigen::Vector3d(ParseD(t[5], r), ParseD(t[6], r), ParseD(t[7], r)));
+            Eigen::Quaterniond(ParseNumber(t[1], r), ParseNumber(t[2], r), ParseNumber(t[3], r), ParseNumber(t[4], r)),
+            Eigen::Vector3d(ParseNumber(t[5], r), ParseNumber(t[6], r), ParseNumber(t[7], r)));
         current.camera_id = std::stoi(t[8]);
         current.name = t[9];
         header = false;
@@ -301,7 +301,7 @@ ColmapModel ReadColmapModelText(const fs::path& dir) {
         const auto t = Tokens(line);
         if (t.size() % 3) r.Fail("points line needs X Y POINT3D_ID triples");
         for (size_t i = 0; i + 2 < t.size(); i += 3) {
-          current.points2d.emplace_back(ParseD(t[i], r), ParseD(t[i + 1], r));
+          current.points2d.emplace_back(ParseNumber(t[i], r), ParseNumber(t[i + 1], r));
           current.point3d_ids.push_back(std::stoll(t[i + 2]));
         }
         m.images[current.image_id] = current;
@@ -318,8 +318,8 @@ ColmapModel ReadColmapModelText(const fs::path& dir) {
       const auto t = Tokens(line);
       if (t.size() < 8) r.Fail("point line needs ID X Y Z R G B ERROR TRACK[]");
       ColmapPoint p;
-      p.xyz = {ParseD(t[1], r), ParseD(t[2], r), ParseD(t[3], r)};
-      p.error = ParseD(t[7], r);
+      p.xyz = {ParseNumber(t[1], r), ParseNumber(t[2], r), ParseNumber(t[3], r)};
+      p.error = ParseNumber(t[7], r);
       p.track_length = static_cast<int>((t.size() - 8) / 2);
       m.points[std::stoll(t[0])] = p;
     }
@@ -372,7 +372,7 @@ namespace {
 
 // The line that says why: COLMAP's last fatal glog line ("F20261213 ... Check failed: ...")
 // or "ERROR: ..." line, else its last non-empty line (a crash ends with a stack trace).
-std::string LastLine(const fs::path& log) {
+std::string ColmapFailureReason(const fs::path& log) {
   std::ifstream in(log);
   std::string line, last, reason;
   while (std::getline(in, line)) {
@@ -384,11 +384,14 @@ std::string LastLine(const fs::path& log) {
     if (fatal || StartsWith(t, "ERROR")) reason = t;
   }
   if (!reason.empty()) {
-    // Drop glog's "F20261213 10:46:50.407181 31930 " prefix up to the source location.
-    const size_t at = reason[0] == 'F'
-                          ? reason.find(' ', reason.find(' ', reason.find(' ') + 1) + 1)
-                          : std::string::npos;
-    return at == std::string::npos ? reason : Trim(reason.substr(at + 1));
+    if (reason[0] != 'F') return reason;
+    // Drop glog's "F20261213 10:46:50.407181 31930 " prefix (date, time, thread id; the id is
+    // padded with spaces), so that the message does not depend on the run.
+    std::istringstream fields(reason);
+    std::string date, time, thread, rest;
+    fields >> date >> time >> thread;
+    std::getline(fields, rest);
+    return rest.empty() ? reason : Trim(rest);
   }
   return last.empty() ? "(no output)" : last;
 }
@@ -470,7 +473,7 @@ int RunColmap(const ColmapRun& run, const std::string& subcommand,
   }
   if (rc != 0 && message) {
     *message = "colmap " + subcommand + " exited " + std::to_string(rc) + ": " +
-               (run.log.empty() ? std::string("(no log)") : LastLine(run.log));
+               (run.log.empty() ? std::string("(no log)") : ColmapFailureReason(run.log));
   }
   return rc;
 }

@@ -1,5 +1,7 @@
 #include "common/colmap/colmap.h"
 
+#include <fstream>
+
 #include <gtest/gtest.h>
 
 #include "common/util/error.h"
@@ -62,6 +64,24 @@ TEST(Colmap, MissingBinaryAndFailingCommandAreClear) {
                            &message);
   EXPECT_NE(rc, 0);
   EXPECT_NE(message.find("colmap point_triangulator exited"), std::string::npos) << message;
+}
+
+// The reason line drops glog's prefix, whose thread id glog pads with spaces, so that the same
+// failure gives the same message in every run (shards must reproduce the unsharded output).
+TEST(Colmap, FailureReasonDoesNotDependOnTheRun) {
+  TempDir dir;
+  const fs::path fake = dir.path() / "colmap";
+  {
+    std::ofstream script(fake);
+    script << "#!/bin/sh\necho 'I20261215 03:02:09.000001  4062 sfm.cc:100] working'\n"
+           << "echo 'F20261215 03:02:10.123456  4062 sfm.cc:473] Check failed: Solve()' >&2\n"
+           << "echo '*** Check failure stack trace: ***' >&2\nexit 134\n";
+  }
+  fs::permissions(fake, fs::perms::owner_all);
+  ColmapRun run{fake, dir.path() / "log.txt"};
+  std::string message;
+  EXPECT_EQ(RunColmap(run, "point_triangulator", {}, &message), 134);
+  EXPECT_EQ(message, "colmap point_triangulator exited 134: sfm.cc:473] Check failed: Solve()");
 }
 
 // Database images at known poses, the query (camera 3) unknown: triangulate with COLMAP's

@@ -168,12 +168,12 @@ void GeoRegisterOptions::Check() const {
 
 GeoRegistration GeoRegister(const std::vector<Eigen::Vector3d>& model_centres,
                             const std::vector<Eigen::Vector3d>& geo_centres,
-                            const Eigen::Vector3d& gravity, const GeoRegisterOptions& o) {
+                            const Eigen::Vector3d& gravity, const GeoRegisterOptions& options) {
   GeoRegistration out;
   const int n = static_cast<int>(model_centres.size());
   if (geo_centres.size() != model_centres.size()) throw Error("geo-register: sizes differ");
-  const bool five = o.model == GeoModel::k5Dof;
-  const int sample_size = five ? 2 : 3;
+  const bool gravity_known = options.model == GeoModel::k5Dof;  // 5DoF: yaw, scale, translation
+  const int sample_size = gravity_known ? 2 : 3;
   if (n < sample_size) {
     out.message = "too few geotagged cameras (" + std::to_string(n) + ", need " +
                   std::to_string(sample_size) + ")";
@@ -181,37 +181,37 @@ GeoRegistration GeoRegister(const std::vector<Eigen::Vector3d>& model_centres,
   }
   Eigen::Quaterniond upright = Eigen::Quaterniond::Identity();
   std::vector<Eigen::Vector3d> src = model_centres;
-  if (five) {
+  if (gravity_known) {
     upright = UprightRotation(gravity);
     for (auto& p : src) p = upright * p;
   }
   auto estimate = [&](const std::vector<int>& idx) -> std::optional<Sim3d> {
     const auto s = Pick(src, idx), d = Pick(geo_centres, idx);
-    return five ? EstimateSim3Upright(s, d, o.use_altitude) : EstimateSim3Umeyama(s, d);
+    return gravity_known ? EstimateSim3Upright(s, d, options.use_altitude) : EstimateSim3Umeyama(s, d);
   };
   auto inliers_of = [&](const Sim3d& t, std::vector<int>* idx, double* cost) {
     idx->clear();
     *cost = 0;
     for (int i = 0; i < n; ++i) {
-      const double r = Residual(t, src[i], geo_centres[i], o.use_altitude);
-      if (r <= o.threshold_m) idx->push_back(i);
-      *cost += std::min(r, o.threshold_m);
+      const double r = Residual(t, src[i], geo_centres[i], options.use_altitude);
+      if (r <= options.threshold_m) idx->push_back(i);
+      *cost += std::min(r, options.threshold_m);
     }
   };
 
-  Random rng(o.seed);
+  Random rng(options.seed);
   std::optional<Sim3d> best;
   std::vector<int> best_inliers;
   double best_cost = INFINITY;
-  int needed = o.max_iterations;
-  for (int it = 0; it < std::min(needed, o.max_iterations); ++it) {
+  int needed = options.max_iterations;
+  for (int it = 0; it < std::min(needed, options.max_iterations); ++it) {
     std::vector<int> sample;
     while (static_cast<int>(sample.size()) < sample_size) {
       const int k = rng.Int(n);
       if (std::find(sample.begin(), sample.end(), k) == sample.end()) sample.push_back(k);
     }
     // Cameras cut from one panorama share a geotag: such a sample fixes no scale.
-    if (CountDistinct(geo_centres, sample, o.threshold_m) < sample_size) continue;
+    if (CountDistinct(geo_centres, sample, options.threshold_m) < sample_size) continue;
     auto model = estimate(sample);
     if (!model) continue;
     std::vector<int> inl;
@@ -234,45 +234,45 @@ GeoRegistration GeoRegister(const std::vector<Eigen::Vector3d>& model_centres,
     const double w = static_cast<double>(inl.size()) / n;
     const double p_good = std::pow(w, sample_size);
     if (p_good >= 1 - 1e-12) break;
-    needed = static_cast<int>(std::ceil(std::log(1 - o.confidence) / std::log(1 - p_good)));
+    needed = static_cast<int>(std::ceil(std::log(1 - options.confidence) / std::log(1 - p_good)));
   }
-  const int distinct = best ? CountDistinct(geo_centres, best_inliers, o.threshold_m) : 0;
+  const int distinct = best ? CountDistinct(geo_centres, best_inliers, options.threshold_m) : 0;
   out.distinct_positions = distinct;
-  if (best && distinct < o.min_distinct_positions) {
+  if (best && distinct < options.min_distinct_positions) {
     out.message = "the inliers span only " + std::to_string(distinct) +
-                  " distinct geotag positions (need " + std::to_string(o.min_distinct_positions) +
+                  " distinct geotag positions (need " + std::to_string(options.min_distinct_positions) +
                   ")";
     return out;
   }
   if (!best || static_cast<int>(best_inliers.size()) < sample_size) {
-    out.message = five ? "no consistent similarity (cameras coincide or disagree)"
+    out.message = gravity_known ? "no consistent similarity (cameras coincide or disagree)"
                        : "no consistent similarity (degenerate: collinear or coincident cameras?)";
     return out;
   }
   Sim3d t = *best;
-  if (o.refine) {
+  if (options.refine) {
     double log_scale = std::log(t.scale);
     double trans[3] = {t.translation.x(), t.translation.y(), t.translation.z()};
     double q[4] = {t.rotation.w(), t.rotation.x(), t.rotation.y(), t.rotation.z()};
     double yaw =
         std::atan2(t.rotation.toRotationMatrix()(1, 0), t.rotation.toRotationMatrix()(0, 0));
     ceres::Problem problem;
-    const int dims = o.use_altitude ? 3 : 2;
+    const int dims = options.use_altitude ? 3 : 2;
     for (int i : best_inliers) {
-      ceres::LossFunction* loss = new ceres::CauchyLoss(o.threshold_m);
-      if (five) {
+      ceres::LossFunction* loss = new ceres::CauchyLoss(options.threshold_m);
+      if (gravity_known) {
         auto* f = new ceres::AutoDiffCostFunction<Residual5, ceres::DYNAMIC, 1, 1, 3>(
-            new Residual5{{src[i], geo_centres[i], o.use_altitude}}, dims);
+            new Residual5{{src[i], geo_centres[i], options.use_altitude}}, dims);
         problem.AddResidualBlock(f, loss, &yaw, &log_scale, trans);
       } else {
         auto* f = new ceres::AutoDiffCostFunction<Residual7, ceres::DYNAMIC, 4, 1, 3>(
-            new Residual7{{src[i], geo_centres[i], o.use_altitude}}, dims);
+            new Residual7{{src[i], geo_centres[i], options.use_altitude}}, dims);
         problem.AddResidualBlock(f, loss, q, &log_scale, trans);
       }
     }
-    if (!five) problem.SetManifold(q, new ceres::QuaternionManifold());
+    if (!gravity_known) problem.SetManifold(q, new ceres::QuaternionManifold());
     // Without altitudes the vertical offset is unobservable: keep it.
-    if (!o.use_altitude) problem.SetManifold(trans, new ceres::SubsetManifold(3, {2}));
+    if (!options.use_altitude) problem.SetManifold(trans, new ceres::SubsetManifold(3, {2}));
     ceres::Solver::Options so;
     so.max_num_iterations = 50;
     so.num_threads = 1;
@@ -280,7 +280,7 @@ GeoRegistration GeoRegister(const std::vector<Eigen::Vector3d>& model_centres,
     ceres::Solve(so, &problem, &summary);
     if (summary.IsSolutionUsable()) {
       const Eigen::Quaterniond r =
-          five ? Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()))
+          gravity_known ? Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()))
                : Eigen::Quaterniond(q[0], q[1], q[2], q[3]);
       t = Sim3d(std::exp(log_scale), r, Eigen::Vector3d(trans[0], trans[1], trans[2]));
     }
@@ -291,8 +291,8 @@ GeoRegistration GeoRegister(const std::vector<Eigen::Vector3d>& model_centres,
   double sq = 0;
   for (int i = 0; i < n; ++i) {
     const double r =
-        Residual(out.world_from_model, model_centres[i], geo_centres[i], o.use_altitude);
-    if (r <= o.threshold_m) {
+        Residual(out.world_from_model, model_centres[i], geo_centres[i], options.use_altitude);
+    if (r <= options.threshold_m) {
       out.inliers[i] = 1;
       ++out.num_inliers;
       sq += r * r;

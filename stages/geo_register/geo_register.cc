@@ -93,11 +93,11 @@ std::optional<Rigid3d> AlignWithColmap(const fs::path& colmap, const nlohmann::j
 
 // vloc's registration of a local model to the geotags of its database cameras (thesis
 // Sec. 3.4.3): LO-RANSAC over camera centres, 5DoF with gravity from the cameras of known
-// orientation (7DoF when none is known, noted in the details `d`). The query's pose in the
+// orientation (7DoF when none is known, noted in `detail`). The query's pose in the
 // world frame, or nullopt with `why` set.
 std::optional<Rigid3d> RegisterToGeotags(const nlohmann::json& rec,
                                          const std::map<std::string, Geotag>& tags,
-                                         const GeoRegisterOptions& registration, nlohmann::json* d,
+                                         const GeoRegisterOptions& registration, nlohmann::json* detail,
                                          std::string* why) {
   std::vector<Eigen::Vector3d> src, dst;
   std::vector<Eigen::Quaterniond> cam_from_model, cam_from_world;
@@ -116,19 +116,19 @@ std::optional<Rigid3d> RegisterToGeotags(const nlohmann::json& rec,
   GeoRegisterOptions ro = registration;
   if (ro.model == GeoModel::k5Dof && cam_from_model.empty()) {
     ro.model = GeoModel::k7Dof;  // no known orientation: no gravity
-    (*d)["note"] = "no database orientation known: 7DoF instead of 5DoF";
+    (*detail)["note"] = "no database orientation known: 7DoF instead of 5DoF";
   }
   const Eigen::Vector3d gravity = ro.model == GeoModel::k5Dof
                                       ? MedianGravity(cam_from_model, cam_from_world)
                                       : Eigen::Vector3d(0, 0, -1);
   const GeoRegistration g = GeoRegister(src, dst, gravity, ro);
-  (*d)["registration"] = NameOf(GeoModelNames(), ro.model);
-  (*d)["geotagged_cameras"] = static_cast<int>(src.size());
-  (*d)["inliers"] = g.num_inliers;
-  (*d)["distinct_positions"] = g.distinct_positions;
-  (*d)["rms_residual_m"] = g.rms_residual_m;
+  (*detail)["registration"] = NameOf(GeoModelNames(), ro.model);
+  (*detail)["geotagged_cameras"] = static_cast<int>(src.size());
+  (*detail)["inliers"] = g.num_inliers;
+  (*detail)["distinct_positions"] = g.distinct_positions;
+  (*detail)["rms_residual_m"] = g.rms_residual_m;
   if (g.ok) {
-    (*d)["scale"] = g.world_from_model.scale;
+    (*detail)["scale"] = g.world_from_model.scale;
     return TransformPose(g.world_from_model, PoseFromJson(rec.at("query").at("cam_from_frame")));
   }
   *why = g.message;
@@ -205,24 +205,24 @@ int RunGeoRegister(GeoRegisterStageOptions options, const nlohmann::json& resolv
   for (size_t index = 0; index < models.size(); ++index) try {
       const nlohmann::json& rec = models[index];
       const std::string name = rec.at("name");
-      nlohmann::json d = {{"name", name}, {"model_status", rec.at("status")}};
+      nlohmann::json detail = {{"name", name}, {"model_status", rec.at("status")}};
       std::optional<Rigid3d> pose;
       std::string why;
       if (rec.at("status") != "registered") {
         why = rec.value("message", rec.at("status").get<std::string>());
       } else if (rec.at("frame") == "world") {
         pose = PoseFromJson(rec.at("query").at("cam_from_frame"));
-        d["registration"] = "known database poses (world frame)";
+        detail["registration"] = "known database poses (world frame)";
       } else if (options.engine == GeoEngine::kColmap) {
         pose = AlignWithColmap(options.colmap, rec, tags, options.registration.threshold_m, &why);
-        d["registration"] = "colmap model_aligner";
+        detail["registration"] = "colmap model_aligner";
       } else {
-        pose = RegisterToGeotags(rec, tags, options.registration, &d, &why);
+        pose = RegisterToGeotags(rec, tags, options.registration, &detail, &why);
       }
       if (pose && options.max_jump_m > 0) {
         if (auto f = fallback.find(name); f != fallback.end()) {
           const double jump = PositionError(f->second, *pose);
-          d["distance_from_fallback_m"] = jump;
+          detail["distance_from_fallback_m"] = jump;
           if (jump > options.max_jump_m) {
             pose.reset();
             why = "registered pose " + FormatDouble(jump) +
@@ -231,25 +231,25 @@ int RunGeoRegister(GeoRegisterStageOptions options, const nlohmann::json& resolv
         }
       }
       if (pose) {
-        d["source"] = "local_model";
+        detail["source"] = "local_model";
       } else if (auto f = fallback.find(name); f != fallback.end()) {
         pose = f->second;
-        d["source"] = "fallback_" + options.fallback_label;
-        d["reason"] = why;
+        detail["source"] = "fallback_" + options.fallback_label;
+        detail["reason"] = why;
       } else {
-        d["source"] = "none";
-        d["reason"] = why;
+        detail["source"] = "none";
+        detail["reason"] = why;
       }
-      sources[d["source"].get<std::string>()]++;
+      sources[detail["source"].get<std::string>()]++;
       if (pose) poses.push_back({name, *pose});
-      details.push_back(std::move(d));
+      details.push_back(std::move(detail));
     } catch (const std::exception& e) {  // a field missing or invalid: name the file and record
       throw FormatError(options.models.string(),
                         "record " + std::to_string(index + 1) + ": " + e.what());
     }
   WritePoses(options.output, poses);
   JsonLinesWriter details_out(options.details, kQueryDetailsFormat, /*resume=*/false);
-  for (const nlohmann::json& d : details) details_out.Append(d);
+  for (const nlohmann::json& detail : details) details_out.Append(detail);
   details_out.Commit();
   provenance.AddInput(options.models);
   if (!options.fallback_poses.empty()) provenance.AddInput(options.fallback_poses);

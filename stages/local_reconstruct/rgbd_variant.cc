@@ -80,8 +80,8 @@ nlohmann::json LocalizeQuery(const RgbdContext& ctx, const std::string& query) {
   nlohmann::json seconds = nlohmann::json::object();
   auto camera = query_cameras.find(query);
   std::vector<std::string> images;
-  if (auto sl = shortlists.find(query); sl != shortlists.end()) {
-    for (const std::string& db : sl->second) {
+  if (auto shortlist = shortlists.find(query); shortlist != shortlists.end()) {
+    for (const std::string& db : shortlist->second) {
       if (static_cast<int>(images.size()) >= rgbd.candidates) break;
       images.push_back(db);
     }
