@@ -1,6 +1,7 @@
 #include "common/camera/camera.h"
 
 #include <cmath>
+#include <limits>
 
 #include <Eigen/Dense>
 
@@ -21,6 +22,8 @@ constexpr ModelInfo kModels[] = {
     {CameraModelId::kSimpleRadial, "SIMPLE_RADIAL", 4},
     {CameraModelId::kRadial, "RADIAL", 5},
     {CameraModelId::kOpenCV, "OPENCV", 8},
+    {CameraModelId::kOpenCVFisheye, "OPENCV_FISHEYE", 8},
+    {CameraModelId::kFullOpenCV, "FULL_OPENCV", 12},
 };
 
 const ModelInfo& Info(CameraModelId id) {
@@ -30,27 +33,54 @@ const ModelInfo& Info(CameraModelId id) {
   throw Error("unknown camera model id " + std::to_string(static_cast<int>(id)));
 }
 
-// All supported models are special cases of OPENCV's k1, k2, p1, p2.
+// fx, fy, cx, cy first (else f, cx, cy).
+bool HasTwoFocals(CameraModelId model) {
+  return model == CameraModelId::kPinhole || model == CameraModelId::kOpenCV ||
+         model == CameraModelId::kOpenCVFisheye || model == CameraModelId::kFullOpenCV;
+}
+
+// The distortion of every supported model: radial k1..k6 (FULL_OPENCV's rational form; the
+// others leave k3..k6 at 0), tangential p1, p2, or the fisheye polynomial in theta.
 struct Distortion {
-  double k1 = 0, k2 = 0, p1 = 0, p2 = 0;
+  bool fisheye = false;
+  double k1 = 0, k2 = 0, k3 = 0, k4 = 0, k5 = 0, k6 = 0, p1 = 0, p2 = 0;
+
+  bool IsZero() const {
+    return k1 == 0 && k2 == 0 && k3 == 0 && k4 == 0 && k5 == 0 && k6 == 0 && p1 == 0 && p2 == 0;
+  }
 };
 
 Distortion DistortionOf(const Camera& camera) {
   const std::vector<double>& p = camera.params;
+  Distortion d;
   switch (camera.model) {
     case CameraModelId::kSimpleRadial:
-      return {p[3], 0, 0, 0};
+      d.k1 = p[3];
+      break;
     case CameraModelId::kRadial:
-      return {p[3], p[4], 0, 0};
+      d.k1 = p[3], d.k2 = p[4];
+      break;
     case CameraModelId::kOpenCV:
-      return {p[4], p[5], p[6], p[7]};
+      d.k1 = p[4], d.k2 = p[5], d.p1 = p[6], d.p2 = p[7];
+      break;
+    case CameraModelId::kOpenCVFisheye:
+      d.fisheye = true;
+      d.k1 = p[4], d.k2 = p[5], d.k3 = p[6], d.k4 = p[7];
+      break;
+    case CameraModelId::kFullOpenCV:
+      d.k1 = p[4], d.k2 = p[5], d.p1 = p[6], d.p2 = p[7];
+      d.k3 = p[8], d.k4 = p[9], d.k5 = p[10], d.k6 = p[11];
+      break;
     default:
-      return {};
+      break;
   }
+  return d;
 }
 
-// Distorted normalized coordinates and their Jacobian w.r.t. the undistorted ones.
-Eigen::Vector2d Distort(const Distortion& d, const Eigen::Vector2d& x, Eigen::Matrix2d* jacobian) {
+// OPENCV's distortion (and its special cases RADIAL, SIMPLE_RADIAL) with its analytic Jacobian
+// w.r.t. the undistorted coordinates.
+Eigen::Vector2d DistortOpenCV(const Distortion& d, const Eigen::Vector2d& x,
+                              Eigen::Matrix2d* jacobian) {
   const double u = x.x(), v = x.y();
   const double uu = u * u, vv = v * v, uv = u * v, r2 = uu + vv;
   const double radial = d.k1 * r2 + d.k2 * r2 * r2;
@@ -64,6 +94,43 @@ Eigen::Vector2d Distort(const Distortion& d, const Eigen::Vector2d& x, Eigen::Ma
     (*jacobian)(1, 1) = 1 + radial + 2 * vv * dradial + 2 * d.p2 * u + 6 * d.p1 * v;
   }
   return out;
+}
+
+// FULL_OPENCV's rational radial distortion and OPENCV_FISHEYE's equidistant one (COLMAP 3.8's
+// formulas, camera.h).
+Eigen::Vector2d DistortGeneral(const Distortion& d, const Eigen::Vector2d& x) {
+  const double u = x.x(), v = x.y();
+  const double uu = u * u, vv = v * v, uv = u * v, r2 = uu + vv;
+  if (d.fisheye) {
+    const double r = std::sqrt(r2);
+    if (r < std::numeric_limits<double>::epsilon()) return x;
+    const double theta = std::atan(r), t2 = theta * theta, t4 = t2 * t2, t6 = t4 * t2,
+                 t8 = t4 * t4;
+    const double theta_d = theta * (1 + d.k1 * t2 + d.k2 * t4 + d.k3 * t6 + d.k4 * t8);
+    return x * (theta_d / r);
+  }
+  const double r4 = r2 * r2, r6 = r4 * r2;
+  const double radial =
+      (1 + d.k1 * r2 + d.k2 * r4 + d.k3 * r6) / (1 + d.k4 * r2 + d.k5 * r4 + d.k6 * r6);
+  return {u * radial + 2 * d.p1 * uv + d.p2 * (r2 + 2 * uu),
+          v * radial + 2 * d.p2 * uv + d.p1 * (r2 + 2 * vv)};
+}
+
+// Distorted normalized coordinates and their Jacobian w.r.t. the undistorted ones (analytic for
+// OPENCV and its special cases; central differences otherwise, as COLMAP's
+// IterativeUndistortion).
+Eigen::Vector2d Distort(const Distortion& d, const Eigen::Vector2d& x, Eigen::Matrix2d* jacobian) {
+  const bool general = d.fisheye || d.k3 != 0 || d.k4 != 0 || d.k5 != 0 || d.k6 != 0;
+  if (!general) return DistortOpenCV(d, x, jacobian);
+  if (jacobian != nullptr) {
+    for (int axis = 0; axis < 2; ++axis) {
+      const double h = std::max(1e-10, std::abs(x[axis]) * 1e-6);
+      Eigen::Vector2d plus = x, minus = x;
+      plus[axis] += h, minus[axis] -= h;
+      jacobian->col(axis) = (DistortGeneral(d, plus) - DistortGeneral(d, minus)) / (2 * h);
+    }
+  }
+  return DistortGeneral(d, x);
 }
 
 }  // namespace
@@ -109,21 +176,19 @@ Camera Camera::CreatePinhole(int width, int height, double fx, double fy, double
 
 double Camera::FocalX() const { return params[0]; }
 double Camera::FocalY() const {
-  return model == CameraModelId::kPinhole || model == CameraModelId::kOpenCV ? params[1]
-                                                                             : params[0];
+  return HasTwoFocals(model) ? params[1] : params[0];
 }
 double Camera::PrincipalX() const {
-  return model == CameraModelId::kPinhole || model == CameraModelId::kOpenCV ? params[2]
-                                                                             : params[1];
+  return HasTwoFocals(model) ? params[2] : params[1];
 }
 double Camera::PrincipalY() const {
-  return model == CameraModelId::kPinhole || model == CameraModelId::kOpenCV ? params[3]
-                                                                             : params[2];
+  return HasTwoFocals(model) ? params[3] : params[2];
 }
 
 bool Camera::HasDistortion() const {
+  // A fisheye without coefficients is still equidistant, not pinhole.
   const Distortion d = DistortionOf(*this);
-  return d.k1 != 0 || d.k2 != 0 || d.p1 != 0 || d.p2 != 0;
+  return d.fisheye || !d.IsZero();
 }
 
 Eigen::Matrix3d Camera::CalibrationMatrix() const {
@@ -144,7 +209,25 @@ Eigen::Vector2d Camera::CamFromImg(const Eigen::Vector2d& pixel) const {
   const Eigen::Vector2d target((pixel.x() - PrincipalX()) / FocalX(),
                                (pixel.y() - PrincipalY()) / FocalY());
   const Distortion d = DistortionOf(*this);
-  if (d.k1 == 0 && d.k2 == 0 && d.p1 == 0 && d.p2 == 0) return target;
+  if (!d.fisheye && d.IsZero()) return target;
+  if (d.fisheye) {
+    // Equidistant fisheye: the distorted angle theta_d = |target| is a polynomial in theta;
+    // Newton on it in one dimension, then r = tan(theta) along the same direction. Angles at
+    // or beyond 90 degrees have no ray with z > 0: NaN.
+    const double theta_d = target.norm();
+    if (theta_d < std::numeric_limits<double>::epsilon()) return target;
+    double theta = theta_d;
+    for (int iteration = 0; iteration < 100; ++iteration) {
+      const double t2 = theta * theta, t4 = t2 * t2, t6 = t4 * t2, t8 = t4 * t4;
+      const double f = theta * (1 + d.k1 * t2 + d.k2 * t4 + d.k3 * t6 + d.k4 * t8) - theta_d;
+      const double df = 1 + 3 * d.k1 * t2 + 5 * d.k2 * t4 + 7 * d.k3 * t6 + 9 * d.k4 * t8;
+      const double step = f / df;
+      theta -= step;
+      if (std::abs(step) < 1e-15 || !std::isfinite(theta)) break;
+    }
+    if (!(theta >= 0 && theta < M_PI / 2)) return Eigen::Vector2d::Constant(NAN);
+    return target * (std::tan(theta) / theta_d);
+  }
   // Newton's method on Distort(x) = target, starting from the distorted point.
   Eigen::Vector2d x = target;
   for (int iteration = 0; iteration < 100; ++iteration) {
@@ -187,8 +270,7 @@ Camera Camera::Scaled(double factor) const {
   Camera scaled = *this;
   scaled.width = std::max(1, static_cast<int>(std::lround(width * factor)));
   scaled.height = std::max(1, static_cast<int>(std::lround(height * factor)));
-  const bool two_focals = model == CameraModelId::kPinhole || model == CameraModelId::kOpenCV;
-  const int num_intrinsics = two_focals ? 4 : 3;
+  const int num_intrinsics = HasTwoFocals(model) ? 4 : 3;
   for (int i = 0; i < num_intrinsics; ++i) scaled.params[i] *= factor;
   return scaled;
 }

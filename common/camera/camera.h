@@ -8,6 +8,16 @@
 //   2  SIMPLE_RADIAL   f, cx, cy, k
 //   3  RADIAL          f, cx, cy, k1, k2
 //   4  OPENCV          fx, fy, cx, cy, k1, k2, p1, p2
+//   5  OPENCV_FISHEYE  fx, fy, cx, cy, k1, k2, k3, k4
+//   6  FULL_OPENCV     fx, fy, cx, cy, k1, k2, p1, p2, k3, k4, k5, k6
+//
+// Distortion as COLMAP 3.8 computes it (src/base/camera_models.h), on normalized coordinates
+// (u, v) = (x/z, y/z), r2 = u^2 + v^2:
+//   OPENCV, RADIAL, SIMPLE_RADIAL  u' = u (1 + k1 r2 + k2 r2^2) + 2 p1 u v + p2 (r2 + 2 u^2)
+//   FULL_OPENCV    radial factor (1 + k1 r2 + k2 r4 + k3 r6) / (1 + k4 r2 + k5 r4 + k6 r6)
+//   OPENCV_FISHEYE theta = atan(r), theta_d = theta (1 + k1 theta^2 + k2 theta^4 + k3 theta^6
+//                  + k4 theta^8), u' = u theta_d / r (equidistant fisheye; the point must be
+//                  in front of the camera)
 //
 // Pixel convention (COLMAP's): the centre of the top-left pixel is (0.5, 0.5); the image
 // spans [0, width] x [0, height]. Camera frame: x right, y down, z forward (looking direction).
@@ -27,6 +37,8 @@ enum class CameraModelId : int {
   kSimpleRadial = 2,
   kRadial = 3,
   kOpenCV = 4,
+  kOpenCVFisheye = 5,
+  kFullOpenCV = 6,
 };
 
 // "SIMPLE_RADIAL" -> kSimpleRadial; throws Error naming the supported models otherwise.

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
 #include <random>
 
 #include "common/util/error.h"
@@ -18,7 +20,70 @@ std::vector<Camera> AllModels() {
       Camera::Create(CameraModelId::kRadial, 1024, 768, {700, 512, 384, -0.12, 0.03}),
       Camera::Create(CameraModelId::kOpenCV, 1024, 768,
                      {700, 705, 510, 380, -0.2, 0.05, 1e-3, -5e-4}),
+      // A GoPro-like fisheye and a wide FULL_OPENCV lens (coefficients of real calibrations'
+      // order of magnitude).
+      Camera::Create(CameraModelId::kOpenCVFisheye, 1280, 960,
+                     {560, 561, 641, 479, 0.05, -0.01, 0.003, -0.0004}),
+      Camera::Create(CameraModelId::kFullOpenCV, 1024, 768,
+                     {650, 652, 512, 384, -0.08, 0.01, 5e-4, -3e-4, 0.001, 0.02, 0.004, 5e-4}),
   };
+}
+
+// COLMAP 3.8's Distortion() of OpenCVFisheyeCameraModel and FullOpenCVCameraModel
+// (src/base/camera_models.h), written out here independently of camera.cc: du, dv are added to
+// the normalized coordinates.
+Eigen::Vector2d ColmapDistortion(const Camera& camera, double u, double v) {
+  const std::vector<double>& p = camera.params;
+  double du = 0, dv = 0;
+  if (camera.model == CameraModelId::kOpenCVFisheye) {
+    const double k1 = p[4], k2 = p[5], k3 = p[6], k4 = p[7];
+    const double r = std::sqrt(u * u + v * v);
+    if (r > std::numeric_limits<double>::epsilon()) {
+      const double theta = std::atan(r);
+      const double theta2 = theta * theta, theta4 = theta2 * theta2, theta6 = theta4 * theta2,
+                   theta8 = theta4 * theta4;
+      const double thetad =
+          theta * (1 + k1 * theta2 + k2 * theta4 + k3 * theta6 + k4 * theta8);
+      du = u * thetad / r - u;
+      dv = v * thetad / r - v;
+    }
+  } else {
+    const double k1 = p[4], k2 = p[5], p1 = p[6], p2 = p[7], k3 = p[8], k4 = p[9], k5 = p[10],
+                 k6 = p[11];
+    const double u2 = u * u, uv = u * v, v2 = v * v, r2 = u2 + v2, r4 = r2 * r2, r6 = r4 * r2;
+    const double radial = (1 + k1 * r2 + k2 * r4 + k3 * r6) / (1 + k4 * r2 + k5 * r4 + k6 * r6);
+    du = u * radial + 2 * p1 * uv + p2 * (r2 + 2 * u2) - u;
+    dv = v * radial + 2 * p2 * uv + p1 * (r2 + 2 * v2) - v;
+  }
+  // ImageFromWorld: x = fx (u + du) + cx.
+  return {p[0] * (u + du) + p[2], p[1] * (v + dv) + p[3]};
+}
+
+TEST(Camera, FisheyeAndFullOpenCVFollowColmapsFormulas) {
+  for (const Camera& camera : AllModels()) {
+    if (camera.model != CameraModelId::kOpenCVFisheye &&
+        camera.model != CameraModelId::kFullOpenCV)
+      continue;
+    for (double u = -0.9; u <= 0.9; u += 0.1) {
+      for (double v = -0.7; v <= 0.7; v += 0.1) {
+        const Eigen::Vector2d expected = ColmapDistortion(camera, u, v);
+        EXPECT_LT((camera.ImgFromCam({u, v}) - expected).norm(), 1e-9)
+            << camera.ModelName() << " at " << u << ", " << v;
+      }
+    }
+    EXPECT_TRUE(camera.HasDistortion());
+    EXPECT_EQ(camera.FocalY(), camera.params[1]);
+    EXPECT_EQ(camera.PrincipalY(), camera.params[3]);
+    const Camera half = camera.Scaled(0.5);
+    EXPECT_EQ(half.params[3], camera.params[3] / 2);
+    EXPECT_EQ(half.params[4], camera.params[4]) << "distortion is unchanged";
+  }
+  // Far off-axis a fisheye keeps mapping monotonically (60 degrees from the axis).
+  const Camera fisheye = AllModels()[5];
+  const double u = std::tan(60 * M_PI / 180);
+  EXPECT_GT(fisheye.ImgFromCam({u, 0}).x(), fisheye.ImgFromCam({u * 0.9, 0}).x());
+  EXPECT_LT((fisheye.CamFromImg(fisheye.ImgFromCam({u, 0})) - Eigen::Vector2d(u, 0)).norm(),
+            1e-9);
 }
 
 TEST(Camera, ModelIdsAndNamesMatchColmap) {
@@ -28,6 +93,10 @@ TEST(Camera, ModelIdsAndNamesMatchColmap) {
   EXPECT_EQ(static_cast<int>(CameraModelFromName("RADIAL")), 3);
   EXPECT_EQ(static_cast<int>(CameraModelFromName("OPENCV")), 4);
   EXPECT_EQ(CameraModelNumParams(CameraModelId::kOpenCV), 8);
+  EXPECT_EQ(static_cast<int>(CameraModelFromName("OPENCV_FISHEYE")), 5);
+  EXPECT_EQ(CameraModelNumParams(CameraModelId::kOpenCVFisheye), 8);
+  EXPECT_EQ(static_cast<int>(CameraModelFromName("FULL_OPENCV")), 6);
+  EXPECT_EQ(CameraModelNumParams(CameraModelId::kFullOpenCV), 12);
   EXPECT_THROW(CameraModelFromName("FISHEYE"), Error);
 }
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include "common/util/error.h"
@@ -56,22 +57,48 @@ std::vector<ThresholdPair> ParseThresholds(const std::string& spec) {
 
 std::vector<QueryError> ComputeErrors(const std::vector<NamedPose>& reference,
                                       const std::vector<NamedPose>& estimates, bool position_2d,
-                                      int* unknown) {
+                                      int* unknown, int* matched_by_suffix) {
+  // Reference names, and every trailing part of them after a '/', for the estimates whose
+  // names are bare file names or camera/file (hloc's and LTVL's submissions).
+  std::set<std::string> reference_names;
+  std::map<std::string, std::vector<std::string>> by_suffix;
+  for (const NamedPose& ref : reference) {
+    if (!reference_names.insert(ref.name).second)
+      throw Error("reference pose '" + ref.name + "' appears twice");
+    for (size_t slash = ref.name.find('/'); slash != std::string::npos;
+         slash = ref.name.find('/', slash + 1))
+      by_suffix[ref.name.substr(slash + 1)].push_back(ref.name);
+  }
   std::map<std::string, const Rigid3d*> est;
+  int unknown_names = 0, suffix_names = 0;
   for (const NamedPose& p : estimates) {
-    if (!est.emplace(p.name, &p.cam_from_world).second)
-      throw Error("estimate '" + p.name + "' appears twice");
+    std::string name = p.name;
+    if (!reference_names.count(name)) {
+      auto found = by_suffix.find(name);
+      if (found == by_suffix.end()) {
+        ++unknown_names;
+        continue;
+      }
+      if (found->second.size() > 1) {
+        throw Error("estimate '" + name + "' is the file name of " +
+                    std::to_string(found->second.size()) + " reference queries ('" +
+                    found->second[0] + "', '" + found->second[1] +
+                    "', ...): the names are ambiguous; give full dataset paths");
+      }
+      name = found->second[0];
+      ++suffix_names;
+    }
+    if (!est.emplace(name, &p.cam_from_world).second)
+      throw Error("estimate '" + name + "' appears twice");
   }
   std::vector<QueryError> out;
-  std::map<std::string, bool> seen;
   for (const NamedPose& ref : reference) {
-    if (seen[ref.name]) throw Error("reference pose '" + ref.name + "' appears twice");
-    seen[ref.name] = true;
     QueryError e;
     e.name = ref.name;
     auto it = est.find(ref.name);
     if (it != est.end()) {
       e.localized = true;
+      e.estimate = *it->second;
       e.position_m = position_2d ? PositionError2d(ref.cam_from_world, *it->second)
                                  : PositionError(ref.cam_from_world, *it->second);
       e.rotation_deg = RotationErrorDeg(ref.cam_from_world, *it->second);
@@ -81,11 +108,8 @@ std::vector<QueryError> ComputeErrors(const std::vector<NamedPose>& reference,
     }
     out.push_back(e);
   }
-  if (unknown != nullptr) {
-    *unknown = 0;
-    for (const NamedPose& p : estimates)
-      if (!seen.count(p.name)) ++*unknown;
-  }
+  if (unknown != nullptr) *unknown = unknown_names;
+  if (matched_by_suffix != nullptr) *matched_by_suffix = suffix_names;
   return out;
 }
 

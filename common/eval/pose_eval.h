@@ -31,14 +31,19 @@ struct QueryError {
   bool localized = false;  // an estimate exists
   double position_m = std::numeric_limits<double>::infinity();
   double rotation_deg = std::numeric_limits<double>::infinity();
+  Rigid3d estimate;  // the estimated cam_from_world, when localized
 };
 
-// One entry per reference pose, in reference order. `unknown` (if not null) receives the
-// number of estimates whose name has no reference. Duplicate names in either list are a
-// FormatError-worthy mistake: throws Error naming the first duplicate.
+// One entry per reference pose, in reference order. An estimate is matched to the reference
+// of the same name; an estimate whose name is none but is the trailing part of exactly one
+// reference name after a '/' (a bare file name "IMG_1.jpg" or "camera/IMG_1.jpg", as hloc and
+// the Long-Term Visual Localization benchmark write them) is matched to that one, counted in
+// `matched_by_suffix`; the trailing part of several is ambiguous: throws Error naming them.
+// `unknown` receives the number of estimates matched to no reference. Two estimates for one
+// reference, or a duplicate reference, throw Error naming it.
 std::vector<QueryError> ComputeErrors(const std::vector<NamedPose>& reference,
                                       const std::vector<NamedPose>& estimates, bool position_2d,
-                                      int* unknown = nullptr);
+                                      int* unknown = nullptr, int* matched_by_suffix = nullptr);
 
 // Fraction in [0, 1]; 0 for an empty list.
 double Recall(const std::vector<QueryError>& errors, const ThresholdPair& threshold);

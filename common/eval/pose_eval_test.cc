@@ -15,6 +15,38 @@ NamedPose At(const std::string& name, const Eigen::Vector3d& centre, double yaw_
   return {name, CamFromWorldFromCenter(r, centre)};
 }
 
+// hloc's and the LTVL benchmark's pose files name queries by file name ("IMG_1.jpg") or
+// camera/file; they are matched when unambiguous, refused when not.
+TEST(PoseEval, BareFileNamesMatchTheirReferenceOrAreRefusedWhenAmbiguous) {
+  const std::vector<NamedPose> ref = {At("query/day/nexus5x/IMG_1.jpg", {0, 0, 0}, 0),
+                                      At("query/night/nexus5x/IMG_2.jpg", {5, 0, 0}, 0),
+                                      At("query/rear/IMG_3.jpg", {9, 0, 0}, 0),
+                                      At("query/front/IMG_3.jpg", {9, 1, 0}, 0)};
+  int unknown = -1, by_suffix = -1;
+  const auto errors = ComputeErrors(ref,
+                                    {At("IMG_1.jpg", {0, 0, 1}, 0), At("nexus5x/IMG_2.jpg", {5, 0, 2}, 0),
+                                     At("rear/IMG_3.jpg", {9, 0, 3}, 0), At("IMG_9.jpg", {0, 0, 0}, 0)},
+                                    false, &unknown, &by_suffix);
+  EXPECT_EQ(by_suffix, 3);
+  EXPECT_EQ(unknown, 1);
+  EXPECT_NEAR(errors[0].position_m, 1, 1e-9);
+  EXPECT_NEAR(errors[1].position_m, 2, 1e-9);
+  EXPECT_NEAR(errors[2].position_m, 3, 1e-9);
+  EXPECT_FALSE(errors[3].localized);
+  EXPECT_NEAR(CameraCenter(errors[0].estimate).z(), 1, 1e-9);
+  try {
+    ComputeErrors(ref, {At("IMG_3.jpg", {0, 0, 0}, 0)}, false);
+    FAIL() << "a file name of two queries must be refused";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("ambiguous"), std::string::npos) << e.what();
+  }
+  // A full name and a bare name of one query are two estimates for it.
+  EXPECT_THROW(ComputeErrors(ref, {At("query/day/nexus5x/IMG_1.jpg", {0, 0, 0}, 0),
+                                   At("IMG_1.jpg", {0, 0, 0}, 0)},
+                             false),
+               Error);
+}
+
 TEST(PoseEval, HandComputedErrors) {
   const std::vector<NamedPose> ref = {At("a", {0, 0, 0}, 0), At("b", {10, 10, 0}, 30),
                                       At("c", {0, 0, 0}, 0), At("d", {1, 1, 1}, 0)};

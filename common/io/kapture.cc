@@ -104,7 +104,7 @@ std::optional<Camera> ParseCamera(KaptureFileReader& file, const std::vector<std
   try {
     model = CameraModelFromName(params[0]);
   } catch (const Error&) {
-    return std::nullopt;  // e.g. FULL_OPENCV: kept as raw params, unusable as a camera
+    return std::nullopt;  // e.g. THIN_PRISM_FISHEYE: kept as raw params, unusable as a camera
   }
   const int64_t width = file.lines().ParseInt(params[1], "width");
   const int64_t height = file.lines().ParseInt(params[2], "height");

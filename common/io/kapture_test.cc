@@ -72,7 +72,8 @@ TEST(Kapture, ReadsSpecificationExample) {
   const Kapture k = ReadKapture(dir.path());
   EXPECT_EQ(k.version, "1.1");
   EXPECT_EQ(k.sensors.size(), 8u);
-  EXPECT_FALSE(k.sensors.at("cam01").camera.has_value()) << "FULL_OPENCV is kept raw";
+  ASSERT_TRUE(k.sensors.at("cam01").camera.has_value()) << "FULL_OPENCV is a camera model";
+  EXPECT_EQ(k.sensors.at("cam01").camera->model, CameraModelId::kFullOpenCV);
   EXPECT_EQ(k.sensors.at("cam01").params.size(), 15u);
   ASSERT_TRUE(k.sensors.at("phone0").camera.has_value());
   const Camera& phone = *k.sensors.at("phone0").camera;
@@ -89,7 +90,8 @@ TEST(Kapture, ReadsSpecificationExample) {
   ASSERT_EQ(k.records_gnss.size(), 1u);
   EXPECT_DOUBLE_EQ(k.records_gnss[0].y, 37.7749);
   EXPECT_EQ(k.records_gnss[0].utc, 1577836800u);
-  EXPECT_THROW(k.CameraOf("cam01"), Error);
+  EXPECT_EQ(k.CameraOf("cam01").params.size(), 12u);
+  EXPECT_THROW(k.CameraOf("lidar0"), Error);
 }
 
 TEST(Kapture, RigPosesComposeSensorFromRigWithRigFromWorld) {

@@ -1,27 +1,13 @@
 #include "common/localize/local_sfm.h"
 
-#include <cerrno>
-#include <csignal>
-#include <unistd.h>
-
-#include <cctype>
-
 #include "common/util/parallel.h"
 #include "common/util/resources.h"
+#include "common/util/workspace.h"
 
 namespace vloc {
 namespace {
 
 namespace fs = std::filesystem;
-
-std::string HostTag() {
-  char host[256] = {0};
-  if (gethostname(host, sizeof(host) - 1) != 0) return "host";
-  std::string tag;
-  for (const char* ch = host; *ch != 0; ++ch)
-    tag += std::isalnum(static_cast<unsigned char>(*ch)) ? *ch : '_';
-  return tag;
-}
 
 std::vector<std::string> ColmapMapperFlags(int threads) {
   return {"--Mapper.ba_refine_focal_length",
@@ -44,16 +30,6 @@ TwoViewConfig TwoViewConfigOf(GeometryModel model) {
       return TwoViewConfig::kUncalibrated;
   }
 }
-
-// Removes the workspace on every way out unless it is to be kept.
-struct WorkspaceCleanup {
-  fs::path dir;
-  bool keep;
-  ~WorkspaceCleanup() {
-    std::error_code ec;
-    if (!keep) fs::remove_all(dir, ec);
-  }
-};
 
 // database.db (cameras, images, keypoints, verified matches) and, for sfm-init, the input
 // model with the database images at their known poses.
@@ -130,9 +106,8 @@ LocalMatching MatchLocalProblem(const std::vector<LocalFeatures>& features,
   }
   auto verify = [&](const QueryMatcher& matcher, int i, LocalPair* p) {
     const VerifyResult v =
-        VerifyMatches(features[i].keypoints, features[p->b].keypoints,
-                      matcher.Match(features[p->b].descriptors), cameras[i], cameras[p->b],
-                      options.verify);
+        MatchAndVerify(matcher, features[i], features[p->b], cameras[i], cameras[p->b],
+                       options.verify);
     p->inliers = v.inliers;
     p->num_inliers = v.num_inliers;
   };
@@ -181,11 +156,10 @@ LocalSfmResult ReconstructLocalProblem(const LocalProblem& problem, const LocalS
   const fs::path root =
       options.workspace_root.empty() ? fs::temp_directory_path() : options.workspace_root;
   const std::string& query = problem.images.at(0);
-  const fs::path ws = root / LocalWorkspaceName(query);
+  const ScopedWorkspace workspace(root, "lr", query, options.keep_workspace);
+  const fs::path& ws = workspace.path();
   result.workspace = ws;
-  fs::remove_all(ws);
   fs::create_directories(ws / "images");
-  const WorkspaceCleanup cleanup{ws, options.keep_workspace};
   ImportLocalProblem(problem, options, ws);
   result.import_seconds = phase.Seconds();
 
@@ -248,33 +222,8 @@ LocalSfmResult ReconstructLocalProblem(const LocalProblem& problem, const LocalS
   return result;
 }
 
-std::string LocalWorkspaceName(const std::string& query) {
-  std::string name = "vloc-lr-" + HostTag() + "-" + std::to_string(getpid()) + "-";
-  for (char ch : query) name += std::isalnum(static_cast<unsigned char>(ch)) ? ch : '_';
-  return name;
-}
+std::string LocalWorkspaceName(const std::string& query) { return WorkspaceName("lr", query); }
 
-int RemoveStaleWorkspaces(const fs::path& root) {
-  const std::string prefix = "vloc-lr-" + HostTag() + "-";
-  int removed = 0;
-  std::error_code ec;
-  for (const auto& entry : fs::directory_iterator(root, ec)) {
-    const std::string name = entry.path().filename().string();
-    if (name.rfind(prefix, 0) != 0 || !entry.is_directory(ec)) continue;
-    const std::string rest = name.substr(prefix.size());
-    const size_t dash = rest.find('-');
-    if (dash == std::string::npos || dash == 0) continue;
-    pid_t pid = 0;
-    try {
-      pid = static_cast<pid_t>(std::stol(rest.substr(0, dash)));
-    } catch (const std::exception&) {
-      continue;
-    }
-    if (pid == getpid() || kill(pid, 0) == 0 || errno != ESRCH) continue;
-    fs::remove_all(entry.path(), ec);
-    if (!ec) ++removed;
-  }
-  return removed;
-}
+int RemoveStaleWorkspaces(const fs::path& root) { return RemoveStaleWorkspaces(root, "lr"); }
 
 }  // namespace vloc

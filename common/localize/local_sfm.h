@@ -17,8 +17,9 @@
 //                            with the outcome as a status, never an exception for a COLMAP
 //                            failure on one query.
 //
-// Workspaces are named "vloc-lr-<host>-<pid>-<query>" so that RemoveStaleWorkspaces can tell
-// the leftovers of a killed run (its process is gone) from a live run's.
+// Workspaces are "vloc-lr-<host>-<pid>-<query>" (common/util/workspace.h), so that
+// RemoveStaleWorkspaces can tell the leftovers of a killed run (its process is gone) from a live
+// run's.
 
 #include <filesystem>
 #include <map>

@@ -145,6 +145,13 @@ VerifyResult VerifyMatches(const KeypointMatrix& keypoints0, const KeypointMatri
   return result;
 }
 
+VerifyResult MatchAndVerify(const QueryMatcher& matcher, const LocalFeatures& features0,
+                            const LocalFeatures& features1, const Camera* camera0,
+                            const Camera* camera1, const VerifyOptions& options) {
+  return VerifyMatches(features0.keypoints, features1.keypoints,
+                       matcher.Match(features1.descriptors), camera0, camera1, options);
+}
+
 void RerankByInliers(std::vector<RankedCandidate>* candidates, int min_inliers) {
   auto verified = [min_inliers](const RankedCandidate& c) {
     return c.result.num_inliers >= min_inliers;

@@ -16,6 +16,7 @@
 
 #include "common/camera/camera.h"
 #include "common/io/features_h5.h"
+#include "common/matching/matcher.h"
 #include "common/util/names.h"
 
 namespace vloc {
@@ -53,6 +54,12 @@ struct VerifyResult {
 VerifyResult VerifyMatches(const KeypointMatrix& keypoints0, const KeypointMatrix& keypoints1,
                            const Matches& matches, const Camera* camera0, const Camera* camera1,
                            const VerifyOptions& options);
+
+// The match-and-verify step of every image pair: the tentative matches of `matcher` (built on
+// image 0's descriptors) into image 1, verified. Thread-safe for one matcher.
+VerifyResult MatchAndVerify(const QueryMatcher& matcher, const LocalFeatures& features0,
+                            const LocalFeatures& features1, const Camera* camera0,
+                            const Camera* camera1, const VerifyOptions& options);
 
 // A shortlist entry under spatial verification.
 struct RankedCandidate {

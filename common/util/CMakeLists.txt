@@ -1,6 +1,6 @@
 configure_file(version.h.in ${CMAKE_BINARY_DIR}/generated/common/util/version.h @ONLY)
 vloc_library(vloc_util
-  SOURCES atomic_file.cc checksum.cc cli.cc error.cc logging.cc progress.cc resources.cc
+  SOURCES atomic_file.cc checksum.cc cli.cc error.cc logging.cc progress.cc resources.cc workspace.cc
           random.cc shard.cc signals.cc text.cc
   DEPS CLI11::CLI11 nlohmann_json::nlohmann_json ${XXHASH_LIBRARY})
 target_include_directories(vloc_util PUBLIC ${CMAKE_BINARY_DIR}/generated)

@@ -48,8 +48,8 @@ struct Method {
   std::string label;
   fs::path poses;
   std::vector<QueryError> errors;
-  int unknown = 0;
-  std::map<std::string, Rigid3d> estimates;
+  int unknown = 0;               // estimates for names without a reference
+  int matched_by_file_name = 0;  // estimates named by a bare file name or camera/file
 };
 
 std::string Fixed(double v, int digits) {
@@ -142,14 +142,23 @@ std::vector<Method> LoadMethods(const EvaluateOptions& options,
     if (m.label.empty()) throw UsageError("--method '" + spec + "': empty label");
     const std::vector<NamedPose> estimates = ReadPoses(m.poses);
     try {
-      m.errors = ComputeErrors(reference, estimates, options.position_2d, &m.unknown);
+      m.errors = ComputeErrors(reference, estimates, options.position_2d, &m.unknown,
+                               &m.matched_by_file_name);
     } catch (const Error& e) {
       throw Error(m.poses.string() + ": " + e.what());
     }
-    for (const NamedPose& p : estimates) m.estimates.emplace(p.name, p.cam_from_world);
     if (m.unknown > 0) {
       VLOC_LOG(Warning) << m.poses.string() << ": " << m.unknown
                         << " poses for names without a reference (ignored)";
+    }
+    if (m.matched_by_file_name > 0) {
+      VLOC_LOG(Info) << m.poses.string() << ": " << m.matched_by_file_name
+                     << " poses matched to their reference by file name (bare or camera/file)";
+    }
+    if (m.unknown > 0 && m.unknown == static_cast<int>(estimates.size())) {
+      throw Error(m.poses.string() + ": none of its " + std::to_string(m.unknown) +
+                  " names is a reference query (e.g. '" + estimates[0].name +
+                  "'); is it a pose file of this dataset?");
     }
     provenance->AddInput(m.poses);
     if (options.run_dirs.empty()) {
@@ -210,6 +219,7 @@ nlohmann::json MethodTables(const std::vector<Method>& methods,
          {"queries", m.errors.size()},
          {"localized", localized},
          {"unknown_names", m.unknown},
+         {"names_matched_by_file_name", m.matched_by_file_name},
          {"recall", recalls},
          {"position_quantiles_m",
           {FiniteOrNull(Quantile(pos, 0.25)), FiniteOrNull(Quantile(pos, 0.5)),
@@ -285,7 +295,7 @@ std::vector<ReportExample> Examples(const Method& method, const fs::path& datase
     ReportExample example;
     std::string database;
     if (e->localized) {
-      database = NearestDatabaseImage(d.mapping, method.estimates.at(e->name));
+      database = NearestDatabaseImage(d.mapping, e->estimate);
       example.caption = e->name + ": " + Fixed(e->position_m, 2) + " m, " +
                         Fixed(e->rotation_deg, 2) + "° from the reference; nearest database view " +
                         database;

@@ -18,6 +18,7 @@
 #include "common/util/cli.h"
 #include "common/util/error.h"
 #include "common/util/logging.h"
+#include "common/util/parallel.h"
 #include "common/util/progress.h"
 #include "common/util/resources.h"
 #include "common/util/signals.h"
@@ -269,7 +270,7 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
   const fs::path output = ShardedPath(options.output.string(), options.shard);
   const bool global = IsGlobal(options.feature);
   const int threads =
-      options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency());
+      ResolveThreads(options.threads);
   const Describer describer(options, threads);
   if (!options.model.empty()) provenance.AddInput(options.model);
   H5ArtifactWriter writer(output, describer.format(), !options.overwrite);

@@ -13,6 +13,7 @@
 #include "common/util/cli.h"
 #include "common/util/error.h"
 #include "common/util/logging.h"
+#include "common/util/workspace.h"
 #include "common/util/text.h"
 
 namespace vloc {
@@ -30,20 +31,8 @@ struct Geotag {
 std::optional<Rigid3d> AlignWithColmap(const fs::path& colmap, const nlohmann::json& rec,
                                        const std::map<std::string, Geotag>& tags, double max_error,
                                        std::string* message) {
-  const fs::path ws = fs::temp_directory_path() / ("vloc-geo-" + std::to_string(getpid()) + "-" +
-                                                   rec.at("name").get<std::string>());
-  std::string safe;
-  for (char ch : ws.filename().string())
-    safe += std::isalnum(static_cast<unsigned char>(ch)) ? ch : '_';
-  const fs::path dir = ws.parent_path() / safe;
-  fs::remove_all(dir);
-  struct Cleanup {
-    fs::path d;
-    ~Cleanup() {
-      std::error_code ec;
-      fs::remove_all(d, ec);
-    }
-  } cleanup{dir};
+  const ScopedWorkspace workspace(fs::temp_directory_path(), "geo", rec.at("name"));
+  const fs::path& dir = workspace.path();
   ColmapModel m;
   m.cameras[1] = Camera::CreatePinhole(100, 100, 100, 100, 50, 50);  // centres only matter
   int id = 1;
@@ -184,7 +173,10 @@ int RunGeoRegister(GeoRegisterStageOptions options, const nlohmann::json& resolv
     options.details =
         options.output.parent_path() / (options.output.stem().string() + ".details.jsonl");
   Provenance provenance("vloc-geo-register", resolved_options);
-  if (options.engine == GeoEngine::kColmap) CheckColmap(options.colmap);
+  if (options.engine == GeoEngine::kColmap) {
+    CheckColmap(options.colmap);
+    RemoveStaleWorkspaces(fs::temp_directory_path(), "geo");
+  }
   const KaptureDataset dataset = ReadKaptureDataset(options.dataset);
   std::map<std::string, Geotag> tags;
   for (const KaptureRecord& r : dataset.mapping.records_camera) {

@@ -316,7 +316,7 @@ int RunLocalReconstruct(LocalReconstructOptions options, const nlohmann::json& r
   Context c;
   c.options = &options;
   c.threads =
-      options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency());
+      ResolveThreads(options.threads);
   c.dataset = ReadKaptureDataset(options.dataset);
   if (!c.dataset.query) throw Error(options.dataset.string() + ": dataset has no query part");
   c.query_file =

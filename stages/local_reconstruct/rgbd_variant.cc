@@ -166,7 +166,7 @@ int RunRgbdLocalize(const LocalReconstructOptions& options, const nlohmann::json
   Provenance provenance("vloc-local-reconstruct", resolved);
   const RgbdLocalizeOptions& rgbd = options.rgbd;
   const int threads =
-      options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency());
+      ResolveThreads(options.threads);
   const KaptureDataset dataset = ReadKaptureDataset(options.dataset);
   if (!dataset.query) throw Error(options.dataset.string() + ": dataset has no query part");
   const H5File query_file = OpenFeatureFile(options.query_features, kLocalFeaturesFormat);

@@ -73,9 +73,8 @@ nlohmann::json RerankQuery(const RerankContext& ctx, const std::string& query,
       WallTimer t;
       try {
         const LocalFeatures database_features = ReadLocalFeatures(ctx.db_file, c.image);
-        c.result = VerifyMatches(query_features.keypoints, database_features.keypoints,
-                                 matcher.Match(database_features.descriptors), query_camera,
-                                 Lookup(ctx.db_cameras, c.image), options.verify);
+        c.result = MatchAndVerify(matcher, query_features, database_features, query_camera,
+                                  Lookup(ctx.db_cameras, c.image), options.verify);
       } catch (const std::exception& e) {
         throw Error(c.image + ": " + e.what());
       }
@@ -266,7 +265,7 @@ int RunRerank(RerankOptions options, const nlohmann::json& resolved_options) {
                  << " queries (" << GeometryModelName(options.verify.model) << ", " << options.verify.estimator << ")";
 
   const int threads =
-      options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency());
+      ResolveThreads(options.threads);
   const RerankContext ctx{options,      query_file, db_file, shortlists, query_cameras,
                           db_cameras, threads};
   Progress progress("rerank", todo.size());

@@ -18,6 +18,7 @@
 #include "common/util/cli.h"
 #include "common/util/error.h"
 #include "common/util/logging.h"
+#include "common/util/parallel.h"
 #include "common/util/progress.h"
 #include "common/util/random.h"
 #include "common/util/resources.h"
@@ -399,7 +400,7 @@ int RunSynth(const SynthOptions& options, const nlohmann::json& resolved_options
   }
   if (skipped > 0) VLOC_LOG(Info) << "resuming: " << skipped << " views already rendered";
   const int threads =
-      options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency());
+      ResolveThreads(options.threads);
   RenderViews(partial, scene, todo, threads);
   provenance.AddPhaseSeconds("render", timer.Seconds());
 

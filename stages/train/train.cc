@@ -12,6 +12,7 @@
 #include "common/util/cli.h"
 #include "common/util/error.h"
 #include "common/util/logging.h"
+#include "common/util/parallel.h"
 #include "common/util/progress.h"
 #include "common/util/random.h"
 #include "common/util/resources.h"
@@ -100,7 +101,7 @@ int RunTrain(const TrainOptions& options, const nlohmann::json& resolved_options
   const std::vector<std::string> images = DatasetImages(options.dataset, DatasetPart::kMapping, &records_root);
   if (images.empty()) throw Error(options.dataset.string() + ": no database images to train on");
   const int threads =
-      options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency());
+      ResolveThreads(options.threads);
 
   // 1. Codebook: k-means over a sample of dense RootSIFT descriptors (BoW: detected RootSIFT).
   const bool bow = options.type == TrainType::kBow;

@@ -14,6 +14,7 @@
 #include "common/util/cli.h"
 #include "common/util/error.h"
 #include "stages/evaluate/evaluate.h"
+#include "stages/export/export.h"
 #include "stages/extract/extract.h"
 #include "stages/geo_register/geo_register.h"
 #include "stages/local_reconstruct/local_reconstruct.h"
@@ -193,14 +194,33 @@ TEST(Stages, OutdoorChain) {
             0);
   EXPECT_EQ(Names(ReadPoses(out("poses.txt"))), queries);
 
-  // evaluate: the table's numbers are the errors' recall; a model that localizes a query well.
+  // export: the LTVL submission, bare file names and no header line; names that collide
+  // once shortened are refused.
+  ASSERT_EQ(RunWith(AddExportOptions, RunExport,
+                    {"--poses", out("poses.txt"), "--format", "ltvl", "-o", out("ltvl.txt")}),
+            0);
+  {
+    std::ifstream in(out("ltvl.txt"));
+    std::string first;
+    std::getline(in, first);
+    EXPECT_EQ(first.rfind("q0003.jpg ", 0), 0u) << first;
+    std::ofstream(out("clash.txt")) << "a/x.jpg 1 0 0 0 0 0 0\nb/x.jpg 1 0 0 0 0 0 0\n";
+    EXPECT_THROW(RunWith(AddExportOptions, RunExport,
+                         {"--poses", out("clash.txt"), "-o", out("clash-ltvl.txt")}),
+                 Error);
+  }
+
+  // evaluate: the table's numbers are the errors' recall; the LTVL file's bare names are
+  // matched to their queries, so it scores as the poses it came from.
   ASSERT_EQ(RunWith(AddEvaluateOptions, RunEvaluate,
                     {"--config", Preset("evaluate", "tiny"), "--dataset", dataset, "--method",
                      "SR=" + out("rerank.sr.txt"), "--method", "SR-SfM-init=" + out("poses.txt"),
-                     "-o", out("report")}),
+                     "--method", "LTVL=" + out("ltvl.txt"), "-o", out("report")}),
             0);
   const nlohmann::json evaluation = ReadJsonArtifact(out("report/evaluation.json"), kEvaluationFormat);
-  ASSERT_EQ(evaluation.at("methods").size(), 2u);
+  ASSERT_EQ(evaluation.at("methods").size(), 3u);
+  EXPECT_EQ(evaluation.at("methods")[2].at("recall"), evaluation.at("methods")[1].at("recall"));
+  EXPECT_EQ(evaluation.at("methods")[2].at("names_matched_by_file_name"), 3);
   const std::vector<QueryError> errors =
       ComputeErrors(ReadPoses(data / "ground_truth" / "query_poses.txt"),
                     ReadPoses(out("poses.txt")), false);
