@@ -104,8 +104,7 @@ Eigen::Vector2d DistortGeneral(const Distortion& d, const Eigen::Vector2d& x) {
   if (d.fisheye) {
     const double r = std::sqrt(r2);
     if (r < std::numeric_limits<double>::epsilon()) return x;
-    const double theta = std::atan(r), t2 = theta * theta, t4 = t2 * t2, t6 = t4 * t2,
-                 t8 = t4 * t4;
+    const double theta = std::atan(r), t2 = theta * theta, t4 = t2 * t2, t6 = t4 * t2, t8 = t4 * t4;
     const double theta_d = theta * (1 + d.k1 * t2 + d.k2 * t4 + d.k3 * t6 + d.k4 * t8);
     return x * (theta_d / r);
   }
@@ -175,15 +174,9 @@ Camera Camera::CreatePinhole(int width, int height, double fx, double fy, double
 }
 
 double Camera::FocalX() const { return params[0]; }
-double Camera::FocalY() const {
-  return HasTwoFocals(model) ? params[1] : params[0];
-}
-double Camera::PrincipalX() const {
-  return HasTwoFocals(model) ? params[2] : params[1];
-}
-double Camera::PrincipalY() const {
-  return HasTwoFocals(model) ? params[3] : params[2];
-}
+double Camera::FocalY() const { return HasTwoFocals(model) ? params[1] : params[0]; }
+double Camera::PrincipalX() const { return HasTwoFocals(model) ? params[2] : params[1]; }
+double Camera::PrincipalY() const { return HasTwoFocals(model) ? params[3] : params[2]; }
 
 bool Camera::HasDistortion() const {
   // A fisheye without coefficients is still equidistant, not pinhole.

@@ -42,8 +42,7 @@ Eigen::Vector2d ColmapDistortion(const Camera& camera, double u, double v) {
       const double theta = std::atan(r);
       const double theta2 = theta * theta, theta4 = theta2 * theta2, theta6 = theta4 * theta2,
                    theta8 = theta4 * theta4;
-      const double thetad =
-          theta * (1 + k1 * theta2 + k2 * theta4 + k3 * theta6 + k4 * theta8);
+      const double thetad = theta * (1 + k1 * theta2 + k2 * theta4 + k3 * theta6 + k4 * theta8);
       du = u * thetad / r - u;
       dv = v * thetad / r - v;
     }
@@ -61,8 +60,7 @@ Eigen::Vector2d ColmapDistortion(const Camera& camera, double u, double v) {
 
 TEST(Camera, FisheyeAndFullOpenCVFollowColmapsFormulas) {
   for (const Camera& camera : AllModels()) {
-    if (camera.model != CameraModelId::kOpenCVFisheye &&
-        camera.model != CameraModelId::kFullOpenCV)
+    if (camera.model != CameraModelId::kOpenCVFisheye && camera.model != CameraModelId::kFullOpenCV)
       continue;
     for (double u = -0.9; u <= 0.9; u += 0.1) {
       for (double v = -0.7; v <= 0.7; v += 0.1) {
@@ -82,8 +80,7 @@ TEST(Camera, FisheyeAndFullOpenCVFollowColmapsFormulas) {
   const Camera fisheye = AllModels()[5];
   const double u = std::tan(60 * M_PI / 180);
   EXPECT_GT(fisheye.ImgFromCam({u, 0}).x(), fisheye.ImgFromCam({u * 0.9, 0}).x());
-  EXPECT_LT((fisheye.CamFromImg(fisheye.ImgFromCam({u, 0})) - Eigen::Vector2d(u, 0)).norm(),
-            1e-9);
+  EXPECT_LT((fisheye.CamFromImg(fisheye.ImgFromCam({u, 0})) - Eigen::Vector2d(u, 0)).norm(), 1e-9);
 }
 
 TEST(Camera, ModelIdsAndNamesMatchColmap) {

@@ -292,7 +292,8 @@ ColmapModel ReadColmapModelText(const fs::path& dir) {
         current = ColmapImage();
         current.image_id = std::stoi(t[0]);
         current.cam_from_world = Rigid3d(
-            Eigen::Quaterniond(ParseNumber(t[1], r), ParseNumber(t[2], r), ParseNumber(t[3], r), ParseNumber(t[4], r)),
+            Eigen::Quaterniond(ParseNumber(t[1], r), ParseNumber(t[2], r), ParseNumber(t[3], r),
+                               ParseNumber(t[4], r)),
             Eigen::Vector3d(ParseNumber(t[5], r), ParseNumber(t[6], r), ParseNumber(t[7], r)));
         current.camera_id = std::stoi(t[8]);
         current.name = t[9];

@@ -142,9 +142,8 @@ std::vector<const QueryError*> ChooseExamples(const std::vector<QueryError>& err
     else if (!failure)
       failure = &e;
   }
-  std::sort(sorted.begin(), sorted.end(), [](const QueryError* a, const QueryError* b) {
-    return a->position_m < b->position_m;
-  });
+  std::sort(sorted.begin(), sorted.end(),
+            [](const QueryError* a, const QueryError* b) { return a->position_m < b->position_m; });
   for (int k = 0; k < n && !sorted.empty(); ++k) {
     const size_t i = n == 1 ? sorted.size() / 2 : (sorted.size() - 1) * k / (n - 1);
     if (std::find(chosen.begin(), chosen.end(), sorted[i]) == chosen.end())

@@ -23,10 +23,11 @@ TEST(PoseEval, BareFileNamesMatchTheirReferenceOrAreRefusedWhenAmbiguous) {
                                       At("query/rear/IMG_3.jpg", {9, 0, 0}, 0),
                                       At("query/front/IMG_3.jpg", {9, 1, 0}, 0)};
   int unknown = -1, by_suffix = -1;
-  const auto errors = ComputeErrors(ref,
-                                    {At("IMG_1.jpg", {0, 0, 1}, 0), At("nexus5x/IMG_2.jpg", {5, 0, 2}, 0),
-                                     At("rear/IMG_3.jpg", {9, 0, 3}, 0), At("IMG_9.jpg", {0, 0, 0}, 0)},
-                                    false, &unknown, &by_suffix);
+  const auto errors =
+      ComputeErrors(ref,
+                    {At("IMG_1.jpg", {0, 0, 1}, 0), At("nexus5x/IMG_2.jpg", {5, 0, 2}, 0),
+                     At("rear/IMG_3.jpg", {9, 0, 3}, 0), At("IMG_9.jpg", {0, 0, 0}, 0)},
+                    false, &unknown, &by_suffix);
   EXPECT_EQ(by_suffix, 3);
   EXPECT_EQ(unknown, 1);
   EXPECT_NEAR(errors[0].position_m, 1, 1e-9);
@@ -41,10 +42,11 @@ TEST(PoseEval, BareFileNamesMatchTheirReferenceOrAreRefusedWhenAmbiguous) {
     EXPECT_NE(std::string(e.what()).find("ambiguous"), std::string::npos) << e.what();
   }
   // A full name and a bare name of one query are two estimates for it.
-  EXPECT_THROW(ComputeErrors(ref, {At("query/day/nexus5x/IMG_1.jpg", {0, 0, 0}, 0),
-                                   At("IMG_1.jpg", {0, 0, 0}, 0)},
-                             false),
-               Error);
+  EXPECT_THROW(
+      ComputeErrors(
+          ref, {At("query/day/nexus5x/IMG_1.jpg", {0, 0, 0}, 0), At("IMG_1.jpg", {0, 0, 0}, 0)},
+          false),
+      Error);
 }
 
 TEST(PoseEval, HandComputedErrors) {

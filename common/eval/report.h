@@ -63,7 +63,8 @@ const std::string& DefaultReportTemplate(ReportFormat format);
 
 // Replaces every {{name}} of `text` by values.at(name); throws Error naming an unknown name or
 // an unclosed "{{".
-std::string RenderTemplate(const std::string& text, const std::map<std::string, std::string>& values);
+std::string RenderTemplate(const std::string& text,
+                           const std::map<std::string, std::string>& values);
 
 // The report in `format` through `template_text` (DefaultReportTemplate if empty).
 std::string RenderReport(const Report& report, ReportFormat format,

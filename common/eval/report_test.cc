@@ -64,10 +64,16 @@ TEST(Report, TextTablesAlignByCodePoints) {
 }
 
 TEST(Report, ExamplesSpreadFromBestToWorstThenAFailure) {
+  auto error = [](const std::string& name, bool localized, double position_m) {
+    QueryError e;
+    e.name = name, e.localized = localized;
+    if (localized) e.position_m = position_m, e.rotation_deg = 1;
+    return e;
+  };
   std::vector<QueryError> errors;
-  for (int i = 0; i < 5; ++i) errors.push_back({"q" + std::to_string(i), true, 5.0 - i, 1});
-  errors.push_back({"lost", false});
-  errors.push_back({"lost2", false});
+  for (int i = 0; i < 5; ++i) errors.push_back(error("q" + std::to_string(i), true, 5.0 - i));
+  errors.push_back(error("lost", false, 0));
+  errors.push_back(error("lost2", false, 0));
   std::vector<std::string> names;
   for (const QueryError* e : ChooseExamples(errors, 3)) names.push_back(e->name);
   EXPECT_EQ(names, (std::vector<std::string>{"q4", "q2", "q0", "lost"}));
@@ -83,11 +89,10 @@ TEST(StageCosts, LineageFollowsInputsBackFromTheEvaluatedFiles) {
     c.tool = tool, c.inputs = std::move(in), c.outputs = std::move(out);
     return c;
   };
-  const std::vector<StageCost> rows = {
-      row("extract", {"/d"}, {"/r/f.h5"}),
-      row("retrieve", {"/r/f.h5"}, {"/r/short.txt"}),
-      row("retrieve-old", {"/r/f.h5"}, {"/r/old.txt"}),
-      row("rerank", {"/r/short.txt", "/r/f.h5"}, {"/r/sr.txt"})};
+  const std::vector<StageCost> rows = {row("extract", {"/d"}, {"/r/f.h5"}),
+                                       row("retrieve", {"/r/f.h5"}, {"/r/short.txt"}),
+                                       row("retrieve-old", {"/r/f.h5"}, {"/r/old.txt"}),
+                                       row("rerank", {"/r/short.txt", "/r/f.h5"}, {"/r/sr.txt"})};
   std::vector<std::string> tools;
   for (const StageCost& c : Lineage(rows, {"/r/sr.txt"})) tools.push_back(c.tool);
   EXPECT_EQ(tools, (std::vector<std::string>{"extract", "retrieve", "rerank"}));

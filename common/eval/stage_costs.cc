@@ -32,7 +32,8 @@ StageCost CostFromProvenance(const nlohmann::json& p, const std::string& output)
   if (p.contains("counts") && p["counts"].contains("queries"))
     r.queries = p["counts"]["queries"].get<int64_t>();
   // Per-query phase split for stages that report computed queries.
-  const int64_t computed = p.contains("counts") ? p["counts"].value("computed", r.queries) : r.queries;
+  const int64_t computed =
+      p.contains("counts") ? p["counts"].value("computed", r.queries) : r.queries;
   if (computed > 0 && p.contains("phase_seconds")) {
     for (const auto& [phase, sec] : p["phase_seconds"].items()) {
       if (phase == "load" || phase == "total") continue;

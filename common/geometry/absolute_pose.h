@@ -35,11 +35,11 @@ const NameTable<PnpSolver>& PnpSolverNames();  // lo-ransac, usac
 
 struct AbsolutePoseOptions {
   PnpSolver solver = PnpSolver::kLoRansac;
-  double max_error_px = 8.0;         // inlier threshold: reprojection error, pixels
-  double confidence = 0.9999;        // RANSAC stopping confidence
-  int max_iterations = 10000;        // samples drawn at most
-  int min_iterations = 50;           // samples drawn at least
-  bool refine = true;                // Ceres refinement of the inliers
+  double max_error_px = 8.0;   // inlier threshold: reprojection error, pixels
+  double confidence = 0.9999;  // RANSAC stopping confidence
+  int max_iterations = 10000;  // samples drawn at most
+  int min_iterations = 50;     // samples drawn at least
+  bool refine = true;          // Ceres refinement of the inliers
   uint64_t seed = 1;
 
   void Check() const;  // throws UsageError

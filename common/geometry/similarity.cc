@@ -187,7 +187,8 @@ GeoRegistration GeoRegister(const std::vector<Eigen::Vector3d>& model_centres,
   }
   auto estimate = [&](const std::vector<int>& idx) -> std::optional<Sim3d> {
     const auto s = Pick(src, idx), d = Pick(geo_centres, idx);
-    return gravity_known ? EstimateSim3Upright(s, d, options.use_altitude) : EstimateSim3Umeyama(s, d);
+    return gravity_known ? EstimateSim3Upright(s, d, options.use_altitude)
+                         : EstimateSim3Umeyama(s, d);
   };
   auto inliers_of = [&](const Sim3d& t, std::vector<int>* idx, double* cost) {
     idx->clear();
@@ -240,13 +241,14 @@ GeoRegistration GeoRegister(const std::vector<Eigen::Vector3d>& model_centres,
   out.distinct_positions = distinct;
   if (best && distinct < options.min_distinct_positions) {
     out.message = "the inliers span only " + std::to_string(distinct) +
-                  " distinct geotag positions (need " + std::to_string(options.min_distinct_positions) +
-                  ")";
+                  " distinct geotag positions (need " +
+                  std::to_string(options.min_distinct_positions) + ")";
     return out;
   }
   if (!best || static_cast<int>(best_inliers.size()) < sample_size) {
-    out.message = gravity_known ? "no consistent similarity (cameras coincide or disagree)"
-                       : "no consistent similarity (degenerate: collinear or coincident cameras?)";
+    out.message = gravity_known
+                      ? "no consistent similarity (cameras coincide or disagree)"
+                      : "no consistent similarity (degenerate: collinear or coincident cameras?)";
     return out;
   }
   Sim3d t = *best;
@@ -281,7 +283,7 @@ GeoRegistration GeoRegister(const std::vector<Eigen::Vector3d>& model_centres,
     if (summary.IsSolutionUsable()) {
       const Eigen::Quaterniond r =
           gravity_known ? Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()))
-               : Eigen::Quaterniond(q[0], q[1], q[2], q[3]);
+                        : Eigen::Quaterniond(q[0], q[1], q[2], q[3]);
       t = Sim3d(std::exp(log_scale), r, Eigen::Vector3d(trans[0], trans[1], trans[2]));
     }
   }

@@ -56,7 +56,7 @@ const NameTable<GeoModel>& GeoModelNames();  // 5dof, 7dof
 
 struct GeoRegisterOptions {
   GeoModel model = GeoModel::k5Dof;
-  double threshold_m = 1.0;    // inlier threshold on camera centre residuals (thesis: 1 m)
+  double threshold_m = 1.0;  // inlier threshold on camera centre residuals (thesis: 1 m)
   int max_iterations = 1000;
   double confidence = 0.999;
   bool use_altitude = true;  // false: residuals in the ground plane only

@@ -100,10 +100,10 @@ DenseMatchResult CoarseToFineMatch(const LocalFeatures& query_coarse,
   // Best partner per fine cell, on both sides (one-to-one by similarity).
   std::map<int, std::pair<int, float>> by_query;
   for (const auto& [query_cell, db_cell] : coarse.pairs) {
-    const std::vector<int> qs =
-        query_index.Window(query_coarse.keypoints(query_cell, 0), query_coarse.keypoints(query_cell, 1), r);
-    const std::vector<int> ds =
-        db_index.Window(database_coarse.keypoints(db_cell, 0), database_coarse.keypoints(db_cell, 1), r);
+    const std::vector<int> qs = query_index.Window(query_coarse.keypoints(query_cell, 0),
+                                                   query_coarse.keypoints(query_cell, 1), r);
+    const std::vector<int> ds = db_index.Window(database_coarse.keypoints(db_cell, 0),
+                                                database_coarse.keypoints(db_cell, 1), r);
     if (qs.empty() || ds.empty()) continue;
     const MutualMatches fine = MutualNearestNeighbours(Columns(query_fine.descriptors, qs),
                                                        Columns(database_fine.descriptors, ds));

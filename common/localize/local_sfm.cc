@@ -105,9 +105,8 @@ LocalMatching MatchLocalProblem(const std::vector<LocalFeatures>& features,
     }
   }
   auto verify = [&](const QueryMatcher& matcher, int i, LocalPair* p) {
-    const VerifyResult v =
-        MatchAndVerify(matcher, features[i], features[p->b], cameras[i], cameras[p->b],
-                       options.verify);
+    const VerifyResult v = MatchAndVerify(matcher, features[i], features[p->b], cameras[i],
+                                          cameras[p->b], options.verify);
     p->inliers = v.inliers;
     p->num_inliers = v.num_inliers;
   };
@@ -120,9 +119,8 @@ LocalMatching MatchLocalProblem(const std::vector<LocalFeatures>& features,
   std::vector<LocalPair> database_pairs;
   for (size_t i = 1; i < n; ++i) {
     for (size_t j = i + 1; j < n; ++j) {
-      if (options.transitive &&
-          (query_pairs[i - 1].num_inliers < options.transitive_min_matches ||
-           query_pairs[j - 1].num_inliers < options.transitive_min_matches))
+      if (options.transitive && (query_pairs[i - 1].num_inliers < options.transitive_min_matches ||
+                                 query_pairs[j - 1].num_inliers < options.transitive_min_matches))
         continue;
       LocalPair p;
       p.a = static_cast<int>(i), p.b = static_cast<int>(j);
@@ -150,7 +148,8 @@ LocalMatching MatchLocalProblem(const std::vector<LocalFeatures>& features,
   return out;
 }
 
-LocalSfmResult ReconstructLocalProblem(const LocalProblem& problem, const LocalSfmOptions& options) {
+LocalSfmResult ReconstructLocalProblem(const LocalProblem& problem,
+                                       const LocalSfmOptions& options) {
   LocalSfmResult result;
   WallTimer phase;
   const fs::path root =

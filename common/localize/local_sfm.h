@@ -46,10 +46,10 @@ struct DatabaseImage {
 };
 
 struct LocalSelectionOptions {
-  int top_n = 200;             // shortlist entries considered (thesis: top-200)
-  double radius_m = 25;        // around the anchor, in the ground plane (thesis: 25 m)
-  int max_images = 20;         // database images per local model
-  bool require_pose = false;   // sfm-init: only images with a known pose
+  int top_n = 200;            // shortlist entries considered (thesis: top-200)
+  double radius_m = 25;       // around the anchor, in the ground plane (thesis: 25 m)
+  int max_images = 20;        // database images per local model
+  bool require_pose = false;  // sfm-init: only images with a known pose
 };
 
 // The database images among the first top_n entries of `shortlist` (re-ranked order) that have
@@ -71,9 +71,9 @@ struct LocalPair {
 struct LocalMatchOptions {
   MatchOptions match;
   VerifyOptions verify;
-  bool transitive = false;         // database pairs only between images that match the query
-  int transitive_min_matches = 15; // query inliers each image of such a pair needs
-  int min_pair_inliers = 15;       // a pair with fewer inliers is left out of the problem
+  bool transitive = false;          // database pairs only between images that match the query
+  int transitive_min_matches = 15;  // query inliers each image of such a pair needs
+  int min_pair_inliers = 15;        // a pair with fewer inliers is left out of the problem
   int threads = 1;
 };
 

@@ -35,9 +35,9 @@ TEST(LocalSfm, SelectionKeepsShortlistOrderRadiusAndCaps) {
   add("near_no_camera", 1, true, false);
   add("near_c", 24.9, true);
   database["no_position"].camera = &camera;
-  const std::vector<std::string> shortlist = {"near_c",  "far",          "unknown",
-                                              "near_a",  "near_no_pose", "no_position",
-                                              "near_b",  "near_no_camera"};
+  const std::vector<std::string> shortlist = {"near_c", "far",           "unknown",
+                                              "near_a", "near_no_pose",  "no_position",
+                                              "near_b", "near_no_camera"};
   LocalSelectionOptions options;
   EXPECT_EQ(SelectLocalImages(shortlist, database, Eigen::Vector3d::Zero(), options),
             (std::vector<std::string>{"near_c", "near_a", "near_no_pose", "near_b"}));
@@ -93,7 +93,8 @@ TEST(LocalSfm, MatchingFindsTheTrueCorrespondencesReusesAndIsTransitive) {
   verified[1] = Matches{TrueMatches(s, 0, 2), {}};
   verified[2] = Matches{std::vector<int32_t>(s.features[0].size(), -1), {}};
   verified[2]->matches0[0] = 0;
-  const LocalMatching reused = MatchLocalProblem(s.features, cameras, verified, SceneMatchOptions());
+  const LocalMatching reused =
+      MatchLocalProblem(s.features, cameras, verified, SceneMatchOptions());
   EXPECT_EQ(reused.query_pairs_reused, 2);
   EXPECT_EQ(reused.query_pairs_verified, 3);
   ASSERT_GE(reused.pairs.size(), 2u);

@@ -22,7 +22,7 @@
 namespace vloc {
 
 enum class GeometryModel { kHomography, kFundamental, kEssential };
-const NameTable<GeometryModel>& GeometryModelNames();  // homography, fundamental, essential
+const NameTable<GeometryModel>& GeometryModelNames();          // homography, fundamental, essential
 GeometryModel GeometryModelFromName(const std::string& name);  // throws UsageError
 std::string GeometryModelName(GeometryModel model);
 

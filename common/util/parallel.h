@@ -16,7 +16,8 @@ namespace vloc {
 
 // A --threads value: itself when positive, else (0) all cores.
 inline int ResolveThreads(int requested) {
-  return requested > 0 ? requested : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  return requested > 0 ? requested
+                       : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
 }
 
 template <typename F>

@@ -209,24 +209,23 @@ nlohmann::json MethodTables(const std::vector<Method>& methods,
     row.push_back(Fixed(Quantile(rot, 0.5), 2));
     row.push_back(std::to_string(localized) + "/" + std::to_string(m.errors.size()));
     recall_table.rows.push_back(row);
-    report->quantiles.rows.push_back(
-        {m.label, Fixed(Quantile(pos, 0.25), 2), Fixed(Quantile(pos, 0.5), 2),
-         Fixed(Quantile(pos, 0.75), 2), Fixed(Quantile(rot, 0.25), 2),
-         Fixed(Quantile(rot, 0.5), 2), Fixed(Quantile(rot, 0.75), 2)});
-    json_methods.push_back(
-        {{"label", m.label},
-         {"poses", m.poses.string()},
-         {"queries", m.errors.size()},
-         {"localized", localized},
-         {"unknown_names", m.unknown},
-         {"names_matched_by_file_name", m.matched_by_file_name},
-         {"recall", recalls},
-         {"position_quantiles_m",
-          {FiniteOrNull(Quantile(pos, 0.25)), FiniteOrNull(Quantile(pos, 0.5)),
-           FiniteOrNull(Quantile(pos, 0.75))}},
-         {"rotation_quantiles_deg",
-          {FiniteOrNull(Quantile(rot, 0.25)), FiniteOrNull(Quantile(rot, 0.5)),
-           FiniteOrNull(Quantile(rot, 0.75))}}});
+    report->quantiles.rows.push_back({m.label, Fixed(Quantile(pos, 0.25), 2),
+                                      Fixed(Quantile(pos, 0.5), 2), Fixed(Quantile(pos, 0.75), 2),
+                                      Fixed(Quantile(rot, 0.25), 2), Fixed(Quantile(rot, 0.5), 2),
+                                      Fixed(Quantile(rot, 0.75), 2)});
+    json_methods.push_back({{"label", m.label},
+                            {"poses", m.poses.string()},
+                            {"queries", m.errors.size()},
+                            {"localized", localized},
+                            {"unknown_names", m.unknown},
+                            {"names_matched_by_file_name", m.matched_by_file_name},
+                            {"recall", recalls},
+                            {"position_quantiles_m",
+                             {FiniteOrNull(Quantile(pos, 0.25)), FiniteOrNull(Quantile(pos, 0.5)),
+                              FiniteOrNull(Quantile(pos, 0.75))}},
+                            {"rotation_quantiles_deg",
+                             {FiniteOrNull(Quantile(rot, 0.25)), FiniteOrNull(Quantile(rot, 0.5)),
+                              FiniteOrNull(Quantile(rot, 0.75))}}});
   }
   *csv_text = csv.str();
   return json_methods;
@@ -309,9 +308,8 @@ std::vector<ReportExample> Examples(const Method& method, const fs::path& datase
         example.figures.push_back({Thumbnail(db_images / database, 320), "database",
                                    "nearest database view to the estimate"});
       if (!matches.empty())
-        example.figures.push_back(
-            {Thumbnail(matches, 760), "matches",
-             "correspondences of the chosen candidate (PnP inliers green)"});
+        example.figures.push_back({Thumbnail(matches, 760), "matches",
+                                   "correspondences of the chosen candidate (PnP inliers green)"});
     } catch (const std::exception& error) {
       VLOC_LOG(Warning) << "example picture skipped: " << error.what();
     }

@@ -95,14 +95,16 @@ class Describer {
         r->global = densevlad_.Describe(ReadImage(path, ColorMode::kGray));
         return;
       case FeatureKind::kBow:  // the SIFT settings the vocabulary was trained with
-        r->bow = bow_.Describe(ExtractSift(ReadImage(path, ColorMode::kGray), bow_.sift).descriptors);
+        r->bow =
+            bow_.Describe(ExtractSift(ReadImage(path, ColorMode::kGray), bow_.sift).descriptors);
         return;
       case FeatureKind::kDenseNet:
         r->local = std::move(dense_network_->Describe(ReadImage(path, ColorMode::kRgb)).at(0));
         return;
       case FeatureKind::kDenseSift:
-        r->local = DenseRootSiftFeatures(ReadImage(path, ColorMode::kGray), options_.dense_stride_px,
-                                         options_.dense_width_px, options_.dense_contrast);
+        r->local =
+            DenseRootSiftFeatures(ReadImage(path, ColorMode::kGray), options_.dense_stride_px,
+                                  options_.dense_width_px, options_.dense_contrast);
         return;
       case FeatureKind::kSift:
         r->local = ExtractSift(ReadImage(path, ColorMode::kGray), options_.sift);
@@ -141,10 +143,12 @@ const NameTable<DatasetPart>& DatasetPartNames() {
 }
 
 const NameTable<FeatureKind>& FeatureKindNames() {
-  static const NameTable<FeatureKind> table = {
-      {"sift", FeatureKind::kSift},           {"densevlad", FeatureKind::kDenseVlad},
-      {"learned", FeatureKind::kLearned},     {"bow", FeatureKind::kBow},
-      {"dense-sift", FeatureKind::kDenseSift}, {"dense-net", FeatureKind::kDenseNet}};
+  static const NameTable<FeatureKind> table = {{"sift", FeatureKind::kSift},
+                                               {"densevlad", FeatureKind::kDenseVlad},
+                                               {"learned", FeatureKind::kLearned},
+                                               {"bow", FeatureKind::kBow},
+                                               {"dense-sift", FeatureKind::kDenseSift},
+                                               {"dense-net", FeatureKind::kDenseNet}};
   return table;
 }
 
@@ -269,8 +273,7 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
   const std::vector<std::string> images = SelectShard(all, options.shard);
   const fs::path output = ShardedPath(options.output.string(), options.shard);
   const bool global = IsGlobal(options.feature);
-  const int threads =
-      ResolveThreads(options.threads);
+  const int threads = ResolveThreads(options.threads);
   const Describer describer(options, threads);
   if (!options.model.empty()) provenance.AddInput(options.model);
   H5ArtifactWriter writer(output, describer.format(), !options.overwrite);

@@ -37,7 +37,8 @@ namespace vloc {
 enum class DatasetPart { kMapping, kQuery };
 const NameTable<DatasetPart>& DatasetPartNames();  // mapping, query
 enum class FeatureKind { kSift, kDenseVlad, kLearned, kBow, kDenseSift, kDenseNet };
-const NameTable<FeatureKind>& FeatureKindNames();  // sift, densevlad, learned, bow, dense-sift, dense-net
+const NameTable<FeatureKind>&
+FeatureKindNames();  // sift, densevlad, learned, bow, dense-sift, dense-net
 
 struct ExtractOptions {
   // Dataset root (mapping/ + query/ kaptures).
@@ -80,8 +81,7 @@ void AddSiftOptions(CLI::App& app, SiftOptions* sift, const std::string& what);
 int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_options);
 
 // Sorted image keys (record paths) of a dataset part, and the folder they are relative to.
-std::vector<std::string> DatasetImages(const std::filesystem::path& dataset,
-                                       DatasetPart part,
+std::vector<std::string> DatasetImages(const std::filesystem::path& dataset, DatasetPart part,
                                        std::filesystem::path* records_root);
 
 }  // namespace vloc

@@ -86,8 +86,8 @@ std::optional<Rigid3d> AlignWithColmap(const fs::path& colmap, const nlohmann::j
 // world frame, or nullopt with `why` set.
 std::optional<Rigid3d> RegisterToGeotags(const nlohmann::json& rec,
                                          const std::map<std::string, Geotag>& tags,
-                                         const GeoRegisterOptions& registration, nlohmann::json* detail,
-                                         std::string* why) {
+                                         const GeoRegisterOptions& registration,
+                                         nlohmann::json* detail, std::string* why) {
   std::vector<Eigen::Vector3d> src, dst;
   std::vector<Eigen::Quaterniond> cam_from_model, cam_from_world;
   for (const nlohmann::json& cam : rec.at("database")) {

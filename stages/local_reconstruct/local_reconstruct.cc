@@ -184,9 +184,10 @@ void LocalReconstructOptions::Check() const {
               "--dataset, --pairs, --query-features, --database-features, --anchor-poses and "
               "--output are required");
   if (variant == LocalReconstructVariant::kRgbd) rgbd.Check();
-  CheckOption(dense_model.empty() || (variant == LocalReconstructVariant::kRgbd && rgbd.matcher == RgbdMatcher::kDense &&
-                                      dense_layers.size() == 2),
-              "--dense-model needs --variant rgbd --matcher dense and --dense-layers COARSE,FINE");
+  CheckOption(
+      dense_model.empty() || (variant == LocalReconstructVariant::kRgbd &&
+                              rgbd.matcher == RgbdMatcher::kDense && dense_layers.size() == 2),
+      "--dense-model needs --variant rgbd --matcher dense and --dense-layers COARSE,FINE");
   if (!dense_model.empty()) dense_network.Check();
   CheckOption(top_n >= 1 && max_images >= 2, "--top-n must be >= 1 and --max-images >= 2");
   CheckOption(radius_m > 0, "--radius-m must be > 0");
@@ -315,8 +316,7 @@ int RunLocalReconstruct(LocalReconstructOptions options, const nlohmann::json& r
   }
   Context c;
   c.options = &options;
-  c.threads =
-      ResolveThreads(options.threads);
+  c.threads = ResolveThreads(options.threads);
   c.dataset = ReadKaptureDataset(options.dataset);
   if (!c.dataset.query) throw Error(options.dataset.string() + ": dataset has no query part");
   c.query_file =
@@ -344,8 +344,8 @@ int RunLocalReconstruct(LocalReconstructOptions options, const nlohmann::json& r
   const fs::path output = ShardedPath(options.output.string(), options.shard);
   JsonLinesWriter out(output, kLocalModelsFormat, !options.overwrite);
   const std::vector<std::string> todo = out.Pending(queries);
-  VLOC_LOG(Info) << NameOf(LocalReconstructVariants(), options.variant) << (options.transitive ? " +trans" : "") << " for "
-                 << todo.size() << " queries";
+  VLOC_LOG(Info) << NameOf(LocalReconstructVariants(), options.variant)
+                 << (options.transitive ? " +trans" : "") << " for " << todo.size() << " queries";
   Progress progress("local-reconstruct", todo.size());
   std::map<std::string, int> status_counts;
   std::map<std::string, double> phase_totals;

@@ -165,8 +165,7 @@ fs::path RgbdPosesPath(const LocalReconstructOptions& o) {
 int RunRgbdLocalize(const LocalReconstructOptions& options, const nlohmann::json& resolved) {
   Provenance provenance("vloc-local-reconstruct", resolved);
   const RgbdLocalizeOptions& rgbd = options.rgbd;
-  const int threads =
-      ResolveThreads(options.threads);
+  const int threads = ResolveThreads(options.threads);
   const KaptureDataset dataset = ReadKaptureDataset(options.dataset);
   if (!dataset.query) throw Error(options.dataset.string() + ": dataset has no query part");
   const H5File query_file = OpenFeatureFile(options.query_features, kLocalFeaturesFormat);
@@ -191,8 +190,9 @@ int RunRgbdLocalize(const LocalReconstructOptions& options, const nlohmann::json
   JsonLinesWriter out(output, kPoseCandidatesFormat, !options.overwrite);
   const std::vector<std::string> todo = out.Pending(queries);
   VLOC_LOG(Info) << "rgbd (" << RgbdMatcherName(rgbd.matcher) << " matching, P3P "
-                 << NameOf(PnpSolverNames(), rgbd.pnp.solver) << ") for " << todo.size() << " queries, " << rgbd.candidates
-                 << " candidates each, " << threads << " threads";
+                 << NameOf(PnpSolverNames(), rgbd.pnp.solver) << ") for " << todo.size()
+                 << " queries, " << rgbd.candidates << " candidates each, " << threads
+                 << " threads";
   Progress progress("local-reconstruct", todo.size());
   std::map<std::string, int> status_counts;
   std::map<std::string, double> phase_totals;

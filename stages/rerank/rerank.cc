@@ -119,7 +119,8 @@ struct RerankOutputs {
   int missing_db_pose = 0;
 };
 
-RerankOutputs OutputsFromRecords(const std::vector<nlohmann::json>& records, const Kapture& mapping) {
+RerankOutputs OutputsFromRecords(const std::vector<nlohmann::json>& records,
+                                 const Kapture& mapping) {
   RerankOutputs out;
   auto pose_of = [&](const std::string& image) -> std::optional<Rigid3d> {
     const KaptureRecord* r = mapping.FindImage(image);
@@ -262,12 +263,12 @@ int RunRerank(RerankOptions options, const nlohmann::json& resolved_options) {
   H5ArtifactWriter matches_out(matches_path, kMatchesFormat, !options.overwrite);
   const std::vector<std::string> todo = details.Pending(queries);
   VLOC_LOG(Info) << "verifying up to " << options.top_n << " candidates for " << todo.size()
-                 << " queries (" << GeometryModelName(options.verify.model) << ", " << options.verify.estimator << ")";
+                 << " queries (" << GeometryModelName(options.verify.model) << ", "
+                 << options.verify.estimator << ")";
 
-  const int threads =
-      ResolveThreads(options.threads);
-  const RerankContext ctx{options,      query_file, db_file, shortlists, query_cameras,
-                          db_cameras, threads};
+  const int threads = ResolveThreads(options.threads);
+  const RerankContext ctx{options,       query_file, db_file, shortlists,
+                          query_cameras, db_cameras, threads};
   Progress progress("rerank", todo.size());
   int64_t pairs_verified = 0;
   double match_seconds = 0;
@@ -281,7 +282,8 @@ int RunRerank(RerankOptions options, const nlohmann::json& resolved_options) {
   progress.Finish();
 
   details.Commit();
-  RerankOutputs outputs = OutputsFromRecords(RecordsInOrder(details_path, queries), dataset.mapping);
+  RerankOutputs outputs =
+      OutputsFromRecords(RecordsInOrder(details_path, queries), dataset.mapping);
   auto& [reranked, nn, sr, status_counts, missing_db_pose] = outputs;
   if (missing_db_pose > 0)
     VLOC_LOG(Warning) << missing_db_pose << " queries: top database image without a pose";

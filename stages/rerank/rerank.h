@@ -47,8 +47,8 @@ struct RerankOptions {
   // Default: beside --output, "<stem>.matches.h5", "<stem>.details.jsonl", "<stem>.nn.txt",
   // "<stem>.sr.txt".
   std::filesystem::path matches, details, nn_poses, sr_poses;
-  int top_n = 200;                       // candidates verified per query (thesis: top-200)
-  int min_inliers = 15;                  // a candidate with fewer inliers is not verified
+  int top_n = 200;       // candidates verified per query (thesis: top-200)
+  int min_inliers = 15;  // a candidate with fewer inliers is not verified
   MatchOptions match;
   VerifyOptions verify;
   int threads = 0;  // 0 = all cores; parallel over the pairs of a query

@@ -61,8 +61,8 @@ DescriptorStore LoadStore(const H5File& file, const std::vector<std::string>& na
 }
 
 // 2D positions (local geo frame) by image key, by the one rule of kapture.h (PositionOfImage).
-std::map<std::string, Eigen::Vector2d> Positions(const KaptureDataset& dataset, const Kapture& kapture,
-                                                 bool use_trajectory) {
+std::map<std::string, Eigen::Vector2d> Positions(const KaptureDataset& dataset,
+                                                 const Kapture& kapture, bool use_trajectory) {
   std::map<std::string, Eigen::Vector2d> positions;
   for (const KaptureRecord& image : kapture.records_camera)
     if (auto p = PositionOfImage(kapture, image, dataset.geo_origin, use_trajectory))
@@ -159,7 +159,8 @@ GpsPrior MakeGpsPrior(const RetrieveOptions& options, const std::vector<std::str
                       const std::vector<std::string>& query_names) {
   const KaptureDataset dataset = ReadKaptureDataset(options.dataset);
   if (!dataset.geo_origin || !dataset.query) {
-    throw Error(options.dataset.string() + ": the GPS prior needs geo_origin.json and a query part");
+    throw Error(options.dataset.string() +
+                ": the GPS prior needs geo_origin.json and a query part");
   }
   GpsPrior prior;
   prior.radius_m = options.gps_radius_m;
@@ -181,8 +182,9 @@ GpsPrior MakeGpsPrior(const RetrieveOptions& options, const std::vector<std::str
   return prior;
 }
 
-// FAISS search (its time in `search_seconds`, the index's in the provenance): the index read from --index-file when it exists (and matches the database),
-// else built and, with --index-file, written.
+// FAISS search (its time in `search_seconds`, the index's in the provenance): the index read from
+// --index-file when it exists (and matches the database), else built and, with --index-file,
+// written.
 std::vector<std::vector<Neighbour>> SearchFaiss(const RetrieveOptions& options,
                                                 const RowMatrixXf& db, const RowMatrixXf& queries,
                                                 const std::function<bool(int, int)>& allowed,

@@ -171,11 +171,10 @@ void WriteContactSheet(const fs::path& root, const GeneratedScene& scene) {
   WriteImage(root / "contact_sheet.jpg", sheet, 90);
 }
 
-
 }  // namespace
 
 void RenderViews(const fs::path& root, const GeneratedScene& scene,
-               const std::vector<const View*>& todo, int threads) {
+                 const std::vector<const View*>& todo, int threads) {
   Progress progress("render", todo.size());
   std::atomic<size_t> next{0};
   std::mutex error_mutex;
@@ -208,7 +207,6 @@ void RenderViews(const fs::path& root, const GeneratedScene& scene,
   progress.Finish();
   if (!first_error.empty()) throw Error("rendering failed: " + first_error);
 }
-
 
 void SynthOptions::Check() const {
   CheckOption(scene == "city" || scene == "building" || scene == "panoramas" || scene == "slants",
@@ -399,8 +397,7 @@ int RunSynth(const SynthOptions& options, const nlohmann::json& resolved_options
     todo.push_back(&v);
   }
   if (skipped > 0) VLOC_LOG(Info) << "resuming: " << skipped << " views already rendered";
-  const int threads =
-      ResolveThreads(options.threads);
+  const int threads = ResolveThreads(options.threads);
   RenderViews(partial, scene, todo, threads);
   provenance.AddPhaseSeconds("render", timer.Seconds());
 

@@ -98,10 +98,10 @@ int RunTrain(const TrainOptions& options, const nlohmann::json& resolved_options
   Provenance provenance("vloc-train", resolved_options);
   WallTimer timer;
   fs::path records_root;
-  const std::vector<std::string> images = DatasetImages(options.dataset, DatasetPart::kMapping, &records_root);
+  const std::vector<std::string> images =
+      DatasetImages(options.dataset, DatasetPart::kMapping, &records_root);
   if (images.empty()) throw Error(options.dataset.string() + ": no database images to train on");
-  const int threads =
-      ResolveThreads(options.threads);
+  const int threads = ResolveThreads(options.threads);
 
   // 1. Codebook: k-means over a sample of dense RootSIFT descriptors (BoW: detected RootSIFT).
   const bool bow = options.type == TrainType::kBow;

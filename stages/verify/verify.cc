@@ -213,8 +213,7 @@ int RunVerify(VerifyStageOptions options, const nlohmann::json& resolved) {
     options.details =
         options.output.parent_path() / (options.output.stem().string() + ".details.jsonl");
   Provenance provenance("vloc-verify", resolved);
-  const int threads =
-      ResolveThreads(options.threads);
+  const int threads = ResolveThreads(options.threads);
   const KaptureDataset dataset = ReadKaptureDataset(options.dataset);
   if (!dataset.query) throw Error(options.dataset.string() + ": dataset has no query part");
   const auto query_cameras = dataset.query->CamerasByImage();

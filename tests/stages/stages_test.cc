@@ -91,9 +91,10 @@ TEST(Stages, OutdoorChain) {
 
   // extract: local features of both parts; a resumed run computes nothing and keeps the file.
   for (const std::string part : {"mapping", "query"}) {
-    ASSERT_EQ(Extract({"--config", Preset("extract-sift", "tiny"), "--dataset", dataset, "--part",
-                       part, "--feature", "sift", "--threads", "2", "-o", out("sift-" + part + ".h5")}),
-              0);
+    ASSERT_EQ(
+        Extract({"--config", Preset("extract-sift", "tiny"), "--dataset", dataset, "--part", part,
+                 "--feature", "sift", "--threads", "2", "-o", out("sift-" + part + ".h5")}),
+        0);
   }
   {
     const H5File f = OpenFeatureFile(out("sift-query.h5"), kLocalFeaturesFormat);
@@ -136,11 +137,11 @@ TEST(Stages, OutdoorChain) {
                        out("densevlad-model.h5"), "-o", out("global-" + part + ".h5")}),
               0);
   }
-  ASSERT_EQ(RunWith(AddRetrieveOptions, RunRetrieve,
-                    {"--config", Preset("retrieve", "densevlad"), "--database",
-                     out("global-mapping.h5"), "--queries", out("global-query.h5"), "-o",
-                     out("shortlist.txt")}),
-            0);
+  ASSERT_EQ(
+      RunWith(AddRetrieveOptions, RunRetrieve,
+              {"--config", Preset("retrieve", "densevlad"), "--database", out("global-mapping.h5"),
+               "--queries", out("global-query.h5"), "-o", out("shortlist.txt")}),
+      0);
   const std::vector<RetrievalPair> shortlist = ReadPairs(out("shortlist.txt"));
   const size_t database_size = ReadKaptureDataset(data).mapping.records_camera.size();
   EXPECT_EQ(shortlist.size(), 3 * std::min<size_t>(100, database_size));
@@ -162,8 +163,8 @@ TEST(Stages, OutdoorChain) {
     std::ofstream(out("stranger.txt")) << "query/nobody.jpg db/x.jpg\n";
     EXPECT_THROW(RunWith(AddRerankOptions, RunRerank,
                          {"--dataset", dataset, "--pairs", out("stranger.txt"), "--query-features",
-                          out("sift-query.h5"), "--database-features", out("sift-mapping.h5"),
-                          "-o", out("stranger-rerank.txt")}),
+                          out("sift-query.h5"), "--database-features", out("sift-mapping.h5"), "-o",
+                          out("stranger-rerank.txt")}),
                  Error);
   }
 
@@ -187,11 +188,11 @@ TEST(Stages, OutdoorChain) {
                 " query pairs); ";
   }
   EXPECT_GE(registered, 1) << statuses;
-  ASSERT_EQ(RunWith(AddGeoRegisterOptions, RunGeoRegister,
-                    {"--config", Preset("geo-register", "5dof"), "--models", out("lr.jsonl"),
-                     "--dataset", dataset, "--fallback-poses", out("rerank.sr.txt"), "-o",
-                     out("poses.txt")}),
-            0);
+  ASSERT_EQ(
+      RunWith(AddGeoRegisterOptions, RunGeoRegister,
+              {"--config", Preset("geo-register", "5dof"), "--models", out("lr.jsonl"), "--dataset",
+               dataset, "--fallback-poses", out("rerank.sr.txt"), "-o", out("poses.txt")}),
+      0);
   EXPECT_EQ(Names(ReadPoses(out("poses.txt"))), queries);
 
   // export: the LTVL submission, bare file names and no header line; names that collide
@@ -217,23 +218,23 @@ TEST(Stages, OutdoorChain) {
                      "SR=" + out("rerank.sr.txt"), "--method", "SR-SfM-init=" + out("poses.txt"),
                      "--method", "LTVL=" + out("ltvl.txt"), "-o", out("report")}),
             0);
-  const nlohmann::json evaluation = ReadJsonArtifact(out("report/evaluation.json"), kEvaluationFormat);
+  const nlohmann::json evaluation =
+      ReadJsonArtifact(out("report/evaluation.json"), kEvaluationFormat);
   ASSERT_EQ(evaluation.at("methods").size(), 3u);
   EXPECT_EQ(evaluation.at("methods")[2].at("recall"), evaluation.at("methods")[1].at("recall"));
   EXPECT_EQ(evaluation.at("methods")[2].at("names_matched_by_file_name"), 3);
-  const std::vector<QueryError> errors =
-      ComputeErrors(ReadPoses(data / "ground_truth" / "query_poses.txt"),
-                    ReadPoses(out("poses.txt")), false);
+  const std::vector<QueryError> errors = ComputeErrors(
+      ReadPoses(data / "ground_truth" / "query_poses.txt"), ReadPoses(out("poses.txt")), false);
   const nlohmann::json& first = evaluation.at("methods")[1].at("recall")[0];
-  EXPECT_DOUBLE_EQ(first.at("recall").get<double>(),
-                   Recall(errors, {first.at("meters").get<double>(),
-                                   first.at("degrees").get<double>()}));
+  EXPECT_DOUBLE_EQ(
+      first.at("recall").get<double>(),
+      Recall(errors, {first.at("meters").get<double>(), first.at("degrees").get<double>()}));
   for (const std::string f : {"report.html", "report.md", "cdf_position.png", "table.txt"})
     EXPECT_TRUE(fs::exists(dir.path() / "report" / f)) << f;
-  EXPECT_THROW(RunWith(AddEvaluateOptions, RunEvaluate,
-                       {"--dataset", dataset, "--method", "X=" + out("absent.txt"), "-o",
-                        out("report2")}),
-               Error);
+  EXPECT_THROW(
+      RunWith(AddEvaluateOptions, RunEvaluate,
+              {"--dataset", dataset, "--method", "X=" + out("absent.txt"), "-o", out("report2")}),
+      Error);
 }
 
 // extract (sift, densevlad), train, retrieve, rerank (homography), local-reconstruct --variant
@@ -259,14 +260,14 @@ TEST(Stages, IndoorChain) {
                        out("model.h5"), "-o", out("global-" + part + ".h5")}),
               0);
   }
-  ASSERT_EQ(RunWith(AddRetrieveOptions, RunRetrieve,
-                    {"--config", Preset("retrieve", "densevlad"), "--database",
-                     out("global-mapping.h5"), "--queries", out("global-query.h5"), "-o",
-                     out("shortlist.txt")}),
-            0);
+  ASSERT_EQ(
+      RunWith(AddRetrieveOptions, RunRetrieve,
+              {"--config", Preset("retrieve", "densevlad"), "--database", out("global-mapping.h5"),
+               "--queries", out("global-query.h5"), "-o", out("shortlist.txt")}),
+      0);
   ASSERT_EQ(RunWith(AddRerankOptions, RunRerank,
-                    {"--config", Preset("rerank", "indoor-sparse"), "--dataset", dataset,
-                     "--pairs", out("shortlist.txt"), "--query-features", out("sift-query.h5"),
+                    {"--config", Preset("rerank", "indoor-sparse"), "--dataset", dataset, "--pairs",
+                     out("shortlist.txt"), "--query-features", out("sift-query.h5"),
                      "--database-features", out("sift-mapping.h5"), "-o", out("rerank.txt")}),
             0);
   ASSERT_EQ(RunWith(AddLocalReconstructOptions, RunLocalReconstruct,
@@ -280,8 +281,8 @@ TEST(Stages, IndoorChain) {
   ASSERT_EQ(candidates.size(), queries.size());
   EXPECT_EQ(Names(ReadPoses(out("lr-rgbd.poses.txt"))), queries);
   ASSERT_EQ(RunWith(AddVerifyOptions, RunVerify,
-                    {"--config", Preset("verify", "densepv"), "--dataset", dataset,
-                     "--candidates", out("lr-rgbd.jsonl"), "-o", out("verified.txt")}),
+                    {"--config", Preset("verify", "densepv"), "--dataset", dataset, "--candidates",
+                     out("lr-rgbd.jsonl"), "-o", out("verified.txt")}),
             0);
   EXPECT_EQ(Names(ReadPoses(out("verified.txt"))), queries);
   EXPECT_EQ(ReadJsonLines(out("verified.details.jsonl"), kVerificationFormat).size(),

@@ -17,7 +17,7 @@ struct Scene {
   Camera camera = Camera::CreatePinhole(640, 480, 500, 500, 320, 240);
   std::vector<Eigen::Vector3d> points;
   DescriptorMatrix descriptors;  // 128 x points
-  std::vector<Rigid3d> poses;  // cam_from_world
+  std::vector<Rigid3d> poses;    // cam_from_world
   std::vector<LocalFeatures> features;
   std::vector<std::vector<int>> point_of_keypoint;
 };
