@@ -82,7 +82,9 @@ TEST(LocalSfm, MatchingFindsTheTrueCorrespondencesReusesAndIsTransitive) {
     for (size_t i = 0; i < truth.size(); ++i) {
       shared += truth[i] >= 0;
       correct += truth[i] >= 0 && p.inliers.matches0[i] == truth[i];
-      if (p.inliers.matches0[i] >= 0) EXPECT_EQ(p.inliers.matches0[i], truth[i]);
+      if (p.inliers.matches0[i] >= 0) {
+        EXPECT_EQ(p.inliers.matches0[i], truth[i]);
+      }
     }
     EXPECT_GE(correct, shared * 9 / 10) << p.a << "-" << p.b;
     EXPECT_EQ(p.num_inliers, p.inliers.NumMatches());

@@ -71,9 +71,9 @@ std::set<std::string> Names(const std::vector<NamedPose>& poses) {
 }
 
 std::set<std::string> QueryNames(const fs::path& dataset) {
+  const KaptureDataset read = ReadKaptureDataset(dataset);
   std::set<std::string> out;
-  for (const KaptureRecord& r : ReadKaptureDataset(dataset).query->records_camera)
-    out.insert(r.path);
+  for (const KaptureRecord& r : read.query->records_camera) out.insert(r.path);
   return out;
 }
 
