@@ -13,7 +13,7 @@ EVAL_PRESET := configs/evaluate/indoor.toml
 
 $(RUN)/dense-%.h5: $(DATASET_READY) $(VLOC_EXTRACT) $(call preset,extract-dense)
 	rm -f $@
-	$(VLOC_EXTRACT) --config $(call preset,extract-dense) --dataset $(DATASET) --part $* \
+	$(VLOC_EXTRACT) --config $(call preset,extract-dense) $(DATASET_FLAGS) --part $* \
 	  --feature dense-sift -o $@
 
 # indoor_rules(p, features): rerank and rgbd pose estimation of pipeline indoor-<p> on the
@@ -24,7 +24,7 @@ $(RUN)/indoor-$(1)/rerank.txt $(RUN)/indoor-$(1)/rerank.sr.txt $(RUN)/indoor-$(1
     $(RUN)/$(2)-mapping.h5 $(RUN)/$(2)-query.h5 $(VLOC_RERANK) configs/rerank/indoor-$(1).toml
 	mkdir -p $(RUN)/indoor-$(1)
 	rm -f $(RUN)/indoor-$(1)/rerank.*
-	$(VLOC_RERANK) --config configs/rerank/indoor-$(1).toml --dataset $(DATASET) \
+	$(VLOC_RERANK) --config configs/rerank/indoor-$(1).toml $(DATASET_FLAGS) \
 	  --pairs $(RUN)/densevlad/shortlist.txt --query-features $(RUN)/$(2)-query.h5 \
 	  --database-features $(RUN)/$(2)-mapping.h5 -o $(RUN)/indoor-$(1)/rerank.txt
 $(RUN)/indoor-$(1)/lr-rgbd.jsonl $(RUN)/indoor-$(1)/lr-rgbd.poses.txt &: \
@@ -32,7 +32,7 @@ $(RUN)/indoor-$(1)/lr-rgbd.jsonl $(RUN)/indoor-$(1)/lr-rgbd.poses.txt &: \
     configs/local-reconstruct/rgbd-$(1).toml
 	rm -rf $(RUN)/indoor-$(1)/lr-rgbd.*
 	$(VLOC_LOCAL_RECONSTRUCT) --config configs/local-reconstruct/rgbd-$(1).toml \
-	  --dataset $(DATASET) --pairs $(RUN)/indoor-$(1)/rerank.txt \
+	  $(DATASET_FLAGS) --pairs $(RUN)/indoor-$(1)/rerank.txt \
 	  --query-features $(RUN)/$(2)-query.h5 --database-features $(RUN)/$(2)-mapping.h5 \
 	  --anchor-poses $(RUN)/indoor-$(1)/rerank.sr.txt -o $(RUN)/indoor-$(1)/lr-rgbd.jsonl \
 	  --match-pictures $(RUN)/indoor-$(1)/lr-rgbd.matches
@@ -42,7 +42,7 @@ endef
 $(RUN)/indoor-dense/verify-pv.txt $(RUN)/indoor-dense/verify-pv.details.jsonl &: \
     $(RUN)/indoor-dense/lr-rgbd.jsonl $(VLOC_VERIFY) configs/verify/densepv.toml
 	rm -rf $(RUN)/indoor-dense/verify-pv.*
-	$(VLOC_VERIFY) --config configs/verify/densepv.toml --dataset $(DATASET) \
+	$(VLOC_VERIFY) --config configs/verify/densepv.toml $(DATASET_FLAGS) \
 	  --candidates $(RUN)/indoor-dense/lr-rgbd.jsonl -o $(RUN)/indoor-dense/verify-pv.txt \
 	  --pictures $(RUN)/indoor-dense/verify-pv.pictures
 $(eval $(call indoor_rules,sparse,sift))

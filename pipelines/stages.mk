@@ -24,25 +24,25 @@ method_files = $(foreach m,$(METHODS),$(lastword $(subst =, ,$(m))))
 
 $(RUN)/sift-%.h5: $(DATASET_READY) $(VLOC_EXTRACT) $(call preset,extract-sift)
 	rm -f $@
-	$(VLOC_EXTRACT) --config $(call preset,extract-sift) --dataset $(DATASET) --part $* \
+	$(VLOC_EXTRACT) --config $(call preset,extract-sift) $(DATASET_FLAGS) --part $* \
 	  --feature sift -o $@
 
 $(RUN)/densevlad-model.h5: $(DATASET_READY) $(VLOC_TRAIN) $(call preset,train)
 	rm -f $@
-	$(VLOC_TRAIN) --config $(call preset,train) --dataset $(DATASET) -o $@
+	$(VLOC_TRAIN) --config $(call preset,train) $(DATASET_FLAGS) -o $@
 
 $(RUN)/global-%.h5: $(RUN)/densevlad-model.h5 $(VLOC_EXTRACT) $(call preset,extract-densevlad)
 	rm -f $@
-	$(VLOC_EXTRACT) --config $(call preset,extract-densevlad) --dataset $(DATASET) --part $* \
+	$(VLOC_EXTRACT) --config $(call preset,extract-densevlad) $(DATASET_FLAGS) --part $* \
 	  --feature densevlad --model $< -o $@
 
 $(RUN)/bow-model.h5: $(DATASET_READY) $(VLOC_TRAIN) $(call preset,train-bow)
 	rm -f $@
-	$(VLOC_TRAIN) --config $(call preset,train-bow) --dataset $(DATASET) -o $@
+	$(VLOC_TRAIN) --config $(call preset,train-bow) $(DATASET_FLAGS) -o $@
 
 $(RUN)/bow-%.h5: $(RUN)/bow-model.h5 $(VLOC_EXTRACT) $(call preset,extract-bow)
 	rm -f $@
-	$(VLOC_EXTRACT) --config $(call preset,extract-bow) --dataset $(DATASET) --part $* \
+	$(VLOC_EXTRACT) --config $(call preset,extract-bow) $(DATASET_FLAGS) --part $* \
 	  --feature bow --model $< -o $@
 
 # Variants with a configs/retrieve/bow*.toml preset retrieve on the BoW features (a static
@@ -52,12 +52,12 @@ $(foreach v,$(BOW_VARIANTS),$(RUN)/$(v)/shortlist.txt): $(RUN)/%/shortlist.txt: 
     $(RUN)/bow-mapping.h5 $(RUN)/bow-query.h5 $(VLOC_RETRIEVE) configs/retrieve/%.toml
 	rm -f $@
 	$(VLOC_RETRIEVE) --config configs/retrieve/$*.toml --database $(RUN)/bow-mapping.h5 \
-	  --queries $(RUN)/bow-query.h5 --dataset $(DATASET) -o $@
+	  --queries $(RUN)/bow-query.h5 $(DATASET_FLAGS) -o $@
 
 # Learned global descriptors from the user's network (pipelines/outdoor-learned.mk).
 $(RUN)/learned-%.h5: $(LEARNED_MODEL) $(DATASET_READY) $(VLOC_EXTRACT) $(call preset,extract-learned)
 	rm -f $@
-	$(VLOC_EXTRACT) --config $(call preset,extract-learned) --dataset $(DATASET) --part $* \
+	$(VLOC_EXTRACT) --config $(call preset,extract-learned) $(DATASET_FLAGS) --part $* \
 	  --feature learned --model $(LEARNED_MODEL) -o $@
 
 LEARNED_VARIANTS := $(basename $(notdir $(wildcard configs/retrieve/learned*.toml)))
@@ -65,18 +65,18 @@ $(foreach v,$(LEARNED_VARIANTS),$(RUN)/$(v)/shortlist.txt): $(RUN)/%/shortlist.t
     $(RUN)/learned-mapping.h5 $(RUN)/learned-query.h5 $(VLOC_RETRIEVE) configs/retrieve/%.toml
 	rm -f $@
 	$(VLOC_RETRIEVE) --config configs/retrieve/$*.toml --database $(RUN)/learned-mapping.h5 \
-	  --queries $(RUN)/learned-query.h5 --dataset $(DATASET) -o $@
+	  --queries $(RUN)/learned-query.h5 $(DATASET_FLAGS) -o $@
 
 $(RUN)/%/shortlist.txt: $(RUN)/global-mapping.h5 $(RUN)/global-query.h5 $(VLOC_RETRIEVE) \
     configs/retrieve/%.toml
 	rm -f $@
 	$(VLOC_RETRIEVE) --config configs/retrieve/$*.toml --database $(RUN)/global-mapping.h5 \
-	  --queries $(RUN)/global-query.h5 --dataset $(DATASET) -o $@
+	  --queries $(RUN)/global-query.h5 $(DATASET_FLAGS) -o $@
 
 RERANK_PRODUCTS := rerank.txt rerank.nn.txt rerank.sr.txt rerank.details.jsonl rerank.matches.h5
 RERANK_INPUTS = $(RUN)/%/shortlist.txt $(RUN)/sift-mapping.h5 $(RUN)/sift-query.h5 \
   $(VLOC_RERANK) $(call preset,rerank)
-rerank_command = $(VLOC_RERANK) --config $(call preset,rerank) --dataset $(DATASET) \
+rerank_command = $(VLOC_RERANK) --config $(call preset,rerank) $(DATASET_FLAGS) \
   --pairs $(RUN)/$(1)/shortlist.txt --query-features $(RUN)/sift-query.h5 \
   --database-features $(RUN)/sift-mapping.h5 -o $(RUN)/$(1)/rerank.txt
 
@@ -107,7 +107,7 @@ GEO_PRESETS := 5dof 7dof colmap
 LR_INPUTS = $(RUN)/%/rerank.txt $(RUN)/sift-mapping.h5 $(RUN)/sift-query.h5 \
   $(VLOC_LOCAL_RECONSTRUCT) configs/local-reconstruct/$(1).toml
 lr_command = $(VLOC_LOCAL_RECONSTRUCT) --config configs/local-reconstruct/$(2).toml \
-  --dataset $(DATASET) --pairs $(RUN)/$(1)/rerank.txt --query-features $(RUN)/sift-query.h5 \
+  $(DATASET_FLAGS) --pairs $(RUN)/$(1)/rerank.txt --query-features $(RUN)/sift-query.h5 \
   --database-features $(RUN)/sift-mapping.h5 --matches $(RUN)/$(1)/rerank.matches.h5 \
   --anchor-poses $(RUN)/$(1)/rerank.sr.txt -o $(RUN)/$(1)/lr-$(2).jsonl
 define lr_rules
@@ -126,7 +126,7 @@ $(RUN)/%/lr-$(1).jsonl: $(foreach k,$(SHARD_IDS),$(RUN)/%/lr-$(1).shard-$(k)-of-
 endif
 $(foreach g,$(GEO_PRESETS),
 $(RUN)/%/lr-$(1).$(g).txt: $(RUN)/%/lr-$(1).jsonl $(RUN)/%/rerank.sr.txt $(VLOC_GEO_REGISTER) configs/geo-register/$(g).toml
-	$(VLOC_GEO_REGISTER) --config configs/geo-register/$(g).toml --dataset $(DATASET) --models $$< --fallback-poses $(RUN)/$$*/rerank.sr.txt -o $$@
+	$(VLOC_GEO_REGISTER) --config configs/geo-register/$(g).toml $(DATASET_FLAGS) --models $$< --fallback-poses $(RUN)/$$*/rerank.sr.txt -o $$@
 )
 endef
 $(foreach v,$(LR_PRESETS),$(eval $(call lr_rules,$(v))))
@@ -143,7 +143,7 @@ $(RUN)/report/methods.txt: FORCE
 EVAL_PRESET ?= $(call preset,evaluate)
 $(RUN)/report/evaluation.json: $(RUN)/report/methods.txt $(method_files) $(VLOC_EVALUATE) \
     $(EVAL_PRESET)
-	$(VLOC_EVALUATE) --config $(EVAL_PRESET) --dataset $(DATASET) \
+	$(VLOC_EVALUATE) --config $(EVAL_PRESET) $(DATASET_FLAGS) \
 	  $(foreach m,$(METHODS),--method $(m)) --run-dir $(RUN) \
 	  $(foreach d,$(sort $(dir $(method_files))),--run-dir $(d)) -o $(RUN)/report \
 	  --title "vloc on $(notdir $(DATASET)): $(PIPELINES)" >/dev/null

@@ -471,31 +471,76 @@ std::vector<size_t> Kapture::GnssAt(uint64_t timestamp) const {
 }
 
 fs::path KaptureDataset::MappingRoot() const {
-  return fs::exists(root / "mapping" / "sensors") ? root / "mapping" : root;
+  return parts.mapping.empty() ? root : root / parts.mapping;
 }
-fs::path KaptureDataset::QueryRoot() const { return root / "query"; }
+fs::path KaptureDataset::QueryRoot() const { return root / parts.query; }
 
-KaptureDataset ReadKaptureDataset(const fs::path& root) {
+namespace {
+
+// The sub-folders of `root` that are kaptures (have sensors/), sorted.
+std::vector<std::string> KapturesIn(const fs::path& root) {
+  std::vector<std::string> out;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(root, ec))
+    if (fs::exists(entry.path() / "sensors", ec)) out.push_back(entry.path().filename().string());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+std::string JoinList(const std::vector<std::string>& names) {
+  std::string out;
+  for (const std::string& n : names) out += (out.empty() ? "" : ", ") + n;
+  return out.empty() ? "none" : out;
+}
+
+}  // namespace
+
+KaptureDataset ReadKaptureDataset(const fs::path& root, const DatasetParts& parts) {
   KaptureDataset dataset;
   dataset.root = root;
   std::error_code ec;
   if (!fs::is_directory(root, ec)) throw Error(root.string() + ": no such dataset folder");
-  const bool split = fs::exists(root / "mapping" / "sensors");
-  if (!split && !fs::exists(root / "sensors")) {
-    throw Error(root.string() +
-                ": not a kapture dataset (expected mapping/ and query/ kaptures, "
-                "or sensors/sensors.txt)");
+  const std::vector<std::string> kaptures = KapturesIn(root);
+  if (fs::exists(root / "sensors") && !fs::exists(root / parts.mapping / "sensors")) {
+    dataset.parts.mapping.clear();  // the folder is itself one kapture: mapping-only
+  } else if (!fs::exists(root / parts.mapping / "sensors")) {
+    throw Error(root.string() + ": not a kapture dataset with a '" + parts.mapping +
+                "' part (its kaptures: " + JoinList(kaptures) +
+                "; expected mapping/ and query/, or sensors/sensors.txt; --mapping-part "
+                "chooses another)");
+  } else {
+    dataset.parts.mapping = parts.mapping;
+    std::string query = parts.query;
+    if (query.empty()) {
+      std::vector<std::string> candidates;
+      for (const std::string& k : kaptures)
+        if (k == "query" || k.rfind("query_", 0) == 0) candidates.push_back(k);
+      if (std::find(candidates.begin(), candidates.end(), "query") != candidates.end()) {
+        query = "query";
+      } else if (candidates.size() == 1) {
+        query = candidates[0];
+      } else if (candidates.size() > 1) {
+        throw Error(root.string() + ": several query parts (" + JoinList(candidates) +
+                    "); choose one with --query-part");
+      }
+    } else if (!fs::exists(root / query / "sensors")) {
+      throw Error(root.string() + ": no query part '" + query + "' (its kaptures: " +
+                  JoinList(kaptures) + ")");
+    }
+    dataset.parts.query = query;
   }
   dataset.mapping = ReadKapture(dataset.MappingRoot());
-  if (split && fs::exists(root / "query" / "sensors")) dataset.query = ReadKapture(root / "query");
+  if (!dataset.parts.query.empty()) dataset.query = ReadKapture(dataset.QueryRoot());
   if (fs::exists(root / "geo_origin.json"))
     dataset.geo_origin = ReadGeoOrigin(root / "geo_origin.json");
   return dataset;
 }
 
 void WriteKaptureDataset(const KaptureDataset& dataset) {
-  WriteKapture(dataset.root / "mapping", dataset.mapping);
-  if (dataset.query) WriteKapture(dataset.root / "query", *dataset.query);
+  WriteKapture(dataset.MappingRoot(), dataset.mapping);
+  if (dataset.query)
+    WriteKapture(dataset.root / (dataset.parts.query.empty() ? "query" : dataset.parts.query),
+                 *dataset.query);
   if (dataset.geo_origin) WriteGeoOrigin(dataset.root / "geo_origin.json", *dataset.geo_origin);
 }
 

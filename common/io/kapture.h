@@ -104,8 +104,19 @@ Kapture ReadKapture(const std::filesystem::path& root);
 void WriteKapture(const std::filesystem::path& root, const Kapture& kapture);
 std::filesystem::path RecordsDataDir(const std::filesystem::path& root);
 
+// Which folders of a dataset hold its database and its queries. kapture-localization's layout
+// is mapping/ + query/; real datasets also come as mapping/ + query_day/ + query_night/
+// (Aachen), or with training/ or other parts (vloc-* --mapping-part, --query-part).
+struct DatasetParts {
+  std::string mapping = "mapping";
+  // Empty: query/ if it is a kapture, else the only query_* kapture; several query_* are an
+  // error that lists them.
+  std::string query;
+};
+
 struct KaptureDataset {
   std::filesystem::path root;
+  DatasetParts parts;  // as resolved: both names set (query empty without a query part)
   Kapture mapping;               // the database
   std::optional<Kapture> query;  // absent for a mapping-only dataset
   std::optional<GeoOrigin> geo_origin;
@@ -114,9 +125,11 @@ struct KaptureDataset {
   std::filesystem::path QueryRoot() const;
 };
 
-// Reads <root>/mapping and <root>/query (if present) and <root>/geo_origin.json (if
-// present). A <root> that is itself a kapture (has sensors/) is read as mapping-only.
-KaptureDataset ReadKaptureDataset(const std::filesystem::path& root);
+// Reads <root>/<parts.mapping>, the query part (DatasetParts) and <root>/geo_origin.json (if
+// present). A <root> that is itself a kapture (has sensors/) is read as mapping-only. A part
+// named but absent is an error naming the kaptures the folder has.
+KaptureDataset ReadKaptureDataset(const std::filesystem::path& root,
+                                  const DatasetParts& parts = {});
 // Writes <root>/mapping, <root>/query and <root>/geo_origin.json.
 void WriteKaptureDataset(const KaptureDataset& dataset);
 

@@ -279,6 +279,50 @@ TEST(KaptureDataset, MappingQueryAndGeoOrigin) {
 namespace vloc {
 namespace {
 
+// Datasets laid out with other part names (Aachen's mapping/ + query_day/ + query_night/,
+// training/ as the database): chosen by name, found when unambiguous, refused when not.
+TEST(KaptureDataset, PartsWithOtherNames) {
+  testing::TempDir dir;
+  auto write_part = [&](const std::string& part, const std::string& image) {
+    Kapture k;
+    k.sensors["cam"] = {"cam", "", "camera", {}, Camera::CreatePinhole(320, 240, 300, 300, 160, 120)};
+    k.records_camera.push_back({0, "cam", image});
+    WriteKapture(dir / part, k);
+  };
+  write_part("training", "db/0.jpg");
+  write_part("query_day", "day/0.jpg");
+  DatasetParts training;
+  training.mapping = "training";
+  KaptureDataset d = ReadKaptureDataset(dir.path(), training);
+  ASSERT_TRUE(d.query.has_value()) << "the only query_* part is the query part";
+  EXPECT_EQ(d.parts.query, "query_day");
+  EXPECT_EQ(d.QueryRoot(), dir / "query_day");
+  EXPECT_EQ(d.MappingRoot(), dir / "training");
+  EXPECT_EQ(d.mapping.records_camera[0].path, "db/0.jpg");
+  std::string error = ErrorOf([&] { ReadKaptureDataset(dir.path()); });
+  EXPECT_NE(error.find("a 'mapping' part (its kaptures: query_day, training"), std::string::npos)
+      << error;
+
+  write_part("query_night", "night/0.jpg");
+  error = ErrorOf([&] { ReadKaptureDataset(dir.path(), training); });
+  EXPECT_NE(error.find("several query parts (query_day, query_night); choose one with --query-part"),
+            std::string::npos)
+      << error;
+  DatasetParts night = training;
+  night.query = "query_night";
+  d = ReadKaptureDataset(dir.path(), night);
+  EXPECT_EQ(d.query->records_camera[0].path, "night/0.jpg");
+  night.query = "query_dusk";
+  error = ErrorOf([&] { ReadKaptureDataset(dir.path(), night); });
+  EXPECT_NE(error.find("no query part 'query_dusk' (its kaptures: query_day, query_night, training)"),
+            std::string::npos)
+      << error;
+  // With query/ present, it is the query part.
+  write_part("query", "q/0.jpg");
+  d = ReadKaptureDataset(dir.path(), training);
+  EXPECT_EQ(d.parts.query, "query");
+}
+
 TEST(Kapture, TimestampIndexAgreesWithScan) {
   Kapture k;
   k.sensors["cam"] = {"cam", "", "camera", {}, Camera::CreatePinhole(8, 6, 5, 5, 4, 3)};

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "common/image/image_io.h"
+#include "common/io/dataset_options.h"
 #include "common/io/provenance.h"
 #include "common/util/error.h"
 #include "common/util/logging.h"
@@ -173,6 +174,7 @@ void AddDatasetInfoOptions(CLI::App& app, DatasetInfoOptions* o) {
   app.add_option("--dataset,dataset", o->dataset,
                  "dataset root (mapping/ + query/ kaptures, or one kapture)")
       ->required();
+  AddDatasetPartOptions(app, &o->parts);
   app.add_option("--json", o->json, "also write the summary as JSON to this file");
   app.add_flag("--skip-file-check", o->skip_file_check,
                "do not check that every record's file exists (faster on huge datasets)");
@@ -303,7 +305,7 @@ std::string FormatDatasetSummary(const nlohmann::json& summary) {
 
 int RunDatasetInfo(const DatasetInfoOptions& options, const nlohmann::json& resolved_options) {
   Provenance provenance("vloc-dataset-info", resolved_options);
-  const KaptureDataset dataset = ReadKaptureDataset(options.dataset);
+  const KaptureDataset dataset = ReadKaptureDataset(options.dataset, options.parts);
   provenance.AddInput(options.dataset);
   const nlohmann::json summary = SummarizeDataset(dataset, options);
   std::cout << FormatDatasetSummary(summary) << std::flush;

@@ -25,6 +25,7 @@ inline constexpr FormatId kDatasetInfoFormat{"dataset_info", 1};
 struct DatasetInfoOptions {
   // Dataset root: a folder with mapping/ and query/ kaptures, or one kapture.
   std::filesystem::path dataset;
+  DatasetParts parts;  // --mapping-part, --query-part
   // Optional JSON summary output (written atomically, with a provenance sidecar).
   std::filesystem::path json;
   // Skip checking that every record's file exists under sensors/records_data/.

@@ -18,6 +18,7 @@
 #include "common/eval/stage_costs.h"
 #include "common/eval/pose_eval.h"
 #include "common/image/image_io.h"
+#include "common/io/dataset_options.h"
 #include "common/io/kapture.h"
 #include "common/io/provenance.h"
 #include "common/io/text_artifacts.h"
@@ -70,7 +71,7 @@ std::vector<NamedPose> LoadReference(const EvaluateOptions& o, std::string* sour
     *source = gt.string();
     return ReadPoses(gt);
   }
-  const KaptureDataset d = ReadKaptureDataset(o.dataset);
+  const KaptureDataset d = ReadKaptureDataset(o.dataset, o.parts);
   if (!d.query) throw Error(o.dataset.string() + ": no query part, so no reference poses");
   std::vector<NamedPose> out;
   for (const KaptureRecord& r : d.query->records_camera) {
@@ -285,8 +286,9 @@ void ErrorCurves(const std::vector<Method>& methods, const std::vector<Threshold
 // Per-query examples of `method` (the last one, usually the most refined): the query, the
 // database view nearest to its estimate and the chosen candidate's matches where there are
 // any. A picture that cannot be read is dropped with a warning.
-std::vector<ReportExample> Examples(const Method& method, const fs::path& dataset, int n) {
-  const KaptureDataset d = ReadKaptureDataset(dataset);
+std::vector<ReportExample> Examples(const Method& method, const fs::path& dataset,
+                                    const DatasetParts& parts, int n) {
+  const KaptureDataset d = ReadKaptureDataset(dataset, parts);
   const fs::path query_images = RecordsDataDir(d.QueryRoot());
   const fs::path db_images = RecordsDataDir(d.MappingRoot());
   std::vector<ReportExample> examples;
@@ -342,6 +344,7 @@ void AddEvaluateOptions(CLI::App& app, EvaluateOptions* o) {
       ->required();
   app.add_option("--reference", o->reference, "reference poses (default: from --dataset)");
   app.add_option("--dataset", o->dataset, "dataset root (reference poses, example images)");
+  AddDatasetPartOptions(app, &o->parts);
   app.add_option("--thresholds", o->thresholds, "outdoor | indoor | ltvl | \"M,DEG;M,DEG\"")
       ->capture_default_str();
   app.add_flag("--position-2d", o->position_2d, "position error in the ground plane only");
@@ -382,7 +385,7 @@ int RunEvaluate(const EvaluateOptions& options, const nlohmann::json& resolved_o
   ErrorCurves(methods, thresholds, options.position_2d, &report);
   if (options.examples > 0 && !options.dataset.empty()) {
     report.examples_method = methods.back().label;
-    report.examples = Examples(methods.back(), options.dataset, options.examples);
+    report.examples = Examples(methods.back(), options.dataset, options.parts, options.examples);
   }
   // Both renderings before anything is written, so a bad template writes nothing.
   const std::string html = RenderReport(report, ReportFormat::kHtml, html_template);

@@ -10,6 +10,7 @@
 #include "common/features/dense.h"
 #include "common/localize/dense_network.h"
 #include "common/image/image_io.h"
+#include "common/io/dataset_options.h"
 #include "common/io/features_h5.h"
 #include "common/io/kapture.h"
 #include "common/io/provenance.h"
@@ -152,9 +153,9 @@ const NameTable<FeatureKind>& FeatureKindNames() {
   return table;
 }
 
-std::vector<std::string> DatasetImages(const fs::path& dataset, DatasetPart part,
-                                       fs::path* records_root) {
-  const KaptureDataset d = ReadKaptureDataset(dataset);
+std::vector<std::string> DatasetImages(const fs::path& dataset, const DatasetParts& parts,
+                                       DatasetPart part, fs::path* records_root) {
+  const KaptureDataset d = ReadKaptureDataset(dataset, parts);
   const Kapture* k = &d.mapping;
   fs::path root = d.MappingRoot();
   if (part == DatasetPart::kQuery) {
@@ -221,6 +222,7 @@ void AddSiftOptions(CLI::App& app, SiftOptions* sift, const std::string& what) {
 
 void AddExtractOptions(CLI::App& app, ExtractOptions* o) {
   app.add_option("--dataset", o->dataset, "dataset root (mapping/ + query/)")->required();
+  AddDatasetPartOptions(app, &o->parts);
   AddNamedOption(app, "--part", &o->part, DatasetPartNames(), "which images");
   AddNamedOption(app, "--feature", &o->feature, FeatureKindNames(), "what to compute");
   app.add_option("--model", o->model,
@@ -269,7 +271,7 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
   Provenance provenance("vloc-extract", resolved_options);
   WallTimer total;
   fs::path records_root;
-  const std::vector<std::string> all = DatasetImages(options.dataset, options.part, &records_root);
+  const std::vector<std::string> all = DatasetImages(options.dataset, options.parts, options.part, &records_root);
   const std::vector<std::string> images = SelectShard(all, options.shard);
   const fs::path output = ShardedPath(options.output.string(), options.shard);
   const bool global = IsGlobal(options.feature);

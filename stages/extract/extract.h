@@ -31,6 +31,7 @@
 #include "common/retrieval/learned.h"
 #include "common/util/names.h"
 #include "common/util/shard.h"
+#include "common/io/kapture.h"
 
 namespace vloc {
 
@@ -43,6 +44,7 @@ FeatureKindNames();  // sift, densevlad, learned, bow, dense-sift, dense-net
 struct ExtractOptions {
   // Dataset root (mapping/ + query/ kaptures).
   std::filesystem::path dataset;
+  DatasetParts parts;  // --mapping-part, --query-part
   // Which images.
   DatasetPart part = DatasetPart::kMapping;
   // What to compute (see above).
@@ -81,7 +83,8 @@ void AddSiftOptions(CLI::App& app, SiftOptions* sift, const std::string& what);
 int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_options);
 
 // Sorted image keys (record paths) of a dataset part, and the folder they are relative to.
-std::vector<std::string> DatasetImages(const std::filesystem::path& dataset, DatasetPart part,
+std::vector<std::string> DatasetImages(const std::filesystem::path& dataset,
+                                       const DatasetParts& parts, DatasetPart part,
                                        std::filesystem::path* records_root);
 
 }  // namespace vloc

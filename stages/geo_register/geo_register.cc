@@ -6,6 +6,7 @@
 #include <optional>
 
 #include "common/colmap/colmap.h"
+#include "common/io/dataset_options.h"
 #include "common/io/kapture.h"
 #include "common/io/provenance.h"
 #include "common/io/text_artifacts.h"
@@ -142,6 +143,7 @@ void GeoRegisterStageOptions::Check() const {
 void AddGeoRegisterOptions(CLI::App& app, GeoRegisterStageOptions* o) {
   app.add_option("--models", o->models, "local models (vloc-local-reconstruct)")->required();
   app.add_option("--dataset", o->dataset, "dataset root (geotags)")->required();
+  AddDatasetPartOptions(app, &o->parts);
   app.add_option("--fallback-poses", o->fallback_poses, "poses for unregistered queries (SR/NN)");
   app.add_option("--fallback-label", o->fallback_label, "name of the fallback in the details")
       ->capture_default_str();
@@ -177,7 +179,7 @@ int RunGeoRegister(GeoRegisterStageOptions options, const nlohmann::json& resolv
     CheckColmap(options.colmap);
     RemoveStaleWorkspaces(fs::temp_directory_path(), "geo");
   }
-  const KaptureDataset dataset = ReadKaptureDataset(options.dataset);
+  const KaptureDataset dataset = ReadKaptureDataset(options.dataset, options.parts);
   std::map<std::string, Geotag> tags;
   for (const KaptureRecord& r : dataset.mapping.records_camera) {
     Geotag t;

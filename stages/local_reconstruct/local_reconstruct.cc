@@ -6,6 +6,7 @@
 #include <thread>
 
 #include "common/localize/local_sfm.h"
+#include "common/io/dataset_options.h"
 #include "common/io/features_h5.h"
 #include "common/io/kapture.h"
 #include "common/io/provenance.h"
@@ -199,6 +200,7 @@ void LocalReconstructOptions::Check() const {
 
 void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
   app.add_option("--dataset", o->dataset, "dataset root")->required();
+  AddDatasetPartOptions(app, &o->parts);
   app.add_option("--pairs", o->pairs, "re-ranked shortlist (vloc-rerank)")->required();
   app.add_option("--query-features", o->query_features, "query local features")->required();
   app.add_option("--database-features", o->database_features, "database local features")
@@ -317,7 +319,7 @@ int RunLocalReconstruct(LocalReconstructOptions options, const nlohmann::json& r
   Context c;
   c.options = &options;
   c.threads = ResolveThreads(options.threads);
-  c.dataset = ReadKaptureDataset(options.dataset);
+  c.dataset = ReadKaptureDataset(options.dataset, options.parts);
   if (!c.dataset.query) throw Error(options.dataset.string() + ": dataset has no query part");
   c.query_file =
       std::make_unique<H5File>(OpenFeatureFile(options.query_features, kLocalFeaturesFormat));

@@ -51,6 +51,7 @@
 #include "common/matching/verify.h"
 #include "common/util/cli.h"
 #include "common/util/shard.h"
+#include "common/io/kapture.h"
 
 namespace vloc {
 
@@ -59,6 +60,7 @@ const NameTable<LocalReconstructVariant>& LocalReconstructVariants();  // sfm, s
 
 struct LocalReconstructOptions {
   std::filesystem::path dataset;
+  DatasetParts parts;  // --mapping-part, --query-part
   std::filesystem::path pairs;
   std::filesystem::path query_features;
   std::filesystem::path database_features;

@@ -166,7 +166,7 @@ int RunRgbdLocalize(const LocalReconstructOptions& options, const nlohmann::json
   Provenance provenance("vloc-local-reconstruct", resolved);
   const RgbdLocalizeOptions& rgbd = options.rgbd;
   const int threads = ResolveThreads(options.threads);
-  const KaptureDataset dataset = ReadKaptureDataset(options.dataset);
+  const KaptureDataset dataset = ReadKaptureDataset(options.dataset, options.parts);
   if (!dataset.query) throw Error(options.dataset.string() + ": dataset has no query part");
   const H5File query_file = OpenFeatureFile(options.query_features, kLocalFeaturesFormat);
   const H5File db_file = OpenFeatureFile(options.database_features, kLocalFeaturesFormat);

@@ -8,6 +8,7 @@
 #include <map>
 #include <thread>
 
+#include "common/io/dataset_options.h"
 #include "common/io/features_h5.h"
 #include "common/io/kapture.h"
 #include "common/io/provenance.h"
@@ -188,6 +189,7 @@ void RerankOptions::Resolve() {
 
 void AddRerankOptions(CLI::App& app, RerankOptions* o) {
   app.add_option("--dataset", o->dataset, "dataset root (cameras, database poses)")->required();
+  AddDatasetPartOptions(app, &o->parts);
   app.add_option("--pairs", o->pairs, "shortlist from vloc-retrieve")->required();
   app.add_option("--query-features", o->query_features, "query local features (HDF5)")->required();
   app.add_option("--database-features", o->database_features, "database local features (HDF5)")
@@ -233,7 +235,7 @@ int RunRerank(RerankOptions options, const nlohmann::json& resolved_options) {
   options.Resolve();
   Provenance provenance("vloc-rerank", resolved_options);
   WallTimer load_timer;
-  const KaptureDataset dataset = ReadKaptureDataset(options.dataset);
+  const KaptureDataset dataset = ReadKaptureDataset(options.dataset, options.parts);
   if (!dataset.query) throw Error(options.dataset.string() + ": dataset has no query part");
   const H5File query_file = OpenFeatureFile(options.query_features, kLocalFeaturesFormat);
   const H5File db_file = OpenFeatureFile(options.database_features, kLocalFeaturesFormat);

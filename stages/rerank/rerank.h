@@ -32,11 +32,13 @@
 #include "common/matching/matcher.h"
 #include "common/matching/verify.h"
 #include "common/util/shard.h"
+#include "common/io/kapture.h"
 
 namespace vloc {
 
 struct RerankOptions {
   std::filesystem::path dataset;
+  DatasetParts parts;  // --mapping-part, --query-part
   std::filesystem::path pairs;
   std::filesystem::path query_features;
   std::filesystem::path database_features;

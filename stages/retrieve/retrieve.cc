@@ -6,6 +6,7 @@
 #include <optional>
 #include <memory>
 
+#include "common/io/dataset_options.h"
 #include "common/io/features_h5.h"
 #include "common/io/kapture.h"
 #include "common/io/provenance.h"
@@ -99,6 +100,7 @@ void AddRetrieveOptions(CLI::App& app, RetrieveOptions* o) {
   app.add_option("--gps-radius-m", o->gps_radius_m, "GPS prior radius, metres (0 = no prior)")
       ->capture_default_str();
   app.add_option("--dataset", o->dataset, "dataset root (GNSS records, for the GPS prior)");
+  AddDatasetPartOptions(app, &o->parts);
   AddShardOption(app, &o->shard);
   app.add_option("--faiss", o->faiss,
                  "approximate search with this FAISS index factory string (empty: exact)");
@@ -157,7 +159,7 @@ struct GpsPrior {
 
 GpsPrior MakeGpsPrior(const RetrieveOptions& options, const std::vector<std::string>& db_names,
                       const std::vector<std::string>& query_names) {
-  const KaptureDataset dataset = ReadKaptureDataset(options.dataset);
+  const KaptureDataset dataset = ReadKaptureDataset(options.dataset, options.parts);
   if (!dataset.geo_origin || !dataset.query) {
     throw Error(options.dataset.string() +
                 ": the GPS prior needs geo_origin.json and a query part");

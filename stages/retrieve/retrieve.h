@@ -24,6 +24,7 @@
 #include "common/io/text_artifacts.h"
 #include "common/retrieval/bow.h"
 #include "common/util/shard.h"
+#include "common/io/kapture.h"
 
 namespace vloc {
 
@@ -39,6 +40,7 @@ struct RetrieveOptions {
   // (0 = no prior). Needs --dataset.
   double gps_radius_m = 0;
   std::filesystem::path dataset;
+  DatasetParts parts;  // --mapping-part, --query-part
   Shard shard;  // over the sorted query list
   // Approximate search: a FAISS factory string (e.g. "PCA256,IVF1024,PQ64"), trained on the
   // database descriptors; empty = exact search.

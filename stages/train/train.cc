@@ -4,6 +4,7 @@
 #include <thread>
 
 #include "common/image/image_io.h"
+#include "common/io/dataset_options.h"
 #include "common/io/provenance.h"
 #include "common/retrieval/bow.h"
 #include "common/retrieval/densevlad.h"
@@ -72,6 +73,7 @@ void TrainOptions::Check() const {
 
 void AddTrainOptions(CLI::App& app, TrainOptions* o) {
   app.add_option("--dataset", o->dataset, "dataset root (its mapping images are used)")->required();
+  AddDatasetPartOptions(app, &o->parts);
   app.add_option("--output,-o", o->output, "output model (HDF5)")->required();
   AddNamedOption(app, "--type", &o->type, TrainTypeNames(), "the model trained");
   app.add_option("--clusters", o->clusters, "DenseVLAD codebook size")->capture_default_str();
@@ -99,7 +101,7 @@ int RunTrain(const TrainOptions& options, const nlohmann::json& resolved_options
   WallTimer timer;
   fs::path records_root;
   const std::vector<std::string> images =
-      DatasetImages(options.dataset, DatasetPart::kMapping, &records_root);
+      DatasetImages(options.dataset, options.parts, DatasetPart::kMapping, &records_root);
   if (images.empty()) throw Error(options.dataset.string() + ": no database images to train on");
   const int threads = ResolveThreads(options.threads);
 

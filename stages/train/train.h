@@ -19,6 +19,7 @@
 #include "common/features/dense.h"
 #include "common/features/sift.h"
 #include "common/util/names.h"
+#include "common/io/kapture.h"
 
 namespace vloc {
 
@@ -28,6 +29,7 @@ const NameTable<TrainType>& TrainTypeNames();  // densevlad, bow
 struct TrainOptions {
   // Dataset root; training uses its mapping (database) images only.
   std::filesystem::path dataset;
+  DatasetParts parts;  // --mapping-part, --query-part
   // Output model file.
   std::filesystem::path output;
   // DenseVLAD codebook + PCA, or a BoW vocabulary.

@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "common/image/image_io.h"
+#include "common/io/dataset_options.h"
 #include "common/io/kapture.h"
 #include "common/io/provenance.h"
 #include "common/io/text_artifacts.h"
@@ -177,6 +178,7 @@ void VerifyStageOptions::Check() const {
 
 void AddVerifyOptions(CLI::App& app, VerifyStageOptions* o) {
   app.add_option("--dataset", o->dataset, "dataset root (queries, database RGB-D)")->required();
+  AddDatasetPartOptions(app, &o->parts);
   app.add_option("--candidates", o->candidates,
                  "pose candidates (vloc-local-reconstruct --variant rgbd)")
       ->required();
@@ -214,7 +216,7 @@ int RunVerify(VerifyStageOptions options, const nlohmann::json& resolved) {
         options.output.parent_path() / (options.output.stem().string() + ".details.jsonl");
   Provenance provenance("vloc-verify", resolved);
   const int threads = ResolveThreads(options.threads);
-  const KaptureDataset dataset = ReadKaptureDataset(options.dataset);
+  const KaptureDataset dataset = ReadKaptureDataset(options.dataset, options.parts);
   if (!dataset.query) throw Error(options.dataset.string() + ": dataset has no query part");
   const auto query_cameras = dataset.query->CamerasByImage();
   const fs::path query_images = RecordsDataDir(dataset.QueryRoot());

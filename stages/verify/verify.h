@@ -27,11 +27,13 @@
 
 #include "common/localize/view_synthesis.h"
 #include "common/util/shard.h"
+#include "common/io/kapture.h"
 
 namespace vloc {
 
 struct VerifyStageOptions {
   std::filesystem::path dataset;
+  DatasetParts parts;  // --mapping-part, --query-part
   std::filesystem::path candidates;  // vloc-local-reconstruct --variant rgbd --output
   std::filesystem::path output;      // verified poses
   std::filesystem::path details;     // default "<output stem>.details.jsonl"
