@@ -524,8 +524,8 @@ KaptureDataset ReadKaptureDataset(const fs::path& root, const DatasetParts& part
                     "); choose one with --query-part");
       }
     } else if (!fs::exists(root / query / "sensors")) {
-      throw Error(root.string() + ": no query part '" + query + "' (its kaptures: " +
-                  JoinList(kaptures) + ")");
+      throw Error(root.string() + ": no query part '" + query +
+                  "' (its kaptures: " + JoinList(kaptures) + ")");
     }
     dataset.parts.query = query;
   }

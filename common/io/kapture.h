@@ -116,7 +116,7 @@ struct DatasetParts {
 
 struct KaptureDataset {
   std::filesystem::path root;
-  DatasetParts parts;  // as resolved: both names set (query empty without a query part)
+  DatasetParts parts;            // as resolved: both names set (query empty without a query part)
   Kapture mapping;               // the database
   std::optional<Kapture> query;  // absent for a mapping-only dataset
   std::optional<GeoOrigin> geo_origin;

@@ -285,7 +285,8 @@ TEST(KaptureDataset, PartsWithOtherNames) {
   testing::TempDir dir;
   auto write_part = [&](const std::string& part, const std::string& image) {
     Kapture k;
-    k.sensors["cam"] = {"cam", "", "camera", {}, Camera::CreatePinhole(320, 240, 300, 300, 160, 120)};
+    k.sensors["cam"] = {
+        "cam", "", "camera", {}, Camera::CreatePinhole(320, 240, 300, 300, 160, 120)};
     k.records_camera.push_back({0, "cam", image});
     WriteKapture(dir / part, k);
   };
@@ -305,8 +306,9 @@ TEST(KaptureDataset, PartsWithOtherNames) {
 
   write_part("query_night", "night/0.jpg");
   error = ErrorOf([&] { ReadKaptureDataset(dir.path(), training); });
-  EXPECT_NE(error.find("several query parts (query_day, query_night); choose one with --query-part"),
-            std::string::npos)
+  EXPECT_NE(
+      error.find("several query parts (query_day, query_night); choose one with --query-part"),
+      std::string::npos)
       << error;
   DatasetParts night = training;
   night.query = "query_night";
@@ -314,8 +316,9 @@ TEST(KaptureDataset, PartsWithOtherNames) {
   EXPECT_EQ(d.query->records_camera[0].path, "night/0.jpg");
   night.query = "query_dusk";
   error = ErrorOf([&] { ReadKaptureDataset(dir.path(), night); });
-  EXPECT_NE(error.find("no query part 'query_dusk' (its kaptures: query_day, query_night, training)"),
-            std::string::npos)
+  EXPECT_NE(
+      error.find("no query part 'query_dusk' (its kaptures: query_day, query_night, training)"),
+      std::string::npos)
       << error;
   // With query/ present, it is the query part.
   write_part("query", "q/0.jpg");

@@ -28,7 +28,7 @@ struct EvaluateOptions {
   std::vector<std::string> methods;  // "LABEL=POSES" or "POSES" (label = file name)
   std::filesystem::path reference;
   std::filesystem::path dataset;  // reference poses and images for the examples
-  DatasetParts parts;  // --mapping-part, --query-part
+  DatasetParts parts;             // --mapping-part, --query-part
   std::string thresholds = "outdoor";
   bool position_2d = false;  // ground-plane position error (altitude unknown)
   std::filesystem::path output_dir;

@@ -271,7 +271,8 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
   Provenance provenance("vloc-extract", resolved_options);
   WallTimer total;
   fs::path records_root;
-  const std::vector<std::string> all = DatasetImages(options.dataset, options.parts, options.part, &records_root);
+  const std::vector<std::string> all =
+      DatasetImages(options.dataset, options.parts, options.part, &records_root);
   const std::vector<std::string> images = SelectShard(all, options.shard);
   const fs::path output = ShardedPath(options.output.string(), options.shard);
   const bool global = IsGlobal(options.feature);

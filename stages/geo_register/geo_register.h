@@ -38,7 +38,7 @@ const NameTable<GeoEngine>& GeoEngineNames();  // vloc, colmap
 struct GeoRegisterStageOptions {
   std::filesystem::path models;
   std::filesystem::path dataset;
-  DatasetParts parts;  // --mapping-part, --query-part
+  DatasetParts parts;                    // --mapping-part, --query-part
   std::filesystem::path fallback_poses;  // empty: no fallback (unregistered = no pose)
   std::string fallback_label = "SR";     // recorded in the details
   std::filesystem::path output;

@@ -41,7 +41,7 @@ struct RetrieveOptions {
   double gps_radius_m = 0;
   std::filesystem::path dataset;
   DatasetParts parts;  // --mapping-part, --query-part
-  Shard shard;  // over the sorted query list
+  Shard shard;         // over the sorted query list
   // Approximate search: a FAISS factory string (e.g. "PCA256,IVF1024,PQ64"), trained on the
   // database descriptors; empty = exact search.
   std::string faiss;

@@ -33,7 +33,7 @@ namespace vloc {
 
 struct VerifyStageOptions {
   std::filesystem::path dataset;
-  DatasetParts parts;  // --mapping-part, --query-part
+  DatasetParts parts;                // --mapping-part, --query-part
   std::filesystem::path candidates;  // vloc-local-reconstruct --variant rgbd --output
   std::filesystem::path output;      // verified poses
   std::filesystem::path details;     // default "<output stem>.details.jsonl"
