@@ -61,8 +61,8 @@ std::vector<RetrievalPair> ReadPairs(const fs::path& path) {
 }
 
 const NameTable<PairsStyle>& PairsStyleNames() {
-  static const NameTable<PairsStyle> table = {{"vloc", PairsStyle::kVloc},
-                                              {"hloc", PairsStyle::kHloc}};
+  static const NameTable<PairsStyle> table = {
+      {"vloc", PairsStyle::kVloc}, {"hloc", PairsStyle::kHloc}, {"kapture", PairsStyle::kKapture}};
   return table;
 }
 
@@ -73,7 +73,14 @@ void WritePairs(const fs::path& path, const std::vector<RetrievalPair>& pairs, P
   }
   WriteTextFileAtomic(path, [&](std::ostream& out) {
     if (style == PairsStyle::kVloc) out << TextFormatHeader(kPairsFormat) << "\n";
+    if (style == PairsStyle::kKapture)
+      out << "# kapture format: 1.1\n# query_image, map_image, score\n";
     for (const RetrievalPair& p : pairs) {
+      if (style == PairsStyle::kKapture) {
+        out << p.query << ", " << p.database << ", "
+            << FormatDouble(std::isfinite(p.score) ? p.score : 0.0) << "\n";
+        continue;
+      }
       out << p.query << " " << p.database;
       if (style == PairsStyle::kVloc && std::isfinite(p.score)) out << " " << FormatDouble(p.score);
       out << "\n";

@@ -43,8 +43,10 @@ struct NamedPose {
 std::vector<RetrievalPair> ReadPairs(const std::filesystem::path& path);
 // kVloc: the stamped format with scores (docs/FORMATS.md); kHloc: two columns and nothing
 // else, the only form hloc's parse_retrieval reads (scores are not kept).
-enum class PairsStyle { kVloc, kHloc };
-const NameTable<PairsStyle>& PairsStyleNames();  // vloc, hloc
+// vloc: stamped, "query database score"; hloc: "query database" (hloc's parse_retrieval);
+// kapture: kapture-localization's pairsfile, "# kapture format: 1.1" then "query, map, score".
+enum class PairsStyle { kVloc, kHloc, kKapture };
+const NameTable<PairsStyle>& PairsStyleNames();  // vloc, hloc, kapture
 void WritePairs(const std::filesystem::path& path, const std::vector<RetrievalPair>& pairs,
                 PairsStyle style = PairsStyle::kVloc);
 

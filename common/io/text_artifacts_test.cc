@@ -65,7 +65,25 @@ TEST(Pairs, HlocStyleIsTwoColumnsOnly) {
   }
   EXPECT_EQ(lines, 2);
   EXPECT_EQ(ReadPairs(dir / "pairs.txt")[1].database, "db/b.jpg");
-  EXPECT_THROW(FromName(PairsStyleNames(), "kapture", "--pairs-format"), UsageError);
+  EXPECT_THROW(FromName(PairsStyleNames(), "colmap", "--pairs-format"), UsageError);
+}
+
+// kapture-localization's pairsfile (kapture_format.adoc, "Pairsfile"): comment lines, then
+// "query_image, mapping_image, score"; read back by vloc as it reads kapture's own.
+TEST(Pairs, KaptureStyleIsAPairsfile) {
+  testing::TempDir dir;
+  WritePairs(dir / "pairs.txt",
+             {{"query/q1.jpg", "db/a.jpg", 0.875}, {"query/q1.jpg", "db/b.jpg", NAN}},
+             PairsStyle::kKapture);
+  std::ifstream in(dir / "pairs.txt");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(text,
+            "# kapture format: 1.1\n# query_image, map_image, score\n"
+            "query/q1.jpg, db/a.jpg, 0.875\nquery/q1.jpg, db/b.jpg, 0\n");
+  const std::vector<RetrievalPair> back = ReadPairs(dir / "pairs.txt");
+  ASSERT_EQ(back.size(), 2u);
+  EXPECT_EQ(back[0].database, "db/a.jpg");
+  EXPECT_DOUBLE_EQ(back[0].score, 0.875);
 }
 
 TEST(Pairs, RejectsFutureVersionWrongFormatAndMalformedLines) {
