@@ -51,6 +51,22 @@ fs::path DepthPath(const fs::path& root, const View& v) {
 
 }  // namespace
 
+const NameTable<DepthFormat>& DepthFormatNames() {
+  static const NameTable<DepthFormat> table = {{"png", DepthFormat::kPng},
+                                               {"kapture", DepthFormat::kKapture}};
+  return table;
+}
+
+void SetDepthFormat(GeneratedScene* scene, DepthFormat format) {
+  const std::string png = ".depth.png";
+  for (View& v : scene->views) {
+    if (!v.depth || format == DepthFormat::kPng) continue;
+    if (v.depth_name.size() > png.size() &&
+        v.depth_name.compare(v.depth_name.size() - png.size(), png.size(), png) == 0)
+      v.depth_name = v.depth_name.substr(0, v.depth_name.size() - png.size()) + ".depth";
+  }
+}
+
 void WriteDatasetFiles(const fs::path& root, const GeneratedScene& scene,
                        const SynthOptions& options) {
   KaptureDataset dataset;
@@ -109,12 +125,16 @@ void WriteDatasetFiles(const fs::path& root, const GeneratedScene& scene,
 namespace {
 
 nlohmann::json GenerationParameters(const SynthOptions& options) {
-  return {{"scene", options.scene},
-          {"size", options.size},
-          {"seed", options.seed},
-          {"gps_sigma_m", options.gps_sigma_m},
-          {"origin", {options.origin_latitude, options.origin_longitude, options.origin_altitude}},
-          {"vloc_version", VersionString()}};
+  nlohmann::json parameters = {
+      {"scene", options.scene},
+      {"size", options.size},
+      {"seed", options.seed},
+      {"gps_sigma_m", options.gps_sigma_m},
+      {"origin", {options.origin_latitude, options.origin_longitude, options.origin_altitude}},
+      {"vloc_version", VersionString()}};
+  if (options.depth_format != DepthFormat::kPng)
+    parameters["depth_format"] = NameOf(DepthFormatNames(), options.depth_format);
+  return parameters;
 }
 
 void WriteReadme(const fs::path& root, const GeneratedScene& scene, const SynthOptions& options,
@@ -130,7 +150,9 @@ void WriteReadme(const fs::path& root, const GeneratedScene& scene, const SynthO
         << " images"
         << (counts["depth_maps"].get<int>() > 0
                 ? ", " + std::to_string(counts["depth_maps"].get<int>()) +
-                      " depth maps (16-bit PNG, millimetres)"
+                      (options.depth_format == DepthFormat::kPng
+                           ? " depth maps (16-bit PNG, millimetres)"
+                           : " depth maps (kapture .depth, float32 metres)")
                 : std::string())
         << ", poses (trajectories.txt), GNSS tags (records_gnss.txt) |\n"
         << "| `query/` | kapture 1.1 queries: " << counts["query_images"].get<int>()
@@ -238,6 +260,8 @@ void AddSynthOptions(CLI::App& app, SynthOptions* o) {
   AddShardOption(app, &o->shard);
   app.add_option("--threads", o->threads, "rendering threads (0 = all cores)")
       ->capture_default_str();
+  AddNamedOption(app, "--depth-format", &o->depth_format, DepthFormatNames(),
+                 "depth maps as 16-bit PNG (mm) or kapture's raw float32 (m)");
   app.add_option("--gps-sigma-m", o->gps_sigma_m, "query GPS prior sigma, metres (negative: none)")
       ->capture_default_str();
   app.add_option("--origin-latitude", o->origin_latitude, "latitude of the local origin, degrees")
@@ -376,6 +400,7 @@ int RunSynth(const SynthOptions& options, const nlohmann::json& resolved_options
   VLOC_LOG(Info) << "building " << options.scene << " (" << options.size << ", seed "
                  << options.seed << ")";
   GeneratedScene scene = GenerateScene(options.scene, options.size, options.seed);
+  SetDepthFormat(&scene, options.depth_format);
   provenance.AddPhaseSeconds("scene", timer.Seconds());
   VLOC_LOG(Info) << scene.views.size() << " views, " << scene.database_mesh.triangles().size()
                  << " triangles, " << static_cast<int>(scene.database_mesh.TextureBytes() / 1e6)

@@ -23,10 +23,16 @@
 
 #include "common/geo/utm.h"
 #include "common/render/mesh.h"
+#include "common/util/names.h"
 #include "common/util/shard.h"
 #include "stages/synth/views.h"
 
 namespace vloc::synth {
+
+// How depth maps are written: 16-bit PNG in millimetres (compact; vloc reads it), or kapture's
+// raw float32 metres (*.depth, what kapture's own reader loads).
+enum class DepthFormat { kPng, kKapture };
+const NameTable<DepthFormat>& DepthFormatNames();  // png, kapture
 
 struct SynthOptions {
   // Scene: city | building.
@@ -43,6 +49,7 @@ struct SynthOptions {
   Shard shard;
   // Rendering threads (0 = all cores).
   int threads = 0;
+  DepthFormat depth_format = DepthFormat::kPng;
   // Standard deviation of the queries' GPS prior, metres (negative: no prior).
   double gps_sigma_m = 50.0;
   // World position of the local frame's origin (WGS84 degrees, metres).
@@ -64,6 +71,9 @@ struct GeneratedScene {
 };
 
 GeneratedScene GenerateScene(const std::string& scene, const std::string& size, uint64_t seed);
+
+// Names the scene's depth maps for `format` ("<view>.depth.png" or "<view>.depth").
+void SetDepthFormat(GeneratedScene* scene, DepthFormat format);
 
 // Writes the kapture dataset (mapping/, query/), geo_origin.json and
 // ground_truth/query_poses.txt for the scene's views under `root` (no images).

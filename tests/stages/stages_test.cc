@@ -9,6 +9,7 @@
 #include "common/eval/pose_eval.h"
 #include "common/io/features_h5.h"
 #include "common/io/format.h"
+#include "common/image/image_io.h"
 #include "common/io/kapture.h"
 #include "common/io/text_artifacts.h"
 #include "common/util/cli.h"
@@ -359,6 +360,31 @@ TEST(Stages, IndoorChain) {
     double nearest = INFINITY;
     for (const Rigid3d& p : poses) nearest = std::min(nearest, PositionError(verified.at(name), p));
     EXPECT_LT(nearest, 1e-9) << name;
+  }
+  // kapture's raw float32 depth (vloc-synth --depth-format kapture) reads as the PNG's
+  // millimetres do, to their quantization.
+  {
+    const fs::path raw =
+        MicroDataset("building", {"query/q0000.jpg"}, 2, synth::DepthFormat::kKapture);
+    const KaptureDataset png_dataset = ReadKaptureDataset(data),
+                         raw_dataset = ReadKaptureDataset(raw);
+    ASSERT_FALSE(raw_dataset.mapping.records_depth.empty());
+    const KaptureRecord& record = raw_dataset.mapping.records_depth[0];
+    EXPECT_EQ(fs::path(record.path).extension(), ".depth");
+    const Camera& camera = raw_dataset.mapping.CameraOf(record.device_id);
+    const cv::Mat metres = ReadDepthMap(RecordsDataDir(raw_dataset.MappingRoot()) / record.path,
+                                        camera.width, camera.height);
+    EXPECT_EQ(fs::file_size(RecordsDataDir(raw_dataset.MappingRoot()) / record.path),
+              static_cast<uintmax_t>(camera.width) * camera.height * 4);
+    std::string png_path = record.path + ".png";
+    const cv::Mat millimetres = ReadDepthMap(RecordsDataDir(png_dataset.MappingRoot()) / png_path);
+    double worst = 0;
+    for (int y = 0; y < metres.rows; ++y)
+      for (int x = 0; x < metres.cols; ++x)
+        if (millimetres.at<float>(y, x) > 0)
+          worst = std::max(worst, std::abs(static_cast<double>(metres.at<float>(y, x)) -
+                                           millimetres.at<float>(y, x)));
+    EXPECT_LE(worst, 0.0005 + 1e-6);
   }
   // A candidates file of another kind is refused.
   EXPECT_THROW(RunWith(AddVerifyOptions, RunVerify,

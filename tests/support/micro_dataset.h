@@ -18,11 +18,14 @@ namespace vloc::testing {
 
 // `queries`: the query views kept (record paths, e.g. "query/q0003.jpg"); `radius_m`: database
 // views whose camera centre lies this close to a kept query's (in the ground plane) are kept.
-inline std::filesystem::path MicroDataset(const std::string& scene,
-                                          const std::set<std::string>& queries, double radius_m) {
+inline std::filesystem::path MicroDataset(
+    const std::string& scene, const std::set<std::string>& queries, double radius_m,
+    synth::DepthFormat depth_format = synth::DepthFormat::kPng) {
   namespace fs = std::filesystem;
   std::string key = "micro-" + scene;
   for (const std::string& q : queries) key += "-" + fs::path(q).stem().string();
+  if (depth_format != synth::DepthFormat::kPng)
+    key += "-" + NameOf(synth::DepthFormatNames(), depth_format);
   const fs::path root = fs::path(VLOC_BINARY_DIR) / "test-data" /
                         (key + "-" + std::to_string(static_cast<int>(radius_m)) + "m");
   if (fs::exists(root / "synth.done")) return root;
@@ -44,6 +47,7 @@ inline std::filesystem::path MicroDataset(const std::string& scene,
     if (keep) views.push_back(v);
   }
   generated.views = views;
+  synth::SetDepthFormat(&generated, depth_format);
   const fs::path partial = root.string() + ".tmp-" + std::to_string(::getpid());
   fs::remove_all(partial);
   fs::create_directories(partial);
