@@ -1,5 +1,7 @@
 #include "common/io/kapture_reconstruction.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <fstream>
@@ -260,6 +262,85 @@ void WriteKaptureGlobalFeature(const fs::path& kapture, const std::string& type,
   }
   WriteFloats(DataFile(kapture, KaptureFeatureKind::kGlobalFeatures, type, image),
               std::vector<float>(descriptor.data(), descriptor.data() + descriptor.size()));
+}
+
+namespace {
+
+fs::path MatchesFile(const fs::path& kapture, const std::string& keypoints_type,
+                     const std::string& first, const std::string& second) {
+  return kapture / "reconstruction" / "matches" / keypoints_type / (first + ".overlapping") /
+         (second + ".matches");
+}
+
+}  // namespace
+
+int CountKaptureKeypoints(const fs::path& kapture, const std::string& keypoints_type,
+                          const std::string& image) {
+  const fs::path dir = KaptureFeatureDir(kapture, KaptureFeatureKind::kKeypoints, keypoints_type);
+  const KaptureFeatureType type = ReadKaptureFeatureType(dir, KaptureFeatureKind::kKeypoints);
+  const fs::path file = DataFile(kapture, KaptureFeatureKind::kKeypoints, keypoints_type, image);
+  std::error_code ec;
+  const uintmax_t bytes = fs::file_size(file, ec);
+  if (ec) throw Error(file.string() + ": cannot read (" + ec.message() + ")");
+  const uintmax_t row = DtypeBytes(type.dtype, file) * static_cast<uintmax_t>(type.dsize);
+  if (bytes % row != 0)
+    throw FormatError(file.string(),
+                      std::to_string(bytes) + " bytes are not a whole number of rows");
+  return static_cast<int>(bytes / row);
+}
+
+void WriteKaptureMatches(const fs::path& kapture, const std::string& keypoints_type,
+                         const std::string& image0, const std::string& image1,
+                         const Matches& matches) {
+  const bool swap = image1 < image0;
+  std::vector<double> rows;
+  for (size_t i = 0; i < matches.matches0.size(); ++i) {
+    const int32_t j = matches.matches0[i];
+    if (j < 0) continue;
+    const double score = i < matches.matching_scores0.size() ? matches.matching_scores0[i] : 1.0;
+    rows.push_back(swap ? j : static_cast<double>(i));
+    rows.push_back(swap ? static_cast<double>(i) : j);
+    rows.push_back(score);
+  }
+  if (swap) {  // rows sorted by the first image's index, as a matcher run on it would give
+    std::vector<size_t> order(rows.size() / 3);
+    for (size_t k = 0; k < order.size(); ++k) order[k] = k;
+    std::sort(order.begin(), order.end(),
+              [&](size_t a, size_t b) { return rows[3 * a] < rows[3 * b]; });
+    std::vector<double> sorted;
+    for (size_t k : order)
+      sorted.insert(sorted.end(), rows.begin() + 3 * k, rows.begin() + 3 * k + 3);
+    rows.swap(sorted);
+  }
+  const fs::path path =
+      MatchesFile(kapture, keypoints_type, swap ? image1 : image0, swap ? image0 : image1);
+  fs::create_directories(path.parent_path());
+  WriteTextFileAtomic(path, [&](std::ostream& out) {
+    out.write(reinterpret_cast<const char*>(rows.data()),
+              static_cast<std::streamsize>(rows.size() * sizeof(double)));
+  });
+}
+
+std::optional<Matches> ReadKaptureMatches(const fs::path& kapture,
+                                          const std::string& keypoints_type,
+                                          const std::string& image0, const std::string& image1,
+                                          int keypoints0) {
+  const bool swap = image1 < image0;
+  const fs::path path =
+      MatchesFile(kapture, keypoints_type, swap ? image1 : image0, swap ? image0 : image1);
+  if (!fs::exists(path)) return std::nullopt;
+  const std::vector<double> rows = ReadArray(path, "float64", 3);
+  Matches m;
+  m.matches0.assign(static_cast<size_t>(keypoints0), -1);
+  m.matching_scores0.assign(static_cast<size_t>(keypoints0), 0.0f);
+  for (size_t k = 0; k + 2 < rows.size(); k += 3) {
+    const double i = swap ? rows[k + 1] : rows[k], j = swap ? rows[k] : rows[k + 1];
+    if (!(i >= 0 && i < keypoints0 && j >= 0 && i == std::floor(i) && j == std::floor(j)))
+      throw FormatError(path.string(), "row " + std::to_string(k / 3) + ": index out of range");
+    m.matches0[static_cast<size_t>(i)] = static_cast<int32_t>(j);
+    m.matching_scores0[static_cast<size_t>(i)] = static_cast<float>(rows[k + 2]);
+  }
+  return m;
 }
 
 }  // namespace vloc

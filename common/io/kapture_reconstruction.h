@@ -10,6 +10,10 @@
 //   reconstruction/descriptors/<type>/<image>.desc          N x dsize
 //   reconstruction/global_features/<type>/global_features.txt  "name, dtype, dsize, metric_type"
 //   reconstruction/global_features/<type>/<image>.gfeat     dsize
+//   reconstruction/matches/<keypoints type>/<image1>.overlapping/<image2>.matches
+//                                                           M x 3 float64: index in image 1,
+//                                                           index in image 2, score; image1 <
+//                                                           image2 (lexicographic)
 //
 // Binary files are raw little-endian arrays of `dtype` (numpy's tofile / fromfile; vloc reads
 // float32, float64, uint8 and writes float32). <image> is the record path, so the tree follows
@@ -19,6 +23,7 @@
 // scale and orientation when dsize >= 4.
 
 #include <filesystem>
+#include <optional>
 #include <string>
 
 #include <Eigen/Core>
@@ -68,5 +73,22 @@ Eigen::VectorXf ReadKaptureGlobalFeature(const std::filesystem::path& kapture,
                                          const std::string& type, const std::string& image);
 void WriteKaptureGlobalFeature(const std::filesystem::path& kapture, const std::string& type,
                                const std::string& image, const Eigen::VectorXf& descriptor);
+
+// Number of keypoints of an image in keypoints/<type> (from the .kpt file's size).
+int CountKaptureKeypoints(const std::filesystem::path& kapture, const std::string& keypoints_type,
+                          const std::string& image);
+
+// The matches of image 0 into image 1 (vloc's matches0 / matching_scores0, features_h5.h),
+// written in kapture's order (the lexicographically first image's indices first).
+void WriteKaptureMatches(const std::filesystem::path& kapture, const std::string& keypoints_type,
+                         const std::string& image0, const std::string& image1,
+                         const Matches& matches);
+// The kapture matches of the pair as matches0 of image 0 (`keypoints0` entries, -1 where
+// unmatched), or nullopt if the pair has no file. Throws FormatError for a torn file or an
+// index out of range.
+std::optional<Matches> ReadKaptureMatches(const std::filesystem::path& kapture,
+                                          const std::string& keypoints_type,
+                                          const std::string& image0, const std::string& image1,
+                                          int keypoints0);
 
 }  // namespace vloc

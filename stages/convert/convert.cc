@@ -7,6 +7,7 @@
 #include "common/io/format.h"
 #include "common/io/kapture_reconstruction.h"
 #include "common/io/provenance.h"
+#include "common/io/text_artifacts.h"
 #include "common/util/cli.h"
 #include "common/util/error.h"
 #include "common/util/logging.h"
@@ -53,6 +54,35 @@ void ToKapture(const ConvertOptions& options, const fs::path& kapture) {
   }
 }
 
+// The pairs' matches, vloc -> kapture; returns how many pairs had matches.
+int MatchesToKapture(const ConvertOptions& options, const fs::path& kapture) {
+  const H5File file = OpenFeatureFile(options.matches, kMatchesFormat);
+  int written = 0;
+  for (const RetrievalPair& p : ReadPairs(options.pairs)) {
+    if (!HasMatches(file, p.query, p.database)) continue;
+    WriteKaptureMatches(kapture, options.keypoints_type, p.query, p.database,
+                        ReadMatches(file, p.query, p.database));
+    ++written;
+  }
+  return written;
+}
+
+// The pairs' matches, kapture -> vloc; returns how many pairs had matches.
+int MatchesToVloc(const ConvertOptions& options, const fs::path& kapture) {
+  H5ArtifactWriter writer(options.matches, kMatchesFormat, /*resume=*/false);
+  int written = 0;
+  for (const RetrievalPair& p : ReadPairs(options.pairs)) {
+    const auto m =
+        ReadKaptureMatches(kapture, options.keypoints_type, p.query, p.database,
+                           CountKaptureKeypoints(kapture, options.keypoints_type, p.query));
+    if (!m) continue;
+    WriteMatches(writer.file(), p.query, p.database, *m);
+    ++written;
+  }
+  writer.Commit();
+  return written;
+}
+
 void ToVloc(const ConvertOptions& options, const fs::path& kapture,
             const std::vector<std::string>& images, Provenance* provenance) {
   if (!options.local_features.empty()) {
@@ -89,8 +119,9 @@ const NameTable<ConvertDirection>& ConvertDirectionNames() {
 void ConvertOptions::Check() const {
   CheckOption(!dataset.empty(), "--dataset is required");
   CheckOption(part == "mapping" || part == "query", "--part must be mapping or query");
-  CheckOption(!local_features.empty() || !global_features.empty(),
-              "--local-features or --global-features is required");
+  CheckOption(!local_features.empty() || !global_features.empty() || !matches.empty(),
+              "--local-features, --global-features or --matches is required");
+  CheckOption(matches.empty() == pairs.empty(), "--matches and --pairs go together");
   for (const std::string& type : {keypoints_type, descriptors_type, global_type})
     CheckOption(!type.empty() && type.find('/') == std::string::npos && type != "." && type != "..",
                 "feature type names must be folder names");
@@ -104,6 +135,8 @@ void AddConvertOptions(CLI::App& app, ConvertOptions* o) {
   app.add_option("--part", o->part, "mapping | query: whose features")->capture_default_str();
   app.add_option("--local-features", o->local_features, "vloc local features (HDF5)");
   app.add_option("--global-features", o->global_features, "vloc global features (HDF5)");
+  app.add_option("--matches", o->matches, "vloc matches (HDF5, hloc layout)");
+  app.add_option("--pairs", o->pairs, "the pairs whose matches are converted");
   app.add_option("--keypoints-type", o->keypoints_type, "kapture keypoints type (folder)")
       ->capture_default_str();
   app.add_option("--descriptors-type", o->descriptors_type, "kapture descriptors type (folder)")
@@ -118,12 +151,20 @@ int RunConvert(const ConvertOptions& options, const nlohmann::json& resolved_opt
   const fs::path kapture = PartRoot(options, &images);
   if (options.to == ConvertDirection::kToKapture) {
     ToKapture(options, kapture);
+    if (!options.matches.empty())
+      VLOC_LOG(Info) << MatchesToKapture(options, kapture) << " pairs' matches";
     VLOC_LOG(Info) << "wrote " << (kapture / "reconstruction").string();
     return kExitOk;
   }
   ToVloc(options, kapture, images, &provenance);
+  if (!options.matches.empty()) {
+    const int pairs = MatchesToVloc(options, kapture);
+    provenance.AddInput(options.pairs);
+    provenance.AddOutput(options.matches);
+    provenance.SetCount("pairs_with_matches", pairs);
+  }
   provenance.SetCount("images", static_cast<int64_t>(images.size()));
-  for (const fs::path& out : {options.local_features, options.global_features})
+  for (const fs::path& out : {options.local_features, options.global_features, options.matches})
     if (!out.empty()) provenance.WriteFor(out);
   VLOC_LOG(Info) << images.size() << " images read from " << (kapture / "reconstruction").string();
   return kExitOk;

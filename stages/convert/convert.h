@@ -10,6 +10,10 @@
 //   --to vloc     reads those folders for every image of the part (records_camera.txt) and
 //                 writes --local-features and/or --global-features, which vloc-retrieve,
 //                 vloc-rerank and vloc-local-reconstruct read as if vloc-extract had made them.
+//   --matches M --pairs P   also the matches of the pairs of P (e.g. vloc-rerank's re-ranked
+//                 shortlist): vloc's M (hloc layout, query = image 0) to or from
+//                 reconstruction/matches/<--keypoints-type>/ of the part; pairs without matches
+//                 are skipped. --to vloc needs the query images' keypoints in the part.
 //
 // Writes atomically, with provenance sidecars for the HDF5 outputs.
 
@@ -32,7 +36,8 @@ struct ConvertOptions {
   std::filesystem::path dataset;
   DatasetParts parts;
   std::string part = "mapping";                           // mapping | query: whose images
-  std::filesystem::path local_features, global_features;  // vloc side (either or both)
+  std::filesystem::path local_features, global_features;  // vloc side (any of the three)
+  std::filesystem::path matches, pairs;                   // matches of these pairs
   std::string keypoints_type = "vloc_sift", descriptors_type = "vloc_rootsift",
               global_type = "vloc_densevlad";
 

@@ -129,52 +129,6 @@ TEST(Stages, OutdoorChain) {
   EXPECT_THROW(RunWith(AddMergeOptions, RunMerge, {"-o", out("absent.h5"), "--shards", "2"}),
                Error);
 
-  // convert: the query features into kapture's reconstruction/ folder (byte layout as the
-  // spec says) and back, unchanged. A copy of the dataset's text files is enough.
-  {
-    const fs::path copy = dir.path() / "kapture-copy";
-    for (const std::string part : {"mapping", "query"}) {
-      fs::create_directories(copy / part / "sensors");
-      for (const auto& entry : fs::directory_iterator(data / part / "sensors"))
-        if (entry.is_regular_file()) fs::copy(entry.path(), copy / part / "sensors");
-    }
-    ASSERT_EQ(RunWith(AddConvertOptions, RunConvert,
-                      {"--to", "kapture", "--dataset", copy.string(), "--part", "query",
-                       "--local-features", out("sift-query.h5")}),
-              0);
-    const H5File vloc_file = OpenFeatureFile(out("sift-query.h5"), kLocalFeaturesFormat);
-    const LocalFeatures first = ReadLocalFeatures(vloc_file, "query/q0003.jpg");
-    const fs::path kpt = copy / "query/reconstruction/keypoints/vloc_sift/query/q0003.jpg.kpt";
-    ASSERT_TRUE(fs::exists(kpt));
-    EXPECT_EQ(fs::file_size(kpt), static_cast<uintmax_t>(first.size()) * 4 * sizeof(float));
-    {
-      std::ifstream in(kpt, std::ios::binary);
-      float xy[2];
-      in.read(reinterpret_cast<char*>(xy), sizeof(xy));
-      EXPECT_EQ(xy[0], first.keypoints(0, 0));
-      EXPECT_EQ(xy[1], first.keypoints(0, 1));
-      std::ifstream type(copy / "query/reconstruction/descriptors/vloc_rootsift/descriptors.txt");
-      std::string text((std::istreambuf_iterator<char>(type)), std::istreambuf_iterator<char>());
-      EXPECT_NE(text.find("vloc_rootsift, float32, 128, vloc_sift, L2"), std::string::npos) << text;
-    }
-    ASSERT_EQ(RunWith(AddConvertOptions, RunConvert,
-                      {"--to", "vloc", "--dataset", copy.string(), "--part", "query",
-                       "--local-features", out("from-kapture.h5")}),
-              0);
-    const H5File back = OpenFeatureFile(out("from-kapture.h5"), kLocalFeaturesFormat);
-    for (const std::string& name : ListLocalFeatureImages(vloc_file)) {
-      const LocalFeatures a = ReadLocalFeatures(vloc_file, name), b = ReadLocalFeatures(back, name);
-      EXPECT_EQ(a.keypoints, b.keypoints) << name;
-      EXPECT_EQ(a.descriptors, b.descriptors) << name;
-      EXPECT_EQ(a.scales, b.scales) << name;
-    }
-    fs::resize_file(kpt, fs::file_size(kpt) - 3);  // a torn file is named
-    EXPECT_THROW(RunWith(AddConvertOptions, RunConvert,
-                         {"--to", "vloc", "--dataset", copy.string(), "--part", "query",
-                          "--local-features", out("torn.h5")}),
-                 FormatError);
-  }
-
   // train + extract densevlad + retrieve: a shortlist of every database image per query.
   ASSERT_EQ(RunWith(AddTrainOptions, RunTrain,
                     {"--config", Preset("train", "tiny"), "--dataset", dataset, "--pca-dims", "16",
@@ -214,6 +168,73 @@ TEST(Stages, OutdoorChain) {
                           out("sift-query.h5"), "--database-features", out("sift-mapping.h5"), "-o",
                           out("stranger-rerank.txt")}),
                  Error);
+  }
+
+  // convert: the query features into kapture's reconstruction/ folder (byte layout as the
+  // spec says) and back, unchanged. A copy of the dataset's text files is enough.
+  {
+    const fs::path copy = dir.path() / "kapture-copy";
+    for (const std::string part : {"mapping", "query"}) {
+      fs::create_directories(copy / part / "sensors");
+      for (const auto& entry : fs::directory_iterator(data / part / "sensors"))
+        if (entry.is_regular_file()) fs::copy(entry.path(), copy / part / "sensors");
+    }
+    ASSERT_EQ(RunWith(AddConvertOptions, RunConvert,
+                      {"--to", "kapture", "--dataset", copy.string(), "--part", "query",
+                       "--local-features", out("sift-query.h5")}),
+              0);
+    const H5File vloc_file = OpenFeatureFile(out("sift-query.h5"), kLocalFeaturesFormat);
+    const LocalFeatures first = ReadLocalFeatures(vloc_file, "query/q0003.jpg");
+    const fs::path kpt = copy / "query/reconstruction/keypoints/vloc_sift/query/q0003.jpg.kpt";
+    ASSERT_TRUE(fs::exists(kpt));
+    EXPECT_EQ(fs::file_size(kpt), static_cast<uintmax_t>(first.size()) * 4 * sizeof(float));
+    {
+      std::ifstream in(kpt, std::ios::binary);
+      float xy[2];
+      in.read(reinterpret_cast<char*>(xy), sizeof(xy));
+      EXPECT_EQ(xy[0], first.keypoints(0, 0));
+      EXPECT_EQ(xy[1], first.keypoints(0, 1));
+      std::ifstream type(copy / "query/reconstruction/descriptors/vloc_rootsift/descriptors.txt");
+      std::string text((std::istreambuf_iterator<char>(type)), std::istreambuf_iterator<char>());
+      EXPECT_NE(text.find("vloc_rootsift, float32, 128, vloc_sift, L2"), std::string::npos) << text;
+    }
+    ASSERT_EQ(RunWith(AddConvertOptions, RunConvert,
+                      {"--to", "vloc", "--dataset", copy.string(), "--part", "query",
+                       "--local-features", out("from-kapture.h5")}),
+              0);
+    const H5File back = OpenFeatureFile(out("from-kapture.h5"), kLocalFeaturesFormat);
+    for (const std::string& name : ListLocalFeatureImages(vloc_file)) {
+      const LocalFeatures a = ReadLocalFeatures(vloc_file, name), b = ReadLocalFeatures(back, name);
+      EXPECT_EQ(a.keypoints, b.keypoints) << name;
+      EXPECT_EQ(a.descriptors, b.descriptors) << name;
+      EXPECT_EQ(a.scales, b.scales) << name;
+    }
+    // Matches of the re-ranked pairs: vloc -> kapture -> vloc, the same verified matches.
+    ASSERT_EQ(RunWith(AddConvertOptions, RunConvert,
+                      {"--to", "kapture", "--dataset", copy.string(), "--part", "query",
+                       "--matches", out("rerank.matches.h5"), "--pairs", out("rerank.txt")}),
+              0);
+    ASSERT_EQ(RunWith(AddConvertOptions, RunConvert,
+                      {"--to", "vloc", "--dataset", copy.string(), "--part", "query", "--matches",
+                       out("matches-back.h5"), "--pairs", out("rerank.txt")}),
+              0);
+    const H5File matches = OpenFeatureFile(out("rerank.matches.h5"), kMatchesFormat);
+    const H5File matches_back = OpenFeatureFile(out("matches-back.h5"), kMatchesFormat);
+    int pairs_with_matches = 0;
+    for (const RetrievalPair& p : ReadPairs(out("rerank.txt"))) {
+      ASSERT_EQ(HasMatches(matches, p.query, p.database),
+                HasMatches(matches_back, p.query, p.database));
+      if (!HasMatches(matches, p.query, p.database)) continue;
+      ++pairs_with_matches;
+      EXPECT_EQ(ReadMatches(matches, p.query, p.database).matches0,
+                ReadMatches(matches_back, p.query, p.database).matches0);
+    }
+    EXPECT_GT(pairs_with_matches, 0);
+    fs::resize_file(kpt, fs::file_size(kpt) - 3);  // a torn file is named
+    EXPECT_THROW(RunWith(AddConvertOptions, RunConvert,
+                         {"--to", "vloc", "--dataset", copy.string(), "--part", "query",
+                          "--local-features", out("torn.h5")}),
+                 FormatError);
   }
 
   // local-reconstruct (sfm-init) and geo-register: a record and a pose per query.
