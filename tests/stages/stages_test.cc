@@ -79,111 +79,126 @@ std::set<std::string> QueryNames(const fs::path& dataset) {
   return out;
 }
 
-// extract (sift, densevlad), train, retrieve, rerank, local-reconstruct (sfm-init),
-// geo-register, evaluate and merge on a micro city: 3 queries (ones that the tiny city's
-// SR-SfM init. registers) and the database views within 20 m of them.
-TEST(Stages, OutdoorChain) {
-  const fs::path data =
-      MicroDataset("city", {"query/q0003.jpg", "query/q0011.jpg", "query/q0014.jpg"}, 20);
-  const std::string dataset = data.string();
-  const std::set<std::string> queries = QueryNames(data);
-  ASSERT_EQ(queries.size(), 3u);
+// A chain's micro dataset and run folder.
+struct Chain {
+  fs::path data;
+  std::string dataset;
+  std::set<std::string> queries;
   TempDir dir;
-  auto out = [&](const std::string& name) { return (dir.path() / name).string(); };
 
-  // extract: local features of both parts; a resumed run computes nothing and keeps the file.
+  explicit Chain(fs::path micro)
+      : data(std::move(micro)), dataset(data.string()), queries(QueryNames(data)) {}
+  std::string out(const std::string& name) const { return (dir.path() / name).string(); }
+};
+
+// The front both chains share: SIFT features of both parts (`sift_preset`), a small DenseVLAD
+// model, its descriptors of both parts and the top-100 shortlist.
+void ExtractTrainRetrieve(const Chain& c, const std::string& sift_preset) {
   for (const std::string part : {"mapping", "query"}) {
-    ASSERT_EQ(
-        Extract({"--config", Preset("extract-sift", "tiny"), "--dataset", dataset, "--part", part,
-                 "--feature", "sift", "--threads", "2", "-o", out("sift-" + part + ".h5")}),
-        0);
+    ASSERT_EQ(Extract({"--config", Preset("extract-sift", sift_preset), "--dataset", c.dataset,
+                       "--part", part, "--threads", "2", "-o", c.out("sift-" + part + ".h5")}),
+              0);
   }
+  ASSERT_EQ(RunWith(AddTrainOptions, RunTrain,
+                    {"--config", Preset("train", "tiny"), "--dataset", c.dataset, "--pca-dims",
+                     "16", "--clusters", "8", "-o", c.out("densevlad-model.h5")}),
+            0);
+  for (const std::string part : {"mapping", "query"}) {
+    ASSERT_EQ(Extract({"--dataset", c.dataset, "--part", part, "--feature", "densevlad", "--model",
+                       c.out("densevlad-model.h5"), "-o", c.out("global-" + part + ".h5")}),
+              0);
+  }
+  ASSERT_EQ(RunWith(AddRetrieveOptions, RunRetrieve,
+                    {"--config", Preset("retrieve", "densevlad"), "--database",
+                     c.out("global-mapping.h5"), "--queries", c.out("global-query.h5"), "-o",
+                     c.out("shortlist.txt")}),
+            0);
+}
+
+// extract: every query has features; a resumed run computes nothing and keeps the file; a
+// missing model is an error.
+void CheckExtract(const Chain& c) {
   {
-    const H5File f = OpenFeatureFile(out("sift-query.h5"), kLocalFeaturesFormat);
+    const H5File f = OpenFeatureFile(c.out("sift-query.h5"), kLocalFeaturesFormat);
     const std::vector<std::string> names = ListLocalFeatureImages(f);
-    EXPECT_EQ(std::set<std::string>(names.begin(), names.end()), queries);
+    EXPECT_EQ(std::set<std::string>(names.begin(), names.end()), c.queries);
     for (const std::string& n : names) EXPECT_GT(ReadLocalFeatures(f, n).size(), 100) << n;
   }
-  const auto size_before = fs::file_size(out("sift-query.h5"));
-  ASSERT_EQ(Extract({"--config", Preset("extract-sift", "tiny"), "--dataset", dataset, "--part",
-                     "query", "-o", out("sift-query.h5")}),
+  const auto size_before = fs::file_size(c.out("sift-query.h5"));
+  ASSERT_EQ(Extract({"--config", Preset("extract-sift", "tiny"), "--dataset", c.dataset, "--part",
+                     "query", "-o", c.out("sift-query.h5")}),
             0);
-  EXPECT_EQ(fs::file_size(out("sift-query.h5")), size_before);
-  EXPECT_THROW(Extract({"--dataset", dataset, "--feature", "densevlad", "--model",
-                        out("no-model.h5"), "-o", out("x.h5")}),
+  EXPECT_EQ(fs::file_size(c.out("sift-query.h5")), size_before);
+  EXPECT_THROW(Extract({"--dataset", c.dataset, "--feature", "densevlad", "--model",
+                        c.out("no-model.h5"), "-o", c.out("x.h5")}),
                Error);
+}
 
+void CheckMerge(const Chain& c) {
   // merge: two shards of the query features give the unsharded items.
   for (const std::string shard : {"0/2", "1/2"})
-    ASSERT_EQ(Extract({"--config", Preset("extract-sift", "tiny"), "--dataset", dataset, "--part",
-                       "query", "--shard", shard, "-o", out("sharded.h5")}),
+    ASSERT_EQ(Extract({"--config", Preset("extract-sift", "tiny"), "--dataset", c.dataset, "--part",
+                       "query", "--shard", shard, "-o", c.out("sharded.h5")}),
               0);
-  ASSERT_EQ(RunWith(AddMergeOptions, RunMerge, {"-o", out("sharded.h5"), "--shards", "2"}), 0);
+  ASSERT_EQ(RunWith(AddMergeOptions, RunMerge, {"-o", c.out("sharded.h5"), "--shards", "2"}), 0);
   {
-    const H5File merged = OpenFeatureFile(out("sharded.h5"), kLocalFeaturesFormat);
-    const H5File whole = OpenFeatureFile(out("sift-query.h5"), kLocalFeaturesFormat);
+    const H5File merged = OpenFeatureFile(c.out("sharded.h5"), kLocalFeaturesFormat);
+    const H5File whole = OpenFeatureFile(c.out("sift-query.h5"), kLocalFeaturesFormat);
     ASSERT_EQ(ListLocalFeatureImages(merged), ListLocalFeatureImages(whole));
     for (const std::string& n : ListLocalFeatureImages(whole))
       EXPECT_EQ(ReadLocalFeatures(merged, n).keypoints, ReadLocalFeatures(whole, n).keypoints);
   }
-  EXPECT_THROW(RunWith(AddMergeOptions, RunMerge, {"-o", out("absent.h5"), "--shards", "2"}),
+  EXPECT_THROW(RunWith(AddMergeOptions, RunMerge, {"-o", c.out("absent.h5"), "--shards", "2"}),
                Error);
+}
 
-  // train + extract densevlad + retrieve: a shortlist of every database image per query.
-  ASSERT_EQ(RunWith(AddTrainOptions, RunTrain,
-                    {"--config", Preset("train", "tiny"), "--dataset", dataset, "--pca-dims", "16",
-                     "--clusters", "8", "-o", out("densevlad-model.h5")}),
-            0);
-  for (const std::string part : {"mapping", "query"}) {
-    ASSERT_EQ(Extract({"--dataset", dataset, "--part", part, "--feature", "densevlad", "--model",
-                       out("densevlad-model.h5"), "-o", out("global-" + part + ".h5")}),
-              0);
-  }
-  ASSERT_EQ(
-      RunWith(AddRetrieveOptions, RunRetrieve,
-              {"--config", Preset("retrieve", "densevlad"), "--database", out("global-mapping.h5"),
-               "--queries", out("global-query.h5"), "-o", out("shortlist.txt")}),
-      0);
-  const std::vector<RetrievalPair> shortlist = ReadPairs(out("shortlist.txt"));
-  const size_t database_size = ReadKaptureDataset(data).mapping.records_camera.size();
+// retrieve: a shortlist of every database image per query; descriptors of another kind are
+// refused.
+void CheckShortlist(const Chain& c) {
+  const std::vector<RetrievalPair> shortlist = ReadPairs(c.out("shortlist.txt"));
+  const size_t database_size = ReadKaptureDataset(c.data).mapping.records_camera.size();
   EXPECT_EQ(shortlist.size(), 3 * std::min<size_t>(100, database_size));
   EXPECT_THROW(RunWith(AddRetrieveOptions, RunRetrieve,
-                       {"--database", out("global-mapping.h5"), "--queries", out("sift-query.h5"),
-                        "-o", out("bad.txt")}),
+                       {"--database", c.out("global-mapping.h5"), "--queries",
+                        c.out("sift-query.h5"), "-o", c.out("bad.txt")}),
                Error);
+}
 
+void CheckRerank(const Chain& c) {
   // rerank: details per query, NN and SR poses, verified matches.
   ASSERT_EQ(RunWith(AddRerankOptions, RunRerank,
-                    {"--config", Preset("rerank", "tiny"), "--dataset", dataset, "--pairs",
-                     out("shortlist.txt"), "--query-features", out("sift-query.h5"),
-                     "--database-features", out("sift-mapping.h5"), "-o", out("rerank.txt")}),
+                    {"--config", Preset("rerank", "tiny"), "--dataset", c.dataset, "--pairs",
+                     c.out("shortlist.txt"), "--query-features", c.out("sift-query.h5"),
+                     "--database-features", c.out("sift-mapping.h5"), "-o", c.out("rerank.txt")}),
             0);
-  EXPECT_EQ(ReadJsonLines(out("rerank.details.jsonl"), kQueryDetailsFormat).size(), 3u);
-  EXPECT_EQ(Names(ReadPoses(out("rerank.sr.txt"))), queries);
-  EXPECT_EQ(Names(ReadPoses(out("rerank.nn.txt"))), queries);
+  EXPECT_EQ(ReadJsonLines(c.out("rerank.details.jsonl"), kQueryDetailsFormat).size(), 3u);
+  EXPECT_EQ(Names(ReadPoses(c.out("rerank.sr.txt"))), c.queries);
+  EXPECT_EQ(Names(ReadPoses(c.out("rerank.nn.txt"))), c.queries);
   {
-    std::ofstream(out("stranger.txt")) << "query/nobody.jpg db/x.jpg\n";
+    std::ofstream(c.out("stranger.txt")) << "query/nobody.jpg db/x.jpg\n";
     EXPECT_THROW(RunWith(AddRerankOptions, RunRerank,
-                         {"--dataset", dataset, "--pairs", out("stranger.txt"), "--query-features",
-                          out("sift-query.h5"), "--database-features", out("sift-mapping.h5"), "-o",
-                          out("stranger-rerank.txt")}),
+                         {"--dataset", c.dataset, "--pairs", c.out("stranger.txt"),
+                          "--query-features", c.out("sift-query.h5"), "--database-features",
+                          c.out("sift-mapping.h5"), "-o", c.out("stranger-rerank.txt")}),
                  Error);
   }
+}
 
+void CheckConvert(const Chain& c) {
   // convert: the query features into kapture's reconstruction/ folder (byte layout as the
-  // spec says) and back, unchanged. A copy of the dataset's text files is enough.
+  // spec says) and back, unchanged. A copy of the c.dataset's text files is enough.
   {
-    const fs::path copy = dir.path() / "kapture-copy";
+    const fs::path copy = c.dir.path() / "kapture-copy";
     for (const std::string part : {"mapping", "query"}) {
       fs::create_directories(copy / part / "sensors");
-      for (const auto& entry : fs::directory_iterator(data / part / "sensors"))
+      for (const auto& entry : fs::directory_iterator(c.data / part / "sensors"))
         if (entry.is_regular_file()) fs::copy(entry.path(), copy / part / "sensors");
     }
     ASSERT_EQ(RunWith(AddConvertOptions, RunConvert,
                       {"--to", "kapture", "--dataset", copy.string(), "--part", "query",
-                       "--local-features", out("sift-query.h5")}),
+                       "--local-features", c.out("sift-query.h5")}),
               0);
-    const H5File vloc_file = OpenFeatureFile(out("sift-query.h5"), kLocalFeaturesFormat);
+    const H5File vloc_file = OpenFeatureFile(c.out("sift-query.h5"), kLocalFeaturesFormat);
     const LocalFeatures first = ReadLocalFeatures(vloc_file, "query/q0003.jpg");
     const fs::path kpt = copy / "query/reconstruction/keypoints/vloc_sift/query/q0003.jpg.kpt";
     ASSERT_TRUE(fs::exists(kpt));
@@ -200,9 +215,9 @@ TEST(Stages, OutdoorChain) {
     }
     ASSERT_EQ(RunWith(AddConvertOptions, RunConvert,
                       {"--to", "vloc", "--dataset", copy.string(), "--part", "query",
-                       "--local-features", out("from-kapture.h5")}),
+                       "--local-features", c.out("from-kapture.h5")}),
               0);
-    const H5File back = OpenFeatureFile(out("from-kapture.h5"), kLocalFeaturesFormat);
+    const H5File back = OpenFeatureFile(c.out("from-kapture.h5"), kLocalFeaturesFormat);
     for (const std::string& name : ListLocalFeatureImages(vloc_file)) {
       const LocalFeatures a = ReadLocalFeatures(vloc_file, name), b = ReadLocalFeatures(back, name);
       EXPECT_EQ(a.keypoints, b.keypoints) << name;
@@ -212,16 +227,16 @@ TEST(Stages, OutdoorChain) {
     // Matches of the re-ranked pairs: vloc -> kapture -> vloc, the same verified matches.
     ASSERT_EQ(RunWith(AddConvertOptions, RunConvert,
                       {"--to", "kapture", "--dataset", copy.string(), "--part", "query",
-                       "--matches", out("rerank.matches.h5"), "--pairs", out("rerank.txt")}),
+                       "--matches", c.out("rerank.matches.h5"), "--pairs", c.out("rerank.txt")}),
               0);
     ASSERT_EQ(RunWith(AddConvertOptions, RunConvert,
                       {"--to", "vloc", "--dataset", copy.string(), "--part", "query", "--matches",
-                       out("matches-back.h5"), "--pairs", out("rerank.txt")}),
+                       c.out("matches-back.h5"), "--pairs", c.out("rerank.txt")}),
               0);
-    const H5File matches = OpenFeatureFile(out("rerank.matches.h5"), kMatchesFormat);
-    const H5File matches_back = OpenFeatureFile(out("matches-back.h5"), kMatchesFormat);
+    const H5File matches = OpenFeatureFile(c.out("rerank.matches.h5"), kMatchesFormat);
+    const H5File matches_back = OpenFeatureFile(c.out("matches-back.h5"), kMatchesFormat);
     int pairs_with_matches = 0;
-    for (const RetrievalPair& p : ReadPairs(out("rerank.txt"))) {
+    for (const RetrievalPair& p : ReadPairs(c.out("rerank.txt"))) {
       ASSERT_EQ(HasMatches(matches, p.query, p.database),
                 HasMatches(matches_back, p.query, p.database));
       if (!HasMatches(matches, p.query, p.database)) continue;
@@ -233,19 +248,21 @@ TEST(Stages, OutdoorChain) {
     fs::resize_file(kpt, fs::file_size(kpt) - 3);  // a torn file is named
     EXPECT_THROW(RunWith(AddConvertOptions, RunConvert,
                          {"--to", "vloc", "--dataset", copy.string(), "--part", "query",
-                          "--local-features", out("torn.h5")}),
+                          "--local-features", c.out("torn.h5")}),
                  FormatError);
   }
+}
 
+void CheckLocalReconstructAndGeoRegister(const Chain& c) {
   // local-reconstruct (sfm-init) and geo-register: a record and a pose per query.
   ASSERT_EQ(RunWith(AddLocalReconstructOptions, RunLocalReconstruct,
-                    {"--config", Preset("local-reconstruct", "sfm-init"), "--dataset", dataset,
-                     "--pairs", out("rerank.txt"), "--query-features", out("sift-query.h5"),
-                     "--database-features", out("sift-mapping.h5"), "--matches",
-                     out("rerank.matches.h5"), "--anchor-poses", out("rerank.sr.txt"),
-                     "--workspace-root", dir.path().string(), "-o", out("lr.jsonl")}),
+                    {"--config", Preset("local-reconstruct", "sfm-init"), "--dataset", c.dataset,
+                     "--pairs", c.out("rerank.txt"), "--query-features", c.out("sift-query.h5"),
+                     "--database-features", c.out("sift-mapping.h5"), "--matches",
+                     c.out("rerank.matches.h5"), "--anchor-poses", c.out("rerank.sr.txt"),
+                     "--workspace-root", c.dir.path().string(), "-o", c.out("lr.jsonl")}),
             0);
-  const std::vector<nlohmann::json> models = ReadJsonLines(out("lr.jsonl"), kLocalModelsFormat);
+  const std::vector<nlohmann::json> models = ReadJsonLines(c.out("lr.jsonl"), kLocalModelsFormat);
   ASSERT_EQ(models.size(), 3u);
   int registered = 0;
   std::string statuses;
@@ -257,112 +274,89 @@ TEST(Stages, OutdoorChain) {
                 " query pairs); ";
   }
   EXPECT_GE(registered, 1) << statuses;
-  ASSERT_EQ(
-      RunWith(AddGeoRegisterOptions, RunGeoRegister,
-              {"--config", Preset("geo-register", "5dof"), "--models", out("lr.jsonl"), "--dataset",
-               dataset, "--fallback-poses", out("rerank.sr.txt"), "-o", out("poses.txt")}),
-      0);
-  EXPECT_EQ(Names(ReadPoses(out("poses.txt"))), queries);
+  ASSERT_EQ(RunWith(AddGeoRegisterOptions, RunGeoRegister,
+                    {"--config", Preset("geo-register", "5dof"), "--models", c.out("lr.jsonl"),
+                     "--dataset", c.dataset, "--fallback-poses", c.out("rerank.sr.txt"), "-o",
+                     c.out("poses.txt")}),
+            0);
+  EXPECT_EQ(Names(ReadPoses(c.out("poses.txt"))), c.queries);
+}
 
+void CheckExportAndEvaluate(const Chain& c) {
   // export: the LTVL submission, bare file names and no header line; names that collide
   // once shortened are refused.
   ASSERT_EQ(RunWith(AddExportOptions, RunExport,
-                    {"--poses", out("poses.txt"), "--format", "ltvl", "-o", out("ltvl.txt")}),
+                    {"--poses", c.out("poses.txt"), "--format", "ltvl", "-o", c.out("ltvl.txt")}),
             0);
   {
-    std::ifstream in(out("ltvl.txt"));
+    std::ifstream in(c.out("ltvl.txt"));
     std::string first;
     std::getline(in, first);
     EXPECT_EQ(first.rfind("q0003.jpg ", 0), 0u) << first;
-    std::ofstream(out("clash.txt")) << "a/x.jpg 1 0 0 0 0 0 0\nb/x.jpg 1 0 0 0 0 0 0\n";
+    std::ofstream(c.out("clash.txt")) << "a/x.jpg 1 0 0 0 0 0 0\nb/x.jpg 1 0 0 0 0 0 0\n";
     EXPECT_THROW(RunWith(AddExportOptions, RunExport,
-                         {"--poses", out("clash.txt"), "-o", out("clash-ltvl.txt")}),
+                         {"--poses", c.out("clash.txt"), "-o", c.out("clash-ltvl.txt")}),
                  Error);
   }
 
   // evaluate: the table's numbers are the errors' recall; the LTVL file's bare names are
-  // matched to their queries, so it scores as the poses it came from.
-  ASSERT_EQ(RunWith(AddEvaluateOptions, RunEvaluate,
-                    {"--config", Preset("evaluate", "tiny"), "--dataset", dataset, "--method",
-                     "SR=" + out("rerank.sr.txt"), "--method", "SR-SfM-init=" + out("poses.txt"),
-                     "--method", "LTVL=" + out("ltvl.txt"), "-o", out("report")}),
-            0);
+  // matched to their c.queries, so it scores as the poses it came from.
+  ASSERT_EQ(
+      RunWith(AddEvaluateOptions, RunEvaluate,
+              {"--config", Preset("evaluate", "tiny"), "--dataset", c.dataset, "--method",
+               "SR=" + c.out("rerank.sr.txt"), "--method", "SR-SfM-init=" + c.out("poses.txt"),
+               "--method", "LTVL=" + c.out("ltvl.txt"), "-o", c.out("report")}),
+      0);
   const nlohmann::json evaluation =
-      ReadJsonArtifact(out("report/evaluation.json"), kEvaluationFormat);
+      ReadJsonArtifact(c.out("report/evaluation.json"), kEvaluationFormat);
   ASSERT_EQ(evaluation.at("methods").size(), 3u);
   EXPECT_EQ(evaluation.at("methods")[2].at("recall"), evaluation.at("methods")[1].at("recall"));
   EXPECT_EQ(evaluation.at("methods")[2].at("names_matched_by_file_name"), 3);
   const std::vector<QueryError> errors = ComputeErrors(
-      ReadPoses(data / "ground_truth" / "query_poses.txt"), ReadPoses(out("poses.txt")), false);
+      ReadPoses(c.data / "ground_truth" / "query_poses.txt"), ReadPoses(c.out("poses.txt")), false);
   const nlohmann::json& first = evaluation.at("methods")[1].at("recall")[0];
   EXPECT_DOUBLE_EQ(
       first.at("recall").get<double>(),
       Recall(errors, {first.at("meters").get<double>(), first.at("degrees").get<double>()}));
   for (const std::string f : {"report.html", "report.md", "cdf_position.png", "table.txt"})
-    EXPECT_TRUE(fs::exists(dir.path() / "report" / f)) << f;
-  EXPECT_THROW(
-      RunWith(AddEvaluateOptions, RunEvaluate,
-              {"--dataset", dataset, "--method", "X=" + out("absent.txt"), "-o", out("report2")}),
-      Error);
+    EXPECT_TRUE(fs::exists(c.dir.path() / "report" / f)) << f;
+  EXPECT_THROW(RunWith(AddEvaluateOptions, RunEvaluate,
+                       {"--dataset", c.dataset, "--method", "X=" + c.out("absent.txt"), "-o",
+                        c.out("report2")}),
+               Error);
 }
 
-// extract (sift, densevlad), train, retrieve, rerank (homography), local-reconstruct --variant
-// rgbd (SparsePE) and verify (DensePV) on a micro building: 2 queries and the RGB-D views
-// within 6 m of them.
-TEST(Stages, IndoorChain) {
-  const fs::path data = MicroDataset("building", {"query/q0000.jpg", "query/q0001.jpg"}, 6);
-  const std::string dataset = data.string();
-  const std::set<std::string> queries = QueryNames(data);
-  TempDir dir;
-  auto out = [&](const std::string& name) { return (dir.path() / name).string(); };
-  for (const std::string part : {"mapping", "query"}) {
-    ASSERT_EQ(Extract({"--config", Preset("extract-sift", "default"), "--dataset", dataset,
-                       "--part", part, "-o", out("sift-" + part + ".h5")}),
-              0);
-  }
-  ASSERT_EQ(RunWith(AddTrainOptions, RunTrain,
-                    {"--config", Preset("train", "tiny"), "--dataset", dataset, "--pca-dims", "16",
-                     "--clusters", "8", "-o", out("model.h5")}),
-            0);
-  for (const std::string part : {"mapping", "query"}) {
-    ASSERT_EQ(Extract({"--dataset", dataset, "--part", part, "--feature", "densevlad", "--model",
-                       out("model.h5"), "-o", out("global-" + part + ".h5")}),
-              0);
-  }
-  ASSERT_EQ(
-      RunWith(AddRetrieveOptions, RunRetrieve,
-              {"--config", Preset("retrieve", "densevlad"), "--database", out("global-mapping.h5"),
-               "--queries", out("global-query.h5"), "-o", out("shortlist.txt")}),
-      0);
+// rerank (homography), local-reconstruct --variant rgbd (SparsePE) and verify (DensePV).
+void CheckRgbdAndVerify(const Chain& c) {
   ASSERT_EQ(RunWith(AddRerankOptions, RunRerank,
-                    {"--config", Preset("rerank", "indoor-sparse"), "--dataset", dataset, "--pairs",
-                     out("shortlist.txt"), "--query-features", out("sift-query.h5"),
-                     "--database-features", out("sift-mapping.h5"), "-o", out("rerank.txt")}),
+                    {"--config", Preset("rerank", "indoor-sparse"), "--dataset", c.dataset,
+                     "--pairs", c.out("shortlist.txt"), "--query-features", c.out("sift-query.h5"),
+                     "--database-features", c.out("sift-mapping.h5"), "-o", c.out("rerank.txt")}),
             0);
   ASSERT_EQ(RunWith(AddLocalReconstructOptions, RunLocalReconstruct,
-                    {"--config", Preset("local-reconstruct", "rgbd-sparse"), "--dataset", dataset,
-                     "--pairs", out("rerank.txt"), "--query-features", out("sift-query.h5"),
-                     "--database-features", out("sift-mapping.h5"), "--anchor-poses",
-                     out("rerank.sr.txt"), "-o", out("lr-rgbd.jsonl")}),
+                    {"--config", Preset("local-reconstruct", "rgbd-sparse"), "--dataset", c.dataset,
+                     "--pairs", c.out("rerank.txt"), "--query-features", c.out("sift-query.h5"),
+                     "--database-features", c.out("sift-mapping.h5"), "--anchor-poses",
+                     c.out("rerank.sr.txt"), "-o", c.out("lr-rgbd.jsonl")}),
             0);
   const std::vector<nlohmann::json> candidates =
-      ReadJsonLines(out("lr-rgbd.jsonl"), kPoseCandidatesFormat);
-  ASSERT_EQ(candidates.size(), queries.size());
-  EXPECT_EQ(Names(ReadPoses(out("lr-rgbd.poses.txt"))), queries);
+      ReadJsonLines(c.out("lr-rgbd.jsonl"), kPoseCandidatesFormat);
+  ASSERT_EQ(candidates.size(), c.queries.size());
+  EXPECT_EQ(Names(ReadPoses(c.out("lr-rgbd.poses.txt"))), c.queries);
   ASSERT_EQ(RunWith(AddVerifyOptions, RunVerify,
-                    {"--config", Preset("verify", "densepv"), "--dataset", dataset, "--candidates",
-                     out("lr-rgbd.jsonl"), "-o", out("verified.txt")}),
+                    {"--config", Preset("verify", "densepv"), "--dataset", c.dataset,
+                     "--candidates", c.out("lr-rgbd.jsonl"), "-o", c.out("verified.txt")}),
             0);
-  EXPECT_EQ(Names(ReadPoses(out("verified.txt"))), queries);
-  EXPECT_EQ(ReadJsonLines(out("verified.details.jsonl"), kVerificationFormat).size(),
-            queries.size());
+  EXPECT_EQ(Names(ReadPoses(c.out("verified.txt"))), c.queries);
+  EXPECT_EQ(ReadJsonLines(c.out("verified.details.jsonl"), kVerificationFormat).size(),
+            c.queries.size());
   // The SparsePE pose is the usable candidate with the most inliers (else the SR pose); the
   // verified pose is one of the candidates' (else that pose). Accuracy on a real building is
   // the benchmark's business (bench/localize), on an easy case cli.indoor's.
   std::map<std::string, Rigid3d> best, verified, sr;
-  for (const NamedPose& p : ReadPoses(out("lr-rgbd.poses.txt"))) best[p.name] = p.cam_from_world;
-  for (const NamedPose& p : ReadPoses(out("verified.txt"))) verified[p.name] = p.cam_from_world;
-  for (const NamedPose& p : ReadPoses(out("rerank.sr.txt"))) sr[p.name] = p.cam_from_world;
+  for (const NamedPose& p : ReadPoses(c.out("lr-rgbd.poses.txt"))) best[p.name] = p.cam_from_world;
+  for (const NamedPose& p : ReadPoses(c.out("verified.txt"))) verified[p.name] = p.cam_from_world;
+  for (const NamedPose& p : ReadPoses(c.out("rerank.sr.txt"))) sr[p.name] = p.cam_from_world;
   for (const nlohmann::json& record : candidates) {
     const std::string name = record.at("name");
     int most = -1, chosen = -1;
@@ -382,12 +376,20 @@ TEST(Stages, IndoorChain) {
     for (const Rigid3d& p : poses) nearest = std::min(nearest, PositionError(verified.at(name), p));
     EXPECT_LT(nearest, 1e-9) << name;
   }
+  // A candidates file of another kind is refused.
+  EXPECT_THROW(RunWith(AddVerifyOptions, RunVerify,
+                       {"--dataset", c.dataset, "--candidates", c.out("rerank.details.jsonl"), "-o",
+                        c.out("bad.txt")}),
+               Error);
+}
+
+void CheckKaptureDepth(const Chain& c) {
   // kapture's raw float32 depth (vloc-synth --depth-format kapture) reads as the PNG's
   // millimetres do, to their quantization.
   {
     const fs::path raw =
         MicroDataset("building", {"query/q0000.jpg"}, 2, synth::DepthFormat::kKapture);
-    const KaptureDataset png_dataset = ReadKaptureDataset(data),
+    const KaptureDataset png_dataset = ReadKaptureDataset(c.data),
                          raw_dataset = ReadKaptureDataset(raw);
     ASSERT_FALSE(raw_dataset.mapping.records_depth.empty());
     const KaptureRecord& record = raw_dataset.mapping.records_depth[0];
@@ -407,11 +409,33 @@ TEST(Stages, IndoorChain) {
                                            millimetres.at<float>(y, x)));
     EXPECT_LE(worst, 0.0005 + 1e-6);
   }
-  // A candidates file of another kind is refused.
-  EXPECT_THROW(RunWith(AddVerifyOptions, RunVerify,
-                       {"--dataset", dataset, "--candidates", out("rerank.details.jsonl"), "-o",
-                        out("bad.txt")}),
-               Error);
+}
+
+// extract (sift, densevlad), train, retrieve, rerank, convert, local-reconstruct (sfm-init),
+// geo-register, export, evaluate and merge on a micro city: 3 queries (ones that the tiny
+// city's SR-SfM init. registers) and the database views within 20 m of them.
+TEST(Stages, OutdoorChain) {
+  const Chain c(
+      MicroDataset("city", {"query/q0003.jpg", "query/q0011.jpg", "query/q0014.jpg"}, 20));
+  ASSERT_EQ(c.queries.size(), 3u);
+  ASSERT_NO_FATAL_FAILURE(ExtractTrainRetrieve(c, "tiny"));
+  ASSERT_NO_FATAL_FAILURE(CheckExtract(c));
+  ASSERT_NO_FATAL_FAILURE(CheckMerge(c));
+  ASSERT_NO_FATAL_FAILURE(CheckShortlist(c));
+  ASSERT_NO_FATAL_FAILURE(CheckRerank(c));
+  ASSERT_NO_FATAL_FAILURE(CheckConvert(c));
+  ASSERT_NO_FATAL_FAILURE(CheckLocalReconstructAndGeoRegister(c));
+  ASSERT_NO_FATAL_FAILURE(CheckExportAndEvaluate(c));
+}
+
+// extract (sift, densevlad), train, retrieve, rerank (homography), local-reconstruct --variant
+// rgbd (SparsePE) and verify (DensePV) on a micro building: 2 queries and the RGB-D views
+// within 6 m of them; kapture's raw depth format.
+TEST(Stages, IndoorChain) {
+  const Chain c(MicroDataset("building", {"query/q0000.jpg", "query/q0001.jpg"}, 6));
+  ASSERT_NO_FATAL_FAILURE(ExtractTrainRetrieve(c, "default"));
+  ASSERT_NO_FATAL_FAILURE(CheckRgbdAndVerify(c));
+  ASSERT_NO_FATAL_FAILURE(CheckKaptureDepth(c));
 }
 
 }  // namespace
