@@ -149,6 +149,40 @@ expect_contains "$(cat "$RUN/report/table.md")" "| Learned-SR |" "Learned-SR row
 expect_exit 2 "${MK[@]}" PIPELINES="outdoor-learned"
 expect_contains "$ERR" "needs LEARNED_MODEL" "outdoor-learned without a model"
 
+# hloc reads vloc's features and verified matches as its io functions do
+# (hloc/utils/io.py: hfile[name]['keypoints']; find_pair with names_to_pair in both orders,
+# then matches0 and matching_scores0), with h5py from Debian.
+expect_exit 0 /usr/bin/python3 - "$RUN/sift-query.h5" "$RUN/densevlad/rerank.matches.h5" \
+  "$RUN/densevlad/rerank.txt" <<'PY'
+import sys
+import h5py
+import numpy as np
+features, matches, pairs = sys.argv[1:4]
+def names_to_pair(name0, name1, separator='/'):
+    return separator.join((name0.replace('/', '-'), name1.replace('/', '-')))
+with h5py.File(features, 'r', libver='latest') as f, h5py.File(matches, 'r', libver='latest') as m:
+    read = 0
+    for line in open(pairs):
+        if line.startswith('#'):
+            continue
+        q, d = line.split()[:2]
+        kp = f[q]['keypoints'].__array__()
+        assert kp.ndim == 2 and kp.shape[1] == 2, kp.shape
+        for a, b, reverse in ((q, d, False), (d, q, True)):
+            pair = names_to_pair(a, b)
+            if pair in m:
+                break
+        else:
+            continue
+        m0 = m[pair]['matches0'].__array__()
+        scores = m[pair]['matching_scores0'].__array__()
+        assert m0.shape == (kp.shape[0],) and scores.shape == m0.shape and not reverse
+        idx = np.where(m0 != -1)[0]
+        assert len(idx) > 0 and m0[idx].max() < 100000
+        read += 1
+    assert read > 0, 'no verified pair read'
+PY
+
 # The HTML report renders (headless Chromium screenshot, not blank).
 if command -v chromium >/dev/null; then
   CHECKS=$((CHECKS + 1))
