@@ -406,6 +406,30 @@ const KaptureRecord* Kapture::DepthForImage(const KaptureRecord& image) const {
   return same_rig;
 }
 
+const NameTable<DatasetPart>& DatasetPartNames() {
+  static const NameTable<DatasetPart> table = {{"mapping", DatasetPart::kMapping},
+                                               {"query", DatasetPart::kQuery}};
+  return table;
+}
+
+std::vector<std::string> DatasetImages(const fs::path& dataset, const DatasetParts& parts,
+                                       DatasetPart part, fs::path* records_root) {
+  const KaptureDataset d = ReadKaptureDataset(dataset, parts);
+  const Kapture* k = &d.mapping;
+  fs::path root = d.MappingRoot();
+  if (part == DatasetPart::kQuery) {
+    if (!d.query) throw Error(dataset.string() + ": dataset has no query part");
+    k = &*d.query;
+    root = d.QueryRoot();
+  }
+  std::vector<std::string> images;
+  for (const KaptureRecord& r : k->records_camera) images.push_back(r.path);
+  std::sort(images.begin(), images.end());
+  images.erase(std::unique(images.begin(), images.end()), images.end());
+  *records_root = RecordsDataDir(root);
+  return images;
+}
+
 std::optional<ImagePosition> PositionOfImage(const Kapture& kapture, const KaptureRecord& image,
                                              const std::optional<GeoOrigin>& origin,
                                              bool use_trajectory) {

@@ -28,6 +28,7 @@
 #include "common/camera/camera.h"
 #include "common/geo/utm.h"
 #include "common/geometry/pose.h"
+#include "common/util/names.h"
 
 namespace vloc {
 
@@ -132,6 +133,16 @@ KaptureDataset ReadKaptureDataset(const std::filesystem::path& root,
                                   const DatasetParts& parts = {});
 // Writes <root>/mapping, <root>/query and <root>/geo_origin.json.
 void WriteKaptureDataset(const KaptureDataset& dataset);
+
+// The database or the query part, by name (--part of vloc-extract and vloc-convert).
+enum class DatasetPart { kMapping, kQuery };
+const NameTable<DatasetPart>& DatasetPartNames();  // mapping, query
+
+// Sorted, unique image keys (record paths) of a dataset part, and the folder they are
+// relative to. Throws Error if the dataset has no such part.
+std::vector<std::string> DatasetImages(const std::filesystem::path& dataset,
+                                       const DatasetParts& parts, DatasetPart part,
+                                       std::filesystem::path* records_root);
 
 // Where an image was taken, in the local world frame — the one rule every stage uses for
 // database geotags (the GPS prior of vloc-retrieve, the selection of vloc-local-reconstruct,

@@ -75,6 +75,8 @@ std::vector<double> ReadArray(const fs::path& path, const std::string& dtype, in
     } else {
       values[i] = static_cast<unsigned char>(*at);
     }
+    if (!std::isfinite(values[i]))
+      throw FormatError(path.string(), "value " + std::to_string(i) + " is not finite");
   }
   return values;
 }

@@ -55,7 +55,8 @@ void WriteKaptureFeatureType(const std::filesystem::path& type_dir, KaptureFeatu
 
 // Local features of one image: keypoints from keypoints/<keypoints_type>, descriptors (if
 // `descriptors_type` is not empty) from descriptors/<descriptors_type>. Throws FormatError for a
-// file whose size is no whole number of rows, or keypoints and descriptors of unequal count.
+// file whose size is no whole number of rows, a non-finite value (in every reader here), or
+// keypoints and descriptors of unequal count.
 LocalFeatures ReadKaptureLocalFeatures(const std::filesystem::path& kapture,
                                        const std::string& keypoints_type,
                                        const std::string& descriptors_type,

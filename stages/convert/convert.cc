@@ -1,7 +1,5 @@
 #include "stages/convert/convert.h"
 
-#include <algorithm>
-
 #include "common/io/dataset_options.h"
 #include "common/io/features_h5.h"
 #include "common/io/format.h"
@@ -18,17 +16,11 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// The kapture of the chosen part and its image keys (sorted).
+// The kapture of the chosen part (the folder holding its sensors/) and its image keys.
 fs::path PartRoot(const ConvertOptions& options, std::vector<std::string>* images) {
-  const KaptureDataset dataset = ReadKaptureDataset(options.dataset, options.parts);
-  const bool query = options.part == "query";
-  if (query && !dataset.query)
-    throw Error(options.dataset.string() + ": dataset has no query part");
-  const Kapture& kapture = query ? *dataset.query : dataset.mapping;
-  for (const KaptureRecord& r : kapture.records_camera) images->push_back(r.path);
-  std::sort(images->begin(), images->end());
-  images->erase(std::unique(images->begin(), images->end()), images->end());
-  return query ? dataset.QueryRoot() : dataset.MappingRoot();
+  fs::path records_root;
+  *images = DatasetImages(options.dataset, options.parts, options.part, &records_root);
+  return records_root.parent_path().parent_path();
 }
 
 void ToKapture(const ConvertOptions& options, const fs::path& kapture) {
@@ -118,7 +110,6 @@ const NameTable<ConvertDirection>& ConvertDirectionNames() {
 
 void ConvertOptions::Check() const {
   CheckOption(!dataset.empty(), "--dataset is required");
-  CheckOption(part == "mapping" || part == "query", "--part must be mapping or query");
   CheckOption(!local_features.empty() || !global_features.empty() || !matches.empty(),
               "--local-features, --global-features or --matches is required");
   CheckOption(matches.empty() == pairs.empty(), "--matches and --pairs go together");
@@ -132,7 +123,7 @@ void AddConvertOptions(CLI::App& app, ConvertOptions* o) {
                  "write kapture's reconstruction/ folder, or vloc's HDF5 features");
   app.add_option("--dataset", o->dataset, "dataset root")->required();
   AddDatasetPartOptions(app, &o->parts);
-  app.add_option("--part", o->part, "mapping | query: whose features")->capture_default_str();
+  AddNamedOption(app, "--part", &o->part, DatasetPartNames(), "whose features");
   app.add_option("--local-features", o->local_features, "vloc local features (HDF5)");
   app.add_option("--global-features", o->global_features, "vloc global features (HDF5)");
   app.add_option("--matches", o->matches, "vloc matches (HDF5, hloc layout)");

@@ -35,7 +35,7 @@ struct ConvertOptions {
   ConvertDirection to = ConvertDirection::kToKapture;
   std::filesystem::path dataset;
   DatasetParts parts;
-  std::string part = "mapping";                           // mapping | query: whose images
+  DatasetPart part = DatasetPart::kMapping;               // whose images
   std::filesystem::path local_features, global_features;  // vloc side (any of the three)
   std::filesystem::path matches, pairs;                   // matches of these pairs
   std::string keypoints_type = "vloc_sift", descriptors_type = "vloc_rootsift",

@@ -137,12 +137,6 @@ class Describer {
 
 }  // namespace
 
-const NameTable<DatasetPart>& DatasetPartNames() {
-  static const NameTable<DatasetPart> table = {{"mapping", DatasetPart::kMapping},
-                                               {"query", DatasetPart::kQuery}};
-  return table;
-}
-
 const NameTable<FeatureKind>& FeatureKindNames() {
   static const NameTable<FeatureKind> table = {{"sift", FeatureKind::kSift},
                                                {"densevlad", FeatureKind::kDenseVlad},
@@ -151,24 +145,6 @@ const NameTable<FeatureKind>& FeatureKindNames() {
                                                {"dense-sift", FeatureKind::kDenseSift},
                                                {"dense-net", FeatureKind::kDenseNet}};
   return table;
-}
-
-std::vector<std::string> DatasetImages(const fs::path& dataset, const DatasetParts& parts,
-                                       DatasetPart part, fs::path* records_root) {
-  const KaptureDataset d = ReadKaptureDataset(dataset, parts);
-  const Kapture* k = &d.mapping;
-  fs::path root = d.MappingRoot();
-  if (part == DatasetPart::kQuery) {
-    if (!d.query) throw Error(dataset.string() + ": dataset has no query part");
-    k = &*d.query;
-    root = d.QueryRoot();
-  }
-  std::vector<std::string> images;
-  for (const KaptureRecord& r : k->records_camera) images.push_back(r.path);
-  std::sort(images.begin(), images.end());
-  images.erase(std::unique(images.begin(), images.end()), images.end());
-  *records_root = RecordsDataDir(root);
-  return images;
 }
 
 void ExtractOptions::Check() const {

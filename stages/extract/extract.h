@@ -35,8 +35,6 @@
 
 namespace vloc {
 
-enum class DatasetPart { kMapping, kQuery };
-const NameTable<DatasetPart>& DatasetPartNames();  // mapping, query
 enum class FeatureKind { kSift, kDenseVlad, kLearned, kBow, kDenseSift, kDenseNet };
 const NameTable<FeatureKind>&
 FeatureKindNames();  // sift, densevlad, learned, bow, dense-sift, dense-net
@@ -81,10 +79,5 @@ void AddExtractOptions(CLI::App& app, ExtractOptions* options);
 // help texts.
 void AddSiftOptions(CLI::App& app, SiftOptions* sift, const std::string& what);
 int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_options);
-
-// Sorted image keys (record paths) of a dataset part, and the folder they are relative to.
-std::vector<std::string> DatasetImages(const std::filesystem::path& dataset,
-                                       const DatasetParts& parts, DatasetPart part,
-                                       std::filesystem::path* records_root);
 
 }  // namespace vloc
