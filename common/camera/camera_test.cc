@@ -1,4 +1,5 @@
 #include "common/camera/camera.h"
+#include "common/camera/equirectangular.h"
 
 #include <gtest/gtest.h>
 
@@ -163,6 +164,44 @@ TEST(Camera, CreateRejectsBadInput) {
 TEST(Camera, HlocPixelConventionIsHalfPixelShift) {
   EXPECT_EQ(ColmapFromHlocPixel({0, 0}), Eigen::Vector2d(0.5, 0.5));
   EXPECT_EQ(HlocFromColmapPixel({0.5, 0.5}), Eigen::Vector2d(0, 0));
+}
+
+}  // namespace
+}  // namespace vloc
+
+namespace vloc {
+namespace {
+
+TEST(Equirectangular, PixelBearingRoundTripAndConvention) {
+  const EquirectangularCamera c = EquirectangularCamera::Create(400, 200);
+  for (double y = 0.5; y < 200; y += 7.3) {
+    for (double x = 0.0; x < 400; x += 11.1) {
+      const Eigen::Vector3d b = c.Bearing({x, y});
+      EXPECT_NEAR(b.norm(), 1.0, 1e-12);
+      const Eigen::Vector2d p = c.Pixel(3.0 * b);  // any length
+      EXPECT_NEAR(p.x(), x, 1e-9);
+      EXPECT_NEAR(p.y(), y, 1e-9);
+    }
+  }
+  // Eq. 2.1 in vloc's axes: the centre looks along +z, a quarter to the right along +x, the
+  // top row at the zenith (-y); longitude wraps.
+  EXPECT_LT((c.Bearing({200, 100}) - Eigen::Vector3d(0, 0, 1)).norm(), 1e-12);
+  EXPECT_LT((c.Bearing({300, 100}) - Eigen::Vector3d(1, 0, 0)).norm(), 1e-12);
+  EXPECT_NEAR(c.Bearing({17, 0}).y(), -1.0, 1e-12);
+  EXPECT_LT((c.Bearing({-10, 50}) - c.Bearing({390, 50})).norm(), 1e-12);
+  EXPECT_NEAR(c.RadiansPerPixel(), M_PI / 200, 1e-15);
+}
+
+TEST(Equirectangular, ModelFromKaptureAndBadInput) {
+  EXPECT_FALSE(EquirectangularCamera::FromModel("PINHOLE", {"640", "480"}).has_value());
+  const auto c = EquirectangularCamera::FromModel("EQUIRECTANGULAR", {"2048", "1024"});
+  ASSERT_TRUE(c.has_value());
+  EXPECT_EQ(c->width, 2048);
+  EXPECT_TRUE(EquirectangularCamera::FromModel("SPHERICAL", {"64", "32"}).has_value());
+  EXPECT_THROW(EquirectangularCamera::FromModel("EQUIRECTANGULAR", {"2048"}), Error);
+  EXPECT_THROW(EquirectangularCamera::FromModel("EQUIRECTANGULAR", {"2048", "10x"}), Error);
+  EXPECT_THROW(EquirectangularCamera::Create(1000, 600), Error);  // not 2:1
+  EXPECT_THROW(EquirectangularCamera::Create(0, 0), Error);
 }
 
 }  // namespace

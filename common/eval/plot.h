@@ -27,6 +27,19 @@ struct CdfPlotOptions {
 // BGR 8-bit image.
 cv::Mat PlotCdf(const std::vector<PlotSeries>& series, const CdfPlotOptions& options);
 
+// Lines through points (x, y), y in [0, 1] (precision, recall, ...), with markers.
+struct PlotLine {
+  std::string label;
+  std::vector<double> x, y;
+};
+struct LinePlotOptions {
+  double x_max = 1;
+  std::string x_label, y_label, title;
+  int width = 820;
+  int height = 520;
+};
+cv::Mat PlotLines(const std::vector<PlotLine>& lines, const LinePlotOptions& options);
+
 // Writes PNG/JPEG by extension, atomically; throws Error on failure.
 void WritePlot(const std::string& path, const cv::Mat& image);
 

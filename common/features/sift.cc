@@ -33,16 +33,25 @@ void RootSiftInPlace(DescriptorMatrix* descriptors) {
 }
 
 LocalFeatures ExtractSift(const cv::Mat& gray, const SiftOptions& options) {
+  return ExtractSift(gray, options, cv::Mat());
+}
+
+LocalFeatures ExtractSift(const cv::Mat& gray, const SiftOptions& options,
+                          const cv::Mat& detection_mask) {
   if (gray.type() != CV_8UC1 || gray.empty())
     throw Error("SIFT needs a non-empty 8-bit grey image");
+  if (!detection_mask.empty() &&
+      (detection_mask.type() != CV_8UC1 || detection_mask.size() != gray.size()))
+    throw Error("SIFT detection mask must be 8-bit and of the image's size");
   const double factor = DownscaleFactor(gray.cols, gray.rows, options.max_image_side);
-  cv::Mat image = gray;
+  cv::Mat image = gray, mask = detection_mask;
   if (factor < 1.0) {
     cv::resize(gray, image, cv::Size(), factor, factor, cv::INTER_AREA);
+    if (!mask.empty()) cv::resize(detection_mask, mask, image.size(), 0, 0, cv::INTER_NEAREST);
   }
   auto sift = cv::SIFT::create(0, 3, options.contrast_threshold, options.edge_threshold, 1.6);
   std::vector<cv::KeyPoint> keypoints;
-  sift->detect(image, keypoints);
+  sift->detect(image, keypoints, mask);
   if (options.upright) {
     // One keypoint per (location, scale): orientation 0.
     for (cv::KeyPoint& k : keypoints) k.angle = 0;

@@ -32,6 +32,11 @@ struct SiftOptions {
 // `gray` is CV_8UC1. Scores are the DoG responses, scales the keypoint sizes / 2 (sigma in
 // input pixels), orientations in radians.
 LocalFeatures ExtractSift(const cv::Mat& gray, const SiftOptions& options);
+// Keypoints are detected only where `detection_mask` (CV_8UC1, the image's size) is non-zero;
+// descriptors see the whole image (thesis Sec. 2.2.2: masks restrict detection, not
+// description). An empty mask detects everywhere.
+LocalFeatures ExtractSift(const cv::Mat& gray, const SiftOptions& options,
+                          const cv::Mat& detection_mask);
 
 // In place on D x N descriptors: L1-normalize each column, then take the square root.
 void RootSiftInPlace(DescriptorMatrix* descriptors);

@@ -137,6 +137,69 @@ std::vector<std::string> ListLocalFeatureImages(const H5File& file) {
   return file.GroupsWithDataset("keypoints");
 }
 
+void DescriptorVariation::Check(int num_keypoints, int dimension) const {
+  const auto fail = [](const std::string& what) {
+    throw Error("descriptor variation: " + what);
+  };
+  if (sizes.size() != num_keypoints) fail("one chunklet size per keypoint expected");
+  if (offsets.size() != num_keypoints + 1 || offsets[0] != 0) fail("N + 1 offsets from 0 expected");
+  for (int i = 0; i < num_keypoints; ++i) {
+    if (sizes[i] < 1) fail("chunklet sizes must be >= 1");
+    if (offsets[i + 1] < offsets[i] || offsets[i + 1] - offsets[i] > std::max(0, sizes[i] - 1))
+      fail("offsets must grow by at most the chunklet size - 1");
+  }
+  if (basis.cols() != offsets[num_keypoints] || eigenvalues.size() != basis.cols())
+    fail("basis and eigenvalues must have offsets[N] columns");
+  if (basis.cols() > 0 && basis.rows() != dimension) fail("basis dimension differs from descriptors");
+  if (!basis.allFinite() || !eigenvalues.allFinite() || (eigenvalues.array() <= 0).any())
+    fail("eigenvalues must be finite and positive");
+}
+
+void WriteDescriptorVariation(H5File& file, const std::string& image,
+                              const DescriptorVariation& v) {
+  CheckName(image);
+  const uint64_t n = static_cast<uint64_t>(v.size());
+  const std::vector<int32_t> sizes(v.sizes.data(), v.sizes.data() + v.sizes.size());
+  const std::vector<int32_t> offsets(v.offsets.data(), v.offsets.data() + v.offsets.size());
+  file.WriteInt32(image + "/chunklet_sizes", {n}, sizes.data());
+  file.WriteInt32(image + "/variation_offsets", {n + 1}, offsets.data());
+  file.WriteFloat(image + "/variation_basis",
+                  {static_cast<uint64_t>(v.basis.rows()), static_cast<uint64_t>(v.basis.cols())},
+                  v.basis.data());
+  WriteVector(file, image + "/variation_eigenvalues", v.eigenvalues);
+}
+
+bool HasDescriptorVariation(const H5File& file, const std::string& image) {
+  return file.Exists(image + "/chunklet_sizes");
+}
+
+DescriptorVariation ReadDescriptorVariation(const H5File& file, const std::string& image) {
+  if (!HasDescriptorVariation(file, image)) {
+    throw FormatError(file.path(), "image '" + image +
+                                       "' has no descriptor variation (chunklet_sizes): "
+                                       "extract it with --feature chunklet-sift");
+  }
+  const LocalFeatures f = ReadLocalFeatures(file, image);
+  DescriptorVariation v;
+  std::vector<uint64_t> dims;
+  const std::vector<int32_t> sizes = file.ReadInt32(image + "/chunklet_sizes", &dims);
+  const std::vector<int32_t> offsets = file.ReadInt32(image + "/variation_offsets", &dims);
+  v.sizes = Eigen::Map<const Eigen::VectorXi>(sizes.data(), static_cast<Eigen::Index>(sizes.size()));
+  v.offsets =
+      Eigen::Map<const Eigen::VectorXi>(offsets.data(), static_cast<Eigen::Index>(offsets.size()));
+  std::vector<float> basis = file.ReadFloat(image + "/variation_basis", &dims);
+  if (dims.size() != 2) throw FormatError(file.path(), "'" + image + "/variation_basis' must be D x R");
+  v.basis = Eigen::Map<DescriptorMatrix>(basis.data(), static_cast<Eigen::Index>(dims[0]),
+                                         static_cast<Eigen::Index>(dims[1]));
+  v.eigenvalues = ReadVector(file, image + "/variation_eigenvalues", static_cast<size_t>(-1));
+  try {
+    v.Check(f.size(), static_cast<int>(f.descriptors.rows()));
+  } catch (const Error& e) {
+    throw FormatError(file.path(), "image '" + image + "': " + e.what());
+  }
+  return v;
+}
+
 void WriteGlobalDescriptor(H5File& file, const std::string& image,
                            const Eigen::VectorXf& descriptor) {
   CheckName(image);

@@ -9,6 +9,13 @@
 //                    /<image>/image_size       float32 2       (width, height) of the image
 //                    /<image>/scales           float32 N       SIFT-like only: scale, pixels
 //                    /<image>/oris             float32 N       SIFT-like only: angle, radians
+//   chunklet-sift    the local features above (keypoint = chunklet centre, descriptor = the
+//   (extra, vloc)    chunklet's mean) plus its descriptor variation (DescriptorVariation):
+//                    /<image>/chunklet_sizes        int32 N     features grouped, N_i
+//                    /<image>/variation_offsets     int32 N+1   columns of keypoint i: [o_i, o_i+1)
+//                    /<image>/variation_basis       float32 D x R  unit eigenvectors
+//                    /<image>/variation_eigenvalues float32 R
+//                    Readers that do not know them (hloc) see ordinary local features.
 //   global features  /<image>/global_descriptor float32 D
 //   matches          /<pair>/matches0           int32 N0      index into image 1, -1 = none
 //                    /<pair>/matching_scores0   float32 N0
@@ -65,6 +72,26 @@ void WriteLocalFeatures(H5File& file, const std::string& image, const LocalFeatu
 LocalFeatures ReadLocalFeatures(const H5File& file, const std::string& image);
 bool HasLocalFeatures(const H5File& file, const std::string& image);
 std::vector<std::string> ListLocalFeatureImages(const H5File& file);
+
+// The descriptor variation of chunklet features (thesis Sec. 2.3.3, Eq. 2.7): keypoint i
+// stands for a chunklet of sizes[i] descriptors whose covariance is
+//   Sigma_i = sum over columns k in [offsets[i], offsets[i+1]) of eigenvalues[k] b_k b_k^T,
+// b_k = basis.col(k), its non-zero eigenpairs (rank <= sizes[i] - 1).
+struct DescriptorVariation {
+  Eigen::VectorXi sizes;        // N
+  Eigen::VectorXi offsets;      // N + 1, offsets[0] = 0, non-decreasing, offsets[N] = R
+  DescriptorMatrix basis;       // D x R
+  Eigen::VectorXf eigenvalues;  // R, > 0
+
+  int size() const { return static_cast<int>(sizes.size()); }
+  // Throws Error unless the arrays agree with each other, N keypoints and dimension D.
+  void Check(int num_keypoints, int dimension) const;
+};
+void WriteDescriptorVariation(H5File& file, const std::string& image,
+                              const DescriptorVariation& variation);
+bool HasDescriptorVariation(const H5File& file, const std::string& image);
+// Validated against the image's local features (FormatError otherwise).
+DescriptorVariation ReadDescriptorVariation(const H5File& file, const std::string& image);
 
 void WriteGlobalDescriptor(H5File& file, const std::string& image,
                            const Eigen::VectorXf& descriptor);

@@ -62,6 +62,39 @@ TEST(FeaturesH5, LocalFeaturesRoundTripWithNestedNames) {
   EXPECT_THROW(ReadLocalFeatures(file, "query/none.jpg"), FormatError);
 }
 
+TEST(FeaturesH5, DescriptorVariationRoundTripAndValidation) {
+  testing::TempDir dir;
+  const LocalFeatures f = MakeFeatures(3, 4, 1.0f);
+  DescriptorVariation v;
+  v.sizes = Eigen::Vector3i(1, 3, 2);
+  v.offsets = Eigen::Vector4i(0, 0, 2, 3);
+  v.basis = DescriptorMatrix::Identity(4, 3);
+  v.eigenvalues = Eigen::Vector3f(0.5f, 0.25f, 0.125f);
+  {
+    H5File file = OpenFeatureFile(dir / "f.h5", kLocalFeaturesFormat, H5File::Mode::kCreate);
+    WriteLocalFeatures(file, "db/a.jpg", f);
+    WriteDescriptorVariation(file, "db/a.jpg", v);
+    WriteLocalFeatures(file, "db/plain.jpg", f);
+    WriteLocalFeatures(file, "db/bad.jpg", f);
+    DescriptorVariation bad = v;
+    bad.offsets[1] = 1;  // a singleton cannot have a covariance direction
+    WriteDescriptorVariation(file, "db/bad.jpg", bad);
+  }
+  const H5File file = OpenFeatureFile(dir / "f.h5", kLocalFeaturesFormat);
+  const DescriptorVariation back = ReadDescriptorVariation(file, "db/a.jpg");
+  EXPECT_EQ(back.sizes, v.sizes);
+  EXPECT_EQ(back.offsets, v.offsets);
+  EXPECT_EQ(back.basis, v.basis);
+  EXPECT_EQ(back.eigenvalues, v.eigenvalues);
+  EXPECT_EQ(ReadLocalFeatures(file, "db/a.jpg").keypoints, f.keypoints);  // still plain features
+  EXPECT_FALSE(HasDescriptorVariation(file, "db/plain.jpg"));
+  EXPECT_THROW(ReadDescriptorVariation(file, "db/plain.jpg"), FormatError);
+  EXPECT_THROW(ReadDescriptorVariation(file, "db/bad.jpg"), FormatError);
+  DescriptorVariation negative = v;
+  negative.eigenvalues[0] = -1;
+  EXPECT_THROW(negative.Check(3, 4), Error);
+}
+
 TEST(FeaturesH5, EmptyFeatureSetRoundTrips) {
   testing::TempDir dir;
   H5File file = OpenFeatureFile(dir / "f.h5", kLocalFeaturesFormat, H5File::Mode::kCreate);

@@ -135,6 +135,14 @@ void ReadSensors(const fs::path& path, Kapture* kapture) {
     sensor.params.assign(f.begin() + 3, f.end());
     if (sensor.type == "camera" || sensor.type == "depth")
       sensor.camera = ParseCamera(file, sensor.params);
+    if (sensor.type == "camera" && !sensor.params.empty()) {
+      try {
+        sensor.spherical = EquirectangularCamera::FromModel(
+            sensor.params[0], {sensor.params.begin() + 1, sensor.params.end()});
+      } catch (const Error& e) {
+        file.lines().Fail(e.what());
+      }
+    }
     if (kapture->sensors.count(sensor.id))
       file.lines().Fail("duplicate sensor '" + sensor.id + "'");
     kapture->sensors[sensor.id] = sensor;

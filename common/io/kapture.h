@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "common/camera/camera.h"
+#include "common/camera/equirectangular.h"
 #include "common/geo/utm.h"
 #include "common/geometry/pose.h"
 #include "common/util/names.h"
@@ -39,6 +40,9 @@ struct KaptureSensor {
   std::vector<std::string> params;  // as in the file, after the type
   // For camera/depth sensors whose model vloc supports (camera.h); nullopt otherwise.
   std::optional<Camera> camera;
+  // For camera sensors with a spherical model (EQUIRECTANGULAR / SPHERICAL, w, h;
+  // common/camera/equirectangular.h); nullopt otherwise. Written back as its raw params.
+  std::optional<EquirectangularCamera> spherical;
 };
 
 struct KaptureRecord {

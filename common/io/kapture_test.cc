@@ -144,6 +144,25 @@ TEST(Kapture, RoundTrip) {
   EXPECT_EQ(first, "# kapture format: 1.1");
 }
 
+TEST(Kapture, SphericalCamerasAreRead) {
+  testing::TempDir dir;
+  WriteFile(dir / "sensors/sensors.txt",
+            "# kapture format: 1.1\n"
+            "pano, theta, camera, EQUIRECTANGULAR, 2048, 1024\n"
+            "cam, , camera, PINHOLE, 640, 480, 500, 500, 320, 240\n");
+  const Kapture k = ReadKapture(dir.path());
+  ASSERT_TRUE(k.sensors.at("pano").spherical.has_value());
+  EXPECT_EQ(k.sensors.at("pano").spherical->height, 1024);
+  EXPECT_FALSE(k.sensors.at("pano").camera.has_value());
+  EXPECT_FALSE(k.sensors.at("cam").spherical.has_value());
+  WriteFile(dir / "sensors/sensors.txt",
+            "# kapture format: 1.1\npano, , camera, EQUIRECTANGULAR, 2048, 1000\n");
+  const std::string error = ErrorOf([&] { ReadKapture(dir.path()); });
+  EXPECT_NE(error.find("sensors.txt:2: an equirectangular image must be twice as wide"),
+            std::string::npos)
+      << error;
+}
+
 TEST(Kapture, MalformedLinesNameFileAndLine) {
   testing::TempDir dir;
   WriteSpecExample(dir.path());

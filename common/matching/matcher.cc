@@ -1,14 +1,10 @@
-// flann/flann.hpp must come before any OpenCV flann header (OpenCV defines a macro that breaks
-// libflann's headers); this file includes no OpenCV at all.
-#include <flann/flann.hpp>
-
 #include "common/matching/matcher.h"
 
 #include <limits>
-#include <mutex>
 #include <string>
 #include <vector>
 
+#include "common/matching/knn.h"
 #include "common/util/error.h"
 
 namespace vloc {
@@ -26,81 +22,18 @@ DescriptorRows ToRows(const DescriptorMatrix& descriptors_dxn) {
   return descriptors_dxn.transpose();
 }
 
-namespace {
-
-using FlannIndex = flann::Index<flann::L2<float>>;
-
-// The two nearest rows of `reference` for each row of `queries`, squared L2 distances; rows
-// with fewer than two references get index -1 / +inf for what is missing.
-void BruteForceKnn2(const DescriptorRows& reference, const DescriptorRows& queries,
-                    std::vector<int>* idx, std::vector<float>* dist) {
-  const Eigen::Index n = queries.rows();
-  idx->assign(2 * n, -1);
-  dist->assign(2 * n, std::numeric_limits<float>::infinity());
-  if (reference.rows() == 0 || n == 0) return;
-  const Eigen::VectorXf ref_sq = reference.rowwise().squaredNorm();
-  const Eigen::VectorXf q_sq = queries.rowwise().squaredNorm();
-  // Blocks of queries keep the distance table small.
-  constexpr Eigen::Index kBlock = 512;
-  for (Eigen::Index b = 0; b < n; b += kBlock) {
-    const Eigen::Index m = std::min(kBlock, n - b);
-    const Eigen::MatrixXf dots = queries.middleRows(b, m) * reference.transpose();
-    for (Eigen::Index i = 0; i < m; ++i) {
-      float best = std::numeric_limits<float>::infinity(), second = best;
-      int best_j = -1, second_j = -1;
-      for (Eigen::Index j = 0; j < reference.rows(); ++j) {
-        const float d = std::max(0.0f, q_sq(b + i) + ref_sq(j) - 2 * dots(i, j));
-        if (d < best) {
-          second = best, second_j = best_j;
-          best = d, best_j = static_cast<int>(j);
-        } else if (d < second) {
-          second = d, second_j = static_cast<int>(j);
-        }
-      }
-      (*idx)[2 * (b + i)] = best_j, (*idx)[2 * (b + i) + 1] = second_j;
-      (*dist)[2 * (b + i)] = best, (*dist)[2 * (b + i) + 1] = second;
-    }
-  }
-}
-
-void FlannKnn(const FlannIndex& index, const DescriptorRows& queries, int k, int checks,
-              std::vector<int>* idx, std::vector<float>* dist) {
-  const size_t n = static_cast<size_t>(queries.rows());
-  idx->assign(k * n, -1);
-  dist->assign(k * n, std::numeric_limits<float>::infinity());
-  if (n == 0) return;
-  flann::Matrix<float> q(const_cast<float*>(queries.data()), n, queries.cols());
-  flann::Matrix<int> i(idx->data(), n, k);
-  flann::Matrix<float> d(dist->data(), n, k);
-  flann::SearchParams params(checks);
-  params.cores = 1;  // parallelism is over image pairs, outside
-  const_cast<FlannIndex&>(index).knnSearch(q, i, d, k, params);
-}
-
-}  // namespace
-
 struct QueryMatcher::Index {
-  std::unique_ptr<FlannIndex> flann;
+  std::unique_ptr<KnnIndex> flann;
 };
 
 QueryMatcher::QueryMatcher(const DescriptorMatrix& query_descriptors, const MatchOptions& options)
     : options_(options), query_(ToRows(query_descriptors)), index_(std::make_unique<Index>()) {
   if (!options_.exact && query_.rows() >= 2) {
-    flann::Matrix<float> data(query_.data(), query_.rows(), query_.cols());
-    // The k-means tree draws its centres from std::rand(): seeded here, the index (and the
-    // matches) depend on the query alone, not on what the process did before (shards).
-    // std::rand() is one process-wide sequence: seed and build under a lock, so that
-    // matchers built on several threads still get the same trees.
-    static std::mutex rand_mutex;
-    std::lock_guard<std::mutex> lock(rand_mutex);
-    flann::seed_random(1);
-    if (options_.index == "kdtree") {
-      index_->flann = std::make_unique<FlannIndex>(data, flann::KDTreeIndexParams(options_.trees));
-    } else {
-      index_->flann = std::make_unique<FlannIndex>(
-          data, flann::KMeansIndexParams(options_.branching, 11, flann::FLANN_CENTERS_KMEANSPP));
-    }
-    index_->flann->buildIndex();
+    KnnIndex::Params params;
+    params.kdtree = options_.index == "kdtree";
+    params.trees = options_.trees;
+    params.branching = options_.branching;
+    index_->flann = std::make_unique<KnnIndex>(query_, params);
   }
 }
 
@@ -119,9 +52,9 @@ Matches QueryMatcher::Match(const DescriptorMatrix& database_descriptors) const 
   std::vector<int> idx;
   std::vector<float> dist;
   if (index_->flann) {
-    FlannKnn(*index_->flann, db, 2, options_.checks, &idx, &dist);
+    index_->flann->Search(db, 2, options_.checks, &idx, &dist);
   } else {
-    BruteForceKnn2(query_, db, &idx, &dist);
+    BruteForceKnn(query_, db, 2, &idx, &dist);
   }
   const bool use_ratio = options_.ratio > 0 && options_.ratio < 1;
   const float ratio_sq = static_cast<float>(options_.ratio * options_.ratio);
@@ -152,7 +85,7 @@ Matches QueryMatcher::Match(const DescriptorMatrix& database_descriptors) const 
     std::vector<float> back_dist;
     // Brute force: only the few hundred matched query descriptors are looked up, and a
     // kd-tree here would draw from std::rand() inside worker threads (not reproducible).
-    BruteForceKnn2(db, subset, &back_idx, &back_dist);
+    BruteForceKnn(db, subset, 2, &back_idx, &back_dist);
     for (size_t k = 0; k < matched.size(); ++k) {
       if (back_idx[2 * k] != out.matches0[matched[k]]) out.matches0[matched[k]] = -1;
     }

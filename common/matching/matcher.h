@@ -21,6 +21,7 @@
 #include <Eigen/Core>
 
 #include "common/io/features_h5.h"
+#include "common/matching/knn.h"
 
 namespace vloc {
 
@@ -39,8 +40,6 @@ struct MatchOptions {
   void Check() const;
 };
 
-// Row-major N x D descriptors (one row per keypoint), the layout FLANN indexes.
-using DescriptorRows = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 DescriptorRows ToRows(const DescriptorMatrix& descriptors_dxn);
 
 class QueryMatcher {

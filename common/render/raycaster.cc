@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "common/camera/equirectangular.h"
 #include "common/util/error.h"
 
 namespace vloc {
@@ -115,16 +116,11 @@ RayCaster::Hit RayCaster::Cast(const Eigen::Vector3d& origin, const Eigen::Vecto
 }
 
 Eigen::Vector3d EquirectangularRay(double x, double y, int width, int height) {
-  const double phi = 2 * M_PI * (x / width - 0.5);
-  const double theta = M_PI * (0.5 - y / height);
-  return {std::cos(theta) * std::sin(phi), -std::sin(theta), std::cos(theta) * std::cos(phi)};
+  return EquirectangularCamera{width, height}.Bearing({x, y});
 }
 
 Eigen::Vector2d EquirectangularPixel(const Eigen::Vector3d& ray, int width, int height) {
-  const Eigen::Vector3d d = ray.normalized();
-  const double phi = std::atan2(d.x(), d.z());
-  const double theta = std::asin(std::clamp(-d.y(), -1.0, 1.0));
-  return {(phi / (2 * M_PI) + 0.5) * width, (0.5 - theta / M_PI) * height};
+  return EquirectangularCamera{width, height}.Pixel(ray);
 }
 
 RenderResult RenderEquirectangular(const RayCaster& caster, int width, int height,

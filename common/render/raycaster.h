@@ -4,10 +4,9 @@
 // straight lines to curves, so every sample is its own ray. Same shading, texture filtering
 // (mip level from the ray's footprint) and supersampling as the rasterizer.
 //
-// Equirectangular convention: column x covers longitude phi = 2 pi ((x + 0.5) / W - 0.5)
-// (left to right), row y latitude theta = pi (0.5 - (y + 0.5) / H) (top to bottom); the ray
-// in the camera frame (x right, y down, z forward) is
-//   (cos theta sin phi, -sin theta, cos theta cos phi).
+// Equirectangular convention: the camera model of common/camera/equirectangular.h (thesis
+// Eq. 2.1): column x covers longitude 2 pi ((x + 0.5) / W - 0.5) (left to right), row y
+// latitude pi ((y + 0.5) / H - 0.5) (top to bottom, zenith first).
 // Its depth map holds the range (distance along the ray), not z.
 
 #include <vector>
@@ -43,7 +42,8 @@ class RayCaster {
   std::vector<Eigen::Vector3d> centroids_;
 };
 
-// Ray direction of an equirectangular pixel position (x, y in pixels, COLMAP convention).
+// Ray direction of an equirectangular pixel position (x, y in pixels, COLMAP convention):
+// EquirectangularCamera::Bearing.
 Eigen::Vector3d EquirectangularRay(double x, double y, int width, int height);
 // Inverse: pixel position of a camera-frame direction.
 Eigen::Vector2d EquirectangularPixel(const Eigen::Vector3d& ray, int width, int height);

@@ -7,7 +7,9 @@
 #include <mutex>
 #include <thread>
 
+#include "common/features/chunklets.h"
 #include "common/features/dense.h"
+#include "common/features/panorama.h"
 #include "common/localize/dense_network.h"
 #include "common/image/image_io.h"
 #include "common/io/dataset_options.h"
@@ -45,6 +47,8 @@ struct Result {
   bool ok = false;
   std::string error;
   LocalFeatures local;
+  DescriptorVariation variation;  // chunklet-sift
+  int singletons = 0;             // chunklet-sift: chunklets of one feature
   Eigen::VectorXf global;
   BowFeatures bow;
   double seconds = 0;
@@ -110,6 +114,20 @@ class Describer {
       case FeatureKind::kSift:
         r->local = ExtractSift(ReadImage(path, ColorMode::kGray), options_.sift);
         return;
+      case FeatureKind::kPrSift:
+        r->local = ExtractPanoramaSift(ReadImage(path, ColorMode::kGray), options_.sift,
+                                       options_.panorama);
+        return;
+      case FeatureKind::kChunkletSift: {
+        Chunklets c = GroupChunklets(
+            ExtractViewFeatures(ReadImage(path, ColorMode::kGray), options_.sift,
+                                options_.view_synthesis, 1),
+            options_.chunklets);
+        r->local = std::move(c.features);
+        r->variation = std::move(c.variation);
+        r->singletons = c.singletons;
+        return;
+      }
     }
   }
 
@@ -124,6 +142,8 @@ class Describer {
       return static_cast<int64_t>(r.bow.words.size());
     }
     WriteLocalFeatures(file, image, r.local);
+    if (options_.feature == FeatureKind::kChunkletSift)
+      WriteDescriptorVariation(file, image, r.variation);
     return r.local.size();
   }
 
@@ -143,7 +163,9 @@ const NameTable<FeatureKind>& FeatureKindNames() {
                                                {"learned", FeatureKind::kLearned},
                                                {"bow", FeatureKind::kBow},
                                                {"dense-sift", FeatureKind::kDenseSift},
-                                               {"dense-net", FeatureKind::kDenseNet}};
+                                               {"dense-net", FeatureKind::kDenseNet},
+                                               {"pr-sift", FeatureKind::kPrSift},
+                                               {"chunklet-sift", FeatureKind::kChunkletSift}};
   return table;
 }
 
@@ -154,7 +176,9 @@ void ExtractOptions::Check() const {
   CheckOption(feature != FeatureKind::kDenseNet || !dense_layer.empty(),
               "--feature dense-net needs --dense-layer NAME");
   CheckOption(
-      feature == FeatureKind::kSift || feature == FeatureKind::kDenseSift || !model.empty(),
+      feature == FeatureKind::kSift || feature == FeatureKind::kDenseSift ||
+          feature == FeatureKind::kPrSift || feature == FeatureKind::kChunkletSift ||
+          !model.empty(),
       "--feature " + NameOf(FeatureKindNames(), feature) +
           " needs --model (vloc-train's model, or the network file for learned and dense-net)");
   CheckOption(!output.empty(), "--output is required");
@@ -162,9 +186,28 @@ void ExtractOptions::Check() const {
   CheckOption(checkpoint_seconds >= 0, "--checkpoint-seconds must be >= 0");
   sift.Check();
   learned.Check();
+  panorama.Check();
+  view_synthesis.Check();
+  chunklets.Check();
 }
 
 namespace {
+
+// pr-sift rectifies equirectangular panoramas only: every image of the part must come from a
+// camera with a spherical model (common/camera/equirectangular.h).
+void CheckPanoramas(const ExtractOptions& o) {
+  const KaptureDataset d = ReadKaptureDataset(o.dataset, o.parts);
+  const Kapture& k = o.part == DatasetPart::kQuery ? *d.query : d.mapping;
+  for (const KaptureRecord& r : k.records_camera) {
+    auto s = k.sensors.find(r.device_id);
+    if (s != k.sensors.end() && s->second.spherical) continue;
+    const std::string model =
+        s == k.sensors.end() || s->second.params.empty() ? "no model" : s->second.params[0];
+    throw UsageError("--feature pr-sift needs equirectangular panoramas: " + r.path +
+                     " is from camera '" + r.device_id + "' (" + model +
+                     "); use --feature sift for perspective images");
+  }
+}
 
 // "WxH" or "0".
 void ParseSize(const std::string& text, LearnedOptions* o) {
@@ -213,6 +256,12 @@ void AddExtractOptions(CLI::App& app, ExtractOptions* o) {
   app.add_flag("--skip-unreadable", o->skip_unreadable, "record unreadable images and go on");
   AddSiftOptions(app, &o->sift, "SIFT");
   app.add_flag("!--plain-sift", o->sift.root_sift, "SIFT descriptors instead of RootSIFT");
+  app.add_option("--pr-rotations", o->panorama.rotations,
+                 "pr-sift: rectifications n (rotations by m pi / n about the x axis)")
+      ->capture_default_str();
+  app.add_option("--max-chunklets", o->chunklets.max_chunklets,
+                 "chunklet-sift: keep the largest N chunklets (0 = all)")
+      ->capture_default_str();
   app.add_option("--dense-stride-px", o->dense_stride_px, "dense-sift: grid step, px")
       ->capture_default_str();
   app.add_option("--dense-layer", o->dense_layer, "dense-net: the feature map's layer name");
@@ -254,6 +303,7 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
   const bool global = IsGlobal(options.feature);
   const int threads = ResolveThreads(options.threads);
   const Describer describer(options, threads);
+  if (options.feature == FeatureKind::kPrSift) CheckPanoramas(options);
   if (!options.model.empty()) provenance.AddInput(options.model);
   H5ArtifactWriter writer(output, describer.format(), !options.overwrite);
   if (options.feature == FeatureKind::kBow)
@@ -305,7 +355,7 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
   // are sealed into a chunk of the partial every few seconds, so a kill loses only those.
   Progress progress("extract", todo.size());
   int failed = 0;
-  int64_t keypoints = 0;
+  int64_t keypoints = 0, singletons = 0;
   double compute_seconds = 0;
   nlohmann::json failures = nlohmann::json::array();
   std::string fatal;
@@ -330,6 +380,7 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
       VLOC_LOG(Warning) << todo[i] << ": " << r.error;
     } else if (fatal.empty()) {
       keypoints += describer.Write(writer.file(), todo[i], r);
+      singletons += r.singletons;
       writer.CheckpointAfter(options.checkpoint_seconds);
     }
     r = Result();  // free memory
@@ -349,6 +400,8 @@ int RunExtract(const ExtractOptions& options, const nlohmann::json& resolved_opt
   provenance.SetCount("computed", static_cast<int64_t>(todo.size()) - failed);
   provenance.SetCount("failed", failed);
   if (!global) provenance.SetCount("keypoints", keypoints);
+  if (options.feature == FeatureKind::kChunkletSift)
+    provenance.SetCount("chunklet_singletons", singletons);
 
   if (!failures.empty()) provenance.SetNote("failures", failures);
   provenance.AddPhaseSeconds("extract_cpu", compute_seconds);

@@ -14,6 +14,14 @@
 //   --feature dense-net  --model <network> --dense-layer NAME: the cells of a network's
 //                        feature map as local features (common/localize/dense_network.h),
 //                        preprocessed as for --feature learned -> vloc.local_features
+//   --feature pr-sift    SIFT on equirectangular panoramas through panoramic rectification
+//                        (--pr-rotations n; thesis Sec. 2.2, common/features/panorama.h):
+//                        ordinary local features in the panorama's pixels; every image must
+//                        come from a spherical camera -> vloc.local_features
+//   --feature chunklet-sift  view synthesis + chunklets (thesis Sec. 2.3.2-2.3.3,
+//                        common/features/chunklets.h): one keypoint per chunklet with its
+//                        mean descriptor, plus the chunklet's descriptor variation for
+//                        Mahalanobis matching (features_h5.h) -> vloc.local_features
 //
 // Reads:  <dataset>/<part>/sensors/records_camera.txt and the images; the model.
 // Writes: --output (HDF5, hloc layout for local and global features), with
@@ -27,6 +35,8 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "common/features/chunklets.h"
+#include "common/features/panorama.h"
 #include "common/features/sift.h"
 #include "common/retrieval/learned.h"
 #include "common/util/names.h"
@@ -35,9 +45,18 @@
 
 namespace vloc {
 
-enum class FeatureKind { kSift, kDenseVlad, kLearned, kBow, kDenseSift, kDenseNet };
-const NameTable<FeatureKind>&
-FeatureKindNames();  // sift, densevlad, learned, bow, dense-sift, dense-net
+enum class FeatureKind {
+  kSift,
+  kDenseVlad,
+  kLearned,
+  kBow,
+  kDenseSift,
+  kDenseNet,
+  kPrSift,
+  kChunkletSift
+};
+// sift, densevlad, learned, bow, dense-sift, dense-net, pr-sift, chunklet-sift
+const NameTable<FeatureKind>& FeatureKindNames();
 
 struct ExtractOptions {
   // Dataset root (mapping/ + query/ kaptures).
@@ -63,6 +82,9 @@ struct ExtractOptions {
   bool skip_unreadable = false;
   SiftOptions sift;
   LearnedOptions learned;
+  PanoramaRectificationOptions panorama;  // pr-sift
+  AffineSimulationOptions view_synthesis;    // chunklet-sift
+  ChunkletOptions chunklets;              // chunklet-sift
   // dense-sift: grid step and region width, pixels of the image.
   int dense_stride_px = 16;
   int dense_width_px = 48;

@@ -43,7 +43,37 @@ struct RerankContext {
   const std::map<std::string, const Camera*>& query_cameras;
   const std::map<std::string, const Camera*>& db_cameras;
   int threads;
+  const Eigen::MatrixXd* common_covariance;  // --rca, or null
 };
+
+// Tentative matches of the query (image 0) into one database image and their verification:
+// the query-indexed matcher (euclidean), or a Mahalanobis matcher built on the database
+// image's chunklets (thesis Sec. 2.3.4).
+VerifyResult MatchCandidate(const RerankContext& ctx, const QueryMatcher& matcher,
+                            const LocalFeatures& query, const Camera* query_camera,
+                            const std::string& image) {
+  const RerankOptions& options = ctx.options;
+  const LocalFeatures db = ReadLocalFeatures(ctx.db_file, image);
+  const Camera* db_camera = Lookup(ctx.db_cameras, image);
+  if (options.descriptor_metric == DescriptorMetric::kEuclidean)
+    return MatchAndVerify(matcher, query, db, query_camera, db_camera, options.verify);
+  const bool has_variation = HasDescriptorVariation(ctx.db_file, image);
+  if (!has_variation && options.descriptor_metric == DescriptorMetric::kPerFeature) {
+    throw Error("no descriptor variation in " + options.database_features.string() +
+                "; extract the database with --feature chunklet-sift for "
+                "--descriptor-metric per-feature");
+  }
+  DescriptorVariation variation;
+  if (has_variation) variation = ReadDescriptorVariation(ctx.db_file, image);
+  TargetMatchOptions mo = options.mahalanobis;
+  mo.metric = options.descriptor_metric;
+  mo.ratio = options.match.ratio;
+  mo.exact = options.match.exact;
+  const TargetMatcher target(db.descriptors, has_variation ? &variation : nullptr,
+                             ctx.common_covariance, mo);
+  return VerifyMatches(query.keypoints, db.keypoints, target.Match(query.descriptors),
+                       query_camera, db_camera, options.verify);
+}
 
 // Matches and verifies one query's top-n candidates, re-ranks them (thesis Eq. 1.3), writes the
 // verified pairs' inliers to `matches` and returns the query's details record. `match_seconds`
@@ -73,9 +103,7 @@ nlohmann::json RerankQuery(const RerankContext& ctx, const std::string& query,
       RankedCandidate& c = candidates[i];
       WallTimer t;
       try {
-        const LocalFeatures database_features = ReadLocalFeatures(ctx.db_file, c.image);
-        c.result = MatchAndVerify(matcher, query_features, database_features, query_camera,
-                                  Lookup(ctx.db_cameras, c.image), options.verify);
+        c.result = MatchCandidate(ctx, matcher, query_features, query_camera, c.image);
       } catch (const std::exception& e) {
         throw Error(c.image + ": " + e.what());
       }
@@ -178,6 +206,9 @@ void RerankOptions::Check() const {
   CheckOption(threads >= 0, "--threads must be >= 0");
   match.Check();
   verify.Check();
+  mahalanobis.Check();
+  CheckOption(rca.empty() || descriptor_metric != DescriptorMetric::kEuclidean,
+              "--rca is for --descriptor-metric common or per-feature");
 }
 
 void RerankOptions::Resolve() {
@@ -224,6 +255,17 @@ void AddRerankOptions(CLI::App& app, RerankOptions* o) {
       ->capture_default_str();
   app.add_option("--kd-checks", o->match.checks, "index leaves visited per lookup")
       ->capture_default_str();
+  AddNamedOption(app, "--descriptor-metric", &o->descriptor_metric, DescriptorMetricNames(),
+                 "descriptor distance: euclidean, or Mahalanobis into chunklet-sift database "
+                 "features (thesis Sec. 2.3.4)");
+  app.add_option("--rca", o->rca,
+                 "common covariance (vloc-train --type rca); default: each database image's own");
+  app.add_option("--eigenvalue-floor", o->mahalanobis.eigenvalue_floor,
+                 "Mahalanobis: covariance eigenvalue floor, relative to the descriptors' norm")
+      ->capture_default_str();
+  app.add_option("--prior-weight", o->mahalanobis.prior_weight,
+                 "per-feature: shrinkage of each chunklet's covariance to the common one")
+      ->capture_default_str();
   app.add_option("--max-distance", o->match.max_distance, "descriptor distance cap (0 = off)")
       ->capture_default_str();
   app.add_option("--threads", o->threads, "worker threads (0 = all cores)")->capture_default_str();
@@ -269,8 +311,13 @@ int RunRerank(RerankOptions options, const nlohmann::json& resolved_options) {
                  << options.verify.estimator << ")";
 
   const int threads = ResolveThreads(options.threads);
-  const RerankContext ctx{options,       query_file, db_file, shortlists,
-                          query_cameras, db_cameras, threads};
+  std::optional<RcaModel> rca;
+  if (!options.rca.empty()) {
+    rca = ReadRcaModel(options.rca);
+    provenance.AddInput(options.rca);
+  }
+  const RerankContext ctx{options,    query_file, db_file, shortlists, query_cameras,
+                          db_cameras, threads,    rca ? &rca->covariance : nullptr};
   Progress progress("rerank", todo.size());
   int64_t pairs_verified = 0;
   double match_seconds = 0;

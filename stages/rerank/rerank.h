@@ -29,6 +29,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/io/text_artifacts.h"
+#include "common/matching/mahalanobis.h"
 #include "common/matching/matcher.h"
 #include "common/matching/verify.h"
 #include "common/util/shard.h"
@@ -52,6 +53,12 @@ struct RerankOptions {
   int top_n = 200;       // candidates verified per query (thesis: top-200)
   int min_inliers = 15;  // a candidate with fewer inliers is not verified
   MatchOptions match;
+  // Descriptor distance: euclidean (the query-indexed matcher above), or Mahalanobis into
+  // database features from vloc-extract --feature chunklet-sift (common/matching/mahalanobis.h;
+  // the database image is indexed, the ratio and --exact of `match` apply).
+  DescriptorMetric descriptor_metric = DescriptorMetric::kEuclidean;
+  std::filesystem::path rca;  // vloc-train --type rca; empty: each database image's own
+  TargetMatchOptions mahalanobis;
   VerifyOptions verify;
   int threads = 0;  // 0 = all cores; parallel over the pairs of a query
   Shard shard;

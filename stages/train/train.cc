@@ -1,10 +1,14 @@
 #include "stages/train/train.h"
 
 #include <atomic>
+#include <memory>
 #include <thread>
 
 #include "common/image/image_io.h"
+#include "common/features/chunklets.h"
 #include "common/io/dataset_options.h"
+#include "common/io/features_h5.h"
+#include "common/matching/mahalanobis.h"
 #include "common/io/provenance.h"
 #include "common/retrieval/bow.h"
 #include "common/retrieval/densevlad.h"
@@ -54,7 +58,8 @@ void ParallelFor(size_t n, int threads, const char* label,
 
 const NameTable<TrainType>& TrainTypeNames() {
   static const NameTable<TrainType> table = {{"densevlad", TrainType::kDenseVlad},
-                                             {"bow", TrainType::kBow}};
+                                             {"bow", TrainType::kBow},
+                                             {"rca", TrainType::kRca}};
   return table;
 }
 
@@ -67,6 +72,8 @@ void TrainOptions::Check() const {
   CheckOption(pca_images >= 0 && pca_dims >= 0, "--pca-images and --pca-dims must be >= 0");
   CheckOption(kmeans_iterations >= 1, "--kmeans-iterations must be >= 1");
   CheckOption(threads >= 0, "--threads must be >= 0");
+  CheckOption(type != TrainType::kRca || !features.empty(),
+              "--type rca needs --features (vloc-extract --feature chunklet-sift of the mapping)");
   dense.Check();
   sift.Check();
 }
@@ -76,6 +83,7 @@ void AddTrainOptions(CLI::App& app, TrainOptions* o) {
   AddDatasetPartOptions(app, &o->parts);
   app.add_option("--output,-o", o->output, "output model (HDF5)")->required();
   AddNamedOption(app, "--type", &o->type, TrainTypeNames(), "the model trained");
+  app.add_option("--features", o->features, "rca: chunklet-sift features of the mapping images");
   app.add_option("--clusters", o->clusters, "DenseVLAD codebook size")->capture_default_str();
   app.add_option("--words", o->words, "BoW vocabulary size")->capture_default_str();
   app.add_option("--codebook-images", o->codebook_images, "images sampled for k-means")
@@ -96,6 +104,37 @@ void AddTrainOptions(CLI::App& app, TrainOptions* o) {
   AddSiftOptions(app, &o->sift, "BoW SIFT");
 }
 
+namespace {
+
+// Eq. 2.8 over every database image's chunklets.
+int TrainRca(const TrainOptions& options, const std::vector<std::string>& images,
+             Provenance* provenance) {
+  const H5File file = OpenFeatureFile(options.features, kLocalFeaturesFormat);
+  std::unique_ptr<CommonCovariance> common;
+  Progress progress("rca", images.size());
+  for (const std::string& image : images) {
+    const DescriptorVariation v = ReadDescriptorVariation(file, image);
+    if (!common) common = std::make_unique<CommonCovariance>(static_cast<int>(v.basis.rows()));
+    if (v.basis.cols() > 0) common->Add(v);
+    progress.Tick();
+  }
+  progress.Finish();
+  if (!common || common->features() == 0)
+    throw Error(options.features.string() + ": no chunklet of more than one feature to train on");
+  RcaModel model{common->Covariance(), common->features()};
+  WriteRcaModel(options.output, model);
+  provenance->AddInput(options.features);
+  provenance->AddOutput(options.output);
+  provenance->SetCount("features", model.features);
+  provenance->SetCount("images", static_cast<int64_t>(images.size()));
+  provenance->WriteFor(options.output);
+  VLOC_LOG(Info) << "RCA covariance from " << model.features << " features of " << images.size()
+                 << " images -> " << options.output.string();
+  return kExitOk;
+}
+
+}  // namespace
+
 int RunTrain(const TrainOptions& options, const nlohmann::json& resolved_options) {
   Provenance provenance("vloc-train", resolved_options);
   WallTimer timer;
@@ -103,6 +142,7 @@ int RunTrain(const TrainOptions& options, const nlohmann::json& resolved_options
   const std::vector<std::string> images =
       DatasetImages(options.dataset, options.parts, DatasetPart::kMapping, &records_root);
   if (images.empty()) throw Error(options.dataset.string() + ": no database images to train on");
+  if (options.type == TrainType::kRca) return TrainRca(options, images, &provenance);
   const int threads = ResolveThreads(options.threads);
 
   // 1. Codebook: k-means over a sample of dense RootSIFT descriptors (BoW: detected RootSIFT).

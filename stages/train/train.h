@@ -5,11 +5,16 @@
 //                     the resulting VLAD vectors (to 4096 dimensions, or fewer when fewer
 //                     images are available);
 //   --type bow        a visual vocabulary of detected RootSIFT (flat k-means, --words) and the
-//                     Hamming-embedding projection and per-word thresholds (Disloc family).
+//                     Hamming-embedding projection and per-word thresholds (Disloc family);
+//   --type rca        the common descriptor covariance of thesis Eq. 2.8 (RCA) over the
+//                     chunklets of the database images' --features (vloc-extract --feature
+//                     chunklet-sift), for Mahalanobis matching (vloc-rerank
+//                     --descriptor-metric common / per-feature --rca).
 //
 // Reads:  <dataset>/mapping images.
-// Writes: --output, a vloc.densevlad_model (common/retrieval/densevlad.h) or vloc.bow_model
-//         (common/retrieval/bow.h) HDF5 file, and its provenance sidecar.
+// Writes: --output, a vloc.densevlad_model (common/retrieval/densevlad.h), vloc.bow_model
+//         (common/retrieval/bow.h) or vloc.rca_model (common/matching/mahalanobis.h) HDF5
+//         file, and its provenance sidecar.
 
 #include <filesystem>
 
@@ -23,8 +28,8 @@
 
 namespace vloc {
 
-enum class TrainType { kDenseVlad, kBow };
-const NameTable<TrainType>& TrainTypeNames();  // densevlad, bow
+enum class TrainType { kDenseVlad, kBow, kRca };
+const NameTable<TrainType>& TrainTypeNames();  // densevlad, bow, rca
 
 struct TrainOptions {
   // Dataset root; training uses its mapping (database) images only.
@@ -32,6 +37,8 @@ struct TrainOptions {
   DatasetParts parts;  // --mapping-part, --query-part
   // Output model file.
   std::filesystem::path output;
+  // rca: the chunklet-sift features of the database images.
+  std::filesystem::path features;
   // DenseVLAD codebook + PCA, or a BoW vocabulary.
   TrainType type = TrainType::kDenseVlad;
   // Codebook size (thesis: 128).

@@ -8,6 +8,7 @@
 
 #include "common/eval/pose_eval.h"
 #include "common/io/features_h5.h"
+#include "common/matching/mahalanobis.h"
 #include "common/io/format.h"
 #include "common/image/image_io.h"
 #include "common/io/kapture.h"
@@ -182,6 +183,58 @@ void CheckRerank(const Chain& c) {
                           c.out("sift-mapping.h5"), "-o", c.out("stranger-rerank.txt")}),
                  Error);
   }
+}
+
+// Chapter 2 in the stages: pr-sift refuses perspective images; chunklet-sift database
+// features, an RCA model (vloc-train --type rca) and Mahalanobis re-ranking; per-feature needs
+// chunklet-sift features.
+void CheckMahalanobisRerank(const Chain& c) {
+  EXPECT_THROW(Extract({"--dataset", c.dataset, "--feature", "pr-sift", "-o", c.out("pr.h5")}),
+               UsageError);
+  const std::vector<std::string> small = {"--max-image-side", "240", "--max-keypoints", "300",
+                                          "--threads", "2"};
+  auto with = [&](std::vector<std::string> a) {
+    a.insert(a.end(), small.begin(), small.end());
+    return a;
+  };
+  ASSERT_EQ(Extract(with({"--dataset", c.dataset, "--feature", "chunklet-sift", "--max-chunklets",
+                          "300", "-o", c.out("chunklet-mapping.h5")})),
+            0);
+  ASSERT_EQ(Extract(with({"--dataset", c.dataset, "--part", "query", "-o", c.out("sift-q240.h5")})),
+            0);
+  {
+    const H5File f = OpenFeatureFile(c.out("chunklet-mapping.h5"), kLocalFeaturesFormat);
+    for (const std::string& n : ListLocalFeatureImages(f)) {
+      const LocalFeatures features = ReadLocalFeatures(f, n);
+      EXPECT_LE(features.size(), 300);
+      EXPECT_EQ(ReadDescriptorVariation(f, n).size(), features.size());
+    }
+  }
+  ASSERT_EQ(RunWith(AddTrainOptions, RunTrain,
+                    {"--dataset", c.dataset, "--type", "rca", "--features",
+                     c.out("chunklet-mapping.h5"), "-o", c.out("rca.h5")}),
+            0);
+  EXPECT_EQ(ReadRcaModel(c.out("rca.h5")).covariance.rows(), 128);
+  for (const std::string metric : {"per-feature", "common"}) {
+    const std::string out = c.out("rerank-" + metric + ".txt");
+    ASSERT_EQ(RunWith(AddRerankOptions, RunRerank,
+                      {"--config", Preset("rerank", "tiny"), "--dataset", c.dataset, "--pairs",
+                       c.out("shortlist.txt"), "--query-features", c.out("sift-q240.h5"),
+                       "--database-features", c.out("chunklet-mapping.h5"), "--descriptor-metric",
+                       metric, "--rca", c.out("rca.h5"), "-o", out}),
+              0);
+    int verified = 0;
+    const auto details = ReadJsonLines(c.out("rerank-" + metric + ".details.jsonl"), kQueryDetailsFormat);
+    for (const nlohmann::json& q : details) verified += q.value("verified", 0);
+    EXPECT_EQ(details.size(), 3u);
+    EXPECT_GT(verified, 0) << metric;
+  }
+  EXPECT_THROW(RunWith(AddRerankOptions, RunRerank,
+                       {"--config", Preset("rerank", "tiny"), "--dataset", c.dataset, "--pairs",
+                        c.out("shortlist.txt"), "--query-features", c.out("sift-q240.h5"),
+                        "--database-features", c.out("sift-mapping.h5"), "--descriptor-metric",
+                        "per-feature", "-o", c.out("rerank-plain.txt")}),
+               Error);
 }
 
 void CheckConvert(const Chain& c) {
@@ -423,6 +476,7 @@ TEST(Stages, OutdoorChain) {
   ASSERT_NO_FATAL_FAILURE(CheckMerge(c));
   ASSERT_NO_FATAL_FAILURE(CheckShortlist(c));
   ASSERT_NO_FATAL_FAILURE(CheckRerank(c));
+  ASSERT_NO_FATAL_FAILURE(CheckMahalanobisRerank(c));
   ASSERT_NO_FATAL_FAILURE(CheckConvert(c));
   ASSERT_NO_FATAL_FAILURE(CheckLocalReconstructAndGeoRegister(c));
   ASSERT_NO_FATAL_FAILURE(CheckExportAndEvaluate(c));
