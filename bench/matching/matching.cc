@@ -28,6 +28,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <mutex>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -45,6 +46,7 @@
 #include "common/matching/mahalanobis.h"
 #include "common/util/atomic_file.h"
 #include "common/util/error.h"
+#include "common/util/parallel.h"
 
 using namespace vloc;
 namespace fs = std::filesystem;
@@ -120,7 +122,8 @@ int RunSlants(const SlantOptions& o) {
   std::vector<cv::Mat> images;
   for (int k = 1; fs::exists(o.dir / ("img" + std::to_string(k) + ".png")); ++k)
     images.push_back(ReadImage(o.dir / ("img" + std::to_string(k) + ".png"), ColorMode::kGray));
-  if (images.size() < 2) throw Error(o.dir.string() + ": needs img1.png and img2.png (vloc-synth --scene slants)");
+  if (images.size() < 2)
+    throw Error(o.dir.string() + ": needs img1.png and img2.png (vloc-synth --scene slants)");
   std::vector<Eigen::Matrix3d> H(images.size());
   for (size_t k = 1; k < images.size(); ++k)
     H[k] = ReadHomography(o.dir / ("H1to" + std::to_string(k + 1) + "p"));
@@ -142,11 +145,13 @@ int RunSlants(const SlantOptions& o) {
   }
   input_extract_s /= images.size() - 1;
   t0 = Now();
-  const ViewFeatures views = ExtractViewFeatures(images[0], sift, AffineSimulationOptions(), o.threads);
+  const ViewFeatures views =
+      ExtractViewFeatures(images[0], sift, AffineSimulationOptions(), o.threads);
   const double synthesis_s = Now() - t0;
   ChunkletOptions chunk_options;
   // By default the same number of database features as plain SIFT has.
-  chunk_options.max_chunklets = static_cast<int>(std::lround(o.chunklet_budget * target_sift.size()));
+  chunk_options.max_chunklets =
+      static_cast<int>(std::lround(o.chunklet_budget * target_sift.size()));
   t0 = Now();
   const Chunklets chunks_sift = GroupChunklets(views, chunk_options);
   const ViewFeatures views_root = WithRootSift(views);
@@ -154,14 +159,16 @@ int RunSlants(const SlantOptions& o) {
   const double grouping_s = (Now() - t0) / 2;
   int64_t members = 0;
   for (int i = 0; i < chunks_sift.variation.size(); ++i) members += chunks_sift.variation.sizes[i];
-  std::printf("target img1: %d SIFT features; view synthesis: %d views, %zu features, %.2f s "
-              "(offline, per database image, %d threads); grouping %.2f s -> %d chunklets kept "
-              "(%d singletons, mean size %.1f)\n",
-              target_sift.size(), views.views, views.features.size(), synthesis_s,
-              o.threads, grouping_s, chunks_sift.features.size(), chunks_sift.singletons,
-              chunks_sift.features.size() ? double(members) / chunks_sift.features.size() : 0.0);
-  std::printf("SIFT extraction: target %.3f s, input %.3f s per image (not in the matching time)\n\n",
-              target_extract_s, input_extract_s);
+  std::printf(
+      "target img1: %d SIFT features; view synthesis: %d views, %zu features, %.2f s "
+      "(offline, per database image, %d threads); grouping %.2f s -> %d chunklets kept "
+      "(%d singletons, mean size %.1f)\n",
+      target_sift.size(), views.views, views.features.size(), synthesis_s, o.threads, grouping_s,
+      chunks_sift.features.size(), chunks_sift.singletons,
+      chunks_sift.features.size() ? double(members) / chunks_sift.features.size() : 0.0);
+  std::printf(
+      "SIFT extraction: target %.3f s, input %.3f s per image (not in the matching time)\n\n",
+      target_extract_s, input_extract_s);
 
   struct Method {
     std::string name;
@@ -177,19 +184,31 @@ int RunSlants(const SlantOptions& o) {
   const LocalFeatures views_root_features = views_root.AsLocalFeatures();
   const std::vector<Method> methods = {
       {"SIFT", &target_sift, nullptr, DescriptorMetric::kEuclidean, false},
-      {"view synthesis (ASIFT-style)", &views_sift_features, nullptr, DescriptorMetric::kEuclidean, false},
-      {"Mahalanobis per-feature", &chunks_sift.features, &chunks_sift.variation, DescriptorMetric::kPerFeature, false},
-      {"Mahalanobis per-feature, exact", &chunks_sift.features, &chunks_sift.variation, DescriptorMetric::kPerFeature, false, true},
-      {"Mahalanobis per-feature, kappa 0 (thesis)", &chunks_sift.features, &chunks_sift.variation, DescriptorMetric::kPerFeature, false, false, true},
-      {"Mahalanobis common", &chunks_sift.features, &chunks_sift.variation, DescriptorMetric::kCommon, false},
-      {"chunklet means, euclidean", &chunks_sift.features, &chunks_sift.variation, DescriptorMetric::kEuclidean, false},
+      {"view synthesis (ASIFT-style)", &views_sift_features, nullptr, DescriptorMetric::kEuclidean,
+       false},
+      {"Mahalanobis per-feature", &chunks_sift.features, &chunks_sift.variation,
+       DescriptorMetric::kPerFeature, false},
+      {"Mahalanobis per-feature, exact", &chunks_sift.features, &chunks_sift.variation,
+       DescriptorMetric::kPerFeature, false, true},
+      {"Mahalanobis per-feature, kappa 0 (thesis)", &chunks_sift.features, &chunks_sift.variation,
+       DescriptorMetric::kPerFeature, false, false, true},
+      {"Mahalanobis common", &chunks_sift.features, &chunks_sift.variation,
+       DescriptorMetric::kCommon, false},
+      {"chunklet means, euclidean", &chunks_sift.features, &chunks_sift.variation,
+       DescriptorMetric::kEuclidean, false},
       {"RootSIFT", &target_root, nullptr, DescriptorMetric::kEuclidean, true},
-      {"view synthesis (ASIFT-style), RootSIFT", &views_root_features, nullptr, DescriptorMetric::kEuclidean, true},
-      {"Mahalanobis per-feature, RootSIFT", &chunks_root.features, &chunks_root.variation, DescriptorMetric::kPerFeature, true},
-      {"Mahalanobis per-feature, RootSIFT, exact", &chunks_root.features, &chunks_root.variation, DescriptorMetric::kPerFeature, true, true},
-      {"Mahalanobis per-feature, RootSIFT, kappa 0", &chunks_root.features, &chunks_root.variation, DescriptorMetric::kPerFeature, true, false, true},
-      {"Mahalanobis common, RootSIFT", &chunks_root.features, &chunks_root.variation, DescriptorMetric::kCommon, true},
-      {"chunklet means, euclidean, RootSIFT", &chunks_root.features, &chunks_root.variation, DescriptorMetric::kEuclidean, true},
+      {"view synthesis (ASIFT-style), RootSIFT", &views_root_features, nullptr,
+       DescriptorMetric::kEuclidean, true},
+      {"Mahalanobis per-feature, RootSIFT", &chunks_root.features, &chunks_root.variation,
+       DescriptorMetric::kPerFeature, true},
+      {"Mahalanobis per-feature, RootSIFT, exact", &chunks_root.features, &chunks_root.variation,
+       DescriptorMetric::kPerFeature, true, true},
+      {"Mahalanobis per-feature, RootSIFT, kappa 0", &chunks_root.features, &chunks_root.variation,
+       DescriptorMetric::kPerFeature, true, false, true},
+      {"Mahalanobis common, RootSIFT", &chunks_root.features, &chunks_root.variation,
+       DescriptorMetric::kCommon, true},
+      {"chunklet means, euclidean, RootSIFT", &chunks_root.features, &chunks_root.variation,
+       DescriptorMetric::kEuclidean, true},
   };
   std::ofstream csv(o.out / "slants.csv");
   csv << "method,input,slant_deg,target_features,matches,correct,precision,match_ms\n";
@@ -211,8 +230,10 @@ int RunSlants(const SlantOptions& o) {
       PairResult r;
       r.ms = 1000 * (Now() - t0);
       auto correct = [&](int i, int j) {
-        const Eigen::Vector3d x = H[k] * Eigen::Vector3d(m.target->keypoints(i, 0), m.target->keypoints(i, 1), 1);
-        return (x.hnormalized() - Eigen::Vector2d(input.keypoints(j, 0), input.keypoints(j, 1))).norm() < 3.0;
+        const Eigen::Vector3d x =
+            H[k] * Eigen::Vector3d(m.target->keypoints(i, 0), m.target->keypoints(i, 1), 1);
+        return (x.hnormalized() - Eigen::Vector2d(input.keypoints(j, 0), input.keypoints(j, 1)))
+                   .norm() < 3.0;
       };
       for (size_t j = 0; j < matches.matches0.size(); ++j) {
         if (matches.matches0[j] < 0) continue;
@@ -221,19 +242,23 @@ int RunSlants(const SlantOptions& o) {
       }
       all[m.name].push_back(r);
       const int slant = static_cast<int>(10 * k);
-      std::printf("%-42s %5d %8d %8d %8d %9.1f%% %9.1f\n", m.name.c_str(), slant,
-                  m.target->size(), r.matches, r.correct, r.precision(), r.ms);
+      std::printf("%-42s %5d %8d %8d %8d %9.1f%% %9.1f\n", m.name.c_str(), slant, m.target->size(),
+                  r.matches, r.correct, r.precision(), r.ms);
       csv << '"' << m.name << "\",img" << k + 1 << "," << slant << "," << m.target->size() << ","
           << r.matches << "," << r.correct << "," << r.precision() << "," << r.ms << "\n";
-      if (k + 1 == images.size() && (m.name == "SIFT" || m.name == "Mahalanobis per-feature, RootSIFT")) {
-        std::string file = m.name == "SIFT" ? "matches_sift_strongest.jpg" : "matches_per_feature_strongest.jpg";
-        WritePlot((o.out / file).string(), MatchPicture(images[0], images[k], *m.target, input, matches, correct));
+      if (k + 1 == images.size() &&
+          (m.name == "SIFT" || m.name == "Mahalanobis per-feature, RootSIFT")) {
+        std::string file =
+            m.name == "SIFT" ? "matches_sift_strongest.png" : "matches_per_feature_strongest.png";
+        WritePlot((o.out / file).string(),
+                  MatchPicture(images[0], images[k], *m.target, input, matches, correct));
       }
     }
   }
-  std::printf("\nSummary over the %zu pairs (thesis Tab. 2.2 layout: mean precision (mean correct)); "
-              "strongest slant %zu deg; mean matching ms per pair (Tab. 2.3)\n",
-              images.size() - 1, 10 * (images.size() - 1));
+  std::printf(
+      "\nSummary over the %zu pairs (thesis Tab. 2.2 layout: mean precision (mean correct)); "
+      "strongest slant %zu deg; mean matching ms per pair (Tab. 2.3)\n",
+      images.size() - 1, 10 * (images.size() - 1));
   std::printf("%-42s %18s %18s %10s\n", "method", "all pairs", "strongest slant", "ms/pair");
   for (const Method& m : methods) {
     const std::vector<PairResult>& r = all[m.name];
@@ -259,7 +284,8 @@ int RunSlants(const SlantOptions& o) {
   po.y_label = "matching precision";
   po.title = "Matching precision against slant (thesis Fig. 2.13)";
   WritePlot((o.out / "precision_vs_slant.png").string(), PlotLines(lines, po));
-  std::printf("\nwrote %s/{slants.csv,precision_vs_slant.png,matches_*_strongest.jpg}\n", o.out.c_str());
+  std::printf("\nwrote %s/{slants.csv,precision_vs_slant.png,matches_*_strongest.png}\n",
+              o.out.c_str());
   return 0;
 }
 
@@ -270,6 +296,7 @@ struct PanoramaOptions {
   double ratio = 0.7;  // the thesis's, Sec. 2.2.2
   double threshold_deg = 0.1;
   int max_keypoints = 8192;
+  int threads = 0;  // angles in parallel (0 = all cores)
 };
 
 Eigen::Matrix3d RotationAboutZ(double radians) {
@@ -298,20 +325,36 @@ int RunPanoramas(const PanoramaOptions& o) {
   std::map<int, std::map<double, std::vector<PairResult>>> results;
   std::map<int, double> extract_s;
   std::ofstream csv(o.out / "panoramas.csv");
-  csv << "method,image,angle_deg,matches,correct,precision,extract_s\n";
+  csv << "method,image,angle_deg,matches,correct,precision\n";
   for (const fs::path& file : files) {
     const cv::Mat image = ReadImage(file, ColorMode::kGray);
     const EquirectangularCamera camera = EquirectangularCamera::Create(image.cols, image.rows);
-    for (double angle : o.angles) {
+    std::map<int, LocalFeatures> originals;  // per variant, extracted once
+    for (int n : variants) {
+      PanoramaRectificationOptions pr;
+      pr.rotations = n;
+      const double t0 = Now();
+      originals[n] = ExtractPanoramaSift(image, sift, pr);
+      extract_s[n] += Now() - t0;
+    }
+    // The angles in parallel; results are written in order afterwards.
+    struct Task {
+      std::map<int, PairResult> results;
+      std::map<int, double> seconds;
+    };
+    std::vector<Task> tasks(o.angles.size());
+    std::mutex picture_mutex;
+    ParallelFor(static_cast<int>(o.angles.size()), o.threads, [&](int k) {
+      const double angle = o.angles[k];
       const Eigen::Matrix3d R = RotationAboutZ(angle * M_PI / 180);
       const cv::Mat rotated = RotatePanorama(image, R, true);
       for (int n : variants) {
         PanoramaRectificationOptions pr;
         pr.rotations = n;
-        double t0 = Now();
-        const LocalFeatures a = ExtractPanoramaSift(image, sift, pr);
+        const double t0 = Now();
+        const LocalFeatures& a = originals[n];
         const LocalFeatures b = ExtractPanoramaSift(rotated, sift, pr);
-        extract_s[n] += (Now() - t0) / 2;
+        tasks[k].seconds[n] = Now() - t0;
         TargetMatchOptions mo;
         mo.metric = DescriptorMetric::kEuclidean;
         mo.ratio = o.ratio;
@@ -320,8 +363,10 @@ int RunPanoramas(const PanoramaOptions& o) {
         PairResult r;
         const double cos_max = std::cos(o.threshold_deg * M_PI / 180);
         auto correct = [&](int i, int j) {
-          const Eigen::Vector3d da = camera.Bearing({a.keypoints(i, 0) + 0.5, a.keypoints(i, 1) + 0.5});
-          const Eigen::Vector3d db = R * camera.Bearing({b.keypoints(j, 0) + 0.5, b.keypoints(j, 1) + 0.5});
+          const Eigen::Vector3d da =
+              camera.Bearing({a.keypoints(i, 0) + 0.5, a.keypoints(i, 1) + 0.5});
+          const Eigen::Vector3d db =
+              R * camera.Bearing({b.keypoints(j, 0) + 0.5, b.keypoints(j, 1) + 0.5});
           return da.dot(db) > cos_max;
         };
         for (size_t j = 0; j < m.matches0.size(); ++j) {
@@ -329,20 +374,30 @@ int RunPanoramas(const PanoramaOptions& o) {
           ++r.matches;
           if (correct(m.matches0[j], static_cast<int>(j))) ++r.correct;
         }
-        results[n][angle].push_back(r);
-        csv << name(n) << "," << file.filename().string() << "," << angle << "," << r.matches << ","
-            << r.correct << "," << r.precision() << "," << extract_s[n] << "\n";
+        tasks[k].results[n] = r;
         if (file == files.front() && angle == 100 && (n == 1 || n == 3)) {
-          WritePlot((o.out / ("matches_" + std::string(n == 1 ? "sift" : "pr3") + "_100deg.jpg")).string(),
+          std::lock_guard<std::mutex> lock(picture_mutex);
+          WritePlot((o.out / ("matches_" + std::string(n == 1 ? "sift" : "pr3") + "_100deg.png"))
+                        .string(),
                     MatchPicture(image, rotated, a, b, m, correct));
         }
+      }
+    });
+    for (size_t k = 0; k < o.angles.size(); ++k) {
+      for (int n : variants) {
+        const PairResult& r = tasks[k].results[n];
+        results[n][o.angles[k]].push_back(r);
+        extract_s[n] += tasks[k].seconds[n];
+        csv << name(n) << "," << file.filename().string() << "," << o.angles[k] << "," << r.matches
+            << "," << r.correct << "," << r.precision() << "\n";
       }
     }
     std::fprintf(stderr, "  %s done\n", file.filename().c_str());
   }
-  std::printf("%zu panoramas (%s), rotated about the forward axis; ratio %.2f; correct within "
-              "%.2f deg; mean over the panoramas\n",
-              files.size(), files.front().filename().c_str(), o.ratio, o.threshold_deg);
+  std::printf(
+      "%zu panoramas (%s), rotated about the forward axis; ratio %.2f; correct within "
+      "%.2f deg; mean over the panoramas\n",
+      files.size(), files.front().filename().c_str(), o.ratio, o.threshold_deg);
   std::printf("%-8s", "angle");
   for (int n : variants) std::printf(" %24s", (name(n) + " prec (correct)").c_str());
   std::printf("\n");
@@ -369,7 +424,8 @@ int RunPanoramas(const PanoramaOptions& o) {
   }
   std::printf("extraction s per panorama:");
   for (int n : variants)
-    std::printf("  %s %.2f", name(n).c_str(), extract_s[n] / (files.size() * o.angles.size()));
+    std::printf("  %s %.2f", name(n).c_str(),
+                extract_s[n] / (files.size() * (o.angles.size() + 1)));
   std::printf("\n");
   LinePlotOptions po;
   po.x_max = o.angles.back() + 10;
@@ -382,8 +438,9 @@ int RunPanoramas(const PanoramaOptions& o) {
   po.y_label = "correct matches / " + std::to_string(static_cast<int>(max_correct * 1.1));
   po.title = "Panoramas: correct matches against rotation";
   WritePlot((o.out / "correct_vs_angle.png").string(), PlotLines(correct_lines, po));
-  std::printf("wrote %s/{panoramas.csv,precision_vs_angle.png,correct_vs_angle.png,matches_*.jpg}\n",
-              o.out.c_str());
+  std::printf(
+      "wrote %s/{panoramas.csv,precision_vs_angle.png,correct_vs_angle.png,matches_*.png}\n",
+      o.out.c_str());
   return 0;
 }
 
@@ -400,10 +457,12 @@ int main(int argc, char** argv) {
   s->add_option("--floor", slants.floor, "eigenvalue floor eps")->capture_default_str();
   s->add_option("--prior-weight", slants.prior_weight, "kappa")->capture_default_str();
   s->add_option("--chunklet-budget", slants.chunklet_budget,
-                 "chunklets kept, times the target's SIFT features (0 = all)")
+                "chunklets kept, times the target's SIFT features (0 = all)")
       ->capture_default_str();
-  s->add_option("--threads", slants.threads, "view synthesis threads (0 = all)")->capture_default_str();
-  s->add_option("--max-keypoints", slants.max_keypoints, "SIFT budget per image / view")->capture_default_str();
+  s->add_option("--threads", slants.threads, "view synthesis threads (0 = all)")
+      ->capture_default_str();
+  s->add_option("--max-keypoints", slants.max_keypoints, "SIFT budget per image / view")
+      ->capture_default_str();
   PanoramaOptions panoramas;
   CLI::App* p = app.add_subcommand("panoramas", "PR on vloc-synth panoramas");
   p->add_option("--dir", panoramas.dir, "vloc-synth --scene panoramas output")->required();
@@ -411,7 +470,10 @@ int main(int argc, char** argv) {
   p->add_option("--images", panoramas.images, "panoramas used")->capture_default_str();
   p->add_option("--angles", panoramas.angles, "rotation angles, deg")->delimiter(',');
   p->add_option("--ratio", panoramas.ratio, "ratio test")->capture_default_str();
-  p->add_option("--max-keypoints", panoramas.max_keypoints, "SIFT budget per image")->capture_default_str();
+  p->add_option("--max-keypoints", panoramas.max_keypoints, "SIFT budget per image")
+      ->capture_default_str();
+  p->add_option("--threads", panoramas.threads, "angles in parallel (0 = all cores)")
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   try {
     return s->parsed() ? RunSlants(slants) : RunPanoramas(panoramas);

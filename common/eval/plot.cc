@@ -67,8 +67,8 @@ struct Frame {
     }
     cv::rectangle(img, px(0, 1), px(x_max, 0), ink, 1);
     const cv::Size xs = cv::getTextSize(x_label, font, 0.55, 1, nullptr);
-    cv::putText(img, x_label, cv::Point(left + (w - xs.width) / 2, height - 18), font, 0.55, ink,
-                1, cv::LINE_AA);
+    cv::putText(img, x_label, cv::Point(left + (w - xs.width) / 2, height - 18), font, 0.55, ink, 1,
+                cv::LINE_AA);
     // Vertical y label: draw horizontally, rotate.
     const cv::Size ys = cv::getTextSize(y_label, font, 0.55, 1, nullptr);
     cv::Mat t(ys.height + 8, ys.width + 4, CV_8UC3, cv::Scalar(255, 255, 255));
@@ -78,13 +78,16 @@ struct Frame {
     const int y0 = top + std::max(0, (h - r.rows) / 2);
     if (y0 + r.rows <= img.rows && r.cols + 4 <= left)
       r.copyTo(img(cv::Rect(4, y0, r.cols, r.rows)));
-    if (!title.empty()) cv::putText(img, title, cv::Point(left, 28), font, 0.6, ink, 1, cv::LINE_AA);
+    if (!title.empty())
+      cv::putText(img, title, cv::Point(left, 28), font, 0.6, ink, 1, cv::LINE_AA);
   }
   cv::Point px(double x, double y) const {
     return cv::Point(left + static_cast<int>(std::lround(w * std::clamp(x / x_max, 0.0, 1.0))),
                      top + static_cast<int>(std::lround(h * (1.0 - std::clamp(y, 0.0, 1.0)))));
   }
-  static cv::Scalar Colour(size_t i) { return kColours[i % (sizeof(kColours) / sizeof(kColours[0]))]; }
+  static cv::Scalar Colour(size_t i) {
+    return kColours[i % (sizeof(kColours) / sizeof(kColours[0]))];
+  }
   void Legend(size_t i, size_t n, const std::string& label, int width = 230) {
     const cv::Point at(left + w - width, top + h - 20 - 22 * static_cast<int>(n - 1 - i));
     cv::line(img, at + cv::Point(0, -5), at + cv::Point(26, -5), Colour(i), 3, cv::LINE_AA);
@@ -120,7 +123,8 @@ cv::Mat PlotLines(const std::vector<PlotLine>& lines, const LinePlotOptions& o) 
   for (size_t i = 0; i < lines.size(); ++i) {
     if (lines[i].x.size() != lines[i].y.size()) throw Error("plot: x and y differ in length");
     std::vector<cv::Point> pts;
-    for (size_t k = 0; k < lines[i].x.size(); ++k) pts.push_back(f.px(lines[i].x[k], lines[i].y[k]));
+    for (size_t k = 0; k < lines[i].x.size(); ++k)
+      pts.push_back(f.px(lines[i].x[k], lines[i].y[k]));
     cv::polylines(f.img, pts, false, Frame::Colour(i), 2, cv::LINE_AA);
     for (const cv::Point& p : pts) cv::circle(f.img, p, 4, Frame::Colour(i), -1, cv::LINE_AA);
     f.Legend(i, lines.size(), lines[i].label, 330);

@@ -30,7 +30,8 @@ void ChunkletOptions::Check() const {
   CheckOption(max_chunklets >= 0, "the chunklet budget must be >= 0");
 }
 
-std::vector<std::pair<double, double>> AffineViewParameters(const AffineSimulationOptions& options) {
+std::vector<std::pair<double, double>> AffineViewParameters(
+    const AffineSimulationOptions& options) {
   options.Check();
   std::vector<std::pair<double, double>> out;
   for (double t : options.tilts) {
@@ -60,18 +61,18 @@ AffineView SynthesizeAffineView(const cv::Mat& gray, double tilt, double longitu
   Eigen::Matrix2d R;
   R << std::cos(a), -std::sin(a), std::sin(a), std::cos(a);
   Eigen::Vector2d lo(1e300, 1e300), hi(-1e300, -1e300);
-  for (const Eigen::Vector2d& corner : {Eigen::Vector2d(-0.5, -0.5),
-                                       Eigen::Vector2d(gray.cols - 0.5, -0.5),
-                                       Eigen::Vector2d(-0.5, gray.rows - 0.5),
-                                       Eigen::Vector2d(gray.cols - 0.5, gray.rows - 0.5)}) {
+  for (const Eigen::Vector2d& corner :
+       {Eigen::Vector2d(-0.5, -0.5), Eigen::Vector2d(gray.cols - 0.5, -0.5),
+        Eigen::Vector2d(-0.5, gray.rows - 0.5),
+        Eigen::Vector2d(gray.cols - 0.5, gray.rows - 0.5)}) {
     lo = lo.cwiseMin(R * corner);
     hi = hi.cwiseMax(R * corner);
   }
   const Eigen::Vector2d b_rot = Eigen::Vector2d(-0.5, -0.5) - lo;
   const cv::Size rotated_size(static_cast<int>(std::ceil(hi.x() - lo.x())),
                               static_cast<int>(std::ceil(hi.y() - lo.y())));
-  const cv::Mat M = (cv::Mat_<double>(2, 3) << R(0, 0), R(0, 1), b_rot.x(), R(1, 0), R(1, 1),
-                     b_rot.y());
+  const cv::Mat M =
+      (cv::Mat_<double>(2, 3) << R(0, 0), R(0, 1), b_rot.x(), R(1, 0), R(1, 1), b_rot.y());
   cv::Mat rotated, mask;
   cv::warpAffine(gray, rotated, M, rotated_size, cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
   cv::warpAffine(full, mask, M, rotated_size, cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
@@ -211,9 +212,8 @@ Chunklets GroupChunklets(const ViewFeatures& views, const ChunkletOptions& optio
   const int dim = static_cast<int>(views.descriptors.rows());
   std::vector<int> order(n);
   std::iota(order.begin(), order.end(), 0);
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
-    return views.features[a].score > views.features[b].score;
-  });
+  std::stable_sort(order.begin(), order.end(),
+                   [&](int a, int b) { return views.features[a].score > views.features[b].score; });
   // Features by grid cell of the distance threshold: neighbours are in the 3 x 3 cells around.
   const double cell = options.max_distance_px;
   auto key = [&](const Eigen::Vector2d& p) {

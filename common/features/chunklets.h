@@ -30,8 +30,8 @@
 namespace vloc {
 
 struct AffineSimulationOptions {
-  std::vector<double> tilts = {1.0, 1.4142135623730951, 2.0, 2.8284271247461903, 4.0,
-                               5.656854249492381};
+  std::vector<double> tilts = {1.0, 1.4142135623730951, 2.0, 2.8284271247461903,
+                               4.0, 5.656854249492381};
   double longitude_step_deg = 72.0;  // Delta phi = step / t
   double antialias_sigma = 0.8;      // ASIFT's c in sigma = c sqrt(t^2 - 1)
 
@@ -39,10 +39,10 @@ struct AffineSimulationOptions {
 };
 
 struct ChunkletOptions {
-  double max_distance_px = 3.0;         // T_u
-  double min_area_ratio = 0.7;          // T_s
-  double max_angle_rad = M_PI / 8;      // T_v
-  int max_chunklets = 0;                // keep the largest (then strongest) N; 0 = all
+  double max_distance_px = 3.0;     // T_u
+  double min_area_ratio = 0.7;      // T_s
+  double max_angle_rad = M_PI / 8;  // T_v
+  int max_chunklets = 0;            // keep the largest (then strongest) N; 0 = all
 
   void Check() const;
 };

@@ -110,8 +110,8 @@ LocalFeatures ExtractPanoramaSift(const cv::Mat& gray, const SiftOptions& sift,
     for (int y = 0; y < gray.rows; ++y) {
       uchar* row = mask.ptr(y);
       for (int x = 0; x < gray.cols; ++x)
-        row[x] = InRectificationBand(camera.Bearing({x + 0.5, y + 0.5}), options.rotations) ? 255
-                                                                                             : 0;
+        row[x] =
+            InRectificationBand(camera.Bearing({x + 0.5, y + 0.5}), options.rotations) ? 255 : 0;
     }
     LocalFeatures f = ExtractSift(rotated, per_rotation, mask);
     // Back into the original panorama: hloc pixel -> bearing -> R -> pixel.

@@ -27,8 +27,8 @@
 namespace vloc {
 
 struct PanoramaRectificationOptions {
-  int rotations = 3;          // n (1 = plain SIFT on the panorama)
-  bool cubic = true;          // bicubic resampling of the rotated panoramas (else bilinear)
+  int rotations = 3;  // n (1 = plain SIFT on the panorama)
+  bool cubic = true;  // bicubic resampling of the rotated panoramas (else bilinear)
 
   void Check() const;
 };

@@ -19,7 +19,8 @@ cv::Mat Texture(int width, uint64_t seed) {
   for (int cell : {24, 12, 6}) {
     cv::Mat small(width / 2 / cell + 1, width / cell + 1, CV_32F);
     for (int y = 0; y < small.rows; ++y)
-      for (int x = 0; x < small.cols; ++x) small.at<float>(y, x) = static_cast<float>(rng.Uniform());
+      for (int x = 0; x < small.cols; ++x)
+        small.at<float>(y, x) = static_cast<float>(rng.Uniform());
     cv::Mat big;
     cv::resize(small, big, cv::Size(small.cols * cell, small.rows * cell), 0, 0, cv::INTER_CUBIC);
     sum += big(cv::Rect(0, 0, width, width / 2));

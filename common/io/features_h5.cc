@@ -138,9 +138,7 @@ std::vector<std::string> ListLocalFeatureImages(const H5File& file) {
 }
 
 void DescriptorVariation::Check(int num_keypoints, int dimension) const {
-  const auto fail = [](const std::string& what) {
-    throw Error("descriptor variation: " + what);
-  };
+  const auto fail = [](const std::string& what) { throw Error("descriptor variation: " + what); };
   if (sizes.size() != num_keypoints) fail("one chunklet size per keypoint expected");
   if (offsets.size() != num_keypoints + 1 || offsets[0] != 0) fail("N + 1 offsets from 0 expected");
   for (int i = 0; i < num_keypoints; ++i) {
@@ -150,7 +148,8 @@ void DescriptorVariation::Check(int num_keypoints, int dimension) const {
   }
   if (basis.cols() != offsets[num_keypoints] || eigenvalues.size() != basis.cols())
     fail("basis and eigenvalues must have offsets[N] columns");
-  if (basis.cols() > 0 && basis.rows() != dimension) fail("basis dimension differs from descriptors");
+  if (basis.cols() > 0 && basis.rows() != dimension)
+    fail("basis dimension differs from descriptors");
   if (!basis.allFinite() || !eigenvalues.allFinite() || (eigenvalues.array() <= 0).any())
     fail("eigenvalues must be finite and positive");
 }
@@ -184,11 +183,13 @@ DescriptorVariation ReadDescriptorVariation(const H5File& file, const std::strin
   std::vector<uint64_t> dims;
   const std::vector<int32_t> sizes = file.ReadInt32(image + "/chunklet_sizes", &dims);
   const std::vector<int32_t> offsets = file.ReadInt32(image + "/variation_offsets", &dims);
-  v.sizes = Eigen::Map<const Eigen::VectorXi>(sizes.data(), static_cast<Eigen::Index>(sizes.size()));
+  v.sizes =
+      Eigen::Map<const Eigen::VectorXi>(sizes.data(), static_cast<Eigen::Index>(sizes.size()));
   v.offsets =
       Eigen::Map<const Eigen::VectorXi>(offsets.data(), static_cast<Eigen::Index>(offsets.size()));
   std::vector<float> basis = file.ReadFloat(image + "/variation_basis", &dims);
-  if (dims.size() != 2) throw FormatError(file.path(), "'" + image + "/variation_basis' must be D x R");
+  if (dims.size() != 2)
+    throw FormatError(file.path(), "'" + image + "/variation_basis' must be D x R");
   v.basis = Eigen::Map<DescriptorMatrix>(basis.data(), static_cast<Eigen::Index>(dims[0]),
                                          static_cast<Eigen::Index>(dims[1]));
   v.eigenvalues = ReadVector(file, image + "/variation_eigenvalues", static_cast<size_t>(-1));

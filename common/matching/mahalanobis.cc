@@ -33,8 +33,7 @@ Eigen::MatrixXd WhiteningTransform(const Eigen::MatrixXd& covariance, double flo
     throw Error("a covariance must be square and non-empty");
   if (!covariance.allFinite()) throw Error("the covariance has NaN or infinite entries");
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(covariance);
-  const Eigen::VectorXd scale =
-      eig.eigenvalues().cwiseMax(floor).cwiseSqrt().cwiseInverse();
+  const Eigen::VectorXd scale = eig.eigenvalues().cwiseMax(floor).cwiseSqrt().cwiseInverse();
   return eig.eigenvectors() * scale.asDiagonal() * eig.eigenvectors().transpose();
 }
 
@@ -65,7 +64,8 @@ RcaModel ReadRcaModel(const std::filesystem::path& path) {
   RcaModel model;
   const auto d = static_cast<Eigen::Index>(dims[0]);
   model.covariance =
-      Eigen::Map<Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(c.data(), d, d)
+      Eigen::Map<Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(c.data(), d,
+                                                                                        d)
           .cast<double>();
   if (!model.covariance.allFinite())
     throw FormatError(path.string(), "the covariance has NaN or infinite entries");
@@ -80,8 +80,9 @@ TargetMatcher::TargetMatcher(const DescriptorMatrix& target, const DescriptorVar
   const int n = static_cast<int>(target.cols()), dim = static_cast<int>(target.rows());
   const bool per_feature = options_.metric == DescriptorMetric::kPerFeature;
   if (per_feature && variation == nullptr)
-    throw Error("per-feature Mahalanobis matching needs the target's descriptor variation "
-                "(chunklet-sift features)");
+    throw Error(
+        "per-feature Mahalanobis matching needs the target's descriptor variation "
+        "(chunklet-sift features)");
   if (variation) variation->Check(n, dim);
   const double mean_norm2 = n > 0 ? target_.rowwise().squaredNorm().mean() : 1.0;
   const double floor = options_.eigenvalue_floor * std::max(mean_norm2, 1e-30);
@@ -95,8 +96,9 @@ TargetMatcher::TargetMatcher(const DescriptorMatrix& target, const DescriptorVar
       CommonCovariance own(dim);
       if (variation) own.Add(*variation);
       if (own.features() == 0 || (variation && variation->basis.cols() == 0))
-        throw Error("Mahalanobis matching needs a common covariance (vloc-train --type rca) or "
-                    "chunklets with more than one feature");
+        throw Error(
+            "Mahalanobis matching needs a common covariance (vloc-train --type rca) or "
+            "chunklets with more than one feature");
       C = own.Covariance();
     }
     if (C.rows() != dim || C.cols() != dim) {
@@ -118,7 +120,7 @@ TargetMatcher::TargetMatcher(const DescriptorMatrix& target, const DescriptorVar
       const int first = variation->offsets[i], rank = variation->offsets[i + 1] - first;
       p.first = static_cast<int>(z.size());
       if (size == 1) ++common_fallbacks_;  // no covariance of its own
-      if (size == 1 && kappa == 0) {         // the common one
+      if (size == 1 && kappa == 0) {       // the common one
         p.whitened = true;
         p.alpha = 1;
         continue;
@@ -140,9 +142,10 @@ TargetMatcher::TargetMatcher(const DescriptorMatrix& target, const DescriptorVar
         p.whitened = true;
         p.alpha = a;
         if (rank > 0) {
-          Eigen::MatrixXd Q = whitening_.cast<double>() *
-                              variation->basis.middleCols(first, rank).cast<double>();
-          for (int k = 0; k < rank; ++k) Q.col(k) *= std::sqrt(b * variation->eigenvalues[first + k]);
+          Eigen::MatrixXd Q =
+              whitening_.cast<double>() * variation->basis.middleCols(first, rank).cast<double>();
+          for (int k = 0; k < rank; ++k)
+            Q.col(k) *= std::sqrt(b * variation->eigenvalues[first + k]);
           const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(Q.transpose() * Q);
           for (int k = 0; k < rank; ++k) {
             const double s = eig.eigenvalues()[k];
@@ -191,8 +194,9 @@ Matches TargetMatcher::Match(const DescriptorMatrix& query) const {
                 ", target " + std::to_string(target_.cols()));
   }
   const DescriptorRows raw = query.transpose();
-  const DescriptorRows searched =
-      options_.metric == DescriptorMetric::kEuclidean ? raw : DescriptorRows(raw * whitening_.transpose());
+  const DescriptorRows searched = options_.metric == DescriptorMetric::kEuclidean
+                                      ? raw
+                                      : DescriptorRows(raw * whitening_.transpose());
   const bool per_feature = options_.metric == DescriptorMetric::kPerFeature;
   const int k = per_feature ? std::min(options_.candidates, n) : 2;
   std::vector<int> idx;

@@ -93,18 +93,18 @@ class TargetMatcher {
  private:
   struct PerFeature {
     double alpha = 1;
-    bool whitened = false;   // y = W d (common part), else y = d
+    bool whitened = false;    // y = W d (common part), else y = d
     int first = 0, rank = 0;  // columns of z_ / weights_
   };
   double Distance2(const float* x, const float* x_whitened, int i) const;
 
   TargetMatchOptions options_;
-  DescriptorRows target_;    // N x D, raw
-  DescriptorRows searched_;  // N x D, in the search space (raw or whitened)
+  DescriptorRows target_;      // N x D, raw
+  DescriptorRows searched_;    // N x D, in the search space (raw or whitened)
   Eigen::MatrixXf whitening_;  // D x D (empty for euclidean)
   std::vector<PerFeature> per_feature_;
-  Eigen::MatrixXf z_;          // D x R
-  Eigen::VectorXf weights_;    // R
+  Eigen::MatrixXf z_;        // D x R
+  Eigen::VectorXf weights_;  // R
   int common_fallbacks_ = 0;
   std::unique_ptr<KnnIndex> index_;
 };

@@ -119,10 +119,9 @@ class Describer {
                                        options_.panorama);
         return;
       case FeatureKind::kChunkletSift: {
-        Chunklets c = GroupChunklets(
-            ExtractViewFeatures(ReadImage(path, ColorMode::kGray), options_.sift,
-                                options_.view_synthesis, 1),
-            options_.chunklets);
+        Chunklets c = GroupChunklets(ExtractViewFeatures(ReadImage(path, ColorMode::kGray),
+                                                         options_.sift, options_.view_synthesis, 1),
+                                     options_.chunklets);
         r->local = std::move(c.features);
         r->variation = std::move(c.variation);
         r->singletons = c.singletons;

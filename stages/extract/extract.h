@@ -82,9 +82,9 @@ struct ExtractOptions {
   bool skip_unreadable = false;
   SiftOptions sift;
   LearnedOptions learned;
-  PanoramaRectificationOptions panorama;  // pr-sift
-  AffineSimulationOptions view_synthesis;    // chunklet-sift
-  ChunkletOptions chunklets;              // chunklet-sift
+  PanoramaRectificationOptions panorama;   // pr-sift
+  AffineSimulationOptions view_synthesis;  // chunklet-sift
+  ChunkletOptions chunklets;               // chunklet-sift
   // dense-sift: grid step and region width, pixels of the image.
   int dense_stride_px = 16;
   int dense_width_px = 48;

@@ -5,6 +5,9 @@
 #include <optional>
 #include <set>
 #include <atomic>
+#include <functional>
+#include <memory>
+#include <mutex>
 #include <map>
 #include <thread>
 
@@ -35,6 +38,44 @@ const Camera* Lookup(const std::map<std::string, const Camera*>& cameras, const 
 }
 
 // Everything the per-query work reads, loaded once.
+// Mahalanobis matchers of database images, kept across queries: neighbouring queries share
+// much of their shortlists, and building a matcher (whitening, the per-feature factors, the
+// index) costs more than matching into it. Least recently used ones are dropped.
+class TargetMatcherCache {
+ public:
+  explicit TargetMatcherCache(size_t capacity) : capacity_(capacity) {}
+  std::shared_ptr<const TargetMatcher> Get(
+      const std::string& image, const std::function<std::shared_ptr<const TargetMatcher>()>& make) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      auto it = entries_.find(image);
+      if (it != entries_.end()) {
+        it->second.second = ++tick_;
+        ++hits_;
+        return it->second.first;
+      }
+    }
+    std::shared_ptr<const TargetMatcher> matcher = make();  // outside the lock
+    std::lock_guard<std::mutex> lock(mutex_);
+    entries_[image] = {matcher, ++tick_};
+    while (entries_.size() > capacity_) {
+      auto oldest = entries_.begin();
+      for (auto it = entries_.begin(); it != entries_.end(); ++it)
+        if (it->second.second < oldest->second.second) oldest = it;
+      entries_.erase(oldest);
+    }
+    return matcher;
+  }
+  int64_t hits() const { return hits_; }
+
+ private:
+  size_t capacity_;
+  std::mutex mutex_;
+  std::map<std::string, std::pair<std::shared_ptr<const TargetMatcher>, uint64_t>> entries_;
+  uint64_t tick_ = 0;
+  int64_t hits_ = 0;
+};
+
 struct RerankContext {
   const RerankOptions& options;
   const H5File& query_file;
@@ -44,6 +85,7 @@ struct RerankContext {
   const std::map<std::string, const Camera*>& db_cameras;
   int threads;
   const Eigen::MatrixXd* common_covariance;  // --rca, or null
+  TargetMatcherCache* matchers;
 };
 
 // Tentative matches of the query (image 0) into one database image and their verification:
@@ -63,15 +105,17 @@ VerifyResult MatchCandidate(const RerankContext& ctx, const QueryMatcher& matche
                 "; extract the database with --feature chunklet-sift for "
                 "--descriptor-metric per-feature");
   }
-  DescriptorVariation variation;
-  if (has_variation) variation = ReadDescriptorVariation(ctx.db_file, image);
-  TargetMatchOptions mo = options.mahalanobis;
-  mo.metric = options.descriptor_metric;
-  mo.ratio = options.match.ratio;
-  mo.exact = options.match.exact;
-  const TargetMatcher target(db.descriptors, has_variation ? &variation : nullptr,
-                             ctx.common_covariance, mo);
-  return VerifyMatches(query.keypoints, db.keypoints, target.Match(query.descriptors),
+  const std::shared_ptr<const TargetMatcher> target = ctx.matchers->Get(image, [&] {
+    DescriptorVariation variation;
+    if (has_variation) variation = ReadDescriptorVariation(ctx.db_file, image);
+    TargetMatchOptions mo = options.mahalanobis;
+    mo.metric = options.descriptor_metric;
+    mo.ratio = options.match.ratio;
+    mo.exact = options.match.exact;
+    return std::make_shared<const TargetMatcher>(
+        db.descriptors, has_variation ? &variation : nullptr, ctx.common_covariance, mo);
+  });
+  return VerifyMatches(query.keypoints, db.keypoints, target->Match(query.descriptors),
                        query_camera, db_camera, options.verify);
 }
 
@@ -207,6 +251,7 @@ void RerankOptions::Check() const {
   match.Check();
   verify.Check();
   mahalanobis.Check();
+  CheckOption(matcher_cache >= 1, "--matcher-cache must be >= 1");
   CheckOption(rca.empty() || descriptor_metric != DescriptorMetric::kEuclidean,
               "--rca is for --descriptor-metric common or per-feature");
 }
@@ -260,6 +305,9 @@ void AddRerankOptions(CLI::App& app, RerankOptions* o) {
                  "features (thesis Sec. 2.3.4)");
   app.add_option("--rca", o->rca,
                  "common covariance (vloc-train --type rca); default: each database image's own");
+  app.add_option("--matcher-cache", o->matcher_cache,
+                 "Mahalanobis: database images whose matcher is kept across queries")
+      ->capture_default_str();
   app.add_option("--eigenvalue-floor", o->mahalanobis.eigenvalue_floor,
                  "Mahalanobis: covariance eigenvalue floor, relative to the descriptors' norm")
       ->capture_default_str();
@@ -316,8 +364,10 @@ int RunRerank(RerankOptions options, const nlohmann::json& resolved_options) {
     rca = ReadRcaModel(options.rca);
     provenance.AddInput(options.rca);
   }
-  const RerankContext ctx{options,    query_file, db_file, shortlists, query_cameras,
-                          db_cameras, threads,    rca ? &rca->covariance : nullptr};
+  TargetMatcherCache matchers(static_cast<size_t>(options.matcher_cache));
+  const RerankContext ctx{options,       query_file, db_file, shortlists,
+                          query_cameras, db_cameras, threads, rca ? &rca->covariance : nullptr,
+                          &matchers};
   Progress progress("rerank", todo.size());
   int64_t pairs_verified = 0;
   double match_seconds = 0;
@@ -352,6 +402,8 @@ int RunRerank(RerankOptions options, const nlohmann::json& resolved_options) {
   provenance.SetCount("queries", static_cast<int64_t>(queries.size()));
   provenance.SetCount("computed", static_cast<int64_t>(todo.size()));
   provenance.SetCount("pairs_verified", pairs_verified);
+  if (options.descriptor_metric != DescriptorMetric::kEuclidean)
+    provenance.SetCount("matcher_cache_hits", matchers.hits());
   for (const auto& [status, n] : status_counts) provenance.SetCount("queries_" + status, n);
   provenance.AddPhaseSeconds("match_verify_cpu", match_seconds);
   provenance.SetNote("seconds_per_query", todo.empty()

@@ -59,6 +59,7 @@ struct RerankOptions {
   DescriptorMetric descriptor_metric = DescriptorMetric::kEuclidean;
   std::filesystem::path rca;  // vloc-train --type rca; empty: each database image's own
   TargetMatchOptions mahalanobis;
+  int matcher_cache = 64;  // Mahalanobis matchers of database images kept across queries
   VerifyOptions verify;
   int threads = 0;  // 0 = all cores; parallel over the pairs of a query
   Shard shard;

@@ -48,9 +48,13 @@ Eigen::Matrix3d PlaneHomography(const Eigen::Matrix3d& K_a, const Eigen::Matrix3
   return out / out(2, 2);
 }
 
-nlohmann::json WritePanoramas(const fs::path& root, const std::string& size, uint64_t seed) {
+nlohmann::json WritePanoramas(const fs::path& root, const std::string& size, uint64_t seed,
+                              int num_pairs_asked) {
   const int width = size == "tiny" ? 512 : size == "small" ? 1024 : 2048;
-  const int num_pairs = size == "tiny" ? 6 : size == "small" ? 20 : 50;
+  const int num_pairs = num_pairs_asked > 0 ? num_pairs_asked
+                        : size == "tiny"    ? 6
+                        : size == "small"   ? 20
+                                            : 50;
   CityOptions city_options;
   const City city = BuildCity(city_options, DeriveSeed(seed, 1));
   SceneMesh mesh = city.static_mesh;

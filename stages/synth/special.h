@@ -19,8 +19,9 @@
 namespace vloc::synth {
 
 // Both return counts for the README and provenance.
+// `num_pairs` = 0: the size's number of pairs (6, 20, 50).
 nlohmann::json WritePanoramas(const std::filesystem::path& root, const std::string& size,
-                              uint64_t seed);
+                              uint64_t seed, int num_pairs = 0);
 nlohmann::json WriteSlants(const std::filesystem::path& root, const std::string& size,
                            uint64_t seed);
 

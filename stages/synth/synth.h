@@ -50,6 +50,8 @@ struct SynthOptions {
   // Rendering threads (0 = all cores).
   int threads = 0;
   DepthFormat depth_format = DepthFormat::kPng;
+  // panoramas: pairs rendered (0 = the size's: 6, 20, 50).
+  int panorama_pairs = 0;
   // Standard deviation of the queries' GPS prior, metres (negative: no prior).
   double gps_sigma_m = 50.0;
   // World position of the local frame's origin (WGS84 degrees, metres).

@@ -57,9 +57,8 @@ void ParallelFor(size_t n, int threads, const char* label,
 }  // namespace
 
 const NameTable<TrainType>& TrainTypeNames() {
-  static const NameTable<TrainType> table = {{"densevlad", TrainType::kDenseVlad},
-                                             {"bow", TrainType::kBow},
-                                             {"rca", TrainType::kRca}};
+  static const NameTable<TrainType> table = {
+      {"densevlad", TrainType::kDenseVlad}, {"bow", TrainType::kBow}, {"rca", TrainType::kRca}};
   return table;
 }
 

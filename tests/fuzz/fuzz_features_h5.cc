@@ -1,4 +1,5 @@
-// Fuzz target: HDF5 artifacts (local features, global features, matches) as vloc reads them:
+// Fuzz target: HDF5 artifacts (local features with their chunklet variation, global features,
+// matches) as vloc reads them:
 // open, check the stamp, list the items and read each one.
 #include <cstddef>
 #include <cstdint>
@@ -14,7 +15,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const FormatId& format = DetectArtifactFormat(file);
     const std::string name = format.name;
     if (name == kLocalFeaturesFormat.name) {
-      for (const std::string& image : ListLocalFeatureImages(file)) ReadLocalFeatures(file, image);
+      for (const std::string& image : ListLocalFeatureImages(file)) {
+        ReadLocalFeatures(file, image);
+        if (HasDescriptorVariation(file, image)) ReadDescriptorVariation(file, image);  // chunklets
+      }
     } else if (name == kGlobalFeaturesFormat.name) {
       for (const std::string& image : ListGlobalDescriptorImages(file))
         ReadGlobalDescriptor(file, image);

@@ -81,6 +81,7 @@ int main(int argc, char** argv) {
   Seed(out / "kapture", "rig",
        "# kapture format: 1.1\n"
        "cam0, phone, camera, SIMPLE_RADIAL, 320, 240, 280, 160, 120, 0.01\n"
+       "pano, theta, camera, EQUIRECTANGULAR, 64, 32\n"
        "gps, gnss, gnss, EPSG:4326\n"
        "depth0, scanner, depth, PINHOLE, 320, 240, 280, 280, 160, 120\n"
        "\n----\n"
@@ -108,6 +109,12 @@ int main(int argc, char** argv) {
     lf.image_width = 64;
     lf.image_height = 48;
     WriteLocalFeatures(f, "db/a.jpg", lf);
+    DescriptorVariation v;  // chunklet-sift: keypoint 1 is a chunklet of 3 with rank 2
+    v.sizes = Eigen::Vector3i(1, 3, 1);
+    v.offsets = Eigen::Vector4i(0, 0, 2, 2);
+    v.basis = DescriptorMatrix::Identity(8, 2);
+    v.eigenvalues = Eigen::Vector2f(0.5f, 0.25f);
+    WriteDescriptorVariation(f, "db/a.jpg", v);
     WriteLocalFeatures(f, "query/q0.jpg", lf);
   }
   {

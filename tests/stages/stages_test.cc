@@ -192,7 +192,7 @@ void CheckMahalanobisRerank(const Chain& c) {
   EXPECT_THROW(Extract({"--dataset", c.dataset, "--feature", "pr-sift", "-o", c.out("pr.h5")}),
                UsageError);
   const std::vector<std::string> small = {"--max-image-side", "240", "--max-keypoints", "300",
-                                          "--threads", "2"};
+                                          "--threads",        "2"};
   auto with = [&](std::vector<std::string> a) {
     a.insert(a.end(), small.begin(), small.end());
     return a;
@@ -224,7 +224,8 @@ void CheckMahalanobisRerank(const Chain& c) {
                        metric, "--rca", c.out("rca.h5"), "-o", out}),
               0);
     int verified = 0;
-    const auto details = ReadJsonLines(c.out("rerank-" + metric + ".details.jsonl"), kQueryDetailsFormat);
+    const auto details =
+        ReadJsonLines(c.out("rerank-" + metric + ".details.jsonl"), kQueryDetailsFormat);
     for (const nlohmann::json& q : details) verified += q.value("verified", 0);
     EXPECT_EQ(details.size(), 3u);
     EXPECT_GT(verified, 0) << metric;

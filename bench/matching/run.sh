@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Chapter-2 matching benchmarks (thesis Tabs. 2.2 / 2.3, Figs. 2.4a / 2.13) on vloc-synth's
+# exact-ground-truth scenes; prints the tables and writes CSV, plots and match pictures.
+#
+#   bench/matching/run.sh [OUT=out/bench-matching] [PANORAMAS=4]
+#
+#   1. slants (800 x 600, 0..70 deg): SIFT / RootSIFT, ASIFT-style view synthesis, Mahalanobis
+#      per-feature and common, with all chunklets of the target (accuracy)
+#   2. the same with as many chunklets as the target has SIFT features (matching time at an
+#      equal number of database features, thesis Tab. 2.3)
+#   3. panoramas (2048 x 1024, full resolution): SIFT vs PR n = 2, 3, 4 against the rotation
+#      about a horizontal axis, 20..160 deg
+# Generated data in OUT is reused (delete it to regenerate).
+set -euo pipefail
+OUT="${1:-out/bench-matching}"
+PANORAMAS="${2:-4}"
+BUILD="${BUILD:-build}"
+SYNTH="$BUILD/stages/synth/vloc-synth"
+BENCH="$BUILD/bench/matching/bench_matching"
+T() { /usr/bin/time -f "$1: %e s wall, %M kB peak" "${@:2}"; }
+mkdir -p "$OUT"
+[[ -f "$OUT/slants-data/README.md" ]] ||
+  "$SYNTH" --scene slants --size small -o "$OUT/slants-data" --log-level warning
+[[ -f "$OUT/panoramas-data/README.md" ]] ||
+  T "render $PANORAMAS panorama pairs" "$SYNTH" --scene panoramas --size large \
+    --panorama-pairs "$PANORAMAS" -o "$OUT/panoramas-data" --log-level warning
+echo "== slants, all chunklets =="
+T "slants" "$BENCH" slants --dir "$OUT/slants-data" --out "$OUT/slants" --chunklet-budget 0
+echo
+echo "== slants, chunklets = the target's SIFT features (equal database size: timing) =="
+T "slants (equal)" "$BENCH" slants --dir "$OUT/slants-data" --out "$OUT/slants-equal" \
+  --chunklet-budget 1
+echo
+echo "== panoramas =="
+T "panoramas" "$BENCH" panoramas --dir "$OUT/panoramas-data" --out "$OUT/panoramas" \
+  --images "$PANORAMAS"
