@@ -78,6 +78,7 @@ ViewFeatures WithRootSift(ViewFeatures v) {
 
 struct PairResult {
   int matches = 0, correct = 0;
+  int correct_3x = 0;  // within three times the threshold (panoramas: localization vs mismatch)
   double ms = 0;
   double precision() const { return matches > 0 ? 100.0 * correct / matches : 0.0; }
 };
@@ -344,7 +345,7 @@ int RunPanoramas(const PanoramaOptions& o) {
     };
     std::vector<Task> tasks(o.angles.size());
     std::mutex picture_mutex;
-    ParallelFor(static_cast<int>(o.angles.size()), o.threads, [&](int k) {
+    ParallelFor(static_cast<int>(o.angles.size()), ResolveThreads(o.threads), [&](int k) {
       const double angle = o.angles[k];
       const Eigen::Matrix3d R = RotationAboutZ(angle * M_PI / 180);
       const cv::Mat rotated = RotatePanorama(image, R, true);
@@ -361,18 +362,19 @@ int RunPanoramas(const PanoramaOptions& o) {
         const TargetMatcher matcher(a.descriptors, nullptr, nullptr, mo);
         const Matches m = matcher.Match(b.descriptors);
         PairResult r;
-        const double cos_max = std::cos(o.threshold_deg * M_PI / 180);
-        auto correct = [&](int i, int j) {
+        auto within = [&](int i, int j, double deg) {
           const Eigen::Vector3d da =
               camera.Bearing({a.keypoints(i, 0) + 0.5, a.keypoints(i, 1) + 0.5});
           const Eigen::Vector3d db =
               R * camera.Bearing({b.keypoints(j, 0) + 0.5, b.keypoints(j, 1) + 0.5});
-          return da.dot(db) > cos_max;
+          return da.dot(db) > std::cos(deg * M_PI / 180);
         };
+        auto correct = [&](int i, int j) { return within(i, j, o.threshold_deg); };
         for (size_t j = 0; j < m.matches0.size(); ++j) {
           if (m.matches0[j] < 0) continue;
           ++r.matches;
           if (correct(m.matches0[j], static_cast<int>(j))) ++r.correct;
+          if (within(m.matches0[j], static_cast<int>(j), 3 * o.threshold_deg)) ++r.correct_3x;
         }
         tasks[k].results[n] = r;
         if (file == files.front() && angle == 100 && (n == 1 || n == 3)) {
@@ -422,6 +424,16 @@ int RunPanoramas(const PanoramaOptions& o) {
     }
     std::printf("\n");
   }
+  std::printf("precision at %.2f deg (3x: localization error vs mismatch), mean over all angles:",
+              3 * o.threshold_deg);
+  for (int n : variants) {
+    double p = 0;
+    int count = 0;
+    for (const auto& [angle, rs] : results[n])
+      for (const PairResult& r : rs) p += r.matches ? 100.0 * r.correct_3x / r.matches : 0, ++count;
+    std::printf("  %s %.1f%%", name(n).c_str(), p / std::max(1, count));
+  }
+  std::printf("\n");
   std::printf("extraction s per panorama:");
   for (int n : variants)
     std::printf("  %s %.2f", name(n).c_str(),

@@ -7,4 +7,5 @@ target_include_directories(vloc_util PUBLIC ${CMAKE_BINARY_DIR}/generated)
 target_include_directories(vloc_util PRIVATE ${XXHASH_INCLUDE_DIR})
 vloc_test(vloc_util_test
   SOURCES atomic_file_test.cc random_test.cc shard_test.cc text_test.cc progress_test.cc cli_test.cc
+    parallel_test.cc
   DEPS vloc_util)

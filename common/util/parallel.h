@@ -1,7 +1,7 @@
 #pragma once
-// ParallelFor: work(i) for i in [0, n) on up to `threads` threads pulling the next index;
-// after all finish, the failure of the lowest index (if any) is rethrown as Error with its
-// message, so errors do not depend on thread timing.
+// ParallelFor: work(i) for i in [0, n) on up to `threads` threads (0 = all cores, as
+// ResolveThreads) pulling the next index; after all finish, the failure of the lowest index (if
+// any) is rethrown as Error with its message, so errors do not depend on thread timing.
 
 #include <algorithm>
 #include <atomic>
@@ -34,7 +34,7 @@ void ParallelFor(int n, int threads, F work) {
     }
   };
   std::vector<std::thread> pool;
-  for (int t = 0; t < std::min(threads, n); ++t) pool.emplace_back(run);
+  for (int t = 0; t < std::min(ResolveThreads(threads), n); ++t) pool.emplace_back(run);
   for (std::thread& t : pool) t.join();
   for (const std::string& e : errors)
     if (!e.empty()) throw Error(e);

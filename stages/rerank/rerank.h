@@ -6,11 +6,13 @@
 //
 // For each query (sorted, sharded with --shard), the top-N candidates of the shortlist are
 // matched (matcher.h: the query's descriptors are indexed once, ratio test, optional mutual
-// check) and verified (verify.h: homography / fundamental / essential with USAC). Candidates
-// with at least --min-inliers inliers are "verified" and move to the front, ordered by inlier
-// count, ties by retrieval rank; the others keep their retrieval order after them. A query
-// with no verified candidate keeps its retrieval order and is marked "unverified"; a query
-// without a shortlist is marked "empty_shortlist" and gets no pose.
+// check; or, with --descriptor-metric common / per-feature, Mahalanobis matching into the
+// database image's chunklet-sift features, thesis Sec. 2.3.4, mahalanobis.h) and verified
+// (verify.h: homography / fundamental / essential with USAC). Candidates with at least
+// --min-inliers inliers are "verified" and move to the front, ordered by inlier count, ties by
+// retrieval rank; the others keep their retrieval order after them. A query with no verified
+// candidate keeps its retrieval order and is marked "unverified"; a query without a shortlist is
+// marked "empty_shortlist" and gets no pose.
 //
 // Reads:  --pairs (vloc-retrieve), --query-features and --database-features (HDF5 local
 //         features), --dataset (cameras and database poses).
