@@ -4,7 +4,9 @@
 int main(int argc, char** argv) {
   vloc::TrainOptions options;
   auto app = vloc::MakeStageApp(
-      "vloc-train", "Train a DenseVLAD model (codebook + PCA whitening) on database images.");
+      "vloc-train",
+      "Train a DenseVLAD model (codebook + PCA whitening), a BoW vocabulary or an RCA "
+      "covariance on database images.");
   vloc::AddTrainOptions(*app, &options);
   return vloc::RunStage(*app, argc, argv, [&] {
     options.Check();
