@@ -119,13 +119,25 @@ struct SlantOptions {
   double chunklet_budget = 1;  // chunklets kept, times the target's SIFT features (0 = all)
 };
 
-int RunSlants(const SlantOptions& o) {
-  std::vector<cv::Mat> images;
+// The slants scene, its SIFT features and the target's view synthesis and chunklets.
+struct SlantScene {
+  std::vector<cv::Mat> images;     // img1 (target), img2.. (inputs)
+  std::vector<Eigen::Matrix3d> H;  // H[k]: img1 -> img(k+1)
+  std::vector<LocalFeatures> inputs;
+  LocalFeatures target_sift;
+  ViewFeatures views, views_root;
+  Chunklets chunks_sift, chunks_root;
+};
+
+SlantScene PrepareSlants(const SlantOptions& o) {
+  SlantScene scene;
+  std::vector<cv::Mat>& images = scene.images;
   for (int k = 1; fs::exists(o.dir / ("img" + std::to_string(k) + ".png")); ++k)
     images.push_back(ReadImage(o.dir / ("img" + std::to_string(k) + ".png"), ColorMode::kGray));
   if (images.size() < 2)
     throw Error(o.dir.string() + ": needs img1.png and img2.png (vloc-synth --scene slants)");
-  std::vector<Eigen::Matrix3d> H(images.size());
+  std::vector<Eigen::Matrix3d>& H = scene.H;
+  H.resize(images.size());
   for (size_t k = 1; k < images.size(); ++k)
     H[k] = ReadHomography(o.dir / ("H1to" + std::to_string(k + 1) + "p"));
   fs::create_directories(o.out);
@@ -135,9 +147,11 @@ int RunSlants(const SlantOptions& o) {
   sift.max_keypoints = o.max_keypoints;
   sift.root_sift = false;
   double t0 = Now();
-  const LocalFeatures target_sift = ExtractSift(images[0], sift);
+  scene.target_sift = ExtractSift(images[0], sift);
+  const LocalFeatures& target_sift = scene.target_sift;
   const double target_extract_s = Now() - t0;
-  std::vector<LocalFeatures> inputs(images.size());
+  std::vector<LocalFeatures>& inputs = scene.inputs;
+  inputs.resize(images.size());
   double input_extract_s = 0;
   for (size_t k = 1; k < images.size(); ++k) {
     t0 = Now();
@@ -146,17 +160,18 @@ int RunSlants(const SlantOptions& o) {
   }
   input_extract_s /= images.size() - 1;
   t0 = Now();
-  const ViewFeatures views =
-      ExtractViewFeatures(images[0], sift, AffineSimulationOptions(), o.threads);
+  scene.views = ExtractViewFeatures(images[0], sift, AffineSimulationOptions(), o.threads);
+  const ViewFeatures& views = scene.views;
   const double synthesis_s = Now() - t0;
   ChunkletOptions chunk_options;
   // By default the same number of database features as plain SIFT has.
   chunk_options.max_chunklets =
       static_cast<int>(std::lround(o.chunklet_budget * target_sift.size()));
   t0 = Now();
-  const Chunklets chunks_sift = GroupChunklets(views, chunk_options);
-  const ViewFeatures views_root = WithRootSift(views);
-  const Chunklets chunks_root = GroupChunklets(views_root, chunk_options);
+  scene.chunks_sift = GroupChunklets(views, chunk_options);
+  const Chunklets& chunks_sift = scene.chunks_sift;
+  scene.views_root = WithRootSift(views);
+  scene.chunks_root = GroupChunklets(scene.views_root, chunk_options);
   const double grouping_s = (Now() - t0) / 2;
   int64_t members = 0;
   for (int i = 0; i < chunks_sift.variation.size(); ++i) members += chunks_sift.variation.sizes[i];
@@ -164,12 +179,23 @@ int RunSlants(const SlantOptions& o) {
       "target img1: %d SIFT features; view synthesis: %d views, %zu features, %.2f s "
       "(offline, per database image, %d threads); grouping %.2f s -> %d chunklets kept "
       "(%d singletons, mean size %.1f)\n",
-      target_sift.size(), views.views, views.features.size(), synthesis_s, o.threads, grouping_s,
-      chunks_sift.features.size(), chunks_sift.singletons,
+      target_sift.size(), views.views, views.features.size(), synthesis_s,
+      ResolveThreads(o.threads), grouping_s, chunks_sift.features.size(), chunks_sift.singletons,
       chunks_sift.features.size() ? double(members) / chunks_sift.features.size() : 0.0);
   std::printf(
       "SIFT extraction: target %.3f s, input %.3f s per image (not in the matching time)\n\n",
       target_extract_s, input_extract_s);
+  return scene;
+}
+
+int RunSlants(const SlantOptions& o) {
+  const SlantScene scene = PrepareSlants(o);
+  const std::vector<cv::Mat>& images = scene.images;
+  const std::vector<Eigen::Matrix3d>& H = scene.H;
+  const std::vector<LocalFeatures>& inputs = scene.inputs;
+  const LocalFeatures& target_sift = scene.target_sift;
+  const Chunklets &chunks_sift = scene.chunks_sift, &chunks_root = scene.chunks_root;
+  const ViewFeatures &views = scene.views, &views_root = scene.views_root;
 
   struct Method {
     std::string name;
@@ -226,7 +252,7 @@ int RunSlants(const SlantOptions& o) {
     const TargetMatcher matcher(m.target->descriptors, m.variation, nullptr, mo);
     for (size_t k = 1; k < images.size(); ++k) {
       const LocalFeatures input = m.root ? WithRootSift(inputs[k]) : inputs[k];
-      t0 = Now();
+      const double t0 = Now();
       const Matches matches = matcher.Match(input.descriptors);
       PairResult r;
       r.ms = 1000 * (Now() - t0);
