@@ -102,17 +102,17 @@ LocalFeatures ExtractPanoramaSift(const cv::Mat& gray, const SiftOptions& sift,
   const EquirectangularCamera camera = EquirectangularCamera::Create(gray.cols, gray.rows);
   SiftOptions per_rotation = sift;
   per_rotation.max_keypoints = 0;  // the budget applies to the union
+  // The band of Eq. 2.2 is the same in every rotated panorama.
+  cv::Mat mask(gray.rows, gray.cols, CV_8UC1);
+  for (int y = 0; y < gray.rows; ++y) {
+    uchar* row = mask.ptr(y);
+    for (int x = 0; x < gray.cols; ++x)
+      row[x] = InRectificationBand(camera.Bearing({x + 0.5, y + 0.5}), options.rotations) ? 255 : 0;
+  }
   std::vector<LocalFeatures> parts;
   for (int m = 0; m < options.rotations; ++m) {
     const Eigen::Matrix3d R = RotationAboutX(m * M_PI / options.rotations);
     const cv::Mat rotated = m == 0 ? gray : RotatePanorama(gray, R, options.cubic);
-    cv::Mat mask(gray.rows, gray.cols, CV_8UC1);
-    for (int y = 0; y < gray.rows; ++y) {
-      uchar* row = mask.ptr(y);
-      for (int x = 0; x < gray.cols; ++x)
-        row[x] =
-            InRectificationBand(camera.Bearing({x + 0.5, y + 0.5}), options.rotations) ? 255 : 0;
-    }
     LocalFeatures f = ExtractSift(rotated, per_rotation, mask);
     // Back into the original panorama: hloc pixel -> bearing -> R -> pixel.
     for (int i = 0; i < f.size(); ++i) {

@@ -169,7 +169,8 @@ TargetMatcher::~TargetMatcher() = default;
 double TargetMatcher::Distance2(const float* x, const float* x_whitened, int i) const {
   const PerFeature& p = per_feature_[i];
   const int dim = static_cast<int>(target_.cols());
-  Eigen::VectorXf y(dim);
+  thread_local Eigen::VectorXf y;  // no allocation per candidate
+  y.resize(dim);
   if (p.whitened) {
     y = Eigen::Map<const Eigen::VectorXf>(x_whitened, dim) - searched_.row(i).transpose();
   } else {
