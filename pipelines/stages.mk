@@ -20,7 +20,11 @@
 # ...). Pipelines (pipelines/<name>.mk) add "LABEL=POSES" entries to METHODS.
 
 # (Makefile.eval includes the pipelines before this file: prerequisites expand on reading.)
-method_files = $(foreach m,$(METHODS),$(lastword $(subst =, ,$(m))))
+# METHODS without repeats, in first-seen order: pipelines that share a method (outdoor-sfm and
+# outdoor-sfm-init both add SR-SfM-init) give one row.
+uniq = $(if $1,$(firstword $1) $(call uniq,$(filter-out $(firstword $1),$1)))
+EVAL_METHODS = $(strip $(call uniq,$(METHODS)))
+method_files = $(foreach m,$(EVAL_METHODS),$(lastword $(subst =, ,$(m))))
 
 $(RUN)/sift-%.h5: $(DATASET_READY) $(VLOC_EXTRACT) $(call preset,extract-sift)
 	rm -f $@
@@ -137,14 +141,14 @@ $(foreach v,$(LR_PRESETS),$(eval $(call lr_rules,$(v))))
 .PHONY: FORCE
 $(RUN)/report/methods.txt: FORCE
 	@mkdir -p $(@D)
-	@printf '%s\n' $(METHODS) | cmp -s - $@ || printf '%s\n' $(METHODS) >$@
+	@printf '%s\n' $(EVAL_METHODS) | cmp -s - $@ || printf '%s\n' $(EVAL_METHODS) >$@
 
 # Pipelines may name the evaluation preset (the indoor ones: configs/evaluate/indoor.toml).
 EVAL_PRESET ?= $(call preset,evaluate)
 $(RUN)/report/evaluation.json: $(RUN)/report/methods.txt $(method_files) $(VLOC_EVALUATE) \
     $(EVAL_PRESET)
 	$(VLOC_EVALUATE) --config $(EVAL_PRESET) $(DATASET_FLAGS) \
-	  $(foreach m,$(METHODS),--method $(m)) --run-dir $(RUN) \
+	  $(foreach m,$(EVAL_METHODS),--method $(m)) --run-dir $(RUN) \
 	  $(foreach d,$(sort $(dir $(method_files))),--run-dir $(d)) -o $(RUN)/report \
 	  --title "vloc on $(notdir $(DATASET)): $(PIPELINES)" >/dev/null
 

@@ -135,12 +135,21 @@ std::vector<Method> LoadMethods(const EvaluateOptions& options,
                                 const std::vector<NamedPose>& reference, Provenance* provenance,
                                 std::vector<fs::path>* run_dirs) {
   std::vector<Method> methods;
+  std::map<std::string, fs::path> seen;  // label -> poses
   for (const std::string& spec : options.methods) {
     Method m;
     const size_t eq = spec.find('=');
     m.poses = eq == std::string::npos ? fs::path(spec) : fs::path(spec.substr(eq + 1));
     m.label = eq == std::string::npos ? m.poses.stem().string() : spec.substr(0, eq);
     if (m.label.empty()) throw UsageError("--method '" + spec + "': empty label");
+    // One row per label: the same method named twice (two pipelines that both add it) is
+    // evaluated once; one label for two pose files is an error.
+    if (auto it = seen.find(m.label); it != seen.end()) {
+      if (it->second == m.poses) continue;
+      throw UsageError("--method label '" + m.label + "' names two pose files: " +
+                       it->second.string() + " and " + m.poses.string());
+    }
+    seen[m.label] = m.poses;
     const std::vector<NamedPose> estimates = ReadPoses(m.poses);
     try {
       m.errors = ComputeErrors(reference, estimates, options.position_2d, &m.unknown,

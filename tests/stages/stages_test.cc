@@ -355,12 +355,12 @@ void CheckExportAndEvaluate(const Chain& c) {
 
   // evaluate: the table's numbers are the errors' recall; the LTVL file's bare names are
   // matched to their c.queries, so it scores as the poses it came from.
-  ASSERT_EQ(
-      RunWith(AddEvaluateOptions, RunEvaluate,
-              {"--config", Preset("evaluate", "tiny"), "--dataset", c.dataset, "--method",
-               "SR=" + c.out("rerank.sr.txt"), "--method", "SR-SfM-init=" + c.out("poses.txt"),
-               "--method", "LTVL=" + c.out("ltvl.txt"), "-o", c.out("report")}),
-      0);
+  ASSERT_EQ(RunWith(AddEvaluateOptions, RunEvaluate,
+                    {"--config", Preset("evaluate", "tiny"), "--dataset", c.dataset, "--method",
+                     "SR=" + c.out("rerank.sr.txt"), "--method",
+                     "SR-SfM-init=" + c.out("poses.txt"), "--method", "LTVL=" + c.out("ltvl.txt"),
+                     "--method", "SR-SfM-init=" + c.out("poses.txt"), "-o", c.out("report")}),
+            0);
   const nlohmann::json evaluation =
       ReadJsonArtifact(c.out("report/evaluation.json"), kEvaluationFormat);
   ASSERT_EQ(evaluation.at("methods").size(), 3u);
@@ -378,6 +378,10 @@ void CheckExportAndEvaluate(const Chain& c) {
                        {"--dataset", c.dataset, "--method", "X=" + c.out("absent.txt"), "-o",
                         c.out("report2")}),
                Error);
+  EXPECT_THROW(RunWith(AddEvaluateOptions, RunEvaluate,
+                       {"--dataset", c.dataset, "--method", "SR=" + c.out("rerank.sr.txt"),
+                        "--method", "SR=" + c.out("poses.txt"), "-o", c.out("report3")}),
+               UsageError);
 }
 
 // rerank (homography), local-reconstruct --variant rgbd (SparsePE) and verify (DensePV).
