@@ -37,14 +37,38 @@ $(RUN)/indoor-$(1)/lr-rgbd.jsonl $(RUN)/indoor-$(1)/lr-rgbd.poses.txt &: \
 	  --anchor-poses $(RUN)/indoor-$(1)/rerank.sr.txt -o $(RUN)/indoor-$(1)/lr-rgbd.jsonl \
 	  --match-pictures $(RUN)/indoor-$(1)/lr-rgbd.matches
 endef
-# Pose verification of the DensePE candidates (pipelines/indoor-pv.mk):
-#   indoor-dense/verify-pv.txt (+ .details.jsonl, .pictures/)   vloc-verify   configs/verify/
-$(RUN)/indoor-dense/verify-pv.txt $(RUN)/indoor-dense/verify-pv.details.jsonl &: \
-    $(RUN)/indoor-dense/lr-rgbd.jsonl $(VLOC_VERIFY) configs/verify/densepv.toml
-	rm -rf $(RUN)/indoor-dense/verify-pv.*
-	$(VLOC_VERIFY) --config configs/verify/densepv.toml $(DATASET_FLAGS) \
-	  --candidates $(RUN)/indoor-dense/lr-rgbd.jsonl -o $(RUN)/indoor-dense/verify-pv.txt \
-	  --pictures $(RUN)/indoor-dense/verify-pv.pictures
+# Pose verification of the DensePE candidates (thesis Sec. 4.3.4, 4.4), one variant V per
+# preset configs/verify/<preset>.toml (pipelines/indoor-pv.mk, indoor-pnv.mk,
+# indoor-semantic.mk, indoor-graph.mk):
+#   indoor-dense/verify-V.txt (+ .details.jsonl, .pictures/)   vloc-verify
+#   scan-graph.json                     vloc-verify --build-scan-graph (Sec. 4.4.1), once
+# The query normal and label maps are read from QUERY_NORMALS and QUERY_LABELS (vloc-synth
+# writes them for its building; docs/FORMATS.md, "Normal and label maps").
+QUERY_NORMALS ?= $(DATASET)/query/normals
+QUERY_LABELS ?= $(DATASET)/query/labels
+$(RUN)/scan-graph.json: $(DATASET_READY) $(VLOC_VERIFY)
+	$(VLOC_VERIFY) $(DATASET_FLAGS) --build-scan-graph $@
+# verify_rule(V, preset, inputs): inputs among "normals labels graph".
+define verify_rule
+$(RUN)/indoor-dense/verify-$(1).txt $(RUN)/indoor-dense/verify-$(1).details.jsonl &: \
+    $(RUN)/indoor-dense/lr-rgbd.jsonl $(VLOC_VERIFY) configs/verify/$(2).toml \
+    $(if $(findstring graph,$(3)),$(RUN)/scan-graph.json)
+	rm -rf $(RUN)/indoor-dense/verify-$(1).*
+	$(VLOC_VERIFY) --config configs/verify/$(2).toml $(DATASET_FLAGS) \
+	  --candidates $(RUN)/indoor-dense/lr-rgbd.jsonl -o $(RUN)/indoor-dense/verify-$(1).txt \
+	  --pictures $(RUN)/indoor-dense/verify-$(1).pictures \
+	  $(if $(findstring normals,$(3)),--query-normals $(QUERY_NORMALS)) \
+	  $(if $(findstring labels,$(3)),--query-labels $(QUERY_LABELS)) \
+	  $(if $(findstring graph,$(3)),--scan-graph $(RUN)/scan-graph.json)
+endef
+$(eval $(call verify_rule,pv,densepv,))
+$(eval $(call verify_rule,nv,densenv,normals))
+$(eval $(call verify_rule,pnv,densepnv,normals))
+$(eval $(call verify_rule,pv-s,densepv-s,labels))
+$(eval $(call verify_rule,pnv-s,densepnv-s,normals labels))
+$(eval $(call verify_rule,pv-graph,densepv,graph))
+$(eval $(call verify_rule,pnv-graph,densepnv,normals graph))
+$(eval $(call verify_rule,pv-s-graph,densepv-s,labels graph))
 $(eval $(call indoor_rules,sparse,sift))
 $(eval $(call indoor_rules,dense,dense))
 endif

@@ -1,5 +1,6 @@
 #include "common/image/image_io.h"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstring>
@@ -166,10 +167,11 @@ void WriteImage(const fs::path& path, const cv::Mat& image, int jpeg_quality) {
       WriteWithOiio(path, image, OIIO::TypeDesc::UINT8, jpeg_quality);
       return;
     case CV_16UC1:
+    case CV_16UC3:
       WriteWithOiio(path, image, OIIO::TypeDesc::UINT16, jpeg_quality);
       return;
     default:
-      throw Error(path.string() + ": unsupported image type (want 8-bit grey/RGB or 16-bit grey)");
+      throw Error(path.string() + ": unsupported image type (want 8- or 16-bit grey/RGB)");
   }
 }
 
@@ -284,6 +286,85 @@ void WriteDepthMap(const fs::path& path, const cv::Mat& depth_m, double png_scal
     return;
   }
   throw Error(path.string() + ": unknown depth map extension (use .depth, .depth.reg or .png)");
+}
+
+namespace {
+
+// A whole PNG read as 16-bit unsigned with `channels` channels (8-bit files scaled to 16 bits
+// by OIIO), checked against the expected size.
+cv::Mat ReadPng16(const fs::path& path, int channels, int width, int height, const char* what) {
+  auto input = OpenInput(path);
+  const OIIO::ImageSpec& spec = input->spec();
+  if (spec.nchannels != channels ||
+      (spec.format != OIIO::TypeDesc::UINT16 && spec.format != OIIO::TypeDesc::UINT8)) {
+    throw FormatError(path.string(), std::string(what) + " must be an 8- or 16-bit " +
+                                         (channels == 1 ? "single-channel" : "3-channel") +
+                                         " image, found " + std::to_string(spec.nchannels) +
+                                         " channels of " + spec.format.c_str());
+  }
+  if ((width > 0 && spec.width != width) || (height > 0 && spec.height != height)) {
+    throw FormatError(path.string(), std::string(what) + " is " + std::to_string(spec.width) +
+                                         "x" + std::to_string(spec.height) + ", the image is " +
+                                         std::to_string(width) + "x" + std::to_string(height));
+  }
+  const bool eight = spec.format == OIIO::TypeDesc::UINT8;
+  cv::Mat raw(spec.height, spec.width, eight ? CV_8UC(channels) : CV_16UC(channels));
+  if (!input->read_image(0, 0, 0, channels, eight ? OIIO::TypeDesc::UINT8 : OIIO::TypeDesc::UINT16,
+                         raw.data)) {
+    throw FormatError(path.string(), std::string("truncated or corrupt ") + what);
+  }
+  CheckDecoded(path, *input);
+  if (!eight) return raw;
+  cv::Mat wide;
+  raw.convertTo(wide, CV_16UC(channels), channels == 1 ? 1.0 : 65535.0 / 255.0);
+  return wide;
+}
+
+}  // namespace
+
+cv::Mat ReadNormalMap(const fs::path& path, int width, int height) {
+  const cv::Mat raw = ReadPng16(path, 3, width, height, "normal map");
+  cv::Mat normals(raw.size(), CV_32FC3);
+  for (int y = 0; y < raw.rows; ++y) {
+    const cv::Vec3w* src = raw.ptr<cv::Vec3w>(y);
+    cv::Vec3f* dst = normals.ptr<cv::Vec3f>(y);
+    for (int x = 0; x < raw.cols; ++x) {
+      if (src[x] == cv::Vec3w(0, 0, 0)) {
+        dst[x] = cv::Vec3f(0, 0, 0);
+        continue;
+      }
+      cv::Vec3f n;
+      for (int c = 0; c < 3; ++c) n[c] = src[x][c] / 65535.0f * 2 - 1;
+      const float norm = static_cast<float>(cv::norm(n));
+      dst[x] = norm > 1e-3f ? n / norm : cv::Vec3f(0, 0, 0);
+    }
+  }
+  return normals;
+}
+
+void WriteNormalMap(const fs::path& path, const cv::Mat& normals) {
+  if (normals.type() != CV_32FC3 || normals.empty())
+    throw Error(path.string() + ": a normal map must be a non-empty CV_32FC3 image");
+  cv::Mat raw(normals.size(), CV_16UC3);
+  for (int y = 0; y < normals.rows; ++y) {
+    const cv::Vec3f* src = normals.ptr<cv::Vec3f>(y);
+    cv::Vec3w* dst = raw.ptr<cv::Vec3w>(y);
+    for (int x = 0; x < normals.cols; ++x) {
+      const float norm = static_cast<float>(cv::norm(src[x]));
+      if (!(norm > 1e-6f) || !std::isfinite(norm)) {
+        dst[x] = cv::Vec3w(0, 0, 0);
+        continue;
+      }
+      for (int c = 0; c < 3; ++c)
+        dst[x][c] = static_cast<uint16_t>(
+            std::clamp<long>(std::lround((src[x][c] / norm + 1) / 2 * 65535.0), 1, 65535));
+    }
+  }
+  WriteImage(path, raw);
+}
+
+cv::Mat ReadLabelMap(const fs::path& path, int width, int height) {
+  return ReadPng16(path, 1, width, height, "label map");
 }
 
 }  // namespace vloc

@@ -31,7 +31,7 @@ struct ImageSize {
 cv::Mat ReadImage(const std::filesystem::path& path, ColorMode mode = ColorMode::kRgb);
 // Header only: no pixel decoding.
 ImageSize ReadImageSize(const std::filesystem::path& path);
-// Writes CV_8UC1/CV_8UC3 (RGB) or CV_16UC1; the format follows the extension.
+// Writes CV_8UC1/CV_8UC3 (RGB), CV_16UC1 or CV_16UC3 (RGB); the format follows the extension.
 void WriteImage(const std::filesystem::path& path, const cv::Mat& image, int jpeg_quality = 95);
 
 // Focal length in pixels from EXIF, if the file has enough of it: FocalLengthIn35mmFilm
@@ -48,5 +48,15 @@ cv::Mat ReadDepthMap(const std::filesystem::path& path, int width = 0, int heigh
 // does not fit 16 bits at the given scale.
 void WriteDepthMap(const std::filesystem::path& path, const cv::Mat& depth_m,
                    double png_scale = 0.001);
+
+// Surface-normal maps (docs/FORMATS.md, "Normal and label maps"): a 3-channel PNG, 8 or 16
+// bits, channel c = (n_c + 1) / 2 * max in the camera frame (x right, y down, z forward,
+// OpenCV's), all channels 0 = no normal. Read as CV_32FC3 unit vectors, (0, 0, 0) where none.
+// Non-zero width/height must match. Throws FormatError naming the file otherwise.
+cv::Mat ReadNormalMap(const std::filesystem::path& path, int width = 0, int height = 0);
+// Writes CV_32FC3 normals (zero vectors = none) as a 16-bit PNG.
+void WriteNormalMap(const std::filesystem::path& path, const cv::Mat& normals);
+// Label maps: a single-channel 8- or 16-bit PNG of class ids, 0 = unlabelled. Read as CV_16UC1.
+cv::Mat ReadLabelMap(const std::filesystem::path& path, int width = 0, int height = 0);
 
 }  // namespace vloc

@@ -17,6 +17,7 @@ struct Material {
   int texture = -1;                // index into SceneMesh::textures(), -1 = plain colour
   Eigen::Vector3f color{1, 1, 1};  // multiplies the texture (or is the colour)
   bool unlit = false;              // emissive: ignores lighting (screens, lamps)
+  int label = 0;                   // semantic class id for label maps, 0 = unlabelled
 };
 
 struct Triangle {

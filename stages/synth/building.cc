@@ -14,17 +14,27 @@ namespace {
 using Eigen::Vector2d;
 using Eigen::Vector3d;
 
-int Textured(SceneMesh* mesh, const cv::Mat& texture, bool unlit = false) {
+int Textured(SceneMesh* mesh, const cv::Mat& texture, BuildingLabel label, bool unlit = false) {
   Material m;
   m.texture = mesh->AddTexture(texture);
   m.unlit = unlit;
+  m.label = static_cast<int>(label);
   return mesh->AddMaterial(m);
 }
 
-int Plain(SceneMesh* mesh, const Eigen::Vector3f& colour, bool unlit = false) {
+int Plain(SceneMesh* mesh, const Eigen::Vector3f& colour, BuildingLabel label,
+          bool unlit = false) {
   Material m;
   m.color = colour;
   m.unlit = unlit;
+  m.label = static_cast<int>(label);
+  return mesh->AddMaterial(m);
+}
+
+// The same material under another label (no new texture: the pixels do not change).
+int Relabelled(SceneMesh* mesh, int material, BuildingLabel label) {
+  Material m = mesh->materials()[material];
+  m.label = static_cast<int>(label);
   return mesh->AddMaterial(m);
 }
 
@@ -89,6 +99,22 @@ void AddPiece(SceneMesh* mesh, const Piece& piece, double z0, const int material
 
 }  // namespace
 
+nlohmann::json BuildingLabelClasses() {
+  using L = BuildingLabel;
+  const std::vector<std::tuple<L, const char*, const char*>> classes = {
+      {L::kWall, "wall", "fixed"},         {L::kFloor, "floor", "fixed"},
+      {L::kCeiling, "ceiling", "fixed"},   {L::kDoor, "door", "fixed"},
+      {L::kWindow, "window", "fixed"},     {L::kLight, "light", "fixed"},
+      {L::kDesk, "desk", "stable"},        {L::kChair, "chair", "transient"},
+      {L::kShelf, "shelf", "stable"},      {L::kCabinet, "cabinet", "stable"},
+      {L::kPoster, "poster", "transient"},
+      {L::kPerson, "person", "people"}};
+  nlohmann::json out = nlohmann::json::array();
+  for (const auto& [label, name, superclass] : classes)
+    out.push_back({{"id", static_cast<int>(label)}, {"name", name}, {"superclass", superclass}});
+  return out;
+}
+
 BuildingOptions BuildingPreset(const std::string& size) {
   BuildingOptions o;
   if (size == "small") {
@@ -133,17 +159,25 @@ Building BuildBuilding(const BuildingOptions& options, uint64_t seed) {
   SceneMesh base;
   const float wall_tpm = 48.0f;
   // Shared, weakly textured materials: every floor looks alike (self-similarity).
-  const int wall = Textured(&base, MakePlaster(256, {222, 220, 212}, 0.05f, rng));
-  const int accent_wall = Textured(&base, MakePlaster(256, {190, 205, 215}, 0.06f, rng));
-  const int carpet = Textured(&base, MakeCarpet(256, rng));
-  const int corridor_floor = Textured(&base, MakePaving(256, wall_tpm, rng));
-  const int ceiling = Textured(&base, MakeCeiling(256, wall_tpm, rng));
-  const int light = Plain(&base, {1.0f, 1.0f, 0.95f}, true);
-  const int window = Plain(&base, {0.85f, 0.92f, 1.0f}, true);
-  const int door = Textured(&base, MakeDoor(48, 104, rng));
-  const int furniture[4] = {Textured(&base, MakeWood(128, rng)), Plain(&base, {0.15f, 0.2f, 0.35f}),
-                            Plain(&base, {0.55f, 0.56f, 0.58f}),
-                            Plain(&base, {0.08f, 0.08f, 0.1f})};
+  using L = BuildingLabel;
+  const int wall = Textured(&base, MakePlaster(256, {222, 220, 212}, 0.05f, rng), L::kWall);
+  const int accent_wall = Textured(&base, MakePlaster(256, {190, 205, 215}, 0.06f, rng), L::kWall);
+  const int carpet = Textured(&base, MakeCarpet(256, rng), L::kFloor);
+  const int corridor_floor = Textured(&base, MakePaving(256, wall_tpm, rng), L::kFloor);
+  const int ceiling = Textured(&base, MakeCeiling(256, wall_tpm, rng), L::kCeiling);
+  const int light = Plain(&base, {1.0f, 1.0f, 0.95f}, L::kLight, true);
+  const int window = Plain(&base, {0.85f, 0.92f, 1.0f}, L::kWindow, true);
+  const int door = Textured(&base, MakeDoor(48, 104, rng), L::kDoor);
+  const int desk[4] = {Textured(&base, MakeWood(128, rng), L::kDesk),
+                       Plain(&base, {0.15f, 0.2f, 0.35f}, L::kDesk),
+                       Plain(&base, {0.55f, 0.56f, 0.58f}, L::kDesk),
+                       Plain(&base, {0.08f, 0.08f, 0.1f}, L::kDesk)};
+  // Every piece of furniture shares these four looks; the label follows the piece.
+  int furniture[4][4];
+  const BuildingLabel piece_labels[4] = {L::kDesk, L::kChair, L::kShelf, L::kCabinet};
+  for (int kind = 0; kind < 4; ++kind)
+    for (int k = 0; k < 4; ++k)
+      furniture[kind][k] = kind == 0 ? desk[k] : Relabelled(&base, desk[k], piece_labels[kind]);
   const double D = options.room_depth_m, C = options.corridor_m / 2;
   SceneMesh database = base, query = base;
   nlohmann::json floors_json = nlohmann::json::array();
@@ -205,13 +239,13 @@ Building BuildBuilding(const BuildingOptions& options, uint64_t seed) {
         if (rng.Bernoulli(0.5))
           pieces.push_back({Piece::kCabinet, {xa + 0.45, y_wall + sign * 0.9}, -M_PI / 2});
         for (const Piece& p : pieces) {
-          AddPiece(&database, p, z0, furniture);
+          AddPiece(&database, p, z0, furniture[p.kind]);
           Piece moved = p;
           if (rng.Bernoulli(options.moved_fraction)) {
             moved.position += Vector2d(rng.Uniform(-0.5, 0.5), rng.Uniform(-0.4, 0.4));
             moved.angle += rng.Uniform(-0.6, 0.6);
           }
-          AddPiece(&query, moved, z0, furniture);
+          AddPiece(&query, moved, z0, furniture[moved.kind]);
         }
         // Posters on the divider or corridor wall, unique pictures; some replaced or removed.
         const int posters = rng.Int(1, 2);
@@ -224,6 +258,7 @@ Building BuildBuilding(const BuildingOptions& options, uint64_t seed) {
               MakePoster(static_cast<int>(pw * tpm), static_cast<int>(ph * tpm), rng);
           Material m;
           m.texture = database.AddTexture(picture);
+          m.label = static_cast<int>(L::kPoster);
           const int db_material = database.AddMaterial(m);
           const Vector3d u = side == 0 ? Vector3d(pw, 0, 0) : Vector3d(pw, 0, 0);
           database.AddQuad(origin, u, {0, 0, -ph}, db_material, tpm);
@@ -231,11 +266,13 @@ Building BuildBuilding(const BuildingOptions& options, uint64_t seed) {
           if (change > options.poster_change_fraction) {
             Material qm;
             qm.texture = query.AddTexture(picture);
+            qm.label = static_cast<int>(L::kPoster);
             query.AddQuad(origin, u, {0, 0, -ph}, query.AddMaterial(qm), tpm);
           } else if (change > options.poster_change_fraction / 2) {
             Material qm;
             qm.texture = query.AddTexture(
                 MakePoster(static_cast<int>(pw * tpm), static_cast<int>(ph * tpm), rng));
+            qm.label = static_cast<int>(L::kPoster);
             query.AddQuad(origin, u, {0, 0, -ph}, query.AddMaterial(qm), tpm);
           }
         }
@@ -355,6 +392,7 @@ std::vector<View> PlanBuilding(const Building& building, const BuildingPlanOptio
     ranges.vignetting_min = 0.05;
     ranges.vignetting_max = 0.3;
     views.push_back(MakeQueryView(q, camera, pose, lighting, ranges, rng, seed));
+    views.back().maps = true;  // exact normals and labels (DenseNV/DensePNV, +S)
     ++q;
   }
   return views;

@@ -17,6 +17,28 @@
 
 namespace vloc::synth {
 
+// Semantic classes of the building's surfaces, written as query label maps (class ids;
+// BuildingLabelClasses gives names and the thesis's superclasses, Sec. 4.4.2: chairs and
+// posters are "transient" — they move or change between database and query time — desks,
+// shelves and cabinets "stable", the building's shell "fixed").
+enum class BuildingLabel {
+  kNone = 0,
+  kWall,
+  kFloor,
+  kCeiling,
+  kDoor,
+  kWindow,
+  kLight,
+  kDesk,
+  kChair,
+  kShelf,
+  kCabinet,
+  kPoster,
+  kPerson  // no person is rendered; the class completes the label space (superclass "people")
+};
+// {"id", "name", "superclass"} for every class but kNone.
+nlohmann::json BuildingLabelClasses();
+
 struct BuildingOptions {
   int floors = 2;               // total floors
   int confuser_floors = 1;      // of which the top ones have no queries

@@ -1,6 +1,7 @@
 #include "stages/synth/synth.h"
 
 #include <atomic>
+#include <memory>
 #include <fstream>
 #include <mutex>
 #include <set>
@@ -25,6 +26,7 @@
 #include "stages/synth/building.h"
 #include "stages/synth/city.h"
 #include "stages/synth/city_plan.h"
+#include "stages/synth/query_maps.h"
 #include "stages/synth/special.h"
 
 namespace vloc::synth {
@@ -47,6 +49,17 @@ fs::path ImagePath(const fs::path& root, const View& v) {
 }
 fs::path DepthPath(const fs::path& root, const View& v) {
   return RecordsDataDir(root / PartRoot(v.part)) / v.depth_name;
+}
+fs::path NormalMapPath(const fs::path& root, const View& v) {
+  return QueryMapPath(root / PartRoot(v.part) / "normals", v.name, ".normal.png");
+}
+fs::path LabelMapPath(const fs::path& root, const View& v) {
+  return QueryMapPath(root / PartRoot(v.part) / "labels", v.name, ".label.png");
+}
+// Everything a view writes besides its image (written first: the image marks it done).
+bool ViewExtrasExist(const fs::path& root, const View& v) {
+  return (!v.depth || fs::exists(DepthPath(root, v))) &&
+         (!v.maps || (fs::exists(NormalMapPath(root, v)) && fs::exists(LabelMapPath(root, v))));
 }
 
 }  // namespace
@@ -120,6 +133,9 @@ void WriteDatasetFiles(const fs::path& root, const GeneratedScene& scene,
   if (!query.records_camera.empty()) dataset.query = query;
   WriteKaptureDataset(dataset);
   WritePoses(root / "ground_truth" / "query_poses.txt", reference);
+  if (!scene.label_classes.empty())
+    WriteJsonArtifact(root / "query" / "labels" / "classes.json", kLabelClassesFormat,
+                      {{"classes", scene.label_classes}});
 }
 
 namespace {
@@ -163,6 +179,11 @@ void WriteReadme(const fs::path& root, const GeneratedScene& scene, const SynthO
         << "; no poses |\n"
         << "| `ground_truth/query_poses.txt` | exact reference poses of the queries (vloc.poses, "
            "cam_from_world) |\n"
+        << (scene.label_classes.empty()
+                ? std::string()
+                : "| `query/normals/`, `query/labels/` | exact per-pixel surface normals (16-bit "
+                  "PNG, camera frame) and semantic labels of the queries (classes.json); for "
+                  "vloc-verify's DenseNV/DensePNV and +S |\n")
         << "| `geo_origin.json` | origin of the local frame (x east, y north, z up, metres) |\n"
         << "| `synth.json` | generation parameters |\n| `contact_sheet.jpg` | database images "
            "(top) and queries (bottom) at a glance |\n\n"
@@ -198,6 +219,10 @@ void WriteContactSheet(const fs::path& root, const GeneratedScene& scene) {
 void RenderViews(const fs::path& root, const GeneratedScene& scene,
                  const std::vector<const View*>& todo, int threads) {
   Progress progress("render", todo.size());
+  // Exact normal and label maps are ray cast in the query-time scene.
+  std::unique_ptr<RayCaster> caster;
+  for (const View* v : todo)
+    if (v->maps && !caster) caster = std::make_unique<RayCaster>(scene.query_mesh);
   std::atomic<size_t> next{0};
   std::mutex error_mutex;
   std::string first_error;
@@ -215,6 +240,11 @@ void RenderViews(const fs::path& root, const GeneratedScene& scene,
         RenderView(scene, v, &image, &depth);
         // Depth first: the image's presence marks the view as done for resume.
         if (v.depth) WriteDepthMap(DepthPath(root, v), depth, 0.001);
+        if (v.maps) {
+          const QueryMaps maps = RenderQueryMaps(*caster, v.camera, v.cam_from_world);
+          WriteNormalMap(NormalMapPath(root, v), maps.normals);
+          WriteImage(LabelMapPath(root, v), maps.labels);
+        }
         WriteImage(ImagePath(root, v), image, v.jpeg_quality);
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> lock(error_mutex);
@@ -303,6 +333,7 @@ GeneratedScene GenerateScene(const std::string& scene, const std::string& size, 
     out.database_mesh = building.database_mesh;
     out.query_mesh = building.query_mesh;
     out.summary = building.summary;
+    out.label_classes = BuildingLabelClasses();
   }
   std::sort(out.views.begin(), out.views.end(), [](const View& a, const View& b) {
     return std::tie(a.part, a.name) < std::tie(b.part, b.name);
@@ -421,7 +452,7 @@ int RunSynth(const SynthOptions& options, const nlohmann::json& resolved_options
   int skipped = 0;
   for (size_t i = begin; i < end; ++i) {
     const View& v = scene.views[i];
-    if (fs::exists(ImagePath(partial, v)) && (!v.depth || fs::exists(DepthPath(partial, v)))) {
+    if (fs::exists(ImagePath(partial, v)) && ViewExtrasExist(partial, v)) {
       ++skipped;
       continue;
     }

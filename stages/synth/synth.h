@@ -70,6 +70,8 @@ struct GeneratedScene {
   SceneMesh query_mesh;
   std::vector<View> views;
   nlohmann::json summary;  // scene facts for the README
+  // Semantic classes of the query label maps ({"id", "name", "superclass"}); empty: no maps.
+  nlohmann::json label_classes;
 };
 
 GeneratedScene GenerateScene(const std::string& scene, const std::string& size, uint64_t seed);

@@ -25,6 +25,7 @@ struct View {
   bool query_time = false;  // render the query-time variant of the scene (moved objects)
   bool depth = false;       // also write a depth map
   std::string depth_name;   // its record path
+  bool maps = false;        // also write exact normal and label maps (stages/synth/query_maps.h)
   Lighting lighting;
   PhotometricOptions photometric;
   int jpeg_quality = 92;

@@ -1,14 +1,18 @@
 #include "stages/verify/verify.h"
 
 #include <algorithm>
+#include <list>
 #include <map>
 #include <memory>
+#include <optional>
+#include <set>
 #include <thread>
 
 #include <opencv2/imgproc.hpp>
 
 #include "common/image/image_io.h"
 #include "common/io/dataset_options.h"
+#include "common/io/format.h"
 #include "common/io/kapture.h"
 #include "common/io/provenance.h"
 #include "common/io/text_artifacts.h"
@@ -30,8 +34,9 @@ struct Scored {
   int inliers = 0;
   Rigid3d pose;
   std::string status = "no_pose";
-  DensePvScore score;
+  VerificationScores score;
   Rendering rendering;
+  int scans_rendered = 0;
   double seconds = 0;
 };
 
@@ -52,6 +57,57 @@ cv::Mat VerificationPicture(const cv::Mat& query, const Scored& s) {
   return out;
 }
 
+// Scan points kept across queries, least recently used evicted beyond `capacity` (the scans
+// one query needs are all kept while it runs).
+class ScanCache {
+ public:
+  ScanCache(const VerifyStageOptions& options, const KaptureDataset& dataset, const ScanIndex& scans)
+      : options_(options), dataset_(dataset), scans_(scans) {}
+
+  // The points of `ids`, loading the missing ones on `threads` threads.
+  std::vector<std::shared_ptr<const ColouredPoints>> Get(const std::vector<std::string>& ids,
+                                                         int threads) {
+    std::vector<std::shared_ptr<const ColouredPoints>> out(ids.size());
+    std::vector<int> missing;
+    for (size_t i = 0; i < ids.size(); ++i) {
+      auto it = points_.find(ids[i]);
+      if (it != points_.end()) {
+        out[i] = it->second;
+        ++hits_;
+      } else {
+        missing.push_back(static_cast<int>(i));
+      }
+    }
+    ParallelFor(static_cast<int>(missing.size()), threads, [&](int k) {
+      const int i = missing[k];
+      out[i] = std::make_shared<const ColouredPoints>(
+          LoadScanPoints(dataset_.mapping, dataset_.MappingRoot(), scans_.images.at(ids[i]),
+                         options_.synthesis, options_.synthesis.NeedsNormals()));
+    });
+    loads_ += static_cast<int64_t>(missing.size());
+    for (size_t i = 0; i < ids.size(); ++i) {
+      points_[ids[i]] = out[i];
+      order_.remove(ids[i]);
+      order_.push_front(ids[i]);
+    }
+    while (static_cast<int>(order_.size()) > std::max(options_.scan_cache, 0)) {
+      points_.erase(order_.back());
+      order_.pop_back();
+    }
+    return out;
+  }
+  int64_t hits() const { return hits_; }
+  int64_t loads() const { return loads_; }
+
+ private:
+  const VerifyStageOptions& options_;
+  const KaptureDataset& dataset_;
+  const ScanIndex& scans_;
+  std::map<std::string, std::shared_ptr<const ColouredPoints>> points_;
+  std::list<std::string> order_;  // most recent first
+  int64_t hits_ = 0, loads_ = 0;
+};
+
 // Everything the per-query work reads, loaded once.
 struct VerifyContext {
   const VerifyStageOptions& options;
@@ -59,8 +115,72 @@ struct VerifyContext {
   const std::map<std::string, const Camera*>& query_cameras;
   fs::path query_images;
   const ScanIndex& scans;
+  const ScanGraph* graph;                 // null: each candidate renders its own scan
+  const std::set<int>* ignored_labels;    // null: +S off
+  ScanCache& cache;
   int threads = 1;
 };
+
+// The query's photograph and, where asked for, its normal map and ignore mask. A missing or
+// unreadable map is an Error naming it.
+QueryView LoadQueryView(const VerifyContext& ctx, const std::string& query) {
+  QueryView view;
+  view.rgb = ReadImage(ctx.query_images / query, ColorMode::kRgb);
+  const fs::path record(query);
+  auto map_path = [&](const fs::path& dir, const std::string& suffix) {
+    return dir / record.parent_path() / (record.stem().string() + suffix);
+  };
+  if (!ctx.options.query_normals.empty()) {
+    const fs::path path = map_path(ctx.options.query_normals, ".normal.png");
+    if (!fs::exists(path)) throw Error(path.string() + ": no normal map for query " + query);
+    view.normals = ReadNormalMap(path, view.rgb.cols, view.rgb.rows);
+  }
+  if (ctx.ignored_labels) {
+    const fs::path path = map_path(ctx.options.query_labels, ".label.png");
+    if (!fs::exists(path)) throw Error(path.string() + ": no label map for query " + query);
+    const cv::Mat labels = ReadLabelMap(path, view.rgb.cols, view.rgb.rows);
+    view.ignore = cv::Mat(labels.size(), CV_8UC1, cv::Scalar(0));
+    for (int y = 0; y < labels.rows; ++y)
+      for (int x = 0; x < labels.cols; ++x)
+        if (ctx.ignored_labels->count(labels.at<uint16_t>(y, x))) view.ignore.at<uint8_t>(y, x) = 255;
+  }
+  return view;
+}
+
+// The scans a candidate from `image` renders: its own, then the linked ones.
+std::vector<std::string> ScansToRender(const VerifyContext& ctx, const std::string& image) {
+  auto it = ctx.scans.scan_of.find(image);
+  if (it == ctx.scans.scan_of.end()) throw Error(image + ": not a posed mapping image");
+  std::vector<std::string> ids = {it->second};
+  if (ctx.graph) {
+    auto links = ctx.graph->links.find(image);
+    if (links != ctx.graph->links.end())
+      for (const auto& [scan, overlap] : links->second) ids.push_back(scan);
+  }
+  return ids;
+}
+
+nlohmann::json CandidateRecord(const Scored& s) {
+  nlohmann::json j = {{"image", s.image},
+                      {"rank", s.rank},
+                      {"inliers", s.inliers},
+                      {"status", s.status == "pending" ? "not_rendered" : s.status}};
+  if (s.status == "scored" || s.status == "empty_rendering") {
+    j["score"] = s.score.score;
+    j["densepv"] = s.score.densepv;
+    if (s.score.normal_cells > 0 || !s.rendering.normals.empty()) {
+      j["densenv"] = s.score.densenv;
+      j["densepnv"] = s.score.densepnv;
+      j["normal_cells"] = s.score.normal_cells;
+    }
+    j["cells"] = s.score.cells;
+    if (s.score.ignored_cells > 0) j["ignored_cells"] = s.score.ignored_cells;
+    j["coverage"] = s.rendering.coverage;
+    j["scans"] = s.scans_rendered;
+    j["seconds"] = s.seconds;
+  }
+  return j;
+}
 
 // Verifies the candidates of one pose-candidates record; returns the details record.
 nlohmann::json VerifyQuery(const VerifyContext& ctx, const std::string& query,
@@ -83,23 +203,22 @@ nlohmann::json VerifyQuery(const VerifyContext& ctx, const std::string& query,
   nlohmann::json result = {{"name", query}};
   const bool can_render = cam != ctx.query_cameras.end() && cam->second;
   WallTimer phase;
-  // The scans of the candidates, each loaded once.
+  // The scans of the candidates (and their linked scans), each loaded once.
   std::vector<std::string> scan_ids;
-  for (const Scored& s : cands) {
-    if (s.status != "pending") continue;
-    auto it = ctx.scans.scan_of.find(s.image);
-    if (it == ctx.scans.scan_of.end()) throw Error(s.image + ": not a posed mapping image");
-    if (std::find(scan_ids.begin(), scan_ids.end(), it->second) == scan_ids.end())
-      scan_ids.push_back(it->second);
+  std::vector<std::vector<size_t>> cand_scans(cands.size());
+  for (size_t c = 0; c < cands.size(); ++c) {
+    if (cands[c].status != "pending") continue;
+    for (const std::string& id : ScansToRender(ctx, cands[c].image)) {
+      auto it = std::find(scan_ids.begin(), scan_ids.end(), id);
+      cand_scans[c].push_back(it - scan_ids.begin());
+      if (it == scan_ids.end()) scan_ids.push_back(id);
+    }
   }
-  std::vector<ColouredPoints> points(scan_ids.size());
-  cv::Mat query_rgb;
+  std::vector<std::shared_ptr<const ColouredPoints>> points;
+  QueryView view;
   if (can_render) {
-    query_rgb = ReadImage(ctx.query_images / query, ColorMode::kRgb);
-    ParallelFor(static_cast<int>(scan_ids.size()), ctx.threads, [&](int i) {
-      points[i] = LoadScanPoints(ctx.dataset.mapping, ctx.dataset.MappingRoot(),
-                                 ctx.scans.images.at(scan_ids[i]), ctx.options.synthesis);
-    });
+    view = LoadQueryView(ctx, query);
+    points = ctx.cache.Get(scan_ids, ctx.threads);
   }
   const double load_seconds = phase.Seconds();
   phase.Restart();
@@ -108,11 +227,12 @@ nlohmann::json VerifyQuery(const VerifyContext& ctx, const std::string& query,
       Scored& s = cands[i];
       if (s.status != "pending") return;
       WallTimer t;
-      const size_t k = std::find(scan_ids.begin(), scan_ids.end(), ctx.scans.scan_of.at(s.image)) -
-                       scan_ids.begin();
-      s.rendering = RenderPoints(points[k], *cam->second, s.pose, ctx.options.synthesis);
-      s.score = ScoreDensePv(query_rgb, s.rendering, ctx.options.synthesis);
-      s.status = s.score.cells >= ctx.options.synthesis.min_cells ? "scored" : "empty_rendering";
+      std::vector<const ColouredPoints*> render;
+      for (size_t k : cand_scans[i]) render.push_back(points[k].get());
+      s.scans_rendered = static_cast<int>(render.size());
+      s.rendering = RenderPoints(render, *cam->second, s.pose, ctx.options.synthesis);
+      s.score = ScoreRendering(view, s.rendering, ctx.options.synthesis);
+      s.status = s.score.Empty(ctx.options.synthesis) ? "empty_rendering" : "scored";
       s.seconds = t.Seconds();
     });
   }
@@ -121,17 +241,7 @@ nlohmann::json VerifyQuery(const VerifyContext& ctx, const std::string& query,
   nlohmann::json list = nlohmann::json::array();
   for (size_t i = 0; i < cands.size(); ++i) {
     const Scored& s = cands[i];
-    nlohmann::json j = {{"image", s.image},
-                        {"rank", s.rank},
-                        {"inliers", s.inliers},
-                        {"status", s.status == "pending" ? "not_rendered" : s.status}};
-    if (s.status == "scored" || s.status == "empty_rendering") {
-      j["densepv"] = s.score.score;
-      j["cells"] = s.score.cells;
-      j["coverage"] = s.rendering.coverage;
-      j["seconds"] = s.seconds;
-    }
-    list.push_back(j);
+    list.push_back(CandidateRecord(s));
     if (s.status == "scored" && (best < 0 || s.score.score > cands[best].score.score))
       best = static_cast<int>(i);
   }
@@ -147,7 +257,7 @@ nlohmann::json VerifyQuery(const VerifyContext& ctx, const std::string& query,
       for (char& ch : file)
         if (ch == '/') ch = '_';
       WriteImage(ctx.options.pictures / (file.substr(0, file.find_last_of('.')) + ".jpg"),
-                 VerificationPicture(query_rgb, cands[best]), 85);
+                 VerificationPicture(view.rgb, cands[best]), 85);
     }
   } else if (rec.contains("cam_from_world")) {
     status = rec.value("status", "") == "localized" ? "fallback_inliers" : "fallback_anchor";
@@ -166,13 +276,59 @@ nlohmann::json VerifyQuery(const VerifyContext& ctx, const std::string& query,
   return result;
 }
 
+// The label ids of the classes to ignore, by name or superclass, from `labels`/classes.json.
+std::set<int> IgnoredLabels(const fs::path& labels, const std::vector<std::string>& names) {
+  const fs::path path = labels / "classes.json";
+  const nlohmann::json j = ReadJsonArtifact(path, kLabelClassesFormat);
+  std::set<int> ids;
+  std::set<std::string> known;
+  try {
+    for (const nlohmann::json& c : j.at("classes")) {
+      const std::string name = c.at("name").get<std::string>();
+      const std::string superclass = c.value("superclass", "");
+      known.insert(name);
+      if (!superclass.empty()) known.insert(superclass);
+      for (const std::string& n : names)
+        if (n == name || n == superclass) ids.insert(c.at("id").get<int>());
+    }
+  } catch (const nlohmann::json::exception& e) {
+    throw FormatError(path.string(), std::string("malformed label classes: ") + e.what());
+  }
+  for (const std::string& n : names)
+    if (!known.count(n)) {
+      std::string list;
+      for (const std::string& k : known) list += (list.empty() ? "" : ", ") + k;
+      throw UsageError("--ignore-classes: '" + n + "' is neither a class nor a superclass of " +
+                       path.string() + " (" + list + ")");
+    }
+  return ids;
+}
+
 }  // namespace
 
 void VerifyStageOptions::Check() const {
-  CheckOption(!dataset.empty() && !candidates.empty() && !output.empty(),
-              "--dataset, --candidates and --output are required");
-  CheckOption(max_candidates >= 1, "--max-candidates must be >= 1");
+  CheckOption(!dataset.empty(), "--dataset is required");
   CheckOption(threads >= 0, "--threads must be >= 0");
+  if (!build_scan_graph.empty()) {
+    CheckOption(candidates.empty() && output.empty(),
+                "--build-scan-graph builds the graph only: leave out --candidates and --output");
+    graph.Check();
+    return;
+  }
+  CheckOption(!candidates.empty() && !output.empty(), "--candidates and --output are required");
+  CheckOption(max_candidates >= 1, "--max-candidates must be >= 1");
+  CheckOption(scan_cache >= 0, "--scan-cache must be >= 0");
+  CheckOption(!synthesis.NeedsNormals() || !query_normals.empty(),
+              "--score " + NameOf(VerificationScoreNames(), synthesis.score) +
+                  " compares surface normals: give the query normal maps with --query-normals");
+  CheckOption(query_normals.empty() || fs::is_directory(query_normals),
+              "--query-normals " + query_normals.string() + ": no such folder");
+  CheckOption(ignore_classes.empty() || !query_labels.empty(),
+              "--ignore-classes needs the query label maps (--query-labels)");
+  CheckOption(query_labels.empty() || !ignore_classes.empty(),
+              "--query-labels is used with --ignore-classes (the classes to leave out)");
+  CheckOption(query_labels.empty() || fs::is_directory(query_labels),
+              "--query-labels " + query_labels.string() + ": no such folder");
   synthesis.Check();
 }
 
@@ -180,9 +336,34 @@ void AddVerifyOptions(CLI::App& app, VerifyStageOptions* o) {
   app.add_option("--dataset", o->dataset, "dataset root (queries, database RGB-D)")->required();
   AddDatasetPartOptions(app, &o->parts);
   app.add_option("--candidates", o->candidates,
-                 "pose candidates (vloc-local-reconstruct --variant rgbd)")
-      ->required();
-  app.add_option("--output,-o", o->output, "verified poses")->required();
+                 "pose candidates (vloc-local-reconstruct --variant rgbd); required unless "
+                 "--build-scan-graph");
+  app.add_option("--output,-o", o->output, "verified poses; required unless --build-scan-graph");
+  app.add_option("--build-scan-graph", o->build_scan_graph,
+                 "only build the dataset's scan graph (thesis Sec. 4.4.1) into this file");
+  app.add_option("--scan-graph", o->scan_graph,
+                 "scan graph (--build-scan-graph): also render the scans linked to a candidate");
+  app.add_option("--graph-nearest-scans", o->graph.nearest_scans,
+                 "scan graph: candidate scans per image, nearest first")
+      ->capture_default_str();
+  app.add_option("--graph-min-overlap", o->graph.min_overlap,
+                 "scan graph: fraction of an image's pixels a linked scan must see")
+      ->capture_default_str();
+  AddNamedOption(app, "--score", &o->synthesis.score, VerificationScoreNames(),
+                 "the score that chooses the pose (densenv/densepnv need --query-normals)");
+  app.add_option("--query-normals", o->query_normals,
+                 "folder of query normal maps <record minus extension>.normal.png");
+  app.add_option("--query-labels", o->query_labels,
+                 "folder of query label maps <record minus extension>.label.png + classes.json");
+  app.add_option("--ignore-classes", o->ignore_classes,
+                 "classes or superclasses whose query pixels no score counts (+S), e.g. "
+                 "people,transient")
+      ->delimiter(',');
+  app.add_option("--max-ignored", o->synthesis.max_ignored,
+                 "+S: cells whose region is more ignored than this are left out")
+      ->capture_default_str();
+  app.add_option("--scan-cache", o->scan_cache, "scans kept in memory across queries")
+      ->capture_default_str();
   app.add_option("--details", o->details, "per-query details (default <stem>.details.jsonl)");
   app.add_option("--pictures", o->pictures, "folder for a verification picture per query");
   app.add_option("--max-candidates", o->max_candidates, "candidates verified per query")
@@ -192,7 +373,14 @@ void AddVerifyOptions(CLI::App& app, VerifyStageOptions* o) {
       ->capture_default_str();
   app.add_option("--point-stride", s.point_stride, "lift every n-th pixel of a scan image")
       ->capture_default_str();
-  app.add_option("--splat-px", s.splat_px, "splat size, pixels")->capture_default_str();
+  app.add_option("--splat-px", s.splat_px, "splat size, pixels (the minimum)")
+      ->capture_default_str();
+  app.add_option("--max-splat-px", s.max_splat_px,
+                 "> 0: splats as wide as a point's footprint, up to this; 0: fixed --splat-px")
+      ->capture_default_str();
+  app.add_option("--normal-window", s.normal_window,
+                 "database normals: plane fit over this many pixels square")
+      ->capture_default_str();
   app.add_option("--fill-iterations", s.fill_iterations, "hole-filling passes")
       ->capture_default_str();
   app.add_option("--pv-stride-px", s.stride_px, "DensePV grid step, px")->capture_default_str();
@@ -210,7 +398,40 @@ void AddVerifyOptions(CLI::App& app, VerifyStageOptions* o) {
   app.add_flag("--overwrite", o->overwrite, "recompute queries already in the details");
 }
 
+namespace {
+
+// --build-scan-graph: the graph of the dataset's scans, written once for every verify run.
+int RunBuildScanGraph(const VerifyStageOptions& options, const nlohmann::json& resolved) {
+  Provenance provenance("vloc-verify", resolved);
+  const int threads = ResolveThreads(options.threads);
+  const KaptureDataset dataset = ReadKaptureDataset(options.dataset, options.parts);
+  const ScanIndex scans = BuildScanIndex(dataset.mapping, options.synthesis.scan_radius_m);
+  VLOC_LOG(Info) << "scan graph of " << scans.scan_of.size() << " images, " << scans.images.size()
+                 << " scans, " << threads << " threads";
+  const ScanGraph graph = BuildScanGraph(dataset.mapping, dataset.MappingRoot(), scans,
+                                         options.graph, options.synthesis.lift, threads);
+  WriteScanGraph(options.build_scan_graph, graph);
+  int64_t links = 0, linked_images = 0;
+  for (const auto& [image, list] : graph.links) {
+    links += static_cast<int64_t>(list.size());
+    linked_images += !list.empty();
+  }
+  provenance.AddOutput(options.build_scan_graph);
+  provenance.SetCount("images", static_cast<int64_t>(graph.links.size()));
+  provenance.SetCount("scans", static_cast<int64_t>(scans.images.size()));
+  provenance.SetCount("links", links);
+  provenance.SetCount("linked_images", linked_images);
+  provenance.WriteFor(options.build_scan_graph);
+  VLOC_LOG(Info) << "wrote " << options.build_scan_graph.string() << ": " << links << " links, "
+                 << linked_images << " of " << graph.links.size()
+                 << " images linked to another scan";
+  return kExitOk;
+}
+
+}  // namespace
+
 int RunVerify(VerifyStageOptions options, const nlohmann::json& resolved) {
+  if (!options.build_scan_graph.empty()) return RunBuildScanGraph(options, resolved);
   if (options.details.empty())
     options.details =
         options.output.parent_path() / (options.output.stem().string() + ".details.jsonl");
@@ -221,6 +442,14 @@ int RunVerify(VerifyStageOptions options, const nlohmann::json& resolved) {
   const auto query_cameras = dataset.query->CamerasByImage();
   const fs::path query_images = RecordsDataDir(dataset.QueryRoot());
   const ScanIndex scans = BuildScanIndex(dataset.mapping, options.synthesis.scan_radius_m);
+  std::optional<ScanGraph> graph;
+  if (!options.scan_graph.empty()) {
+    graph = ReadScanGraph(options.scan_graph, scans);
+    provenance.AddInput(options.scan_graph);
+  }
+  std::optional<std::set<int>> ignored;
+  if (!options.ignore_classes.empty())
+    ignored = IgnoredLabels(options.query_labels, options.ignore_classes);
   std::map<std::string, nlohmann::json> records;
   for (nlohmann::json& r : ReadJsonLines(options.candidates, kPoseCandidatesFormat)) {
     if (!r.contains("name") || !r.contains("candidates") || !r.at("candidates").is_array())
@@ -235,14 +464,25 @@ int RunVerify(VerifyStageOptions options, const nlohmann::json& resolved) {
   const fs::path output = ShardedPath(options.output.string(), options.shard);
   JsonLinesWriter out(details, kVerificationFormat, !options.overwrite);
   const std::vector<std::string> todo = out.Pending(queries);
-  VLOC_LOG(Info) << "DensePV for " << todo.size() << " queries, up to " << options.max_candidates
+  VLOC_LOG(Info) << NameOf(VerificationScoreNames(), options.synthesis.score)
+                 << (ignored ? "+S" : "") << (graph ? " with the scan graph" : "") << " for "
+                 << todo.size() << " queries, up to " << options.max_candidates
                  << " candidates each, " << scans.images.size() << " scans, " << threads
                  << " threads";
   Progress progress("verify", todo.size());
   std::map<std::string, int> status_counts;
   double load_total = 0, score_total = 0, wall_total = 0;
   int64_t candidates_scored = 0;
-  const VerifyContext context{options, dataset, query_cameras, query_images, scans, threads};
+  ScanCache cache(options, dataset, scans);
+  const VerifyContext context{options,
+                              dataset,
+                              query_cameras,
+                              query_images,
+                              scans,
+                              graph ? &*graph : nullptr,
+                              ignored ? &*ignored : nullptr,
+                              cache,
+                              threads};
   for (const std::string& query : todo) {
     int64_t scored = 0;
     const nlohmann::json result = VerifyQuery(context, query, records.at(query), &scored);
@@ -268,6 +508,8 @@ int RunVerify(VerifyStageOptions options, const nlohmann::json& resolved) {
   provenance.SetCount("computed", static_cast<int64_t>(todo.size()));
   provenance.SetCount("candidates_scored", candidates_scored);
   for (const auto& [status, n] : status_counts) provenance.SetCount("queries_" + status, n);
+  provenance.SetCount("scan_loads", cache.loads());
+  provenance.SetCount("scan_cache_hits", cache.hits());
   provenance.AddPhaseSeconds("load_scans", load_total);
   provenance.AddPhaseSeconds("render_and_score", score_total);
   provenance.WriteFor(output);

@@ -1,10 +1,14 @@
 #pragma once
-// vloc-verify: pose verification by view synthesis (thesis Sec. 4.3.4, InLoc's DensePV). For
-// each query (sorted, sharded with --shard), every candidate of vloc-local-reconstruct
-// --variant rgbd that has a pose is verified: the coloured points of the candidate image's
-// scan are rendered into the query camera at the candidate pose, and the rendering is compared
-// with the query by dense RootSIFT (common/localize/view_synthesis.h). The candidate with the
-// highest DensePV score becomes the query's pose.
+// vloc-verify: pose verification by view synthesis (thesis Sec. 4.3.4, InLoc's DensePV, and
+// Sec. 4.4's variants). For each query (sorted, sharded with --shard), every candidate of
+// vloc-local-reconstruct --variant rgbd that has a pose is verified: the coloured points of
+// the candidate image's scan (with --scan-graph, also of the scans linked to that image) are
+// rendered into the query camera at the candidate pose and compared with the query
+// (common/localize/view_synthesis.h). The candidate with the highest --score becomes the
+// query's pose: densepv (appearance), densenv (surface normals; needs --query-normals) or
+// densepnv (appearance weighted by normal agreement; needs --query-normals). With
+// --query-labels and --ignore-classes (names or superclasses, e.g. "people,transient"), the
+// query's pixels of those classes are left out of every score ("+S", Sec. 4.4.2).
 //
 // Outcomes per candidate: "scored", "empty_rendering" (too few rendered cells: a pose inside a
 // wall, behind the scan), "no_pose" (PnP gave none). A query whose candidates all fail keeps
@@ -12,13 +16,15 @@
 // recorded there ("fallback_anchor"); a query without any pose is left out of the poses.
 //
 // Reads:  --dataset (query images and cameras, the database RGB-D), --candidates
-//         (vloc.pose_candidates).
+//         (vloc.pose_candidates), optionally --scan-graph (vloc.scan_graph), --query-normals
+//         and --query-labels folders (docs/FORMATS.md, "Normal and label maps").
 // Writes: --output verified poses (vloc.poses), --details per-query JSON lines
-//         (vloc.verification: every candidate's score, valid cells, coverage, seconds), both
+//         (vloc.verification: every candidate's scores, valid cells, coverage, seconds), both
 //         per shard, with provenance; --pictures DIR: per query the query, the rendering at
 //         the chosen pose and the per-cell descriptor error.
+//         --build-scan-graph FILE instead builds the dataset's scan graph (Sec. 4.4.1) once,
+//         writes it and exits; the verify runs then read it with --scan-graph.
 // Resumable: queries already in the details file (or its .partial) are not recomputed.
-// Not built yet (issue "Stage verify"): the scan graph, normals (DensePNV), semantics.
 
 #include <filesystem>
 
@@ -36,6 +42,13 @@ struct VerifyStageOptions {
   DatasetParts parts;                // --mapping-part, --query-part
   std::filesystem::path candidates;  // vloc-local-reconstruct --variant rgbd --output
   std::filesystem::path output;      // verified poses
+  std::filesystem::path build_scan_graph;  // non-empty: only build the scan graph into it
+  std::filesystem::path scan_graph;        // non-empty: render linked scans too
+  ScanGraphOptions graph;
+  std::filesystem::path query_normals;          // folder of query normal maps
+  std::filesystem::path query_labels;           // folder of query label maps + classes.json
+  std::vector<std::string> ignore_classes;      // class names or superclasses (+S)
+  int scan_cache = 8;                           // scans kept in memory across queries
   std::filesystem::path details;     // default "<output stem>.details.jsonl"
   std::filesystem::path pictures;    // empty: none
   int max_candidates = 10;           // candidates verified per query, in their rank order
