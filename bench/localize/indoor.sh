@@ -1,15 +1,16 @@
 #!/usr/bin/env bash
-# Indoor pose estimation benchmark (thesis Sec. 4.3.3-4.3.4, Tab. 4.3): SparsePE, DensePE and
-# DensePV (vloc-verify) on the
-# small synthetic building through Makefile.eval (generated if absent), then the per-query time
-# of each stage and the candidate oracle (best of the top-10) beside the chosen pose.
+# Indoor pose estimation benchmark (thesis Sec. 4.3.3-4.4, Tabs. 4.3 and 4.8): SparsePE, DensePE
+# and the pose-verification variants of vloc-verify (DensePV, DenseNV, DensePNV, +S, with and
+# without the scan graph) on the small synthetic building through Makefile.eval (generated if
+# absent), then the per-query time of each stage, the candidate oracle (best of the top-10)
+# beside the chosen pose, and per verification variant its cost and rendered coverage.
 #   bash bench/localize/indoor.sh [DATASET=data/building-small] [OUT=out]
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
 dataset="${1:-data/building-small}"
 out="${2:-out}"
 cd "$root"
-make -f Makefile.eval DATASET="$dataset" OUT="$out" PIPELINES="indoor-sparse indoor-dense indoor-pv"
+make -f Makefile.eval DATASET="$dataset" OUT="$out" PIPELINES="indoor-sparse indoor-dense indoor-pv indoor-pnv indoor-semantic indoor-graph"
 run="$out/$(basename "$dataset")-default"
 echo
 echo "== candidates: chosen (most PnP inliers) vs oracle (some usable candidate), at 10 deg"
@@ -32,3 +33,23 @@ print("%-7s rerank %.3f s + pose %.3f s = %.3f s per query; peak %d MB / %d MB"
       % (p, rw, lw, rw + lw, r["peak_rss_bytes"] / 2**20, l["peak_rss_bytes"] / 2**20))
 PY
 done
+echo
+echo "== pose verification: per variant, seconds per query and per candidate, rendered coverage"
+/usr/bin/python3 - "$run/indoor-dense" <<'PY'
+import glob, json, os, sys
+d = sys.argv[1]
+print("%-16s %8s %12s %9s %9s %8s" % ("variant", "s/query", "thread-s/cand", "coverage", "scans", "peak MB"))
+for details in sorted(glob.glob(d + "/verify-*.details.jsonl")):
+    variant = os.path.basename(details)[len("verify-"):-len(".details.jsonl")]
+    with open(details) as f:
+        records = [json.loads(line) for line in f][1:]
+    with open(details + ".prov.json") as f:
+        prov = json.load(f)
+    cands = [c for r in records for c in r["candidates"] if c.get("status") in ("scored", "empty_rendering")]
+    cover = sum(c["coverage"] for c in cands) / max(1, len(cands))
+    scans = sum(c.get("scans", 1) for c in cands) / max(1, len(cands))
+    threads = 2
+    per_cand = prov["phase_seconds"]["render_and_score"] * threads / max(1, len(cands))
+    print("%-16s %8.2f %12.3f %8.1f%% %9.2f %8d" % (variant, prov["wall_seconds"] / max(1, len(records)),
+          per_cand, 100 * cover, scans, prov["peak_rss_bytes"] / 2**20))
+PY

@@ -303,8 +303,8 @@ cv::Mat ReadPng16(const fs::path& path, int channels, int width, int height, con
                                          " channels of " + spec.format.c_str());
   }
   if ((width > 0 && spec.width != width) || (height > 0 && spec.height != height)) {
-    throw FormatError(path.string(), std::string(what) + " is " + std::to_string(spec.width) +
-                                         "x" + std::to_string(spec.height) + ", the image is " +
+    throw FormatError(path.string(), std::string(what) + " is " + std::to_string(spec.width) + "x" +
+                                         std::to_string(spec.height) + ", the image is " +
                                          std::to_string(width) + "x" + std::to_string(height));
   }
   const bool eight = spec.format == OIIO::TypeDesc::UINT8;

@@ -92,6 +92,34 @@ TEST(ImageIo, DepthPng16BitWithScale) {
   EXPECT_FALSE(fs::exists(dir / "far.png"));
 }
 
+TEST(ImageIo, NormalAndLabelMapsRoundTrip) {
+  testing::TempDir dir;
+  cv::Mat normals(4, 5, CV_32FC3, cv::Scalar(0, 0, 0));  // (0, 0, 0): no normal
+  normals.at<cv::Vec3f>(1, 2) = cv::Vec3f(0, 0, -1);
+  normals.at<cv::Vec3f>(3, 4) = cv::Vec3f(0.6f, -0.8f, 0);
+  normals.at<cv::Vec3f>(0, 0) = cv::Vec3f(3, 0, 4);  // written normalized
+  WriteNormalMap(dir / "n.normal.png", normals);
+  const cv::Mat back = ReadNormalMap(dir / "n.normal.png", 5, 4);
+  ASSERT_EQ(back.type(), CV_32FC3);
+  EXPECT_LT(cv::norm(back.at<cv::Vec3f>(1, 2) - cv::Vec3f(0, 0, -1)), 1e-4);
+  EXPECT_LT(cv::norm(back.at<cv::Vec3f>(3, 4) - cv::Vec3f(0.6f, -0.8f, 0)), 1e-4);
+  EXPECT_LT(cv::norm(back.at<cv::Vec3f>(0, 0) - cv::Vec3f(0.6f, 0, 0.8f)), 1e-4);
+  EXPECT_EQ(back.at<cv::Vec3f>(2, 2), cv::Vec3f(0, 0, 0));
+  // An 8-bit map (what many tools write) reads the same to within its quantization.
+  cv::Mat eight(4, 5, CV_8UC3, cv::Scalar(128, 128, 0));  // (0, 0, -1)
+  WriteImage(dir / "e.png", eight);
+  EXPECT_LT(cv::norm(ReadNormalMap(dir / "e.png").at<cv::Vec3f>(0, 0) - cv::Vec3f(0, 0, -1)), 0.01);
+  EXPECT_THROW(ReadNormalMap(dir / "n.normal.png", 6, 4), FormatError) << "size mismatch";
+  cv::Mat labels(4, 5, CV_16UC1, cv::Scalar(0));
+  labels.at<uint16_t>(2, 3) = 300;
+  WriteImage(dir / "l.png", labels);
+  const cv::Mat lb = ReadLabelMap(dir / "l.png", 5, 4);
+  EXPECT_EQ(lb.type(), CV_16UC1);
+  EXPECT_EQ(lb.at<uint16_t>(2, 3), 300);
+  EXPECT_THROW(ReadLabelMap(dir / "n.normal.png"), FormatError) << "3 channels";
+  EXPECT_THROW(ReadNormalMap(dir / "l.png"), FormatError) << "1 channel";
+}
+
 TEST(ImageIo, KaptureRawDepthRoundTrip) {
   testing::TempDir dir;
   cv::Mat depth(3, 4, CV_32FC1);

@@ -95,5 +95,27 @@ TEST(DenseNetwork, FeatureMapCellsAreKeypointsAtTheirFootprintCentres) {
   EXPECT_THROW(FeatureMapToLocalFeatures(cv::Mat(3, 3, CV_32F), 10, 10), Error);
 }
 
+TEST(DenseNetwork, NormalOutputsBecomeUnitNormalMapsOfTheImage) {
+  // A 1 x 3 x 2 x 2 output over a 20 x 10 image: left cells (0, 0, -2) (a wall, unnormalized),
+  // right cells (0, -1, 0) (the floor); the bottom-right cell is zero.
+  const int size[4] = {1, 3, 2, 2};
+  cv::Mat blob(4, size, CV_32F, cv::Scalar(0));
+  float* d = blob.ptr<float>();
+  for (int p : {0, 2}) d[8 + p] = -2.0f;  // channel z, cells (0, 0) and (1, 0)
+  d[4 + 1] = -1.0f;                       // channel y, cell (0, 1)
+  const cv::Mat n = NormalMapFromBlob(blob, 20, 10);
+  ASSERT_EQ(n.size(), cv::Size(20, 10));
+  ASSERT_EQ(n.type(), CV_32FC3);
+  EXPECT_LT(cv::norm(n.at<cv::Vec3f>(2, 1) - cv::Vec3f(0, 0, -1)), 1e-6);   // inside a wall cell
+  EXPECT_LT(cv::norm(n.at<cv::Vec3f>(2, 18) - cv::Vec3f(0, -1, 0)), 1e-6);  // inside the floor
+  for (int y = 0; y < 10; ++y)
+    for (int x = 0; x < 20; ++x) {
+      const double norm = cv::norm(n.at<cv::Vec3f>(y, x));
+      EXPECT_TRUE(norm == 0 || std::abs(norm - 1) < 1e-5) << x << "," << y;
+    }
+  EXPECT_THROW(NormalMapFromBlob(cv::Mat(4, std::vector<int>{1, 2, 2, 2}.data(), CV_32F), 4, 4),
+               Error);
+}
+
 }  // namespace
 }  // namespace vloc

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <opencv2/imgproc.hpp>
+
 #include "common/util/error.h"
 
 namespace vloc {
@@ -40,6 +42,31 @@ LocalFeatures FeatureMapToLocalFeatures(const cv::Mat& blob, int image_width, in
   return f;
 }
 
+cv::Mat NormalMapFromBlob(const cv::Mat& blob, int image_width, int image_height) {
+  if (blob.dims != 4 || blob.size[0] != 1 || blob.size[1] != 3 || blob.depth() != CV_32F)
+    throw Error("a normal map output must be a 1 x 3 x H x W float blob");
+  const int rows = blob.size[2], cols = blob.size[3];
+  std::vector<cv::Mat> planes;
+  for (int c = 0; c < 3; ++c) {
+    const cv::Mat plane(
+        rows, cols, CV_32FC1,
+        const_cast<float*>(blob.ptr<float>()) + static_cast<size_t>(c) * rows * cols);
+    cv::Mat up;
+    cv::resize(plane, up, cv::Size(image_width, image_height), 0, 0, cv::INTER_LINEAR);
+    planes.push_back(up);
+  }
+  cv::Mat normals;
+  cv::merge(planes, normals);
+  for (int y = 0; y < normals.rows; ++y) {
+    cv::Vec3f* n = normals.ptr<cv::Vec3f>(y);
+    for (int x = 0; x < normals.cols; ++x) {
+      const float norm = static_cast<float>(cv::norm(n[x]));
+      n[x] = norm > 1e-6f && std::isfinite(norm) ? n[x] / norm : cv::Vec3f(0, 0, 0);
+    }
+  }
+  return normals;
+}
+
 DenseNetwork::DenseNetwork(const std::filesystem::path& model, const LearnedOptions& preprocessing,
                            std::vector<std::string> layers)
     : path_(model),
@@ -56,7 +83,7 @@ DenseNetwork::DenseNetwork(const std::filesystem::path& model, const LearnedOpti
   }
 }
 
-std::vector<LocalFeatures> DenseNetwork::Describe(const cv::Mat& rgb) {
+std::vector<cv::Mat> DenseNetwork::Forward(const cv::Mat& rgb) {
   std::vector<cv::Mat> outs;
   try {
     net_.setInput(NetworkInputBlob(rgb, preprocessing_));
@@ -65,6 +92,11 @@ std::vector<LocalFeatures> DenseNetwork::Describe(const cv::Mat& rgb) {
     throw Error(path_.string() + ": the network failed on a " + std::to_string(rgb.cols) + "x" +
                 std::to_string(rgb.rows) + " image (" + std::string(e.err) + ")");
   }
+  return outs;
+}
+
+std::vector<LocalFeatures> DenseNetwork::Describe(const cv::Mat& rgb) {
+  const std::vector<cv::Mat> outs = Forward(rgb);
   std::vector<LocalFeatures> levels;
   for (size_t i = 0; i < outs.size(); ++i) {
     try {

@@ -29,6 +29,12 @@ namespace vloc {
 // A feature map (1 x C x H x W float blob) as local features over an image of the given size.
 LocalFeatures FeatureMapToLocalFeatures(const cv::Mat& blob, int image_width, int image_height);
 
+// A surface-normal network's output (1 x 3 x H x W: the camera-frame normal, x right, y down,
+// z forward, per cell) as a normal map of the image's size: bilinear upsampling, then unit
+// length; (0, 0, 0) where the output vanishes (thesis Sec. 4.4.1 estimates query normals with
+// a network; vloc-verify --normal-model).
+cv::Mat NormalMapFromBlob(const cv::Mat& blob, int image_width, int image_height);
+
 class DenseNetwork {
  public:
   // Throws FormatError if the model cannot be read.
@@ -37,6 +43,8 @@ class DenseNetwork {
   // One LocalFeatures per layer, in the order given. `rgb`: CV_8UC3. Throws Error naming the
   // model if a layer is missing or the network fails.
   std::vector<LocalFeatures> Describe(const cv::Mat& rgb);
+  // The raw output blobs of the layers, in the order given.
+  std::vector<cv::Mat> Forward(const cv::Mat& rgb);
 
  private:
   std::filesystem::path path_;

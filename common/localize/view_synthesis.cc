@@ -92,7 +92,8 @@ cv::Mat LiftAllPixels(const RgbdImage& image, const LiftOptions& lift) {
       if (!(d[x] > lift.min_depth_m) || !std::isfinite(d[x]) ||
           (lift.max_depth_m > 0 && d[x] > lift.max_depth_m))
         continue;
-      const Eigen::Vector3d p = image.camera.Unproject({x + 0.5, y + 0.5}) * static_cast<double>(d[x]);
+      const Eigen::Vector3d p =
+          image.camera.Unproject({x + 0.5, y + 0.5}) * static_cast<double>(d[x]);
       out[x] = cv::Vec3f(static_cast<float>(p.x()), static_cast<float>(p.y()),
                          static_cast<float>(p.z()));
     }
@@ -159,8 +160,7 @@ ColouredPoints LoadScanPoints(const Kapture& mapping, const fs::path& mapping_ro
       const cv::Vec3f* row = xyz.ptr<cv::Vec3f>(y);
       for (int x = 0; x < rgb.cols; x += options.point_stride) {
         if (!std::isfinite(row[x][2])) continue;
-        const Eigen::Vector3d p =
-            world_from_cam * Eigen::Vector3d(row[x][0], row[x][1], row[x][2]);
+        const Eigen::Vector3d p = world_from_cam * Eigen::Vector3d(row[x][0], row[x][1], row[x][2]);
         points.xyz.push_back(p.cast<float>());
         points.rgb.push_back(rgb.at<cv::Vec3b>(y, x));
         points.size_m.push_back(options.point_stride * pixel_at_1m * row[x][2]);
@@ -190,8 +190,7 @@ Rendering RenderPoints(const std::vector<const ColouredPoints*>& scans, const Ca
   const double focal = camera.MeanFocal();
   for (const ColouredPoints* points_ptr : scans) {
     const ColouredPoints& points = *points_ptr;
-    const bool adaptive =
-        options.max_splat_px > 0 && points.size_m.size() == points.xyz.size();
+    const bool adaptive = options.max_splat_px > 0 && points.size_m.size() == points.xyz.size();
     for (size_t i = 0; i < points.xyz.size(); ++i) {
       const Eigen::Vector3d p = rot * points.xyz[i].cast<double>() + cam_from_world.translation;
       if (p.z() <= 1e-3) continue;
@@ -329,6 +328,18 @@ VerificationScores ScoreRendering(const QueryView& query, const Rendering& rende
     throw Error("view synthesis: the query's normal map differs from the image in size");
   if (!query.ignore.empty() && query.ignore.size() != query_rgb.size())
     throw Error("view synthesis: the query's label map differs from the image in size");
+  {
+    // PSNR over the really rendered pixels: how well the rendering reproduces the query.
+    cv::Mat diff;
+    cv::absdiff(query_rgb, rendering.rgb, diff);
+    diff.convertTo(diff, CV_32FC3);
+    diff = diff.mul(diff);
+    if (cv::countNonZero(rendering.rendered) > 0) {
+      const cv::Scalar mean = cv::mean(diff, rendering.rendered);
+      const double mse = (mean[0] + mean[1] + mean[2]) / 3.0;
+      s.psnr = mse > 0 ? 10 * std::log10(255.0 * 255.0 / mse) : 99.0;
+    }
+  }
   cv::Mat qg, rg;
   cv::cvtColor(query_rgb, qg, cv::COLOR_RGB2GRAY);
   cv::cvtColor(rendering.rgb, rg, cv::COLOR_RGB2GRAY);
@@ -488,8 +499,8 @@ ScanGraph BuildScanGraph(const Kapture& mapping, const fs::path& mapping_root,
         ++g.total;
         const float d = image.depth.at<float>(y, x);
         if (!(d > lift.min_depth_m) || !std::isfinite(d)) continue;
-        g.samples.push_back(world_from_cam * (image.camera.Unproject({x + 0.5, y + 0.5}) *
-                                              static_cast<double>(d)));
+        g.samples.push_back(world_from_cam *
+                            (image.camera.Unproject({x + 0.5, y + 0.5}) * static_cast<double>(d)));
       }
     images[i] = std::move(g);
   });
@@ -511,7 +522,8 @@ ScanGraph BuildScanGraph(const Kapture& mapping, const fs::path& mapping_root,
     if (static_cast<int>(near.size()) > options.nearest_scans) near.resize(options.nearest_scans);
     for (const auto& [distance, id] : near) {
       int seen = 0;
-      for (const Eigen::Vector3d& w : image.samples) seen += ScanSees(scan_images.at(id), w, options);
+      for (const Eigen::Vector3d& w : image.samples)
+        seen += ScanSees(scan_images.at(id), w, options);
       const double overlap = image.total > 0 ? static_cast<double>(seen) / image.total : 0.0;
       if (overlap > options.min_overlap) links[i].emplace_back(id, overlap);
     }
@@ -529,7 +541,8 @@ void WriteScanGraph(const fs::path& path, const ScanGraph& graph) {
   nlohmann::json images = nlohmann::json::object();
   for (const auto& [image, links] : graph.links) {
     nlohmann::json list = nlohmann::json::array();
-    for (const auto& [scan, overlap] : links) list.push_back({{"scan", scan}, {"overlap", overlap}});
+    for (const auto& [scan, overlap] : links)
+      list.push_back({{"scan", scan}, {"overlap", overlap}});
     images[image] = list;
   }
   WriteJsonArtifact(path, kScanGraphFormat, {{"parameters", graph.parameters}, {"images", images}});
@@ -542,8 +555,9 @@ ScanGraph ReadScanGraph(const fs::path& path, const ScanIndex& scans) {
     graph.parameters = j.value("parameters", nlohmann::json::object());
     for (const auto& [image, list] : j.at("images").items()) {
       if (!scans.scan_of.count(image))
-        throw FormatError(path.string(), "image '" + image + "' is not a posed mapping image of "
-                                         "this dataset (a graph of another dataset?)");
+        throw FormatError(path.string(), "image '" + image +
+                                             "' is not a posed mapping image of "
+                                             "this dataset (a graph of another dataset?)");
       auto& links = graph.links[image];
       for (const nlohmann::json& l : list) {
         const std::string scan = l.at("scan").get<std::string>();

@@ -121,8 +121,7 @@ Rendering RenderPoints(const std::vector<const ColouredPoints*>& scans, const Ca
                        const Rigid3d& cam_from_world, const ViewSynthesisOptions& options);
 inline Rendering RenderPoints(const ColouredPoints& points, const Camera& camera,
                               const Rigid3d& cam_from_world, const ViewSynthesisOptions& options) {
-  return RenderPoints(std::vector<const ColouredPoints*>{&points}, camera, cam_from_world,
-                      options);
+  return RenderPoints(std::vector<const ColouredPoints*>{&points}, camera, cam_from_world, options);
 }
 
 // The query side: its photograph and, for DenseNV/DensePNV and +S, its normal map and the
@@ -135,11 +134,12 @@ struct QueryView {
 
 struct VerificationScores {
   double densepv = 0, densenv = 0, densepnv = 0;
-  double score = 0;          // the one options.score selects
-  int cells = 0;             // DensePV cells
-  int normal_cells = 0;      // cells with normals on both sides
-  int ignored_cells = 0;     // cells left out by +S
-  cv::Mat error_map;         // CV_32FC1 per grid cell: descriptor distance, NaN where not valid
+  double score = 0;       // the one options.score selects
+  int cells = 0;          // DensePV cells
+  int normal_cells = 0;   // cells with normals on both sides
+  int ignored_cells = 0;  // cells left out by +S
+  double psnr = 0;        // dB, of the really rendered pixels against the query (0: none)
+  cv::Mat error_map;      // CV_32FC1 per grid cell: descriptor distance, NaN where not valid
   bool Empty(const ViewSynthesisOptions& options) const;
 };
 VerificationScores ScoreRendering(const QueryView& query, const Rendering& rendering,

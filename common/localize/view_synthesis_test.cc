@@ -82,6 +82,8 @@ TEST(ViewSynthesis, DensePvPrefersTheTruePose) {
       ScoreRendering({rgb, {}, {}}, RenderPoints(points, camera, off, o), o);
   EXPECT_GT(at_truth.cells, 100);
   EXPECT_GT(at_truth.score, 2 * moved.score) << at_truth.score << " vs " << moved.score;
+  EXPECT_GT(at_truth.psnr, 20.0);  // 2 px splats of every pixel (the test above)
+  EXPECT_GT(at_truth.psnr, moved.psnr + 3);
   // Behind the camera: nothing rendered, no score.
   const Rigid3d behind(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, 0, -10));
   const VerificationScores none =
@@ -129,7 +131,7 @@ TEST(ViewSynthesis, PlaneNormalsFromDepth) {
     for (int x = 0; x < 80; ++x) {
       const Eigen::Vector3d ray = camera.Unproject({x + 0.5, y + 0.5});
       double t = 3.0 / (ray.z() - 0.5 * ray.x());  // on z = 3 + 0.5 x
-      if (x >= 50) t = 2.0 / ray.z();               // the box face z = 2
+      if (x >= 50) t = 2.0 / ray.z();              // the box face z = 2
       const Eigen::Vector3d p = ray * t;
       xyz.at<cv::Vec3f>(y, x) = cv::Vec3f(p.x(), p.y(), p.z());
     }

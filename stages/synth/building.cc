@@ -22,8 +22,7 @@ int Textured(SceneMesh* mesh, const cv::Mat& texture, BuildingLabel label, bool 
   return mesh->AddMaterial(m);
 }
 
-int Plain(SceneMesh* mesh, const Eigen::Vector3f& colour, BuildingLabel label,
-          bool unlit = false) {
+int Plain(SceneMesh* mesh, const Eigen::Vector3f& colour, BuildingLabel label, bool unlit = false) {
   Material m;
   m.color = colour;
   m.unlit = unlit;
@@ -107,8 +106,7 @@ nlohmann::json BuildingLabelClasses() {
       {L::kWindow, "window", "fixed"},     {L::kLight, "light", "fixed"},
       {L::kDesk, "desk", "stable"},        {L::kChair, "chair", "transient"},
       {L::kShelf, "shelf", "stable"},      {L::kCabinet, "cabinet", "stable"},
-      {L::kPoster, "poster", "transient"},
-      {L::kPerson, "person", "people"}};
+      {L::kPoster, "poster", "transient"}, {L::kPerson, "person", "people"}};
   nlohmann::json out = nlohmann::json::array();
   for (const auto& [label, name, superclass] : classes)
     out.push_back({{"id", static_cast<int>(label)}, {"name", name}, {"superclass", superclass}});
@@ -168,10 +166,9 @@ Building BuildBuilding(const BuildingOptions& options, uint64_t seed) {
   const int light = Plain(&base, {1.0f, 1.0f, 0.95f}, L::kLight, true);
   const int window = Plain(&base, {0.85f, 0.92f, 1.0f}, L::kWindow, true);
   const int door = Textured(&base, MakeDoor(48, 104, rng), L::kDoor);
-  const int desk[4] = {Textured(&base, MakeWood(128, rng), L::kDesk),
-                       Plain(&base, {0.15f, 0.2f, 0.35f}, L::kDesk),
-                       Plain(&base, {0.55f, 0.56f, 0.58f}, L::kDesk),
-                       Plain(&base, {0.08f, 0.08f, 0.1f}, L::kDesk)};
+  const int desk[4] = {
+      Textured(&base, MakeWood(128, rng), L::kDesk), Plain(&base, {0.15f, 0.2f, 0.35f}, L::kDesk),
+      Plain(&base, {0.55f, 0.56f, 0.58f}, L::kDesk), Plain(&base, {0.08f, 0.08f, 0.1f}, L::kDesk)};
   // Every piece of furniture shares these four looks; the label follows the piece.
   int furniture[4][4];
   const BuildingLabel piece_labels[4] = {L::kDesk, L::kChair, L::kShelf, L::kCabinet};

@@ -9,6 +9,7 @@
 #include "common/image/image_io.h"
 #include "common/io/kapture.h"
 #include "common/util/text.h"
+#include "stages/synth/query_maps.h"
 #include "stages/synth/special.h"
 #include "common/io/text_artifacts.h"
 #include "common/util/random.h"
@@ -114,6 +115,45 @@ TEST(SynthBuilding, DepthBackProjectsIntoOtherScans) {
   EXPECT_GT(agreement.checked, 300);
   EXPECT_GT(agreement.depth_ok, 0.97);
   EXPECT_LT(agreement.colour_diff, 10.0);
+}
+
+TEST(SynthBuilding, QueryMapsAreTheSurfacesNormalsAndLabels) {
+  // A wall (label 3) at y = 4 seen by a camera at the origin looking north (+y): every pixel
+  // sees it, its normal faces the camera (-z in the camera frame), and its label is the wall's.
+  SceneMesh mesh;
+  Material m;
+  m.label = 3;
+  const int wall = mesh.AddMaterial(m);
+  mesh.AddQuad({-50, 4, -50}, {100, 0, 0}, {0, 0, 100}, wall, 1.0f);
+  const RayCaster caster(mesh);
+  const Camera camera = Camera::Create(CameraModelId::kSimpleRadial, 64, 48, {50, 32, 24, -0.02});
+  const Rigid3d pose = CamFromWorldFromCenter(CamFromWorldRotation(0, 0), Eigen::Vector3d::Zero());
+  const QueryMaps maps = RenderQueryMaps(caster, camera, pose);
+  ASSERT_EQ(maps.normals.size(), cv::Size(64, 48));
+  for (int y = 0; y < 48; ++y)
+    for (int x = 0; x < 64; ++x) {
+      EXPECT_EQ(maps.labels.at<uint16_t>(y, x), 3);
+      ASSERT_LT(cv::norm(maps.normals.at<cv::Vec3f>(y, x) - cv::Vec3f(0, 0, -1)), 1e-6);
+    }
+  // Looking south: nothing is seen, no normal, no label.
+  const Rigid3d away =
+      CamFromWorldFromCenter(CamFromWorldRotation(180, 0), Eigen::Vector3d::Zero());
+  const QueryMaps none = RenderQueryMaps(caster, camera, away);
+  EXPECT_EQ(cv::countNonZero(none.labels), 0);
+  EXPECT_EQ(QueryMapPath("d", "query/q0001.jpg", ".normal.png"),
+            std::filesystem::path("d/query/q0001.normal.png"));
+}
+
+TEST(SynthBuilding, QueryMapsAreWrittenWithTheDataset) {
+  const GeneratedScene scene = GenerateScene("building", "tiny", 1);
+  ASSERT_FALSE(scene.label_classes.empty());
+  int with_maps = 0;
+  for (const View& v : scene.views) with_maps += v.maps;
+  EXPECT_EQ(with_maps, 16);  // the queries
+  bool chair = false;
+  for (const auto& c : scene.label_classes)
+    chair |= c.at("name") == "chair" && c.at("superclass") == "transient";
+  EXPECT_TRUE(chair);
 }
 
 TEST(SynthCity, QueriesSeeTheCityAndDifferFromTheDatabase) {

@@ -16,6 +16,7 @@
 #include "common/io/kapture.h"
 #include "common/io/provenance.h"
 #include "common/io/text_artifacts.h"
+#include "common/localize/dense_network.h"
 #include "common/util/cli.h"
 #include "common/util/error.h"
 #include "common/util/logging.h"
@@ -61,7 +62,8 @@ cv::Mat VerificationPicture(const cv::Mat& query, const Scored& s) {
 // one query needs are all kept while it runs).
 class ScanCache {
  public:
-  ScanCache(const VerifyStageOptions& options, const KaptureDataset& dataset, const ScanIndex& scans)
+  ScanCache(const VerifyStageOptions& options, const KaptureDataset& dataset,
+            const ScanIndex& scans)
       : options_(options), dataset_(dataset), scans_(scans) {}
 
   // The points of `ids`, loading the missing ones on `threads` threads.
@@ -115,8 +117,9 @@ struct VerifyContext {
   const std::map<std::string, const Camera*>& query_cameras;
   fs::path query_images;
   const ScanIndex& scans;
-  const ScanGraph* graph;                 // null: each candidate renders its own scan
-  const std::set<int>* ignored_labels;    // null: +S off
+  const ScanGraph* graph;               // null: each candidate renders its own scan
+  const std::set<int>* ignored_labels;  // null: +S off
+  DenseNetwork* normal_network;         // null: normals from files or none
   ScanCache& cache;
   int threads = 1;
 };
@@ -135,6 +138,14 @@ QueryView LoadQueryView(const VerifyContext& ctx, const std::string& query) {
     if (!fs::exists(path)) throw Error(path.string() + ": no normal map for query " + query);
     view.normals = ReadNormalMap(path, view.rgb.cols, view.rgb.rows);
   }
+  if (ctx.normal_network) {
+    try {
+      view.normals = NormalMapFromBlob(ctx.normal_network->Forward(view.rgb).at(0), view.rgb.cols,
+                                       view.rgb.rows);
+    } catch (const Error& e) {
+      throw Error(ctx.options.normal_model.string() + ": " + e.what());
+    }
+  }
   if (ctx.ignored_labels) {
     const fs::path path = map_path(ctx.options.query_labels, ".label.png");
     if (!fs::exists(path)) throw Error(path.string() + ": no label map for query " + query);
@@ -142,7 +153,8 @@ QueryView LoadQueryView(const VerifyContext& ctx, const std::string& query) {
     view.ignore = cv::Mat(labels.size(), CV_8UC1, cv::Scalar(0));
     for (int y = 0; y < labels.rows; ++y)
       for (int x = 0; x < labels.cols; ++x)
-        if (ctx.ignored_labels->count(labels.at<uint16_t>(y, x))) view.ignore.at<uint8_t>(y, x) = 255;
+        if (ctx.ignored_labels->count(labels.at<uint16_t>(y, x)))
+          view.ignore.at<uint8_t>(y, x) = 255;
   }
   return view;
 }
@@ -176,6 +188,7 @@ nlohmann::json CandidateRecord(const Scored& s) {
     j["cells"] = s.score.cells;
     if (s.score.ignored_cells > 0) j["ignored_cells"] = s.score.ignored_cells;
     j["coverage"] = s.rendering.coverage;
+    j["psnr"] = s.score.psnr;
     j["scans"] = s.scans_rendered;
     j["seconds"] = s.seconds;
   }
@@ -318,9 +331,14 @@ void VerifyStageOptions::Check() const {
   CheckOption(!candidates.empty() && !output.empty(), "--candidates and --output are required");
   CheckOption(max_candidates >= 1, "--max-candidates must be >= 1");
   CheckOption(scan_cache >= 0, "--scan-cache must be >= 0");
-  CheckOption(!synthesis.NeedsNormals() || !query_normals.empty(),
+  CheckOption(!synthesis.NeedsNormals() || !query_normals.empty() || !normal_model.empty(),
               "--score " + NameOf(VerificationScoreNames(), synthesis.score) +
-                  " compares surface normals: give the query normal maps with --query-normals");
+                  " compares surface normals: give the query normal maps with --query-normals "
+                  "or a network with --normal-model");
+  CheckOption(query_normals.empty() || normal_model.empty(),
+              "--query-normals and --normal-model are two sources of the same normals: give one");
+  CheckOption(normal_model.empty() || fs::exists(normal_model),
+              "--normal-model " + normal_model.string() + ": no such file");
   CheckOption(query_normals.empty() || fs::is_directory(query_normals),
               "--query-normals " + query_normals.string() + ": no such folder");
   CheckOption(ignore_classes.empty() || !query_labels.empty(),
@@ -353,6 +371,13 @@ void AddVerifyOptions(CLI::App& app, VerifyStageOptions* o) {
                  "the score that chooses the pose (densenv/densepnv need --query-normals)");
   app.add_option("--query-normals", o->query_normals,
                  "folder of query normal maps <record minus extension>.normal.png");
+  app.add_option("--normal-model", o->normal_model,
+                 "a network (ONNX, ...) predicting the query normals (3 x H x W, camera frame)");
+  app.add_option("--normal-layer", o->normal_layer, "--normal-model: its output layer")
+      ->capture_default_str();
+  app.add_option("--normal-max-image-side", o->normal_network.max_image_side,
+                 "--normal-model: downscale its input to this longer side (0 = no)")
+      ->capture_default_str();
   app.add_option("--query-labels", o->query_labels,
                  "folder of query label maps <record minus extension>.label.png + classes.json");
   app.add_option("--ignore-classes", o->ignore_classes,
@@ -463,7 +488,21 @@ int RunVerify(VerifyStageOptions options, const nlohmann::json& resolved) {
   const fs::path details = ShardedPath(options.details.string(), options.shard);
   const fs::path output = ShardedPath(options.output.string(), options.shard);
   JsonLinesWriter out(details, kVerificationFormat, !options.overwrite);
-  const std::vector<std::string> todo = out.Pending(queries);
+  std::vector<std::string> todo = out.Pending(queries);
+  // Queries whose first candidates share a scan run one after another, so that the scan cache
+  // serves them (the outputs are per query: the order changes nothing but the time).
+  auto first_scan = [&](const std::string& query) {
+    for (const nlohmann::json& c : records.at(query).at("candidates")) {
+      auto it = scans.scan_of.find(c.value("image", ""));
+      if (c.contains("cam_from_world") && it != scans.scan_of.end()) return it->second;
+    }
+    return std::string();
+  };
+  std::map<std::string, std::string> order_key;
+  for (const std::string& q : todo) order_key[q] = first_scan(q);
+  std::stable_sort(todo.begin(), todo.end(), [&](const std::string& a, const std::string& b) {
+    return order_key.at(a) < order_key.at(b);
+  });
   VLOC_LOG(Info) << NameOf(VerificationScoreNames(), options.synthesis.score)
                  << (ignored ? "+S" : "") << (graph ? " with the scan graph" : "") << " for "
                  << todo.size() << " queries, up to " << options.max_candidates
@@ -474,6 +513,12 @@ int RunVerify(VerifyStageOptions options, const nlohmann::json& resolved) {
   double load_total = 0, score_total = 0, wall_total = 0;
   int64_t candidates_scored = 0;
   ScanCache cache(options, dataset, scans);
+  std::unique_ptr<DenseNetwork> normal_network;
+  if (!options.normal_model.empty()) {
+    normal_network = std::make_unique<DenseNetwork>(options.normal_model, options.normal_network,
+                                                    std::vector<std::string>{options.normal_layer});
+    provenance.AddInput(options.normal_model);
+  }
   const VerifyContext context{options,
                               dataset,
                               query_cameras,
@@ -481,6 +526,7 @@ int RunVerify(VerifyStageOptions options, const nlohmann::json& resolved) {
                               scans,
                               graph ? &*graph : nullptr,
                               ignored ? &*ignored : nullptr,
+                              normal_network.get(),
                               cache,
                               threads};
   for (const std::string& query : todo) {
@@ -500,6 +546,8 @@ int RunVerify(VerifyStageOptions options, const nlohmann::json& resolved) {
   for (const nlohmann::json& r : ReadJsonLines(details, kVerificationFormat))
     if (r.contains("cam_from_world"))
       poses.push_back({r.at("name").get<std::string>(), PoseFromJson(r.at("cam_from_world"))});
+  std::sort(poses.begin(), poses.end(),
+            [](const NamedPose& a, const NamedPose& b) { return a.name < b.name; });
   WritePoses(output, poses);
   provenance.AddInput(options.candidates);
   provenance.AddOutput(output);

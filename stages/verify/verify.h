@@ -6,7 +6,9 @@
 // rendered into the query camera at the candidate pose and compared with the query
 // (common/localize/view_synthesis.h). The candidate with the highest --score becomes the
 // query's pose: densepv (appearance), densenv (surface normals; needs --query-normals) or
-// densepnv (appearance weighted by normal agreement; needs --query-normals). With
+// densepnv (appearance weighted by normal agreement; needs --query-normals, or --normal-model,
+// a network predicting them: its 3-channel output, the camera-frame normal per cell, is
+// upsampled to the query; common/localize/dense_network.h). With
 // --query-labels and --ignore-classes (names or superclasses, e.g. "people,transient"), the
 // query's pixels of those classes are left out of every score ("+S", Sec. 4.4.2).
 //
@@ -32,6 +34,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/localize/view_synthesis.h"
+#include "common/retrieval/learned.h"
 #include "common/util/shard.h"
 #include "common/io/kapture.h"
 
@@ -39,19 +42,26 @@ namespace vloc {
 
 struct VerifyStageOptions {
   std::filesystem::path dataset;
-  DatasetParts parts;                // --mapping-part, --query-part
-  std::filesystem::path candidates;  // vloc-local-reconstruct --variant rgbd --output
-  std::filesystem::path output;      // verified poses
+  DatasetParts parts;                      // --mapping-part, --query-part
+  std::filesystem::path candidates;        // vloc-local-reconstruct --variant rgbd --output
+  std::filesystem::path output;            // verified poses
   std::filesystem::path build_scan_graph;  // non-empty: only build the scan graph into it
   std::filesystem::path scan_graph;        // non-empty: render linked scans too
   ScanGraphOptions graph;
-  std::filesystem::path query_normals;          // folder of query normal maps
-  std::filesystem::path query_labels;           // folder of query label maps + classes.json
-  std::vector<std::string> ignore_classes;      // class names or superclasses (+S)
-  int scan_cache = 8;                           // scans kept in memory across queries
-  std::filesystem::path details;     // default "<output stem>.details.jsonl"
-  std::filesystem::path pictures;    // empty: none
-  int max_candidates = 10;           // candidates verified per query, in their rank order
+  std::filesystem::path query_normals;   // folder of query normal maps
+  std::filesystem::path normal_model;    // or a network that predicts them
+  std::string normal_layer = "normals";  // its output layer
+  LearnedOptions normal_network = [] {   // its input: longer side 256 (thesis 4.4.1)
+    LearnedOptions o;
+    o.max_image_side = 256;
+    return o;
+  }();
+  std::filesystem::path query_labels;       // folder of query label maps + classes.json
+  std::vector<std::string> ignore_classes;  // class names or superclasses (+S)
+  int scan_cache = 8;                       // scans kept in memory across queries
+  std::filesystem::path details;            // default "<output stem>.details.jsonl"
+  std::filesystem::path pictures;           // empty: none
+  int max_candidates = 10;                  // candidates verified per query, in their rank order
   ViewSynthesisOptions synthesis;
   int threads = 0;  // 0 = all cores; parallel over the scans and candidates of a query
   Shard shard;

@@ -29,6 +29,54 @@ for p in sparse dense; do
   [[ -s "$RUN/indoor-$p/lr-rgbd.poses.txt.prov.json" ]] || fail "$p: poses provenance"
 done
 
+# Pose verification variants (thesis Sec. 4.4) on the tiny building: DenseNV/DensePNV on the
+# exact query normals vloc-synth writes, +S on its label maps, the scan graph; every row has a
+# pose for every query, the details carry the normal scores, the graph links scans.
+expect_exit 0 "${MK[@]}" DATASET="$WORK/data/building-tiny" \
+  PIPELINES="indoor-dense indoor-pv indoor-pnv indoor-semantic indoor-graph"
+for row in DensePV DenseNV DensePNV DensePV+S DensePNV+S DensePV-graph DensePNV-graph; do
+  CHECKS=$((CHECKS + 1))
+  awk -v r="$row" '$1 == r && $NF == "16/16" {found = 1} END {exit !found}' "$RUN/report/table.txt" ||
+    fail "$row row with 16/16 localized missing: $(cat "$RUN/report/table.txt")"
+done
+CHECKS=$((CHECKS + 1))
+grep -q '"densenv"' "$RUN/indoor-dense/verify-pnv.details.jsonl" || fail "DensePNV: no densenv"
+CHECKS=$((CHECKS + 1))
+grep -q '"ignored_cells"' "$RUN/indoor-dense/verify-pv-s.details.jsonl" || fail "+S: nothing ignored"
+CHECKS=$((CHECKS + 1))
+grep -q '"vloc.scan_graph"' "$RUN/scan-graph.json" && grep -q '"overlap"' "$RUN/scan-graph.json" ||
+  fail "scan graph: format or links missing"
+CHECKS=$((CHECKS + 1))
+grep -q '"scans":2' "$RUN/indoor-dense/verify-pv-graph.details.jsonl" ||
+  fail "scan graph: no candidate rendered a linked scan"
+VERIFY=("$BIN/verify/vloc-verify" --dataset "$WORK/data/building-tiny"
+        --candidates "$RUN/indoor-dense/lr-rgbd.jsonl")
+# Normals asked for but not given; an unknown class; a missing normal map (one line naming it).
+expect_exit 2 "${VERIFY[@]}" -o "$WORK/v/x.txt" --score densepnv
+expect_contains "$ERR" "--query-normals" "normals required"
+expect_exit 2 "${VERIFY[@]}" -o "$WORK/v/x.txt" --query-labels "$WORK/data/building-tiny/query/labels" \
+  --ignore-classes chairs
+expect_contains "$ERR" "transient" "known classes listed"
+cp -r "$WORK/data/building-tiny/query/normals" "$WORK/normals"
+rm "$WORK/normals/query/q0003.normal.png"
+expect_exit 1 "${VERIFY[@]}" -o "$WORK/v/x.txt" --score densenv --query-normals "$WORK/normals" \
+  --log-level error
+expect_lines "$ERR" 1 "missing normal map: one line"
+expect_contains "$ERR" "q0003.normal.png" "missing normal map named"
+# Query normals from a user's network (a tiny ONNX model the test builds: every pixel a wall
+# facing the camera): every query verified by DenseNV; a bad layer is one line naming it.
+/usr/bin/python3 "$SRC/tests/support/make_tiny_normal_onnx.py" "$WORK/normals.onnx"
+expect_exit 0 "${VERIFY[@]}" -o "$WORK/v/net.txt" --score densenv --normal-model "$WORK/normals.onnx"
+CHECKS=$((CHECKS + 1))
+[[ $(grep -c '"status":"verified"' "$WORK/v/net.details.jsonl") == 16 ]] &&
+  grep -q '"normal_cells"' "$WORK/v/net.details.jsonl" || fail "normal network: 16 verified by DenseNV"
+expect_exit 1 "${VERIFY[@]}" -o "$WORK/v/x.txt" --score densenv --normal-model "$WORK/normals.onnx" \
+  --normal-layer conv9 --log-level error
+expect_lines "$ERR" 1 "unknown normal layer: one line"
+expect_contains "$ERR" "conv9" "unknown normal layer named"
+expect_exit 2 "${VERIFY[@]}" -o "$WORK/v/x.txt" --score densenv --normal-model "$WORK/normals.onnx" \
+  --query-normals "$WORK/normals"
+
 # The easy case: database images as queries, at their own poses.
 /usr/bin/python3 "$SRC/tests/support/make_selfquery_dataset.py" "$WORK/data/building-tiny" \
   "$WORK/data/selfquery" 6
@@ -92,6 +140,17 @@ CHECKS=$((CHECKS + 1))
 PV="$WORK/out/selfquery-tiny/indoor-dense/verify-pv.details.jsonl"
 CHECKS=$((CHECKS + 1))
 head -1 "$PV" | grep -q '"vloc.verification"' || fail "DensePV: format line"
+# The rendering at a database view's exact pose reproduces it: PSNR of the really rendered
+# pixels >= 27 dB (measured 29.0-30.3 dB: every 2nd pixel of the scan as 2 px splats, i.e. a
+# half-resolution copy, against the JPEG; a wrong pose or a misregistered scan gives < 20).
+CHECKS=$((CHECKS + 1))
+/usr/bin/python3 - "$PV" <<'PY' || fail "DensePV easy case: rendering PSNR below 27 dB"
+import json, sys
+records = [json.loads(l) for l in open(sys.argv[1]).read().splitlines()[1:]]
+psnr = [r["candidates"][r["best"]]["psnr"] for r in records]
+print("PSNR at the true poses: " + " ".join("%.1f" % p for p in psnr))
+sys.exit(0 if len(psnr) == 6 and min(psnr) >= 27 else 1)
+PY
 CHECKS=$((CHECKS + 1))
 [[ $(ls "$WORK/out/selfquery-tiny/indoor-dense/verify-pv.pictures" | wc -l) == 6 ]] ||
   fail "DensePV: pictures"
