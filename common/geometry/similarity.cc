@@ -5,6 +5,7 @@
 
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
+#include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 
 #include "common/util/error.h"
@@ -154,6 +155,18 @@ Eigen::Vector3d MedianGravity(const std::vector<Eigen::Quaterniond>& cam_from_mo
   return g.normalized();
 }
 
+double CollinearityRatio(const std::vector<Eigen::Vector3d>& points) {
+  if (points.size() < 2) return 0;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : points) mean += p;
+  mean /= static_cast<double>(points.size());
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (const auto& p : points) scatter += (p - mean) * (p - mean).transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter);
+  const double largest = eig.eigenvalues()(2), middle = eig.eigenvalues()(1);
+  return largest > 0 ? std::sqrt(std::max(0.0, middle) / largest) : 0;
+}
+
 const NameTable<GeoModel>& GeoModelNames() {
   static const NameTable<GeoModel> table = {{"5dof", GeoModel::k5Dof}, {"7dof", GeoModel::k7Dof}};
   return table;
@@ -218,6 +231,9 @@ GeoRegistration GeoRegister(const std::vector<Eigen::Vector3d>& model_centres,
     std::vector<int> inl;
     double cost;
     inliers_of(*model, &inl, &cost);
+    // A hypothesis that explains not even its own sample (noise beyond the threshold) is no
+    // model: taking it would also make the iteration bound log(1 - 0) = 0.
+    if (static_cast<int>(inl.size()) < sample_size) continue;
     if (inl.size() < best_inliers.size() ||
         (inl.size() == best_inliers.size() && cost >= best_cost))
       continue;
@@ -235,7 +251,8 @@ GeoRegistration GeoRegister(const std::vector<Eigen::Vector3d>& model_centres,
     const double w = static_cast<double>(inl.size()) / n;
     const double p_good = std::pow(w, sample_size);
     if (p_good >= 1 - 1e-12) break;
-    needed = static_cast<int>(std::ceil(std::log(1 - options.confidence) / std::log(1 - p_good)));
+    const double bound = std::ceil(std::log(1 - options.confidence) / std::log1p(-p_good));
+    needed = bound < options.max_iterations ? static_cast<int>(bound) : options.max_iterations;
   }
   const int distinct = best ? CountDistinct(geo_centres, best_inliers, options.threshold_m) : 0;
   out.distinct_positions = distinct;
@@ -250,6 +267,18 @@ GeoRegistration GeoRegister(const std::vector<Eigen::Vector3d>& model_centres,
                       ? "no consistent similarity (cameras coincide or disagree)"
                       : "no consistent similarity (degenerate: collinear or coincident cameras?)";
     return out;
+  }
+  if (!gravity_known) {
+    // 7DoF: the rotation about the line of (nearly) collinear cameras is fixed by noise only.
+    const double ratio = CollinearityRatio(Pick(geo_centres, best_inliers));
+    out.spread_ratio = ratio;
+    if (ratio < options.min_spread_ratio) {
+      out.message = "the inlier cameras are nearly collinear (spread across their line " +
+                    std::to_string(ratio) + " of the spread along it, need " +
+                    std::to_string(options.min_spread_ratio) +
+                    "): the roll about the line is unobservable without gravity (use 5dof)";
+      return out;
+    }
   }
   Sim3d t = *best;
   if (options.refine) {

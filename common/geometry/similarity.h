@@ -54,6 +54,10 @@ Eigen::Vector3d MedianGravity(const std::vector<Eigen::Quaterniond>& cam_from_mo
 enum class GeoModel { k5Dof, k7Dof };
 const NameTable<GeoModel>& GeoModelNames();  // 5dof, 7dof
 
+// sqrt(second / largest eigenvalue) of the points' scatter: 0 for points on a line, 1 for a
+// round blob; how well a set of camera positions fixes a rotation about the line they lie on.
+double CollinearityRatio(const std::vector<Eigen::Vector3d>& points);
+
 struct GeoRegisterOptions {
   GeoModel model = GeoModel::k5Dof;
   double threshold_m = 1.0;  // inlier threshold on camera centre residuals (thesis: 1 m)
@@ -65,6 +69,9 @@ struct GeoRegisterOptions {
   // geotag); the inliers must span at least this many positions, or the registration is
   // refused as degenerate (scale or rotation fixed by noise).
   int min_distinct_positions = 2;
+  // 7DoF: the inliers' positions must spread across their best-fit line at least this much
+  // relative to along it (CollinearityRatio), or the registration is refused as degenerate.
+  double min_spread_ratio = 0.02;
   uint64_t seed = 1;
 
   void Check() const;
@@ -77,6 +84,7 @@ struct GeoRegistration {
   std::vector<char> inliers;  // per correspondence
   int num_inliers = 0;
   int distinct_positions = 0;  // among the inliers
+  double spread_ratio = 0;     // 7DoF: CollinearityRatio of the inliers' geo positions
   double rms_residual_m = 0;   // over the inliers
 };
 

@@ -107,6 +107,45 @@ TEST(Similarity, CollinearCamerasBreak7DofNot5Dof) {
       << "7DoF error " << Error(r7.world_from_model, query);
 }
 
+TEST(Similarity, NearlyCollinearCamerasAreRefusedBy7Dof) {
+  // Cameras along a 30 m street with 2 cm of sideways scatter: 7DoF refuses, naming why, and
+  // 5DoF registers. Spread over a 30 x 10 m area, 7DoF registers too.
+  std::mt19937 rng(9);
+  Scene line = MakeScene(15, 0, 0.02, true, &rng);
+  GeoRegisterOptions o7;
+  o7.model = GeoModel::k7Dof;
+  const GeoRegistration r7 = GeoRegister(line.src, line.dst, line.gravity, o7);
+  EXPECT_FALSE(r7.ok);
+  EXPECT_NE(r7.message.find("collinear"), std::string::npos) << r7.message;
+  EXPECT_LT(r7.spread_ratio, o7.min_spread_ratio);
+  EXPECT_TRUE(GeoRegister(line.src, line.dst, line.gravity, GeoRegisterOptions()).ok);
+  Scene area = MakeScene(15, 0, 0.02, false, &rng);
+  const GeoRegistration spread = GeoRegister(area.src, area.dst, area.gravity, o7);
+  EXPECT_TRUE(spread.ok) << spread.message;
+  EXPECT_GT(spread.spread_ratio, 0.1);
+  // The ratio itself: a line, a square.
+  EXPECT_NEAR(CollinearityRatio({{0, 0, 0}, {1, 0, 0}, {2, 0, 0}}), 0.0, 1e-12);
+  EXPECT_NEAR(CollinearityRatio({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}}), 1.0, 1e-12);
+}
+
+TEST(Similarity, HypothesesWithoutInliersDoNotEndTheSearch) {
+  // Geotags so noisy (3 m) against a 0.5 m threshold that most minimal samples explain nothing,
+  // not even themselves; the few consistent ones must still be found (the first hypothesis
+  // used to be kept with 0 inliers, and log(1 - 0) = 0 in the iteration bound ended the loop).
+  std::mt19937 rng(11);
+  Scene s = MakeScene(40, 0, 0.0, false, &rng);
+  std::normal_distribution<double> g(0, 3.0);
+  for (int i = 8; i < 40; ++i) s.dst[i] += Eigen::Vector3d(g(rng), g(rng), g(rng));
+  GeoRegisterOptions o;
+  o.threshold_m = 0.5;
+  o.min_distinct_positions = 2;
+  const GeoRegistration r = GeoRegister(s.src, s.dst, s.gravity, o);
+  ASSERT_TRUE(r.ok) << r.message;
+  int exact = 0;
+  for (int i = 0; i < 8; ++i) exact += r.inliers[i];
+  EXPECT_EQ(exact, 8);
+}
+
 TEST(Similarity, UnknownAltitudeFitsTheGroundPlane) {
   std::mt19937 rng(5);
   Scene s = MakeScene(12, 2, 0.05, false, &rng);
