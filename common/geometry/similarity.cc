@@ -177,6 +177,8 @@ void GeoRegisterOptions::Check() const {
   CheckOption(max_iterations >= 1, "--max-iterations must be >= 1");
   CheckOption(confidence > 0 && confidence < 1, "--confidence must be in (0, 1)");
   CheckOption(min_distinct_positions >= 2, "--min-positions must be >= 2");
+  CheckOption(min_spread_ratio >= 0 && min_spread_ratio < 1,
+              "--min-spread-ratio must be in [0, 1)");
 }
 
 GeoRegistration GeoRegister(const std::vector<Eigen::Vector3d>& model_centres,

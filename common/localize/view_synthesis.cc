@@ -124,7 +124,8 @@ Eigen::Vector3f PlaneNormal(const cv::Mat& xyz, int x, int y, int window) {
   if (n < 6) return Eigen::Vector3f::Zero();
   const Eigen::Vector3d mean = sum / n;
   const Eigen::Matrix3d cov = outer / n - mean * mean.transpose();
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+  eig.computeDirect(cov);  // closed form: ~10x the iterative solver, enough for a 3x3 fit
   // A plane: the smallest spread clearly below the middle one (not a line or a blob).
   if (!(eig.eigenvalues()(0) < 0.25 * eig.eigenvalues()(1))) return Eigen::Vector3f::Zero();
   Eigen::Vector3d normal = eig.eigenvectors().col(0).normalized();

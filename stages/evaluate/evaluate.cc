@@ -96,22 +96,29 @@ cv::Mat Thumbnail(const fs::path& image, int width) {
   return small;
 }
 
-// Indoor poses "X.poses.txt" (vloc-local-reconstruct --variant rgbd) may have match pictures
-// in "X.matches/<query key with '/' -> '_'>.jpg".
+// Indoor poses may come with a picture per query, "<query key with '/' -> '_'>.jpg": match
+// pictures in "X.matches/" beside "X.poses.txt" (vloc-local-reconstruct --variant rgbd), and
+// verification pictures (query | rendering | error map) in "X.pictures/" beside "X.txt"
+// (vloc-verify --pictures).
 fs::path MatchPicturePath(const fs::path& poses, const std::string& query) {
-  const std::string stem = poses.filename().string();
-  const std::string suffix = ".poses.txt";
-  if (stem.size() <= suffix.size() ||
-      stem.compare(stem.size() - suffix.size(), suffix.size(), suffix))
+  const std::string file = poses.filename().string();
+  auto ends_with = [&](const std::string& suffix) {
+    return file.size() > suffix.size() &&
+           file.compare(file.size() - suffix.size(), suffix.size(), suffix) == 0;
+  };
+  fs::path folder;
+  if (ends_with(".poses.txt"))
+    folder = poses.parent_path() / (file.substr(0, file.size() - 10) + ".matches");
+  else if (ends_with(".txt"))
+    folder = poses.parent_path() / (file.substr(0, file.size() - 4) + ".pictures");
+  else
     return {};
   std::string name = query;
   for (char& c : name)
     if (c == '/') c = '_';
   name = name.substr(0, name.find_last_of('.')) + ".jpg";
-  const fs::path path =
-      poses.parent_path() / (stem.substr(0, stem.size() - suffix.size()) + ".matches") / name;
   std::error_code ec;
-  return fs::is_regular_file(path, ec) ? path : fs::path();
+  return fs::is_regular_file(folder / name, ec) ? folder / name : fs::path();
 }
 
 // The database image closest to a pose (camera centre distance, viewing directions within
@@ -318,9 +325,13 @@ std::vector<ReportExample> Examples(const Method& method, const fs::path& datase
       if (!database.empty())
         example.figures.push_back({Thumbnail(db_images / database, 320), "database",
                                    "nearest database view to the estimate"});
+      const bool verification = matches.parent_path().extension() == ".pictures";
       if (!matches.empty())
-        example.figures.push_back({Thumbnail(matches, 760), "matches",
-                                   "correspondences of the chosen candidate (PnP inliers green)"});
+        example.figures.push_back(
+            {Thumbnail(matches, 760), verification ? "verification" : "matches",
+             verification ? "query | rendering at the chosen pose | per-cell descriptor error "
+                            "(green small, red large, grey not compared)"
+                          : "correspondences of the chosen candidate (PnP inliers green)"});
     } catch (const std::exception& error) {
       VLOC_LOG(Warning) << "example picture skipped: " << error.what();
     }

@@ -117,6 +117,7 @@ std::optional<Rigid3d> RegisterToGeotags(const nlohmann::json& rec,
   (*detail)["inliers"] = g.num_inliers;
   (*detail)["distinct_positions"] = g.distinct_positions;
   (*detail)["rms_residual_m"] = g.rms_residual_m;
+  if (ro.model == GeoModel::k7Dof) (*detail)["spread_ratio"] = g.spread_ratio;
   if (g.ok) {
     (*detail)["scale"] = g.world_from_model.scale;
     return TransformPose(g.world_from_model, PoseFromJson(rec.at("query").at("cam_from_frame")));
@@ -161,6 +162,10 @@ void AddGeoRegisterOptions(CLI::App& app, GeoRegisterStageOptions* o) {
       ->capture_default_str();
   app.add_option("--min-positions", o->registration.min_distinct_positions,
                  "distinct geotag positions the inliers must span")
+      ->capture_default_str();
+  app.add_option("--min-spread-ratio", o->registration.min_spread_ratio,
+                 "7dof: the inliers' spread across their line relative to along it; below, "
+                 "refused as collinear (0 = never)")
       ->capture_default_str();
   app.add_flag("!--no-altitude", o->registration.use_altitude,
                "altitude unknown: register in the ground plane");
