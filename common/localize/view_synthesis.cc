@@ -360,10 +360,12 @@ VerificationScores ScoreRendering(const QueryView& query, const Rendering& rende
   std::map<std::pair<int, int>, Eigen::Index> render_cells, query_cells;
   for (Eigen::Index i = 0; i < rf.size(); ++i) render_cells[cell_of(rf, i)] = i;
   for (Eigen::Index i = 0; i < qf.size(); ++i) query_cells[cell_of(qf, i)] = i;
-  // The cells textured in either image.
+  // The cells textured in either image (or in the query only).
   std::set<std::pair<int, int>> textured;
   if (options.min_contrast > 0) {
-    for (const cv::Mat* g : {&qg, &rg}) {
+    std::vector<const cv::Mat*> sides = {&qg};
+    if (!options.contrast_in_query_only) sides.push_back(&rg);
+    for (const cv::Mat* g : sides) {
       const LocalFeatures t =
           DenseRootSiftFeatures(*g, options.stride_px, options.width_px, options.min_contrast);
       for (Eigen::Index i = 0; i < t.size(); ++i) textured.insert(cell_of(t, i));

@@ -23,7 +23,8 @@
 //  - Scores over the cells of a `stride_px` grid whose `width_px` region was at least
 //    `min_coverage` really rendered (not filled), ScoreRendering:
 //      DensePV  (Eq. 4.2): the median of S_D = 1 / ||d_query - d_render|| (dense RootSIFT),
-//               over the cells textured in the query or the rendering (`min_contrast`);
+//               over the cells textured in the query (`min_contrast`; or in either image,
+//               `contrast_in_query_only` false);
 //      DenseNV  (Eq. 4.6): the median of S_N = n_query . n_render (Eq. 4.5), each the mean
 //               normal of the cell's region, over the cells with normals on both sides;
 //      DensePNV (Eqs. 4.7-4.8): the median of w S_D with w = (1 + max(0, S_N)) / 2, over the
@@ -69,6 +70,11 @@ struct ViewSynthesisOptions {
   // Cells blank in both images (mean gradient below this, image in [0, 1]) are not compared
   // by DensePV: white walls match at any pose (thesis Sec. 4.4.1). 0 compares every cell.
   double min_contrast = 0.003;
+  // The contrast test on the query alone (true), or on the query or the rendering (false): a
+  // rendering's own texture (splat noise, see-through speckle at a wrong pose) must not make
+  // a cell comparable; measured on building-small (docs/INDOOR.md), query-only took DensePV
+  // from 4% to 9% at 0.5 m.
+  bool contrast_in_query_only = true;
   int min_cells = 20;        // fewer valid cells: the rendering is "empty"
   int normal_window = 5;     // plane-fit neighbourhood of the database normals, pixels (odd)
   double max_ignored = 0.5;  // +S: cells more ignored than this are not counted

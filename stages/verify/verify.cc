@@ -413,6 +413,9 @@ void AddVerifyOptions(CLI::App& app, VerifyStageOptions* o) {
   app.add_option("--min-coverage", s.min_coverage, "rendered fraction for a cell to count")
       ->capture_default_str();
   app.add_option("--min-cells", s.min_cells, "valid cells for a score")->capture_default_str();
+  app.add_option("--pv-contrast-query-only", s.contrast_in_query_only,
+                 "--pv-contrast tests the query alone (true) or the query or the rendering (false)")
+      ->capture_default_str();
   app.add_option("--pv-contrast", s.min_contrast,
                  "cells blank in both images (mean gradient below) are not compared; 0 = all")
       ->capture_default_str();
