@@ -106,7 +106,7 @@ nlohmann::json BuildingLabelClasses() {
       {L::kWindow, "window", "fixed"},     {L::kLight, "light", "fixed"},
       {L::kDesk, "desk", "stable"},        {L::kChair, "chair", "transient"},
       {L::kShelf, "shelf", "stable"},      {L::kCabinet, "cabinet", "stable"},
-      {L::kPoster, "poster", "transient"}, {L::kPerson, "person", "people"}};
+      {L::kPoster, "poster", "stable"}, {L::kPerson, "person", "people"}};
   nlohmann::json out = nlohmann::json::array();
   for (const auto& [label, name, superclass] : classes)
     out.push_back({{"id", static_cast<int>(label)}, {"name", name}, {"superclass", superclass}});

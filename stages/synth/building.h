@@ -18,9 +18,10 @@
 namespace vloc::synth {
 
 // Semantic classes of the building's surfaces, written as query label maps (class ids;
-// BuildingLabelClasses gives names and the thesis's superclasses, Sec. 4.4.2: chairs and
-// posters are "transient" — they move or change between database and query time — desks,
-// shelves and cabinets "stable", the building's shell "fixed").
+// BuildingLabelClasses gives names and the thesis's superclasses, Sec. 4.4.2: chairs are
+// "transient", desks, shelves, cabinets and posters "stable" (some posters change between
+// database and query time, but they carry most of the distinctive texture), the building's
+// shell "fixed").
 enum class BuildingLabel {
   kNone = 0,
   kWall,
