@@ -101,12 +101,12 @@ void AddPiece(SceneMesh* mesh, const Piece& piece, double z0, const int material
 nlohmann::json BuildingLabelClasses() {
   using L = BuildingLabel;
   const std::vector<std::tuple<L, const char*, const char*>> classes = {
-      {L::kWall, "wall", "fixed"},         {L::kFloor, "floor", "fixed"},
-      {L::kCeiling, "ceiling", "fixed"},   {L::kDoor, "door", "fixed"},
-      {L::kWindow, "window", "fixed"},     {L::kLight, "light", "fixed"},
-      {L::kDesk, "desk", "stable"},        {L::kChair, "chair", "transient"},
-      {L::kShelf, "shelf", "stable"},      {L::kCabinet, "cabinet", "stable"},
-      {L::kPoster, "poster", "stable"}, {L::kPerson, "person", "people"}};
+      {L::kWall, "wall", "fixed"},       {L::kFloor, "floor", "fixed"},
+      {L::kCeiling, "ceiling", "fixed"}, {L::kDoor, "door", "fixed"},
+      {L::kWindow, "window", "fixed"},   {L::kLight, "light", "fixed"},
+      {L::kDesk, "desk", "stable"},      {L::kChair, "chair", "transient"},
+      {L::kShelf, "shelf", "stable"},    {L::kCabinet, "cabinet", "stable"},
+      {L::kPoster, "poster", "stable"},  {L::kPerson, "person", "people"}};
   nlohmann::json out = nlohmann::json::array();
   for (const auto& [label, name, superclass] : classes)
     out.push_back({{"id", static_cast<int>(label)}, {"name", name}, {"superclass", superclass}});

@@ -64,12 +64,16 @@ expect_exit 1 "${VERIFY[@]}" -o "$WORK/v/x.txt" --score densenv --query-normals 
 expect_lines "$ERR" 1 "missing normal map: one line"
 expect_contains "$ERR" "q0003.normal.png" "missing normal map named"
 # Query normals from a user's network (a tiny ONNX model the test builds: every pixel a wall
-# facing the camera): every query verified by DenseNV; a bad layer is one line naming it.
+# facing the camera): every query with a candidate pose verified by DenseNV; a bad layer is one
+# line naming it.
 /usr/bin/python3 "$SRC/tests/support/make_tiny_normal_onnx.py" "$WORK/normals.onnx"
 expect_exit 0 "${VERIFY[@]}" -o "$WORK/v/net.txt" --score densenv --normal-model "$WORK/normals.onnx"
+# Every query with a candidate pose is verified (as many as by DensePV).
+want=$(grep -c '"status":"verified"' "$RUN/indoor-dense/verify-pv.details.jsonl")
 CHECKS=$((CHECKS + 1))
-[[ $(grep -c '"status":"verified"' "$WORK/v/net.details.jsonl") == 16 ]] &&
-  grep -q '"normal_cells"' "$WORK/v/net.details.jsonl" || fail "normal network: 16 verified by DenseNV"
+[[ $want -ge 10 && $(grep -c '"status":"verified"' "$WORK/v/net.details.jsonl") == "$want" ]] &&
+  grep -q '"normal_cells"' "$WORK/v/net.details.jsonl" ||
+  fail "normal network: not the $want queries of DensePV verified by DenseNV"
 expect_exit 1 "${VERIFY[@]}" -o "$WORK/v/x.txt" --score densenv --normal-model "$WORK/normals.onnx" \
   --normal-layer conv9 --log-level error
 expect_lines "$ERR" 1 "unknown normal layer: one line"
