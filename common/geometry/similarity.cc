@@ -181,6 +181,52 @@ void GeoRegisterOptions::Check() const {
               "--min-spread-ratio must be in [0, 1)");
 }
 
+namespace {
+
+// Ceres refinement of a similarity over its inliers (Cauchy loss at the threshold): yaw, scale
+// and translation with gravity (5DoF), the full rotation without. Returns `t` unchanged when
+// the solver gives no usable solution.
+Sim3d RefineOnInliers(const Sim3d& t, const std::vector<Eigen::Vector3d>& src,
+                      const std::vector<Eigen::Vector3d>& geo_centres,
+                      const std::vector<int>& best_inliers, bool gravity_known,
+                      const GeoRegisterOptions& options) {
+  double log_scale = std::log(t.scale);
+  double trans[3] = {t.translation.x(), t.translation.y(), t.translation.z()};
+  double q[4] = {t.rotation.w(), t.rotation.x(), t.rotation.y(), t.rotation.z()};
+  double yaw = std::atan2(t.rotation.toRotationMatrix()(1, 0), t.rotation.toRotationMatrix()(0, 0));
+  ceres::Problem problem;
+  const int dims = options.use_altitude ? 3 : 2;
+  for (int i : best_inliers) {
+    ceres::LossFunction* loss = new ceres::CauchyLoss(options.threshold_m);
+    if (gravity_known) {
+      auto* f = new ceres::AutoDiffCostFunction<Residual5, ceres::DYNAMIC, 1, 1, 3>(
+          new Residual5{{src[i], geo_centres[i], options.use_altitude}}, dims);
+      problem.AddResidualBlock(f, loss, &yaw, &log_scale, trans);
+    } else {
+      auto* f = new ceres::AutoDiffCostFunction<Residual7, ceres::DYNAMIC, 4, 1, 3>(
+          new Residual7{{src[i], geo_centres[i], options.use_altitude}}, dims);
+      problem.AddResidualBlock(f, loss, q, &log_scale, trans);
+    }
+  }
+  if (!gravity_known) problem.SetManifold(q, new ceres::QuaternionManifold());
+  // Without altitudes the vertical offset is unobservable: keep it.
+  if (!options.use_altitude) problem.SetManifold(trans, new ceres::SubsetManifold(3, {2}));
+  ceres::Solver::Options so;
+  so.max_num_iterations = 50;
+  so.num_threads = 1;
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+  if (summary.IsSolutionUsable()) {
+    const Eigen::Quaterniond r =
+        gravity_known ? Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()))
+                      : Eigen::Quaterniond(q[0], q[1], q[2], q[3]);
+    return Sim3d(std::exp(log_scale), r, Eigen::Vector3d(trans[0], trans[1], trans[2]));
+  }
+  return t;
+}
+
+}  // namespace
+
 GeoRegistration GeoRegister(const std::vector<Eigen::Vector3d>& model_centres,
                             const std::vector<Eigen::Vector3d>& geo_centres,
                             const Eigen::Vector3d& gravity, const GeoRegisterOptions& options) {
@@ -282,42 +328,9 @@ GeoRegistration GeoRegister(const std::vector<Eigen::Vector3d>& model_centres,
       return out;
     }
   }
-  Sim3d t = *best;
-  if (options.refine) {
-    double log_scale = std::log(t.scale);
-    double trans[3] = {t.translation.x(), t.translation.y(), t.translation.z()};
-    double q[4] = {t.rotation.w(), t.rotation.x(), t.rotation.y(), t.rotation.z()};
-    double yaw =
-        std::atan2(t.rotation.toRotationMatrix()(1, 0), t.rotation.toRotationMatrix()(0, 0));
-    ceres::Problem problem;
-    const int dims = options.use_altitude ? 3 : 2;
-    for (int i : best_inliers) {
-      ceres::LossFunction* loss = new ceres::CauchyLoss(options.threshold_m);
-      if (gravity_known) {
-        auto* f = new ceres::AutoDiffCostFunction<Residual5, ceres::DYNAMIC, 1, 1, 3>(
-            new Residual5{{src[i], geo_centres[i], options.use_altitude}}, dims);
-        problem.AddResidualBlock(f, loss, &yaw, &log_scale, trans);
-      } else {
-        auto* f = new ceres::AutoDiffCostFunction<Residual7, ceres::DYNAMIC, 4, 1, 3>(
-            new Residual7{{src[i], geo_centres[i], options.use_altitude}}, dims);
-        problem.AddResidualBlock(f, loss, q, &log_scale, trans);
-      }
-    }
-    if (!gravity_known) problem.SetManifold(q, new ceres::QuaternionManifold());
-    // Without altitudes the vertical offset is unobservable: keep it.
-    if (!options.use_altitude) problem.SetManifold(trans, new ceres::SubsetManifold(3, {2}));
-    ceres::Solver::Options so;
-    so.max_num_iterations = 50;
-    so.num_threads = 1;
-    ceres::Solver::Summary summary;
-    ceres::Solve(so, &problem, &summary);
-    if (summary.IsSolutionUsable()) {
-      const Eigen::Quaterniond r =
-          gravity_known ? Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()))
-                        : Eigen::Quaterniond(q[0], q[1], q[2], q[3]);
-      t = Sim3d(std::exp(log_scale), r, Eigen::Vector3d(trans[0], trans[1], trans[2]));
-    }
-  }
+  const Sim3d t = options.refine ? RefineOnInliers(*best, src, geo_centres, best_inliers,
+                                                   gravity_known, options)
+                                 : *best;
   // world_from_model = t * upright (upright is the identity for 7DoF).
   out.world_from_model = t * Sim3d(1.0, upright, Eigen::Vector3d::Zero());
   out.inliers.assign(n, 0);
