@@ -363,6 +363,11 @@ void WriteNormalMap(const fs::path& path, const cv::Mat& normals) {
   WriteImage(path, raw);
 }
 
+fs::path RecordMapPath(const fs::path& dir, const std::string& record, const std::string& suffix) {
+  const fs::path p(record);
+  return dir / p.parent_path() / (p.stem().string() + suffix);
+}
+
 cv::Mat ReadLabelMap(const fs::path& path, int width, int height) {
   return ReadPng16(path, 1, width, height, "label map");
 }

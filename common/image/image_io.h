@@ -56,6 +56,10 @@ void WriteDepthMap(const std::filesystem::path& path, const cv::Mat& depth_m,
 cv::Mat ReadNormalMap(const std::filesystem::path& path, int width = 0, int height = 0);
 // Writes CV_32FC3 normals (zero vectors = none) as a 16-bit PNG.
 void WriteNormalMap(const std::filesystem::path& path, const cv::Mat& normals);
+// The map of image record `record` (e.g. "query/q0001.jpg") in the folder `dir`:
+// dir / <record without extension> + suffix (".normal.png", ".label.png").
+std::filesystem::path RecordMapPath(const std::filesystem::path& dir, const std::string& record,
+                                    const std::string& suffix);
 // Label maps: a single-channel 8- or 16-bit PNG of class ids, 0 = unlabelled. Read as CV_16UC1.
 cv::Mat ReadLabelMap(const std::filesystem::path& path, int width = 0, int height = 0);
 

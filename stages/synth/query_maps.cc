@@ -34,10 +34,4 @@ QueryMaps RenderQueryMaps(const RayCaster& caster, const Camera& camera,
   return maps;
 }
 
-std::filesystem::path QueryMapPath(const std::filesystem::path& dir, const std::string& record,
-                                   const std::string& suffix) {
-  const std::filesystem::path p(record);
-  return dir / p.parent_path() / (p.stem().string() + suffix);
-}
-
 }  // namespace vloc::synth

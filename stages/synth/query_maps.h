@@ -27,8 +27,4 @@ struct QueryMaps {
 QueryMaps RenderQueryMaps(const RayCaster& caster, const Camera& camera,
                           const Rigid3d& cam_from_world);
 
-// The map of record `record` in the folder `dir`: dir / (record minus extension + suffix).
-std::filesystem::path QueryMapPath(const std::filesystem::path& dir, const std::string& record,
-                                   const std::string& suffix);
-
 }  // namespace vloc::synth

@@ -51,10 +51,10 @@ fs::path DepthPath(const fs::path& root, const View& v) {
   return RecordsDataDir(root / PartRoot(v.part)) / v.depth_name;
 }
 fs::path NormalMapPath(const fs::path& root, const View& v) {
-  return QueryMapPath(root / PartRoot(v.part) / "normals", v.name, ".normal.png");
+  return RecordMapPath(root / PartRoot(v.part) / "normals", v.name, ".normal.png");
 }
 fs::path LabelMapPath(const fs::path& root, const View& v) {
-  return QueryMapPath(root / PartRoot(v.part) / "labels", v.name, ".label.png");
+  return RecordMapPath(root / PartRoot(v.part) / "labels", v.name, ".label.png");
 }
 // Everything a view writes besides its image (written first: the image marks it done).
 bool ViewExtrasExist(const fs::path& root, const View& v) {

@@ -140,7 +140,7 @@ TEST(SynthBuilding, QueryMapsAreTheSurfacesNormalsAndLabels) {
       CamFromWorldFromCenter(CamFromWorldRotation(180, 0), Eigen::Vector3d::Zero());
   const QueryMaps none = RenderQueryMaps(caster, camera, away);
   EXPECT_EQ(cv::countNonZero(none.labels), 0);
-  EXPECT_EQ(QueryMapPath("d", "query/q0001.jpg", ".normal.png"),
+  EXPECT_EQ(RecordMapPath("d", "query/q0001.jpg", ".normal.png"),
             std::filesystem::path("d/query/q0001.normal.png"));
 }
 

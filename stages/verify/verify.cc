@@ -129,12 +129,8 @@ struct VerifyContext {
 QueryView LoadQueryView(const VerifyContext& ctx, const std::string& query) {
   QueryView view;
   view.rgb = ReadImage(ctx.query_images / query, ColorMode::kRgb);
-  const fs::path record(query);
-  auto map_path = [&](const fs::path& dir, const std::string& suffix) {
-    return dir / record.parent_path() / (record.stem().string() + suffix);
-  };
   if (!ctx.options.query_normals.empty()) {
-    const fs::path path = map_path(ctx.options.query_normals, ".normal.png");
+    const fs::path path = RecordMapPath(ctx.options.query_normals, query, ".normal.png");
     if (!fs::exists(path)) throw Error(path.string() + ": no normal map for query " + query);
     view.normals = ReadNormalMap(path, view.rgb.cols, view.rgb.rows);
   }
@@ -147,7 +143,7 @@ QueryView LoadQueryView(const VerifyContext& ctx, const std::string& query) {
     }
   }
   if (ctx.ignored_labels) {
-    const fs::path path = map_path(ctx.options.query_labels, ".label.png");
+    const fs::path path = RecordMapPath(ctx.options.query_labels, query, ".label.png");
     if (!fs::exists(path)) throw Error(path.string() + ": no label map for query " + query);
     const cv::Mat labels = ReadLabelMap(path, view.rgb.cols, view.rgb.rows);
     view.ignore = cv::Mat(labels.size(), CV_8UC1, cv::Scalar(0));
