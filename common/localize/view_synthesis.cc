@@ -266,14 +266,14 @@ Rendering RenderPoints(const std::vector<const ColouredPoints*>& scans, const Ca
 
 namespace {
 
-// Sums over axis-aligned boxes of an image (any channels), through its integral image.
+// Sums over axis-aligned boxes of an image (1 to 3 channels), through its integral image.
 class BoxSums {
  public:
   explicit BoxSums(const cv::Mat& image) { cv::integral(image, integral_, CV_64F); }
   // Per-channel sum over [x0, x1) x [y0, y1).
-  std::vector<double> Sum(int x0, int y0, int x1, int y1) const {
+  cv::Vec3d Sum(int x0, int y0, int x1, int y1) const {
     const int c = integral_.channels();
-    std::vector<double> out(c);
+    cv::Vec3d out(0, 0, 0);  // up to 3 channels; no allocation per cell
     const double* a = integral_.ptr<double>(y1) + x1 * c;
     const double* b = integral_.ptr<double>(y0) + x1 * c;
     const double* d = integral_.ptr<double>(y1) + x0 * c;
@@ -292,7 +292,7 @@ Eigen::Vector3d MeanNormal(const BoxSums& normals, const BoxSums& valid, int x0,
                            int y1) {
   const double count = valid.Sum(x0, y0, x1, y1)[0];
   if (count < 0.25 * (x1 - x0) * (y1 - y0) || count <= 0) return Eigen::Vector3d::Zero();
-  const std::vector<double> s = normals.Sum(x0, y0, x1, y1);
+  const cv::Vec3d s = normals.Sum(x0, y0, x1, y1);
   const Eigen::Vector3d n(s[0], s[1], s[2]);
   return n.norm() > 1e-9 ? Eigen::Vector3d(n.normalized()) : Eigen::Vector3d::Zero();
 }
