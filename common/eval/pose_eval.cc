@@ -99,8 +99,9 @@ std::vector<QueryError> ComputeErrors(const std::vector<NamedPose>& reference,
     if (it != est.end()) {
       e.localized = true;
       e.estimate = *it->second;
-      e.position_m = position_2d ? PositionError2d(ref.cam_from_world, *it->second)
-                                 : PositionError(ref.cam_from_world, *it->second);
+      e.position_3d_m = PositionError(ref.cam_from_world, *it->second);
+      e.position_m =
+          position_2d ? PositionError2d(ref.cam_from_world, *it->second) : e.position_3d_m;
       e.rotation_deg = RotationErrorDeg(ref.cam_from_world, *it->second);
       if (!std::isfinite(e.position_m) || !std::isfinite(e.rotation_deg)) {
         throw Error("estimate '" + ref.name + "' is not a finite pose");

@@ -28,8 +28,9 @@ std::vector<ThresholdPair> ParseThresholds(const std::string& spec);
 
 struct QueryError {
   std::string name;
-  bool localized = false;  // an estimate exists
-  double position_m = std::numeric_limits<double>::infinity();
+  bool localized = false;                                          // an estimate exists
+  double position_m = std::numeric_limits<double>::infinity();     // 2D or 3D, as asked
+  double position_3d_m = std::numeric_limits<double>::infinity();  // always 3D
   double rotation_deg = std::numeric_limits<double>::infinity();
   Rigid3d estimate;  // the estimated cam_from_world, when localized
 };

@@ -69,6 +69,9 @@ TEST(PoseEval, HandComputedErrors) {
   EXPECT_TRUE(std::isinf(e3[3].position_m));
   const auto e2 = ComputeErrors(ref, est, true);
   EXPECT_NEAR(e2[0].position_m, 5.0, 1e-12);
+  EXPECT_NEAR(e2[0].position_3d_m, 13.0, 1e-9);  // 3D beside the 2D error
+  EXPECT_NEAR(e3[0].position_3d_m, 13.0, 1e-9);
+  EXPECT_TRUE(std::isinf(e2[3].position_3d_m));
 
   // Inclusive thresholds: a (5 m, 0 deg in 2D) counts at exactly 5 m.
   EXPECT_DOUBLE_EQ(Recall(e2, {5, 5}), 0.25);

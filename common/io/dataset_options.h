@@ -14,6 +14,9 @@ inline void AddDatasetPartOptions(CLI::App& app, DatasetParts* parts) {
       ->capture_default_str();
   app.add_option("--query-part", parts->query,
                  "the dataset's query kapture folder (default: query/, or the only query_*)");
+  app.add_option("--geo-origin", parts->geo_origin,
+                 "a geo_origin.json (vloc.geo_origin) instead of the dataset's own, or of the "
+                 "one derived from its GNSS records");
 }
 
 }  // namespace vloc

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <set>
 #include <sstream>
 
@@ -527,6 +528,98 @@ std::string JoinList(const std::vector<std::string>& names) {
 
 }  // namespace
 
+const NameTable<GeoOriginSource>& GeoOriginSources() {
+  static const NameTable<GeoOriginSource> table = {{"none", GeoOriginSource::kNone},
+                                                   {"file", GeoOriginSource::kFile},
+                                                   {"override", GeoOriginSource::kOverride},
+                                                   {"derived", GeoOriginSource::kDerived}};
+  return table;
+}
+
+std::optional<GeoOrigin> DeriveGeoOrigin(const std::vector<const KaptureGnssRecord*>& records) {
+  if (records.empty()) return std::nullopt;
+  double latitude = 0, longitude = 0;
+  std::vector<double> altitudes;
+  for (const KaptureGnssRecord* r : records) {
+    try {
+      UtmFromWgs84(r->y, r->x);  // in UTM's domain
+    } catch (const Error& e) {
+      throw Error("GNSS record at timestamp " + std::to_string(r->timestamp) + " of '" +
+                  r->device_id + "': " + e.what());
+    }
+    latitude += r->y, longitude += r->x;
+    altitudes.push_back(r->z);
+  }
+  const double n = static_cast<double>(records.size());
+  const UtmCoordinate centre = UtmFromWgs84(latitude / n, longitude / n);
+  std::nth_element(altitudes.begin(), altitudes.begin() + altitudes.size() / 2, altitudes.end());
+  GeoOrigin origin;
+  origin.zone = centre.zone;
+  origin.northern = centre.northern;
+  origin.easting_m = 100.0 * std::round(centre.easting_m / 100.0);
+  origin.northing_m = 100.0 * std::round(centre.northing_m / 100.0);
+  origin.altitude_m = std::isfinite(altitudes[altitudes.size() / 2])
+                          ? std::round(altitudes[altitudes.size() / 2])
+                          : 0.0;
+  return origin;
+}
+
+namespace {
+
+// The geo origin of ReadKaptureDataset (see there), and the GNSS / trajectory agreement check.
+void ResolveGeoOrigin(const DatasetParts& parts, KaptureDataset* dataset) {
+  const fs::path file = dataset->root / "geo_origin.json";
+  if (!parts.geo_origin.empty()) {
+    dataset->geo_origin = ReadGeoOrigin(parts.geo_origin);
+    dataset->geo_origin_source = GeoOriginSource::kOverride;
+  } else if (fs::exists(file)) {
+    dataset->geo_origin = ReadGeoOrigin(file);
+    dataset->geo_origin_source = GeoOriginSource::kFile;
+  } else {
+    std::vector<const KaptureGnssRecord*> records;
+    for (const KaptureGnssRecord& r : dataset->mapping.records_gnss) records.push_back(&r);
+    if (records.empty() && dataset->query)
+      for (const KaptureGnssRecord& r : dataset->query->records_gnss) records.push_back(&r);
+    try {
+      dataset->geo_origin = DeriveGeoOrigin(records);
+    } catch (const Error& e) {
+      throw Error(dataset->root.string() + ": " + e.what());
+    }
+    if (!dataset->geo_origin) return;
+    dataset->geo_origin_source = GeoOriginSource::kDerived;
+    const GeoOrigin& o = *dataset->geo_origin;
+    char text[160];
+    std::snprintf(text, sizeof(text), "%d%c %.0f %.0f, altitude %.0f m", o.zone,
+                  o.northern ? 'N' : 'S', o.easting_m, o.northing_m, o.altitude_m);
+    VLOC_LOG(Info) << dataset->root.string() << ": no geo_origin.json; local frame derived from "
+                   << records.size() << " GNSS records: UTM " << text
+                   << " (--geo-origin FILE to choose another)";
+  }
+  // GNSS against trajectories, where the mapping images have both.
+  const Kapture& mapping = dataset->mapping;
+  std::vector<double> gaps;
+  for (const KaptureRecord& r : mapping.records_camera) {
+    const KaptureGnssRecord* g = mapping.GnssForImage(r);
+    const auto pose = mapping.SensorFromWorld(r.timestamp, r.device_id);
+    if (!g || !pose) continue;
+    gaps.push_back(
+        (dataset->geo_origin->LocalFromWgs84({g->y, g->x, g->z}) - CameraCenter(*pose)).norm());
+  }
+  if (gaps.empty()) return;
+  std::sort(gaps.begin(), gaps.end());
+  const double median = gaps[gaps.size() / 2];
+  if (median > kGnssTrajectoryWarnM) {
+    char text[128];
+    std::snprintf(text, sizeof(text), "disagree by %.1f m (median; max %.1f m)", median,
+                  gaps.back());
+    VLOC_LOG(Warning) << dataset->root.string() << ": GNSS and trajectory positions of "
+                      << gaps.size() << " mapping images " << text
+                      << ": geotags come from GNSS; are the trajectories in the geo frame?";
+  }
+}
+
+}  // namespace
+
 KaptureDataset ReadKaptureDataset(const fs::path& root, const DatasetParts& parts) {
   KaptureDataset dataset;
   dataset.root = root;
@@ -563,8 +656,7 @@ KaptureDataset ReadKaptureDataset(const fs::path& root, const DatasetParts& part
   }
   dataset.mapping = ReadKapture(dataset.MappingRoot());
   if (!dataset.parts.query.empty()) dataset.query = ReadKapture(dataset.QueryRoot());
-  if (fs::exists(root / "geo_origin.json"))
-    dataset.geo_origin = ReadGeoOrigin(root / "geo_origin.json");
+  ResolveGeoOrigin(parts, &dataset);
   return dataset;
 }
 

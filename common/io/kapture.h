@@ -117,7 +117,13 @@ struct DatasetParts {
   // Empty: query/ if it is a kapture, else the only query_* kapture; several query_* are an
   // error that lists them.
   std::string query;
+  // A geo_origin.json to use instead of <root>/geo_origin.json or the derived one (--geo-origin).
+  std::filesystem::path geo_origin;
 };
+
+// Where a dataset's geo origin came from.
+enum class GeoOriginSource { kNone, kFile, kOverride, kDerived };
+const NameTable<GeoOriginSource>& GeoOriginSources();  // none, file, override, derived
 
 struct KaptureDataset {
   std::filesystem::path root;
@@ -125,14 +131,20 @@ struct KaptureDataset {
   Kapture mapping;               // the database
   std::optional<Kapture> query;  // absent for a mapping-only dataset
   std::optional<GeoOrigin> geo_origin;
+  GeoOriginSource geo_origin_source = GeoOriginSource::kNone;
 
   std::filesystem::path MappingRoot() const;
   std::filesystem::path QueryRoot() const;
 };
 
-// Reads <root>/<parts.mapping>, the query part (DatasetParts) and <root>/geo_origin.json (if
-// present). A <root> that is itself a kapture (has sensors/) is read as mapping-only. A part
-// named but absent is an error naming the kaptures the folder has.
+// Reads <root>/<parts.mapping>, the query part (DatasetParts) and the geo origin: parts.geo_origin
+// if given, else <root>/geo_origin.json if present, else — when the kaptures have GNSS records —
+// one derived from them (DeriveGeoOrigin; logged, so a real kapture dataset with GNSS and no
+// vloc file is placed by its GNSS, never silently by its trajectories). With an origin, mapping
+// images whose GNSS and trajectory positions disagree (median over the images with both above
+// kGnssTrajectoryWarnM) are reported in a warning: geotags come from GNSS. A <root> that is
+// itself a kapture (has sensors/) is read as mapping-only. A part named but absent is an error
+// naming the kaptures the folder has.
 KaptureDataset ReadKaptureDataset(const std::filesystem::path& root,
                                   const DatasetParts& parts = {});
 // Writes <root>/mapping, <root>/query and <root>/geo_origin.json.
@@ -156,7 +168,8 @@ std::vector<std::string> DatasetImages(const std::filesystem::path& dataset,
 //      (thesis Sec. 3.4.3);
 //   2. else, when `use_trajectory`, the camera centre of its trajectory pose (SensorFromWorld);
 //   3. else none.
-// A GNSS record without a geo origin cannot be placed, so rule 2 applies to it.
+// A GNSS record without a geo origin cannot be placed, so rule 2 applies to it; a dataset read
+// by ReadKaptureDataset has an origin whenever it has GNSS records (derived if need be).
 // Queries use GNSS only (`use_trajectory` false): their trajectories are the reference.
 enum class PositionSource { kGnss, kTrajectory };
 struct ImagePosition {
@@ -166,6 +179,13 @@ struct ImagePosition {
 std::optional<ImagePosition> PositionOfImage(const Kapture& kapture, const KaptureRecord& image,
                                              const std::optional<GeoOrigin>& origin,
                                              bool use_trajectory = true);
+
+// The origin of a dataset without geo_origin.json: the standard UTM zone of the GNSS records'
+// mean latitude/longitude, easting and northing of that mean rounded to 100 m, altitude the
+// records' median rounded to 1 m — deterministic, so every stage derives the same frame.
+// nullopt without records; throws Error naming the record outside UTM's domain.
+std::optional<GeoOrigin> DeriveGeoOrigin(const std::vector<const KaptureGnssRecord*>& records);
+inline constexpr double kGnssTrajectoryWarnM = 20.0;
 
 // geo_origin.json (format "vloc.geo_origin", version 1).
 GeoOrigin ReadGeoOrigin(const std::filesystem::path& path);

@@ -292,6 +292,62 @@ TEST(KaptureDataset, MappingQueryAndGeoOrigin) {
   EXPECT_NE(error.find("version 9 is newer than this vloc reads"), std::string::npos) << error;
 }
 
+// A real kapture dataset with GNSS records and no geo_origin.json: the origin is derived from
+// the records (same every time, rounded), geotags come from GNSS, not trajectories;
+// --geo-origin overrides; the dataset's own file wins over derivation; a record outside UTM's
+// domain is an error naming it.
+TEST(KaptureDataset, GeoOriginDerivedFromGnssOrGiven) {
+  testing::TempDir dir;
+  KaptureDataset dataset;
+  dataset.root = dir.path();
+  dataset.mapping.sensors["cam0"] = {
+      "cam0", "", "camera", {}, Camera::CreatePinhole(640, 480, 500, 500, 320, 240)};
+  dataset.mapping.sensors["gps"] = {"gps", "", "gnss", {}, std::nullopt};
+  dataset.mapping.rigs["car"]["cam0"] = Rigid3d();
+  dataset.mapping.rigs["car"]["gps"] = Rigid3d();
+  const double lat[3] = {37.7749, 37.7752, 37.7755}, lon[3] = {-122.4194, -122.4190, -122.4186};
+  for (int i = 0; i < 3; ++i) {
+    const uint64_t t = static_cast<uint64_t>(i);
+    dataset.mapping.records_camera.push_back({t, "cam0", "db/" + std::to_string(i) + ".jpg"});
+    dataset.mapping.records_gnss.push_back({t, "gps", lon[i], lat[i], 10.0 + i, 0, 0});
+    dataset.mapping.trajectories[{t, "cam0"}] = Rigid3d();  // not in the geo frame
+  }
+  WriteKaptureDataset(dataset);
+  KaptureDataset back = ReadKaptureDataset(dir.path());
+  ASSERT_TRUE(back.geo_origin);
+  EXPECT_EQ(back.geo_origin_source, GeoOriginSource::kDerived);
+  const UtmCoordinate centre = UtmFromWgs84(lat[1], lon[1]);
+  EXPECT_EQ(back.geo_origin->zone, 10);
+  EXPECT_TRUE(back.geo_origin->northern);
+  EXPECT_EQ(std::fmod(back.geo_origin->easting_m, 100.0), 0.0);
+  EXPECT_LE(std::abs(back.geo_origin->easting_m - centre.easting_m), 50.0 + 1.0);
+  EXPECT_LE(std::abs(back.geo_origin->northing_m - centre.northing_m), 50.0 + 1.0);
+  EXPECT_EQ(back.geo_origin->altitude_m, 11.0);
+  const auto position =
+      PositionOfImage(back.mapping, back.mapping.records_camera[2], back.geo_origin);
+  ASSERT_TRUE(position);
+  EXPECT_EQ(position->source, PositionSource::kGnss);
+  EXPECT_LT((position->local - back.geo_origin->LocalFromWgs84({lat[2], lon[2], 12.0})).norm(),
+            1e-9);
+  EXPECT_EQ(ReadKaptureDataset(dir.path()).geo_origin->easting_m, back.geo_origin->easting_m);
+
+  const GeoOrigin given = GeoOrigin::FromWgs84({37.7, -122.4, 3});
+  WriteGeoOrigin(dir / "given.json", given);
+  DatasetParts parts;
+  parts.geo_origin = dir / "given.json";
+  back = ReadKaptureDataset(dir.path(), parts);
+  EXPECT_EQ(back.geo_origin_source, GeoOriginSource::kOverride);
+  EXPECT_DOUBLE_EQ(back.geo_origin->easting_m, given.easting_m);
+  WriteGeoOrigin(dir / "geo_origin.json", given);
+  EXPECT_EQ(ReadKaptureDataset(dir.path()).geo_origin_source, GeoOriginSource::kFile);
+  fs::remove(dir / "geo_origin.json");
+
+  dataset.mapping.records_gnss[1].y = 95;
+  WriteKaptureDataset(dataset);
+  const std::string error = ErrorOf([&] { ReadKaptureDataset(dir.path()); });
+  EXPECT_NE(error.find("GNSS record at timestamp 1"), std::string::npos) << error;
+}
+
 }  // namespace
 }  // namespace vloc
 

@@ -1,5 +1,7 @@
 #include "common/localize/local_sfm.h"
 
+#include <algorithm>
+
 #include "common/util/parallel.h"
 #include "common/util/resources.h"
 #include "common/util/workspace.h"
@@ -66,6 +68,65 @@ void ImportLocalProblem(const LocalProblem& problem, const LocalSfmOptions& opti
 }
 
 }  // namespace
+
+const NameTable<QueryRegistrar>& QueryRegistrarNames() {
+  static const NameTable<QueryRegistrar> table = {
+      {"colmap", QueryRegistrar::kColmap},
+      {"p3p", QueryRegistrar::kP3p},
+      {"colmap-then-p3p", QueryRegistrar::kColmapThenP3p}};
+  return table;
+}
+
+bool RegisterQueryByPnp(const LocalProblem& problem, const AbsolutePoseOptions& options,
+                        int min_inliers, ColmapModel* triangulated, QueryPnp* attempt) {
+  WallTimer timer;
+  const LocalFeatures& query = problem.features->at(0);
+  const Camera& camera = *problem.cameras.at(0);
+  // (query keypoint, point id), each once.
+  std::vector<std::pair<int, int64_t>> links;
+  for (const LocalPair& pair : *problem.pairs) {
+    if (pair.a != 0) continue;
+    const ColmapImage* image = triangulated->FindImage(problem.images.at(pair.b));
+    if (!image) continue;
+    const std::vector<int32_t>& m = pair.inliers.matches0;
+    for (size_t k = 0; k < m.size(); ++k) {
+      if (m[k] < 0 || static_cast<size_t>(m[k]) >= image->point3d_ids.size()) continue;
+      const int64_t id = image->point3d_ids[m[k]];
+      if (id >= 0 && triangulated->points.count(id)) links.emplace_back(static_cast<int>(k), id);
+    }
+  }
+  std::sort(links.begin(), links.end());
+  links.erase(std::unique(links.begin(), links.end()), links.end());
+  std::vector<Eigen::Vector2d> points2d;
+  std::vector<Eigen::Vector3d> points3d;
+  for (const auto& [k, id] : links) {
+    const Eigen::Vector2d pixel = query.keypoints.row(k).cast<double>();
+    points2d.push_back(camera.CamFromImg(ColmapFromHlocPixel(pixel)));
+    points3d.push_back(triangulated->points.at(id).xyz);
+  }
+  attempt->correspondences = static_cast<int>(links.size());
+  attempt->pose = EstimateAbsolutePose(points2d, points3d, camera.MeanFocal(), options);
+  attempt->seconds = timer.Seconds();
+  if (attempt->pose.status != "ok" || attempt->pose.num_inliers < min_inliers) return false;
+
+  // The query joins the model: a camera and an image of its own, inliers linked.
+  ColmapImage image;
+  image.image_id = triangulated->images.empty() ? 1 : triangulated->images.rbegin()->first + 1;
+  image.camera_id = triangulated->cameras.empty() ? 1 : triangulated->cameras.rbegin()->first + 1;
+  image.name = problem.images.at(0);
+  image.cam_from_world = attempt->pose.cam_from_world;
+  image.points2d.resize(query.size());
+  image.point3d_ids.assign(query.size(), -1);
+  for (int k = 0; k < query.size(); ++k)
+    image.points2d[k] = ColmapFromHlocPixel(query.keypoints.row(k).cast<double>());
+  for (size_t c = 0; c < links.size(); ++c) {
+    const auto [k, id] = links[c];
+    if (attempt->pose.inliers[c] && image.point3d_ids[k] < 0) image.point3d_ids[k] = id;
+  }
+  triangulated->cameras[image.camera_id] = camera;
+  triangulated->images[image.image_id] = std::move(image);
+  return true;
+}
 
 std::vector<std::string> SelectLocalImages(const std::vector<std::string>& shortlist,
                                            const std::map<std::string, DatabaseImage>& database,
@@ -178,20 +239,35 @@ LocalSfmResult ReconstructLocalProblem(const LocalProblem& problem,
   };
   if (options.engine == LocalSfmEngine::kSfmInit) {
     fs::create_directories(ws / "triangulated");
-    fs::create_directories(ws / "registered");
     if (RunColmap(
             run, "point_triangulator",
             with_flags({"--database_path", database, "--image_path", image_path, "--input_path",
                         (ws / "input").string(), "--output_path", (ws / "triangulated").string()}),
-            &result.message) != 0 ||
-        RunColmap(
-            run, "image_registrator",
-            with_flags({"--database_path", database, "--input_path", (ws / "triangulated").string(),
-                        "--output_path", (ws / "registered").string()}),
-            &result.message) != 0) {
+            &result.message) != 0)
       return fail("colmap_error");
+    ColmapModel triangulated = ReadColmapModelAnyFormat(run, ws / "triangulated");
+    result.points_triangulated = static_cast<int>(triangulated.points.size());
+    if (options.registrar != QueryRegistrar::kP3p) {
+      fs::create_directories(ws / "registered");
+      if (RunColmap(run, "image_registrator",
+                    with_flags({"--database_path", database, "--input_path",
+                                (ws / "triangulated").string(), "--output_path",
+                                (ws / "registered").string()}),
+                    &result.message) != 0)
+        return fail("colmap_error");
+      result.model = ReadColmapModelAnyFormat(run, ws / "registered");
+      if (result.model->FindImage(query)) result.registered_by = "colmap";
     }
-    result.model = ReadColmapModelAnyFormat(run, ws / "registered");
+    if (result.registered_by.empty() && options.registrar != QueryRegistrar::kColmap) {
+      result.pnp.emplace();
+      if (RegisterQueryByPnp(problem, options.pnp, options.min_pnp_inliers, &triangulated,
+                             &*result.pnp)) {
+        result.registered_by = "p3p";
+        result.model = std::move(triangulated);
+      } else if (!result.model) {
+        result.model = std::move(triangulated);  // without the query
+      }
+    }
   } else {
     fs::create_directories(ws / "sparse");
     if (RunColmap(

@@ -12,8 +12,14 @@
 //                            image links, the known poses for sfm-init) and the reconstruction:
 //                              sfm       `colmap mapper` from scratch (a model in its own frame);
 //                              sfm-init  database images fixed at their known poses:
-//                                        `colmap point_triangulator`, then
-//                                        `colmap image_registrator` for the query (world frame);
+//                                        `colmap point_triangulator`, then the query
+//                                        registered (world frame) by one of
+//                                          colmap  `colmap image_registrator`;
+//                                          p3p     vloc's P3P-LO-RANSAC (absolute_pose.h) on
+//                                                  the query's verified matches to the
+//                                                  database keypoints COLMAP triangulated;
+//                                          colmap-then-p3p  the second where the first
+//                                                  registers nothing;
 //                            with the outcome as a status, never an exception for a COLMAP
 //                            failure on one query.
 //
@@ -31,6 +37,7 @@
 
 #include "common/camera/camera.h"
 #include "common/colmap/colmap.h"
+#include "common/geometry/absolute_pose.h"
 #include "common/geometry/pose.h"
 #include "common/io/features_h5.h"
 #include "common/matching/matcher.h"
@@ -96,13 +103,20 @@ LocalMatching MatchLocalProblem(const std::vector<LocalFeatures>& features,
 
 enum class LocalSfmEngine { kSfm, kSfmInit };
 
+// Who registers the query into an sfm-init model (see the top of this file).
+enum class QueryRegistrar { kColmap, kP3p, kColmapThenP3p };
+const NameTable<QueryRegistrar>& QueryRegistrarNames();  // colmap, p3p, colmap-then-p3p
+
 struct LocalSfmOptions {
   LocalSfmEngine engine = LocalSfmEngine::kSfmInit;
   GeometryModel geometry = GeometryModel::kFundamental;  // written as the pairs' two-view config
   std::filesystem::path colmap = "colmap";
   std::filesystem::path workspace_root;  // default: the system temporary folder
   bool keep_workspace = false;
-  int colmap_threads = 1;  // -1 = all cores
+  int min_pnp_inliers = 12;                            // the p3p registrar's acceptance
+  int colmap_threads = 1;                              // -1 = all cores
+  QueryRegistrar registrar = QueryRegistrar::kColmap;  // sfm-init only
+  AbsolutePoseOptions pnp;                             // the p3p registrar's
 };
 
 // One local problem: images[0] is the query. Files are linked into the workspace; poses[i]
@@ -116,6 +130,21 @@ struct LocalProblem {
   const std::vector<LocalPair>* pairs = nullptr;
 };
 
+// The p3p registrar's attempt on one query.
+struct QueryPnp {
+  int correspondences = 0;  // (query keypoint, triangulated point) pairs through the matches
+  AbsolutePoseResult pose;
+  double seconds = 0;
+};
+
+// The query's 2D-3D correspondences: each verified match (pairs with a == 0) whose database
+// keypoint has a 3D point in `triangulated` gives (query keypoint, point); a query keypoint
+// matched to several points gives each. Then P3P-LO-RANSAC; when it gives a pose with
+// `min_inliers` or more, the query joins `triangulated` (its keypoints, inliers linked to their
+// points) and true is returned.
+bool RegisterQueryByPnp(const LocalProblem& problem, const AbsolutePoseOptions& options,
+                        int min_inliers, ColmapModel* triangulated, QueryPnp* attempt);
+
 // The outcome of the reconstruction:
 //   ok                     COLMAP ran; `model` is the model containing the query, if any
 //                          (sfm: the largest such of the mapper's models)
@@ -127,6 +156,9 @@ struct LocalSfmResult {
   std::optional<ColmapModel> model;
   std::filesystem::path workspace;  // removed on return unless keep_workspace
   double import_seconds = 0, reconstruction_seconds = 0;
+  std::string registered_by;    // sfm-init: "colmap", "p3p" or "" (not registered)
+  std::optional<QueryPnp> pnp;  // sfm-init: the p3p registrar's attempt, when it ran
+  int points_triangulated = 0;  // sfm-init: points of point_triangulator's model
 };
 
 LocalSfmResult ReconstructLocalProblem(const LocalProblem& problem, const LocalSfmOptions& options);

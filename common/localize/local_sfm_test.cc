@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <fstream>
 
 #include <gtest/gtest.h>
@@ -153,6 +154,72 @@ TEST(LocalSfm, SfmInitRegistersTheQueryWithColmap) {
   EXPECT_LT(RotationErrorDeg(s.poses[query], q->cam_from_world), 0.05);
   EXPECT_FALSE(fs::exists(result.workspace)) << "the workspace is temporary";
   EXPECT_EQ(result.workspace.filename().string(), LocalWorkspaceName("query.jpg"));
+}
+
+// The p3p registrar: the query posed by P3P-LO-RANSAC against the points COLMAP triangulated
+// from the database images (no image_registrator); as a fallback (colmap-then-p3p) when
+// image_registrator registers nothing (a wrapper that copies the model through unchanged);
+// and without matches, no registration and the attempt's status.
+TEST(LocalSfm, SfmInitRegistersTheQueryByP3p) {
+  TempDir dir;
+  const Scene s = MakeScene(6);
+  const int query = 3;
+  SceneLocalProblem local(s, query);
+  local.pairs =
+      MatchLocalProblem(local.features, local.problem.cameras, {}, SceneMatchOptions()).pairs;
+  LocalSfmOptions options;
+  options.workspace_root = dir.path();
+  options.registrar = QueryRegistrar::kP3p;
+  LocalSfmResult result = ReconstructLocalProblem(local.problem, options);
+  ASSERT_EQ(result.status, "ok") << result.message;
+  ASSERT_TRUE(result.model && result.pnp);
+  EXPECT_EQ(result.registered_by, "p3p");
+  EXPECT_GT(result.points_triangulated, 50);
+  EXPECT_GE(result.pnp->pose.num_inliers, 0.9 * result.pnp->correspondences);
+  const ColmapImage* q = result.model->FindImage("query.jpg");
+  ASSERT_NE(q, nullptr);
+  EXPECT_LT(PositionError(s.poses[query], q->cam_from_world), 0.01);
+  EXPECT_LT(RotationErrorDeg(s.poses[query], q->cam_from_world), 0.05);
+  int observations = 0;
+  EXPECT_LT(result.model->MeanReprojectionError(*q, &observations), 1.0);
+  EXPECT_EQ(observations, result.pnp->pose.num_inliers);
+
+  const fs::path wrapper = dir.path() / "colmap-without-registrator";
+  std::ofstream(wrapper) << "#!/bin/bash\n"
+                            "if [ \"$1\" = image_registrator ]; then\n"
+                            "  while [ $# -gt 0 ]; do\n"
+                            "    case $1 in --input_path) in=$2;; --output_path) out=$2;; esac\n"
+                            "    shift\n"
+                            "  done\n"
+                            "  cp \"$in\"/* \"$out\"/; exit 0\n"
+                            "fi\n"
+                            "exec colmap \"$@\"\n";
+  fs::permissions(wrapper, fs::perms::owner_all);
+  options.colmap = wrapper;
+  options.registrar = QueryRegistrar::kColmap;
+  result = ReconstructLocalProblem(local.problem, options);
+  ASSERT_EQ(result.status, "ok") << result.message;
+  EXPECT_EQ(result.registered_by, "");
+  EXPECT_FALSE(result.pnp);
+  EXPECT_EQ(result.model->FindImage("query.jpg"), nullptr);
+  options.registrar = QueryRegistrar::kColmapThenP3p;
+  result = ReconstructLocalProblem(local.problem, options);
+  EXPECT_EQ(result.registered_by, "p3p");
+  ASSERT_NE(result.model->FindImage("query.jpg"), nullptr);
+  EXPECT_LT(PositionError(s.poses[query], result.model->FindImage("query.jpg")->cam_from_world),
+            0.01);
+
+  local.pairs.erase(std::remove_if(local.pairs.begin(), local.pairs.end(),
+                                   [](const LocalPair& p) { return p.a == 0; }),
+                    local.pairs.end());
+  options.registrar = QueryRegistrar::kP3p;
+  result = ReconstructLocalProblem(local.problem, options);
+  ASSERT_EQ(result.status, "ok") << result.message;
+  EXPECT_EQ(result.registered_by, "");
+  ASSERT_TRUE(result.pnp);
+  EXPECT_EQ(result.pnp->correspondences, 0);
+  EXPECT_EQ(result.pnp->pose.status, "too_few_correspondences");
+  EXPECT_EQ(result.model->FindImage("query.jpg"), nullptr);
 }
 
 // COLMAP's outcomes become statuses (a fake colmap that fails the way COLMAP 3.8 does), and

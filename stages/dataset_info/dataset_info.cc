@@ -271,7 +271,8 @@ nlohmann::json SummarizeDataset(const KaptureDataset& dataset, const DatasetInfo
     summary["geo_origin"] = {{"utm", ToString({o.zone, o.northern, o.easting_m, o.northing_m})},
                              {"latitude_deg", wgs84.latitude_deg},
                              {"longitude_deg", wgs84.longitude_deg},
-                             {"altitude_m", o.altitude_m}};
+                             {"altitude_m", o.altitude_m},
+                             {"source", NameOf(GeoOriginSources(), dataset.geo_origin_source)}};
   }
   summary["mapping"] =
       SummarizeKapture(dataset.mapping, dataset.MappingRoot(), dataset.geo_origin, options);
@@ -290,7 +291,11 @@ std::string FormatDatasetSummary(const nlohmann::json& summary) {
     out << "geo origin: UTM " << o["utm"].get<std::string>() << " (lat "
         << Fixed(o["latitude_deg"].get<double>(), 7) << ", lon "
         << Fixed(o["longitude_deg"].get<double>(), 7) << ", alt "
-        << Fixed(o["altitude_m"].get<double>(), 2) << " m)\n";
+        << Fixed(o["altitude_m"].get<double>(), 2) << " m)";
+    const std::string source = o.value("source", "file");
+    if (source == "derived") out << ", derived from the GNSS records (no geo_origin.json)";
+    if (source == "override") out << ", from --geo-origin";
+    out << "\n";
   } else {
     out << "geo origin: none (world frame is not geo-registered)\n";
   }

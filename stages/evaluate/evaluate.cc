@@ -192,28 +192,33 @@ nlohmann::json FiniteOrNull(double v) { return std::isfinite(v) ? nlohmann::json
 
 // The comparison table (thesis Tab. 3.2 layout) and the quantiles into `report`; the same
 // numbers as JSON (vloc.evaluation "methods") and per query as CSV.
+// With 2D position errors the table also gives the median 3D error.
 nlohmann::json MethodTables(const std::vector<Method>& methods,
-                            const std::vector<ThresholdPair>& thresholds, Report* report,
-                            std::string* csv_text) {
+                            const std::vector<ThresholdPair>& thresholds, bool position_2d,
+                            Report* report, std::string* csv_text) {
   ReportTable& recall_table = report->recall;
   recall_table.header = {"method"};
   for (const ThresholdPair& t : thresholds) recall_table.header.push_back(t.Label());
-  for (const char* h : {"median m", "median °", "localized"}) recall_table.header.push_back(h);
+  recall_table.header.push_back(position_2d ? "median 2D m" : "median m");
+  if (position_2d) recall_table.header.push_back("median 3D m");
+  for (const char* h : {"median °", "localized"}) recall_table.header.push_back(h);
   report->quantiles.header = {"method",  "pos 25%", "pos 50%", "pos 75%",
                               "rot 25%", "rot 50%", "rot 75%"};
   nlohmann::json json_methods = nlohmann::json::array();
   std::ostringstream csv;
-  csv << "method,query,localized,position_m,rotation_deg\n";
+  csv << "method,query,localized,position_m,rotation_deg,position_3d_m\n";
   for (const Method& m : methods) {
-    std::vector<double> pos, rot;
+    std::vector<double> pos, pos3, rot;
     int localized = 0;
     for (const QueryError& e : m.errors) {
       pos.push_back(e.position_m);
+      pos3.push_back(e.position_3d_m);
       rot.push_back(e.rotation_deg);
       localized += e.localized;
       csv << m.label << "," << e.name << "," << (e.localized ? 1 : 0) << ","
           << (e.localized ? FormatDouble(e.position_m) : "inf") << ","
-          << (e.localized ? FormatDouble(e.rotation_deg) : "inf") << "\n";
+          << (e.localized ? FormatDouble(e.rotation_deg) : "inf") << ","
+          << (e.localized ? FormatDouble(e.position_3d_m) : "inf") << "\n";
     }
     std::vector<std::string> row = {m.label};
     nlohmann::json recalls = nlohmann::json::array();
@@ -223,6 +228,7 @@ nlohmann::json MethodTables(const std::vector<Method>& methods,
       recalls.push_back({{"meters", t.meters}, {"degrees", t.degrees}, {"recall", r}});
     }
     row.push_back(Fixed(Quantile(pos, 0.5), 2));
+    if (position_2d) row.push_back(Fixed(Quantile(pos3, 0.5), 2));
     row.push_back(Fixed(Quantile(rot, 0.5), 2));
     row.push_back(std::to_string(localized) + "/" + std::to_string(m.errors.size()));
     recall_table.rows.push_back(row);
@@ -240,6 +246,9 @@ nlohmann::json MethodTables(const std::vector<Method>& methods,
                             {"position_quantiles_m",
                              {FiniteOrNull(Quantile(pos, 0.25)), FiniteOrNull(Quantile(pos, 0.5)),
                               FiniteOrNull(Quantile(pos, 0.75))}},
+                            {"position_3d_quantiles_m",
+                             {FiniteOrNull(Quantile(pos3, 0.25)), FiniteOrNull(Quantile(pos3, 0.5)),
+                              FiniteOrNull(Quantile(pos3, 0.75))}},
                             {"rotation_quantiles_deg",
                              {FiniteOrNull(Quantile(rot, 0.25)), FiniteOrNull(Quantile(rot, 0.5)),
                               FiniteOrNull(Quantile(rot, 0.75))}}});
@@ -395,12 +404,16 @@ int RunEvaluate(const EvaluateOptions& options, const nlohmann::json& resolved_o
   fs::create_directories(out);
 
   std::string csv;
-  const nlohmann::json json_methods = MethodTables(methods, thresholds, &report, &csv);
+  const nlohmann::json json_methods =
+      MethodTables(methods, thresholds, options.position_2d, &report, &csv);
   report.recall_note =
       "Recall (%) = queries localized within both the position and the orientation threshold "
       "(inclusive), over all " +
       std::to_string(reference.size()) + " reference queries; missing poses count as failures. " +
-      (options.position_2d ? "Position errors in the ground plane (2D)." : "Position errors 3D.");
+      (options.position_2d ? "Position errors in the ground plane (2D: x-y of the world frame, "
+                             "east-north for geo-referenced datasets; thesis Sec. 3.5.1); the "
+                             "median 3D error beside."
+                           : "Position errors 3D.");
   const nlohmann::json json_costs = CostTable(methods, run_dirs, &report);
   ErrorCurves(methods, thresholds, options.position_2d, &report);
   if (options.examples > 0 && !options.dataset.empty()) {

@@ -37,10 +37,19 @@ struct Context {
 
 // Step 4 of ReconstructOne: the model's database cameras and the query's registration into
 // `rec`; returns the query's status and its message.
-std::pair<std::string, std::string> RecordRegistration(const std::optional<ColmapModel>& model,
+std::pair<std::string, std::string> RecordRegistration(const LocalSfmResult& result,
                                                        const std::string& query,
                                                        const LocalReconstructOptions& options,
                                                        nlohmann::json* rec) {
+  if (result.pnp) {
+    const QueryPnp& pnp = *result.pnp;
+    (*rec)["pnp"] = {{"status", pnp.pose.status},
+                     {"correspondences", pnp.correspondences},
+                     {"inliers", pnp.pose.num_inliers},
+                     {"iterations", pnp.pose.iterations},
+                     {"seconds", pnp.seconds}};
+  }
+  const std::optional<ColmapModel>& model = result.model;
   if (!model) return {"not_registered", "COLMAP built no model containing the query"};
   (*rec)["points"] = static_cast<int64_t>(model->points.size());
   nlohmann::json cams = nlohmann::json::array();
@@ -51,7 +60,18 @@ std::pair<std::string, std::string> RecordRegistration(const std::optional<Colma
   (*rec)["database"] = cams;
   (*rec)["images_registered"] = static_cast<int>(cams.size());
   const ColmapImage* registered = model->FindImage(query);
-  if (!registered) return {"not_registered", "COLMAP did not register the query"};
+  if (!registered) {
+    if (!result.pnp) return {"not_registered", "COLMAP did not register the query"};
+    return {"not_registered",
+            std::string(options.registrar == QueryRegistrar::kP3p ? ""
+                                                                  : "COLMAP did not register "
+                                                                    "the query; ") +
+                "P3P: " + std::to_string(result.pnp->pose.num_inliers) + " inliers of " +
+                std::to_string(result.pnp->correspondences) + " 2D-3D correspondences (" +
+                result.pnp->pose.status + ", < --min-observations " +
+                std::to_string(options.min_observations) + ")"};
+  }
+  (*rec)["registered_by"] = result.registered_by.empty() ? "colmap" : result.registered_by;
   int observations = 0;
   const double error = model->MeanReprojectionError(*registered, &observations);
   (*rec)["query"] = {
@@ -157,15 +177,19 @@ nlohmann::json ReconstructOne(const Context& ctx, const std::string& query) {
   sfm.workspace_root = options.workspace_root;
   sfm.keep_workspace = options.keep_workspace;
   sfm.colmap_threads = options.colmap_threads;
+  sfm.registrar = options.registrar;
+  sfm.pnp = options.rgbd.pnp;
+  sfm.min_pnp_inliers = options.min_observations;
   const LocalSfmResult result = ReconstructLocalProblem(problem, sfm);
   if (options.keep_workspace) rec["workspace"] = result.workspace.string();
   seconds["import"] = seconds["import"].get<double>() + result.import_seconds;
   seconds["reconstruction"] = result.reconstruction_seconds;
+  if (sfm_init) rec["points_triangulated"] = result.points_triangulated;
   if (result.status != "ok") return finish(result.status, result.message);
 
   // 4. The query's registration.
   rec["frame"] = sfm_init ? "world" : "model";
-  const auto [status, message] = RecordRegistration(result.model, query, options, &rec);
+  const auto [status, message] = RecordRegistration(result, query, options, &rec);
   return finish(status, message);
 }
 
@@ -185,6 +209,9 @@ void LocalReconstructOptions::Check() const {
               "--dataset, --pairs, --query-features, --database-features, --anchor-poses and "
               "--output are required");
   if (variant == LocalReconstructVariant::kRgbd) rgbd.Check();
+  CheckOption(registrar == QueryRegistrar::kColmap || variant == LocalReconstructVariant::kSfmInit,
+              "--registrar p3p or colmap-then-p3p needs --variant sfm-init");
+  if (registrar != QueryRegistrar::kColmap) rgbd.pnp.Check();
   CheckOption(
       dense_model.empty() || (variant == LocalReconstructVariant::kRgbd &&
                               rgbd.matcher == RgbdMatcher::kDense && dense_layers.size() == 2),
@@ -221,14 +248,18 @@ void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
   app.add_option("--min-pnp-inliers", o->rgbd.min_inliers,
                  "rgbd: PnP inliers for a usable candidate")
       ->capture_default_str();
+  AddNamedOption(app, "--registrar", &o->registrar, QueryRegistrarNames(),
+                 "sfm-init: who registers the query into the triangulated model");
   AddNamedOption(app, "--pnp-solver", &o->rgbd.pnp.solver, PnpSolverNames(),
-                 "rgbd: vloc's P3P-LO-RANSAC or OpenCV's USAC");
+                 "rgbd, sfm-init p3p: vloc's P3P-LO-RANSAC or OpenCV's USAC");
   app.add_option("--pnp-threshold-px", o->rgbd.pnp.max_error_px,
-                 "rgbd: PnP inlier threshold, reprojection error in px")
+                 "rgbd, sfm-init p3p: PnP inlier threshold, reprojection error in px")
       ->capture_default_str();
-  app.add_option("--pnp-max-iterations", o->rgbd.pnp.max_iterations, "rgbd: P3P samples at most")
+  app.add_option("--pnp-max-iterations", o->rgbd.pnp.max_iterations,
+                 "rgbd, sfm-init p3p: P3P samples at most")
       ->capture_default_str();
-  app.add_option("--pnp-confidence", o->rgbd.pnp.confidence, "rgbd: RANSAC confidence")
+  app.add_option("--pnp-confidence", o->rgbd.pnp.confidence,
+                 "rgbd, sfm-init p3p: RANSAC confidence")
       ->capture_default_str();
   app.add_option("--min-depth-m", o->rgbd.lift.min_depth_m, "rgbd: smallest valid depth, m")
       ->capture_default_str();

@@ -15,8 +15,11 @@
 //       sfm       `colmap mapper` from scratch; the model is in its own frame and needs
 //                 vloc-geo-register;
 //       sfm-init  database images fixed at their known poses: `colmap point_triangulator`,
-//                 then `colmap image_registrator` for the query; the model is in the world
-//                 frame;
+//                 then the query registered (--registrar): `colmap image_registrator`
+//                 (colmap), vloc's P3P-LO-RANSAC on the query's verified matches to the
+//                 triangulated database keypoints (p3p, --pnp-* options, accepted with
+//                 --min-observations inliers), or the second where the first fails
+//                 (colmap-then-p3p); the model is in the world frame;
 //       rgbd      indoors (thesis Sec. 4.3.3): no reconstruction, the database depth gives the
 //                 3D points. The top --pose-candidates images of the re-ranked shortlist are
 //                 matched to the query (--matcher sparse: mutual NN of local features; dense:
@@ -45,6 +48,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "common/localize/local_sfm.h"
 #include "common/localize/rgbd_localize.h"
 #include "common/retrieval/learned.h"
 #include "common/matching/matcher.h"
@@ -92,6 +96,7 @@ struct LocalReconstructOptions {
   int max_images = 20;        // database images per local model
   int min_pair_inliers = 15;  // a database pair with fewer inliers is not imported
   int min_observations = 12;  // query registrations with fewer 2D-3D inliers are rejected
+  QueryRegistrar registrar = QueryRegistrar::kColmap;  // sfm-init: who registers the query
   MatchOptions match;
   VerifyOptions verify;
   std::filesystem::path colmap = "colmap";

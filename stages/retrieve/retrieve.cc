@@ -162,7 +162,8 @@ GpsPrior MakeGpsPrior(const RetrieveOptions& options, const std::vector<std::str
   const KaptureDataset dataset = ReadKaptureDataset(options.dataset, options.parts);
   if (!dataset.geo_origin || !dataset.query) {
     throw Error(options.dataset.string() +
-                ": the GPS prior needs geo_origin.json and a query part");
+                ": the GPS prior needs a geo origin (geo_origin.json, --geo-origin, or GNSS "
+                "records to derive one) and a query part");
   }
   GpsPrior prior;
   prior.radius_m = options.gps_radius_m;
