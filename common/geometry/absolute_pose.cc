@@ -215,7 +215,7 @@ struct ReprojectionCost {
 
 Rigid3d Refine(const Rigid3d& start, const std::vector<Eigen::Vector2d>& p2,
                const std::vector<Eigen::Vector3d>& p3, const std::vector<char>& inliers,
-               double focal_px, double threshold_px) {
+               double focal_px, double threshold_px, double cauchy_px) {
   const Eigen::AngleAxisd aa(start.rotation);
   Eigen::Vector3d rotation = aa.angle() * aa.axis();
   Eigen::Vector3d translation = start.translation;
@@ -224,8 +224,10 @@ Rigid3d Refine(const Rigid3d& start, const std::vector<Eigen::Vector2d>& p2,
     if (!inliers[i]) continue;
     problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 3, 3>(
                                  new ReprojectionCost(p2[i], p3[i], focal_px)),
-                             new ceres::HuberLoss(threshold_px), rotation.data(),
-                             translation.data());
+                             cauchy_px > 0
+                                 ? static_cast<ceres::LossFunction*>(new ceres::CauchyLoss(cauchy_px))
+                                 : new ceres::HuberLoss(threshold_px),
+                             rotation.data(), translation.data());
   }
   ceres::Solver::Options options;
   options.linear_solver_type = ceres::DENSE_QR;
@@ -253,6 +255,7 @@ const NameTable<PnpSolver>& PnpSolverNames() {
 
 void AbsolutePoseOptions::Check() const {
   CheckOption(max_error_px > 0, "--pnp-threshold-px must be > 0");
+  CheckOption(refine_cauchy_px >= 0, "--pnp-refine-cauchy-px must be >= 0");
   CheckOption(confidence > 0 && confidence < 1, "--pnp-confidence must be in (0, 1)");
   CheckOption(max_iterations >= 1 && min_iterations >= 0,
               "--pnp-max-iterations must be >= 1 and the minimum >= 0");
@@ -300,7 +303,8 @@ AbsolutePoseResult EstimateAbsolutePose(const std::vector<Eigen::Vector2d>& poin
   std::vector<char> inliers;
   Score(pose, points2d, points3d, threshold2, &inliers);
   if (options.refine && std::count(inliers.begin(), inliers.end(), 1) >= kMinInliers) {
-    pose = Refine(pose, points2d, points3d, inliers, focal_px, options.max_error_px);
+    pose = Refine(pose, points2d, points3d, inliers, focal_px, options.max_error_px,
+                  options.refine_cauchy_px);
   }
   const Scored final_score = Score(pose, points2d, points3d, threshold2, &result.inliers);
   result.num_inliers = final_score.num_inliers;

@@ -16,7 +16,8 @@
 //   usac       OpenCV's cv::solvePnPRansac with USAC_DEFAULT (LO-RANSAC with P3P inside
 //              OpenCV), for comparison (bench/localize).
 // Both end with the same refinement: Ceres, angle-axis + translation, Huber loss at the
-// threshold, over the inliers; then the inliers are recounted at the threshold.
+// threshold (or Cauchy at refine_cauchy_px), over the inliers; then the inliers are recounted
+// at the threshold.
 // Seeded: the same input and seed give the same pose.
 
 #include <cstdint>
@@ -40,6 +41,10 @@ struct AbsolutePoseOptions {
   int max_iterations = 10000;  // samples drawn at most
   int min_iterations = 50;     // samples drawn at least
   bool refine = true;          // Ceres refinement of the inliers
+  // The refinement's robust loss: 0 = Huber at max_error_px; > 0 = Cauchy at this scale (px),
+  // as COLMAP's absolute pose refinement (scale 1 px), which outliers near the threshold pull
+  // less.
+  double refine_cauchy_px = 0;
   uint64_t seed = 1;
 
   void Check() const;  // throws UsageError

@@ -49,6 +49,12 @@ std::optional<Sim3d> EstimateSim3Upright(const std::vector<Eigen::Vector3d>& src
 Eigen::Vector3d MedianGravity(const std::vector<Eigen::Quaterniond>& cam_from_model,
                               const std::vector<Eigen::Quaterniond>& cam_from_world);
 
+// Gravity in model coordinates from the upright prior: photos are taken with the image's y axis
+// (down, in the camera frame) close to gravity, so the normalized mean of each camera's down axis
+// in the model frame (R_m^T (0, 1, 0)) estimates it — the assumption of COLMAP's
+// model_orientation_aligner. Roll and pitch of single photos average out; (0, 0, -1) for none.
+Eigen::Vector3d UprightGravity(const std::vector<Eigen::Quaterniond>& cam_from_model);
+
 // 5dof: gravity known (the model's up from cameras of known orientation), so yaw, scale and
 // translation; 7dof: a full similarity.
 enum class GeoModel { k5Dof, k7Dof };

@@ -71,6 +71,23 @@ TEST(Similarity, UprightClosedFormAndGravity) {
     cm.push_back(w * kPlanted.rotation);
   }
   EXPECT_LT((MedianGravity(cm, cw) - s.gravity).norm(), 1e-9);
+
+  // The upright prior: cameras looking about horizontally (image y down = world -z), any
+  // heading, pitch and roll of a few degrees: the model's gravity within 2 degrees.
+  const Eigen::Matrix3d level = (Eigen::Matrix3d() << 1, 0, 0, 0, 0, -1, 0, 1, 0).finished();
+  std::normal_distribution<double> jitter(0, 3 * M_PI / 180);
+  std::vector<Eigen::Quaterniond> upright;
+  for (int i = 0; i < 12; ++i) {
+    const Eigen::Quaterniond w(Eigen::AngleAxisd(jitter(rng), Eigen::Vector3d::UnitX()) *
+                               Eigen::AngleAxisd(jitter(rng), Eigen::Vector3d::UnitZ()) *
+                               Eigen::Quaterniond(level) *
+                               Eigen::AngleAxisd(yaw(rng), Eigen::Vector3d::UnitZ()));
+    EXPECT_LT(std::acos((w.conjugate() * Eigen::Vector3d::UnitY()).dot(Eigen::Vector3d(0, 0, -1))), 0.3);
+    upright.push_back(w * kPlanted.rotation);
+  }
+  const Eigen::Vector3d prior = UprightGravity(upright);
+  EXPECT_LT(std::acos(std::min(1.0, prior.dot(s.gravity))) * 180 / M_PI, 2.0);
+  EXPECT_EQ(UprightGravity({}), Eigen::Vector3d(0, 0, -1));
 }
 
 TEST(Similarity, LoRansacWithOutliersBothModels) {

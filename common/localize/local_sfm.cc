@@ -242,7 +242,9 @@ LocalSfmResult ReconstructLocalProblem(const LocalProblem& problem,
     if (RunColmap(
             run, "point_triangulator",
             with_flags({"--database_path", database, "--image_path", image_path, "--input_path",
-                        (ws / "input").string(), "--output_path", (ws / "triangulated").string()}),
+                        (ws / "input").string(), "--output_path", (ws / "triangulated").string(),
+                        "--Mapper.tri_ignore_two_view_tracks",
+                        options.two_view_tracks ? "0" : "1"}),
             &result.message) != 0)
       return fail("colmap_error");
     ColmapModel triangulated = ReadColmapModelAnyFormat(run, ws / "triangulated");

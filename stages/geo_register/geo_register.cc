@@ -88,13 +88,15 @@ std::optional<Rigid3d> AlignWithColmap(const fs::path& colmap, const nlohmann::j
 std::optional<Rigid3d> RegisterToGeotags(const nlohmann::json& rec,
                                          const std::map<std::string, Geotag>& tags,
                                          const GeoRegisterOptions& registration,
-                                         nlohmann::json* detail, std::string* why) {
+                                         GravitySource gravity_source, nlohmann::json* detail,
+                                         std::string* why) {
   std::vector<Eigen::Vector3d> src, dst;
-  std::vector<Eigen::Quaterniond> cam_from_model, cam_from_world;
+  std::vector<Eigen::Quaterniond> cam_from_model, cam_from_world, all_cam_from_model;
   for (const nlohmann::json& cam : rec.at("database")) {
+    const Rigid3d m = PoseFromJson(cam.at("cam_from_frame"));
+    all_cam_from_model.push_back(m.rotation);
     auto t = tags.find(cam.at("image").get<std::string>());
     if (t == tags.end() || !t->second.position) continue;
-    const Rigid3d m = PoseFromJson(cam.at("cam_from_frame"));
     src.push_back(CameraCenter(m));
     dst.push_back(*t->second.position);
     if (!registration.use_altitude) dst.back().z() = 0;
@@ -104,13 +106,20 @@ std::optional<Rigid3d> RegisterToGeotags(const nlohmann::json& rec,
     }
   }
   GeoRegisterOptions ro = registration;
-  if (ro.model == GeoModel::k5Dof && cam_from_model.empty()) {
-    ro.model = GeoModel::k7Dof;  // no known orientation: no gravity
-    (*detail)["note"] = "no database orientation known: 7DoF instead of 5DoF";
+  Eigen::Vector3d gravity(0, 0, -1);
+  if (ro.model == GeoModel::k5Dof) {
+    if (!cam_from_model.empty() && gravity_source != GravitySource::kUpright) {
+      gravity = MedianGravity(cam_from_model, cam_from_world);
+      (*detail)["gravity_source"] = "database_orientations";
+    } else if (gravity_source != GravitySource::kKnown) {
+      all_cam_from_model.push_back(PoseFromJson(rec.at("query").at("cam_from_frame")).rotation);
+      gravity = UprightGravity(all_cam_from_model);
+      (*detail)["gravity_source"] = "upright_prior";
+    } else {
+      ro.model = GeoModel::k7Dof;  // no known orientation: no gravity
+      (*detail)["note"] = "no database orientation known: 7DoF instead of 5DoF (--gravity known)";
+    }
   }
-  const Eigen::Vector3d gravity = ro.model == GeoModel::k5Dof
-                                      ? MedianGravity(cam_from_model, cam_from_world)
-                                      : Eigen::Vector3d(0, 0, -1);
   const GeoRegistration g = GeoRegister(src, dst, gravity, ro);
   (*detail)["registration"] = NameOf(GeoModelNames(), ro.model);
   (*detail)["geotagged_cameras"] = static_cast<int>(src.size());
@@ -127,6 +136,13 @@ std::optional<Rigid3d> RegisterToGeotags(const nlohmann::json& rec,
 }
 
 }  // namespace
+
+const NameTable<GravitySource>& GravitySourceNames() {
+  static const NameTable<GravitySource> table = {{"auto", GravitySource::kAuto},
+                                                 {"known", GravitySource::kKnown},
+                                                 {"upright", GravitySource::kUpright}};
+  return table;
+}
 
 const NameTable<GeoEngine>& GeoEngineNames() {
   static const NameTable<GeoEngine> table = {{"vloc", GeoEngine::kVloc},
@@ -154,6 +170,9 @@ void AddGeoRegisterOptions(CLI::App& app, GeoRegisterStageOptions* o) {
                  "vloc's LO-RANSAC, or COLMAP's model_aligner");
   AddNamedOption(app, "--model", &o->registration.model, GeoModelNames(),
                  "gravity known (yaw, scale, translation) or a full similarity");
+  AddNamedOption(app, "--gravity", &o->gravity, GravitySourceNames(),
+                 "5dof: gravity from known database orientations, the upright prior where "
+                 "none is known (auto), or either alone");
   app.add_option("--threshold-m", o->registration.threshold_m, "LO-RANSAC inlier threshold, m")
       ->capture_default_str();
   app.add_option("--max-iterations", o->registration.max_iterations, "LO-RANSAC iterations")
@@ -216,7 +235,7 @@ int RunGeoRegister(GeoRegisterStageOptions options, const nlohmann::json& resolv
         pose = AlignWithColmap(options.colmap, rec, tags, options.registration.threshold_m, &why);
         detail["registration"] = "colmap model_aligner";
       } else {
-        pose = RegisterToGeotags(rec, tags, options.registration, &detail, &why);
+        pose = RegisterToGeotags(rec, tags, options.registration, options.gravity, &detail, &why);
       }
       if (pose && options.max_jump_m > 0) {
         if (auto f = fallback.find(name); f != fallback.end()) {

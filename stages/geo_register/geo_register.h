@@ -35,6 +35,9 @@ namespace vloc {
 enum class GeoEngine { kVloc, kColmap };
 const NameTable<GeoEngine>& GeoEngineNames();  // vloc, colmap
 
+enum class GravitySource { kAuto, kKnown, kUpright };
+const NameTable<GravitySource>& GravitySourceNames();  // auto, known, upright
+
 struct GeoRegisterStageOptions {
   std::filesystem::path models;
   std::filesystem::path dataset;
@@ -48,6 +51,15 @@ struct GeoRegisterStageOptions {
   // was built around) is refused as a failed registration; 0 disables the check.
   double max_jump_m = 50;
   GeoRegisterOptions registration;
+  // 5dof's gravity in the model frame (--gravity):
+  //   auto     from the database cameras of known orientation (MedianGravity), else the upright
+  //            prior;
+  //   known    from known orientations only; none known: 7DoF instead (noted);
+  //   upright  the upright prior always (UprightGravity: the mean image-down axis of the
+  //            model's cameras, as hand-held and vehicle photos are taken upright — COLMAP's
+  //            model_orientation_aligner makes the same assumption).
+  // The details say which was used (gravity_source).
+  GravitySource gravity = GravitySource::kAuto;
   std::filesystem::path colmap = "colmap";
 
   void Check() const;

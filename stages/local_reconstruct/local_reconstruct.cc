@@ -180,6 +180,7 @@ nlohmann::json ReconstructOne(const Context& ctx, const std::string& query) {
   sfm.registrar = options.registrar;
   sfm.pnp = options.rgbd.pnp;
   sfm.min_pnp_inliers = options.min_observations;
+  sfm.two_view_tracks = options.two_view_tracks;
   const LocalSfmResult result = ReconstructLocalProblem(problem, sfm);
   if (options.keep_workspace) rec["workspace"] = result.workspace.string();
   seconds["import"] = seconds["import"].get<double>() + result.import_seconds;
@@ -250,10 +251,17 @@ void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
       ->capture_default_str();
   AddNamedOption(app, "--registrar", &o->registrar, QueryRegistrarNames(),
                  "sfm-init: who registers the query into the triangulated model");
+  app.add_flag("--two-view-tracks,!--no-two-view-tracks", o->two_view_tracks,
+               "sfm-init: triangulate points seen by two database images too (COLMAP drops "
+               "them by default)");
   AddNamedOption(app, "--pnp-solver", &o->rgbd.pnp.solver, PnpSolverNames(),
                  "rgbd, sfm-init p3p: vloc's P3P-LO-RANSAC or OpenCV's USAC");
   app.add_option("--pnp-threshold-px", o->rgbd.pnp.max_error_px,
                  "rgbd, sfm-init p3p: PnP inlier threshold, reprojection error in px")
+      ->capture_default_str();
+  app.add_option("--pnp-refine-cauchy-px", o->rgbd.pnp.refine_cauchy_px,
+                 "rgbd, sfm-init p3p: refine with a Cauchy loss at this scale, px (0 = Huber at "
+                 "the threshold)")
       ->capture_default_str();
   app.add_option("--pnp-max-iterations", o->rgbd.pnp.max_iterations,
                  "rgbd, sfm-init p3p: P3P samples at most")

@@ -97,6 +97,7 @@ struct LocalReconstructOptions {
   int min_pair_inliers = 15;  // a database pair with fewer inliers is not imported
   int min_observations = 12;  // query registrations with fewer 2D-3D inliers are rejected
   QueryRegistrar registrar = QueryRegistrar::kColmap;  // sfm-init: who registers the query
+  bool two_view_tracks = false;  // sfm-init: triangulate points seen by two images too
   MatchOptions match;
   VerifyOptions verify;
   std::filesystem::path colmap = "colmap";

@@ -1,6 +1,7 @@
 #include "stages/synth/synth.h"
 
 #include <atomic>
+#include <cmath>
 #include <memory>
 #include <fstream>
 #include <mutex>
@@ -23,6 +24,7 @@
 #include "common/util/progress.h"
 #include "common/util/random.h"
 #include "common/util/resources.h"
+#include "common/util/text.h"
 #include "stages/synth/building.h"
 #include "stages/synth/city.h"
 #include "stages/synth/city_plan.h"
@@ -80,6 +82,39 @@ void SetDepthFormat(GeneratedScene* scene, DepthFormat format) {
   }
 }
 
+// The database geotag noise of SynthOptions: one draw per capture group, seeded by the group
+// name, so a view's noise does not depend on which views are rendered (shards).
+class DatabaseNoise {
+ public:
+  explicit DatabaseNoise(const SynthOptions& o) : o_(o) {}
+  bool Active() const {
+    return o_.db_gps_sigma_m > 0 || o_.db_heading_sigma_deg > 0 || o_.db_tilt_sigma_deg > 0;
+  }
+  // The view's pose as its geotag and noisy orientation give it.
+  Rigid3d Apply(const View& v) const {
+    if (!Active()) return v.cam_from_world;
+    Random r(DeriveSeed(o_.seed, Fnv1a(v.group.empty() ? v.name : v.group)));
+    const Eigen::Vector3d offset(r.Normal(0, o_.db_gps_sigma_m), r.Normal(0, o_.db_gps_sigma_m),
+                                 r.Normal(0, o_.db_gps_sigma_m / 2));
+    const double deg = M_PI / 180;
+    const Eigen::Quaterniond turn(
+        Eigen::AngleAxisd(r.Normal(0, o_.db_heading_sigma_deg) * deg, Eigen::Vector3d::UnitZ()) *
+        Eigen::AngleAxisd(r.Normal(0, o_.db_tilt_sigma_deg) * deg, Eigen::Vector3d::UnitX()) *
+        Eigen::AngleAxisd(r.Normal(0, o_.db_tilt_sigma_deg) * deg, Eigen::Vector3d::UnitY()));
+    // world_from_cam turned in the world frame about the camera, the centre moved.
+    return CamFromWorldFromCenter(v.cam_from_world.rotation * turn.conjugate(),
+                                  CameraCenter(v.cam_from_world) + offset);
+  }
+
+ private:
+  static uint64_t Fnv1a(const std::string& text) {  // the same on every platform
+    uint64_t h = 1469598103934665603ull;
+    for (unsigned char c : text) h = (h ^ c) * 1099511628211ull;
+    return h;
+  }
+  const SynthOptions& o_;
+};
+
 void WriteDatasetFiles(const fs::path& root, const GeneratedScene& scene,
                        const SynthOptions& options) {
   KaptureDataset dataset;
@@ -88,18 +123,23 @@ void WriteDatasetFiles(const fs::path& root, const GeneratedScene& scene,
       {options.origin_latitude, options.origin_longitude, options.origin_altitude});
   dataset.geo_origin = origin;
   Kapture query;
-  std::vector<NamedPose> reference;
+  std::vector<NamedPose> reference, database_truth;
   Random gps_noise(DeriveSeed(options.seed, 0x6e55));
+  const DatabaseNoise db_noise(options);
   for (const View& v : scene.views) {
     Kapture& k = v.part == ViewPart::kMapping ? dataset.mapping : query;
     if (!k.sensors.count(v.sensor)) k.sensors[v.sensor] = {v.sensor, "", "camera", {}, v.camera};
     k.records_camera.push_back({v.timestamp, v.sensor, v.name});
-    const Eigen::Vector3d centre = CameraCenter(v.cam_from_world);
+    Eigen::Vector3d centre = CameraCenter(v.cam_from_world);
     if (v.part == ViewPart::kMapping) {
-      // Database: a rig of camera, GNSS receiver (and depth sensor) moved together.
+      // Database: a rig of camera, GNSS receiver (and depth sensor) moved together; the
+      // geotag noise moves both.
       const std::string rig = "rig_" + v.sensor;
       k.rigs[rig][v.sensor] = Rigid3d();
-      k.trajectories[{v.timestamp, rig}] = v.cam_from_world;
+      const Rigid3d tagged = db_noise.Apply(v);
+      database_truth.push_back({v.name, v.cam_from_world});
+      k.trajectories[{v.timestamp, rig}] = tagged;
+      centre = CameraCenter(tagged);
       if (!k.sensors.count("gnss"))
         k.sensors["gnss"] = {"gnss", "", "gnss", {"EPSG:4326"}, std::nullopt};
       k.rigs[rig]["gnss"] = Rigid3d();
@@ -120,10 +160,15 @@ void WriteDatasetFiles(const fs::path& root, const GeneratedScene& scene,
           k.sensors["gnss_prior"] = {
               "gnss_prior", "phone GPS", "gnss", {"EPSG:4326"}, std::nullopt};
         }
-        const Eigen::Vector3d noisy =
-            centre + Eigen::Vector3d(gps_noise.Normal(0, options.gps_sigma_m),
-                                     gps_noise.Normal(0, options.gps_sigma_m),
-                                     gps_noise.Normal(0, options.gps_sigma_m / 2));
+        Eigen::Vector3d offset(gps_noise.Normal(0, options.gps_sigma_m),
+                               gps_noise.Normal(0, options.gps_sigma_m),
+                               gps_noise.Normal(0, options.gps_sigma_m / 2));
+        if (options.gps_prior_disc) {  // uniform in the disc: radius R sqrt(u)
+          const double r = options.gps_sigma_m * std::sqrt(gps_noise.Uniform());
+          const double a = gps_noise.Uniform(0, 2 * M_PI);
+          offset = Eigen::Vector3d(r * std::cos(a), r * std::sin(a), 0);
+        }
+        const Eigen::Vector3d noisy = centre + offset;
         const LatLonAlt geo = origin.Wgs84FromLocal(noisy);
         k.records_gnss.push_back({v.timestamp, "gnss_prior", geo.longitude_deg, geo.latitude_deg,
                                   geo.altitude_m, 0, options.gps_sigma_m});
@@ -133,6 +178,7 @@ void WriteDatasetFiles(const fs::path& root, const GeneratedScene& scene,
   if (!query.records_camera.empty()) dataset.query = query;
   WriteKaptureDataset(dataset);
   WritePoses(root / "ground_truth" / "query_poses.txt", reference);
+  if (db_noise.Active()) WritePoses(root / "ground_truth" / "database_poses.txt", database_truth);
   if (!scene.label_classes.empty())
     WriteJsonArtifact(root / "query" / "labels" / "classes.json", kLabelClassesFormat,
                       {{"classes", scene.label_classes}});
@@ -146,6 +192,11 @@ nlohmann::json GenerationParameters(const SynthOptions& options) {
       {"size", options.size},
       {"seed", options.seed},
       {"gps_sigma_m", options.gps_sigma_m},
+      {"gps_prior", options.gps_prior_disc ? "disc" : "gaussian"},
+      {"database_noise",
+       {{"gps_sigma_m", options.db_gps_sigma_m},
+        {"heading_sigma_deg", options.db_heading_sigma_deg},
+        {"tilt_sigma_deg", options.db_tilt_sigma_deg}}},
       {"origin", {options.origin_latitude, options.origin_longitude, options.origin_altitude}},
       {"vloc_version", VersionString()}};
   if (options.depth_format != DepthFormat::kPng)
@@ -159,7 +210,14 @@ void WriteReadme(const fs::path& root, const GeneratedScene& scene, const SynthO
     out << "# Synthetic " << options.scene << " dataset (vloc-synth)\n\n"
         << "Generated by " << VersionString() << " with\n\n"
         << "    vloc-synth --scene " << options.scene << " --size " << options.size << " --seed "
-        << options.seed << " --gps-sigma-m " << options.gps_sigma_m << " --output <folder>\n\n"
+        << options.seed << " --gps-sigma-m " << options.gps_sigma_m
+        << (options.gps_prior_disc ? " --gps-prior-disc" : "")
+        << (DatabaseNoise(options).Active()
+                ? " --db-gps-sigma-m " + FormatDouble(options.db_gps_sigma_m) +
+                      " --db-heading-sigma-deg " + FormatDouble(options.db_heading_sigma_deg) +
+                      " --db-tilt-sigma-deg " + FormatDouble(options.db_tilt_sigma_deg)
+                : std::string())
+        << " --output <folder>\n\n"
         << "The same command gives byte-identical files.\n\n"
         << "| part | what |\n|---|---|\n"
         << "| `mapping/` | kapture 1.1 database: " << counts["mapping_images"].get<int>()
@@ -170,7 +228,12 @@ void WriteReadme(const fs::path& root, const GeneratedScene& scene, const SynthO
                            ? " depth maps (16-bit PNG, millimetres)"
                            : " depth maps (kapture .depth, float32 metres)")
                 : std::string())
-        << ", poses (trajectories.txt), GNSS tags (records_gnss.txt) |\n"
+        << ", poses (trajectories.txt), GNSS tags (records_gnss.txt)"
+        << (DatabaseNoise(options).Active()
+                ? " with geotag noise (per panorama or scan; true poses in "
+                  "`ground_truth/database_poses.txt`)"
+                : "")
+        << " |\n"
         << "| `query/` | kapture 1.1 queries: " << counts["query_images"].get<int>()
         << " images, per-image intrinsics"
         << (options.gps_sigma_m >= 0
@@ -270,6 +333,12 @@ void SynthOptions::Check() const {
   CheckOption(panorama_pairs >= 0 && (panorama_pairs == 0 || scene == "panoramas"),
               "--panorama-pairs must be >= 0 and applies to --scene panoramas");
   CheckOption(!output.empty(), "--output is required");
+  CheckOption(std::isfinite(db_gps_sigma_m) && db_gps_sigma_m >= 0 && db_gps_sigma_m <= 1000 &&
+                  std::isfinite(db_heading_sigma_deg) && db_heading_sigma_deg >= 0 &&
+                  db_heading_sigma_deg <= 90 && std::isfinite(db_tilt_sigma_deg) &&
+                  db_tilt_sigma_deg >= 0 && db_tilt_sigma_deg <= 90,
+              "--db-gps-sigma-m must be in [0, 1000], --db-heading-sigma-deg and "
+              "--db-tilt-sigma-deg in [0, 90]");
   CheckOption(threads >= 0 && threads <= 256, "--threads must be 0..256");
   CheckOption(std::abs(origin_latitude) <= 80 && std::abs(origin_longitude) <= 180,
               "--origin-latitude/--origin-longitude must lie in UTM's domain (|lat| <= 80)");
@@ -297,7 +366,19 @@ void AddSynthOptions(CLI::App& app, SynthOptions* o) {
   app.add_option("--panorama-pairs", o->panorama_pairs,
                  "panoramas: pairs rendered (0 = the size's: 6, 20, 50)")
       ->capture_default_str();
-  app.add_option("--gps-sigma-m", o->gps_sigma_m, "query GPS prior sigma, metres (negative: none)")
+  app.add_option("--gps-sigma-m", o->gps_sigma_m,
+                 "query GPS prior sigma (or disc radius), metres (negative: none)")
+      ->capture_default_str();
+  app.add_flag("--gps-prior-disc", o->gps_prior_disc,
+               "query GPS prior uniform in a disc of radius --gps-sigma-m (thesis Sec. 3.5.2)");
+  app.add_option("--db-gps-sigma-m", o->db_gps_sigma_m,
+                 "database geotag noise: GPS sigma per horizontal axis, metres (0 = exact)")
+      ->capture_default_str();
+  app.add_option("--db-heading-sigma-deg", o->db_heading_sigma_deg,
+                 "database geotag noise: heading sigma, degrees")
+      ->capture_default_str();
+  app.add_option("--db-tilt-sigma-deg", o->db_tilt_sigma_deg,
+                 "database geotag noise: pitch and roll sigma, degrees")
       ->capture_default_str();
   app.add_option("--origin-latitude", o->origin_latitude, "latitude of the local origin, degrees")
       ->capture_default_str();

@@ -52,8 +52,18 @@ struct SynthOptions {
   DepthFormat depth_format = DepthFormat::kPng;
   // panoramas: pairs rendered (0 = the size's: 6, 20, 50).
   int panorama_pairs = 0;
-  // Standard deviation of the queries' GPS prior, metres (negative: no prior).
+  // Standard deviation of the queries' GPS prior, metres (negative: no prior); with
+  // gps_prior_disc the radius of a prior uniform in a disc (thesis Sec. 3.5.2: 50 m).
   double gps_sigma_m = 50.0;
+  bool gps_prior_disc = false;
+  // Database geotag noise, as real Street View-like collections have (0: exact). Per capture
+  // group (a panorama, a scan): one GPS error (sigma per horizontal axis, half of it vertically)
+  // moves the GNSS record and the trajectory's camera centre together, and one orientation error
+  // (heading about the vertical; pitch and roll) turns the trajectory. The images stay rendered
+  // at the true poses, which go to ground_truth/database_poses.txt.
+  double db_gps_sigma_m = 0;
+  double db_heading_sigma_deg = 0;
+  double db_tilt_sigma_deg = 0;
   // World position of the local frame's origin (WGS84 degrees, metres).
   double origin_latitude = 37.7749;
   double origin_longitude = -122.4194;

@@ -226,6 +226,62 @@ TEST(SynthDataset, GeotagsMatchPosesAndPriorsHaveTheirSigma) {
   }
 }
 
+// Database geotag noise: per panorama one GPS error and one orientation error, the GNSS record
+// and the trajectory moved together, the true poses in ground_truth/; the disc prior stays
+// within its radius.
+TEST(SynthDataset, DatabaseGeotagNoiseIsPerCaptureAndThePriorDiscBounded) {
+  const GeneratedScene scene = GenerateScene("city", "tiny", 3);
+  testing::TempDir dir;
+  SynthOptions options;
+  options.gps_sigma_m = 50;
+  options.gps_prior_disc = true;
+  options.db_gps_sigma_m = 3;
+  options.db_heading_sigma_deg = 2;
+  options.db_tilt_sigma_deg = 1;
+  WriteDatasetFiles(dir.path(), scene, options);
+  const KaptureDataset dataset = ReadKaptureDataset(dir.path());
+  std::map<std::string, Rigid3d> truth;
+  for (const NamedPose& p : ReadPoses(dir / "ground_truth/database_poses.txt"))
+    truth[p.name] = p.cam_from_world;
+  std::map<std::string, std::string> group_of;
+  for (const View& v : scene.views) group_of[v.name] = v.group;
+  std::map<std::string, Eigen::Vector3d> offset_of_group;
+  double sum2 = 0, heading2 = 0;
+  int groups = 0;
+  for (const KaptureRecord& image : dataset.mapping.records_camera) {
+    const auto pose = dataset.mapping.SensorFromWorld(image.timestamp, image.device_id);
+    const KaptureGnssRecord* gnss = dataset.mapping.GnssForImage(image);
+    ASSERT_TRUE(pose && gnss && truth.count(image.path)) << image.path;
+    const Eigen::Vector3d tag = dataset.geo_origin->LocalFromWgs84({gnss->y, gnss->x, gnss->z});
+    EXPECT_LT((tag - CameraCenter(*pose)).norm(), 0.01) << image.path;
+    const Eigen::Vector3d offset = CameraCenter(*pose) - CameraCenter(truth[image.path]);
+    const std::string& group = group_of.at(image.path);
+    if (auto it = offset_of_group.find(group); it != offset_of_group.end()) {
+      EXPECT_LT((it->second - offset).norm(), 0.01) << image.path << " moves apart from " << group;
+      continue;
+    }
+    offset_of_group[group] = offset;
+    sum2 += offset.head<2>().squaredNorm() / 2;
+    heading2 += std::pow(RotationErrorDeg(truth[image.path], *pose), 2);
+    ++groups;
+  }
+  ASSERT_GT(groups, 5);
+  EXPECT_GT(std::sqrt(sum2 / groups), 1.0);
+  EXPECT_LT(std::sqrt(sum2 / groups), 6.0);
+  EXPECT_GT(std::sqrt(heading2 / groups), 0.5);
+  EXPECT_LT(std::sqrt(heading2 / groups), 6.0);
+  double largest = 0;
+  for (const NamedPose& ref : ReadPoses(dir / "ground_truth/query_poses.txt")) {
+    const KaptureGnssRecord* prior =
+        dataset.query->GnssForImage(*dataset.query->FindImage(ref.name));
+    const Eigen::Vector3d p = dataset.geo_origin->LocalFromWgs84({prior->y, prior->x, prior->z});
+    const double d = (p - CameraCenter(ref.cam_from_world)).head<2>().norm();
+    EXPECT_LE(d, 50.0 + 1e-6);
+    largest = std::max(largest, d);
+  }
+  EXPECT_GT(largest, 25.0);
+}
+
 TEST(SynthViews, HeadingConvention) {
   // Yaw 0 looks north (+y), yaw 90 east (+x); pitch up looks up; image y points down.
   const Eigen::Matrix3d north = CamFromWorldRotation(0, 0).toRotationMatrix().transpose();
