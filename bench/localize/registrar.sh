@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # SR-SfM init.: who registers the query into the triangulated local model (docs/OUTDOOR.md).
-# Reruns vloc-local-reconstruct on one run's re-ranked shortlists with each --registrar (and
-# COLMAP's registrar with --two-view-tracks), one after another, then geo-register (5dof) and
-# one evaluation table, the per-query wall time of each row and its status counts.
+# Reruns vloc-local-reconstruct on one run's re-ranked shortlists with each --registrar (p3p as
+# the preset has it, refined with a Cauchy loss at 1 px, and with the Huber loss; p3p with
+# --two-view-tracks), one after another, then geo-register (5dof) and one evaluation table, the
+# per-query wall time of each row and its status counts.
 #   bash bench/localize/registrar.sh [DATASET=data/city-small] [OUT=out]
 # The run folder must exist: make -f Makefile.eval PIPELINES="outdoor outdoor-sfm-init".
 set -euo pipefail
@@ -18,7 +19,8 @@ for f in "$r/rerank.txt" "$r/rerank.matches.h5" "$r/rerank.sr.txt" "$run/sift-qu
   [[ -s "$f" ]] || { echo "missing $f: run make -f Makefile.eval DATASET=$dataset OUT=$out PIPELINES=\"outdoor outdoor-sfm-init\" first" >&2; exit 2; }
 done
 mkdir -p "$work"
-rows=(colmap:"--registrar colmap" p3p:"--registrar p3p" colmap-then-p3p:"--registrar colmap-then-p3p"
+rows=(colmap:"--registrar colmap" p3p-huber:"--registrar p3p --pnp-refine-cauchy-px 0"
+      p3p:"--registrar p3p" colmap-then-p3p:"--registrar colmap-then-p3p"
       p3p+2view:"--registrar p3p --two-view-tracks")
 methods=()
 for row in "${rows[@]}"; do

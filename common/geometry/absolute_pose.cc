@@ -222,12 +222,12 @@ Rigid3d Refine(const Rigid3d& start, const std::vector<Eigen::Vector2d>& p2,
   ceres::Problem problem;
   for (size_t i = 0; i < p2.size(); ++i) {
     if (!inliers[i]) continue;
-    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 3, 3>(
-                                 new ReprojectionCost(p2[i], p3[i], focal_px)),
-                             cauchy_px > 0
-                                 ? static_cast<ceres::LossFunction*>(new ceres::CauchyLoss(cauchy_px))
-                                 : new ceres::HuberLoss(threshold_px),
-                             rotation.data(), translation.data());
+    problem.AddResidualBlock(
+        new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 3, 3>(
+            new ReprojectionCost(p2[i], p3[i], focal_px)),
+        cauchy_px > 0 ? static_cast<ceres::LossFunction*>(new ceres::CauchyLoss(cauchy_px))
+                      : new ceres::HuberLoss(threshold_px),
+        rotation.data(), translation.data());
   }
   ceres::Solver::Options options;
   options.linear_solver_type = ceres::DENSE_QR;

@@ -135,7 +135,8 @@ std::optional<Sim3d> EstimateSim3Upright(const std::vector<Eigen::Vector3d>& src
 
 Eigen::Vector3d UprightGravity(const std::vector<Eigen::Quaterniond>& cam_from_model) {
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-  for (const Eigen::Quaterniond& r : cam_from_model) sum += r.conjugate() * Eigen::Vector3d::UnitY();
+  for (const Eigen::Quaterniond& r : cam_from_model)
+    sum += r.conjugate() * Eigen::Vector3d::UnitY();
   if (sum.norm() < 1e-9) return Eigen::Vector3d(0, 0, -1);
   return sum.normalized();
 }

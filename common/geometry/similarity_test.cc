@@ -82,7 +82,8 @@ TEST(Similarity, UprightClosedFormAndGravity) {
                                Eigen::AngleAxisd(jitter(rng), Eigen::Vector3d::UnitZ()) *
                                Eigen::Quaterniond(level) *
                                Eigen::AngleAxisd(yaw(rng), Eigen::Vector3d::UnitZ()));
-    EXPECT_LT(std::acos((w.conjugate() * Eigen::Vector3d::UnitY()).dot(Eigen::Vector3d(0, 0, -1))), 0.3);
+    EXPECT_LT(std::acos((w.conjugate() * Eigen::Vector3d::UnitY()).dot(Eigen::Vector3d(0, 0, -1))),
+              0.3);
     upright.push_back(w * kPlanted.rotation);
   }
   const Eigen::Vector3d prior = UprightGravity(upright);

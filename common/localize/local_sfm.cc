@@ -239,13 +239,12 @@ LocalSfmResult ReconstructLocalProblem(const LocalProblem& problem,
   };
   if (options.engine == LocalSfmEngine::kSfmInit) {
     fs::create_directories(ws / "triangulated");
-    if (RunColmap(
-            run, "point_triangulator",
-            with_flags({"--database_path", database, "--image_path", image_path, "--input_path",
-                        (ws / "input").string(), "--output_path", (ws / "triangulated").string(),
-                        "--Mapper.tri_ignore_two_view_tracks",
-                        options.two_view_tracks ? "0" : "1"}),
-            &result.message) != 0)
+    if (RunColmap(run, "point_triangulator",
+                  with_flags({"--database_path", database, "--image_path", image_path,
+                              "--input_path", (ws / "input").string(), "--output_path",
+                              (ws / "triangulated").string(), "--Mapper.tri_ignore_two_view_tracks",
+                              options.two_view_tracks ? "0" : "1"}),
+                  &result.message) != 0)
       return fail("colmap_error");
     ColmapModel triangulated = ReadColmapModelAnyFormat(run, ws / "triangulated");
     result.points_triangulated = static_cast<int>(triangulated.points.size());

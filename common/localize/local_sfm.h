@@ -113,7 +113,7 @@ struct LocalSfmOptions {
   std::filesystem::path colmap = "colmap";
   std::filesystem::path workspace_root;  // default: the system temporary folder
   bool keep_workspace = false;
-  int min_pnp_inliers = 12;                            // the p3p registrar's acceptance
+  int min_pnp_inliers = 12;  // the p3p registrar's acceptance
   // sfm-init: point_triangulator keeps points seen by two images only (COLMAP drops them by
   // default: Mapper.tri_ignore_two_view_tracks), which thin local models need.
   bool two_view_tracks = false;

@@ -135,8 +135,8 @@ struct SceneLocalProblem {
 };
 
 // The sfm-init path with the real COLMAP: database images fixed at their poses, the query
-// registered within 1 cm.
-TEST(LocalSfm, SfmInitRegistersTheQueryWithColmap) {
+// registered within 1 cm, by image_registrator or by vloc's P3P.
+TEST(LocalSfm, SfmInitRegistersTheQueryWithColmapOrP3p) {
   TempDir dir;
   const Scene s = MakeScene(6);
   const int query = 3;
@@ -145,7 +145,7 @@ TEST(LocalSfm, SfmInitRegistersTheQueryWithColmap) {
       MatchLocalProblem(local.features, local.problem.cameras, {}, SceneMatchOptions()).pairs;
   LocalSfmOptions options;
   options.workspace_root = dir.path();
-  const LocalSfmResult result = ReconstructLocalProblem(local.problem, options);
+  LocalSfmResult result = ReconstructLocalProblem(local.problem, options);
   ASSERT_EQ(result.status, "ok") << result.message;
   ASSERT_TRUE(result.model);
   const ColmapImage* q = result.model->FindImage("query.jpg");
@@ -154,29 +154,20 @@ TEST(LocalSfm, SfmInitRegistersTheQueryWithColmap) {
   EXPECT_LT(RotationErrorDeg(s.poses[query], q->cam_from_world), 0.05);
   EXPECT_FALSE(fs::exists(result.workspace)) << "the workspace is temporary";
   EXPECT_EQ(result.workspace.filename().string(), LocalWorkspaceName("query.jpg"));
-}
+  EXPECT_EQ(result.registered_by, "colmap");
 
-// The p3p registrar: the query posed by P3P-LO-RANSAC against the points COLMAP triangulated
-// from the database images (no image_registrator); as a fallback (colmap-then-p3p) when
-// image_registrator registers nothing (a wrapper that copies the model through unchanged);
-// and without matches, no registration and the attempt's status.
-TEST(LocalSfm, SfmInitRegistersTheQueryByP3p) {
-  TempDir dir;
-  const Scene s = MakeScene(6);
-  const int query = 3;
-  SceneLocalProblem local(s, query);
-  local.pairs =
-      MatchLocalProblem(local.features, local.problem.cameras, {}, SceneMatchOptions()).pairs;
-  LocalSfmOptions options;
-  options.workspace_root = dir.path();
+  // The p3p registrar: the query posed by P3P-LO-RANSAC against the points COLMAP triangulated
+  // from the database images (no image_registrator); as a fallback (colmap-then-p3p) when
+  // image_registrator registers nothing (a wrapper that copies the model through unchanged);
+  // and without matches, no registration and the attempt's status.
   options.registrar = QueryRegistrar::kP3p;
-  LocalSfmResult result = ReconstructLocalProblem(local.problem, options);
+  result = ReconstructLocalProblem(local.problem, options);
   ASSERT_EQ(result.status, "ok") << result.message;
   ASSERT_TRUE(result.model && result.pnp);
   EXPECT_EQ(result.registered_by, "p3p");
   EXPECT_GT(result.points_triangulated, 50);
   EXPECT_GE(result.pnp->pose.num_inliers, 0.9 * result.pnp->correspondences);
-  const ColmapImage* q = result.model->FindImage("query.jpg");
+  q = result.model->FindImage("query.jpg");
   ASSERT_NE(q, nullptr);
   EXPECT_LT(PositionError(s.poses[query], q->cam_from_world), 0.01);
   EXPECT_LT(RotationErrorDeg(s.poses[query], q->cam_from_world), 0.05);
