@@ -5,6 +5,8 @@
 # --two-view-tracks), one after another, then geo-register (5dof) and one evaluation table, the
 # per-query wall time of each row and its status counts.
 #   bash bench/localize/registrar.sh [DATASET=data/city-small] [OUT=out]
+#   SHARD=0/10 bash bench/localize/registrar.sh ...   (a tenth of the queries, a quick look: the
+#   recall then counts the other queries as failures)
 # The run folder must exist: make -f Makefile.eval PIPELINES="outdoor outdoor-sfm-init".
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
@@ -25,14 +27,17 @@ rows=(colmap:"--registrar colmap" p3p-huber:"--registrar p3p --pnp-refine-cauchy
 methods=()
 for row in "${rows[@]}"; do
   label="${row%%:*}"; flags="${row#*:}"
+  models="$work/lr-$label.jsonl"
+  [[ -z "${SHARD:-}" ]] || models="$work/lr-$label.shard-${SHARD%/*}-of-${SHARD#*/}.jsonl"
   echo "== $label ($flags)" >&2
   # shellcheck disable=SC2086
   "$bin/local_reconstruct/vloc-local-reconstruct" --config configs/local-reconstruct/sfm-init.toml \
     --dataset "$dataset" --pairs "$r/rerank.txt" --query-features "$run/sift-query.h5" \
     --database-features "$run/sift-mapping.h5" --matches "$r/rerank.matches.h5" \
-    --anchor-poses "$r/rerank.sr.txt" $flags --overwrite -o "$work/lr-$label.jsonl"
+    --anchor-poses "$r/rerank.sr.txt" $flags ${SHARD:+--shard "$SHARD"} --overwrite \
+    -o "$work/lr-$label.jsonl"
   "$bin/geo_register/vloc-geo-register" --config configs/geo-register/5dof.toml --dataset "$dataset" \
-    --models "$work/lr-$label.jsonl" --fallback-poses "$r/rerank.sr.txt" -o "$work/lr-$label.5dof.txt"
+    --models "$models" --fallback-poses "$r/rerank.sr.txt" -o "$work/lr-$label.5dof.txt"
   methods+=(--method "SR-SfM-init $label=$work/lr-$label.5dof.txt")
 done
 echo
@@ -41,7 +46,9 @@ echo
 echo "== per query: wall seconds of local-reconstruct, statuses, phases"
 for row in "${rows[@]}"; do
   label="${row%%:*}"
-  /usr/bin/python3 - "$work/lr-$label.jsonl" "$label" <<'PY'
+  models="$work/lr-$label.jsonl"
+  [[ -z "${SHARD:-}" ]] || models="$work/lr-$label.shard-${SHARD%/*}-of-${SHARD#*/}.jsonl"
+  /usr/bin/python3 - "$models" "$label" <<'PY'
 import collections, json, sys
 path, label = sys.argv[1], sys.argv[2]
 prov = json.load(open(path + ".prov.json"))

@@ -110,8 +110,8 @@ Eigen::Quaterniond UprightRotation(const Eigen::Vector3d& gravity) {
 }
 
 std::optional<Sim3d> EstimateSim3Upright(const std::vector<Eigen::Vector3d>& src,
-                                         const std::vector<Eigen::Vector3d>& dst,
-                                         bool use_altitude) {
+                                         const std::vector<Eigen::Vector3d>& dst, bool use_altitude,
+                                         bool fixed_yaw) {
   const size_t n = src.size();
   if (n < 2 || dst.size() != n) return std::nullopt;
   const Eigen::Vector3d ms = Mean(src), md = Mean(dst);
@@ -125,12 +125,35 @@ std::optional<Sim3d> EstimateSim3Upright(const std::vector<Eigen::Vector3d>& src
     den_z += p.z() * p.z();
   }
   if (den_xy <= 1e-24) return std::nullopt;  // no horizontal extent: yaw undetermined
-  const double yaw = std::atan2(b, a);
-  const double num = std::hypot(a, b) + (use_altitude ? zz : 0.0);
+  const double yaw = fixed_yaw ? 0.0 : std::atan2(b, a);
+  const double num = (fixed_yaw ? a : std::hypot(a, b)) + (use_altitude ? zz : 0.0);
   const double scale = num / (den_xy + (use_altitude ? den_z : 0.0));
   if (!(scale > 0)) return std::nullopt;
   const Eigen::Quaterniond r(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()));
   return Sim3d(scale, r, md - scale * (r * ms));
+}
+
+Eigen::Quaterniond MedianRotation(const std::vector<Eigen::Quaterniond>& cam_from_model,
+                                  const std::vector<Eigen::Quaterniond>& cam_from_world) {
+  const size_t n = std::min(cam_from_model.size(), cam_from_world.size());
+  if (n == 0) return Eigen::Quaterniond::Identity();
+  std::vector<Eigen::Quaterniond> r(n);
+  for (size_t i = 0; i < n; ++i)
+    r[i] = (cam_from_world[i].conjugate() * cam_from_model[i]).normalized();
+  size_t medoid = 0;
+  double best = INFINITY;
+  for (size_t i = 0; i < n; ++i) {
+    double sum = 0;
+    for (size_t j = 0; j < n; ++j) sum += r[i].angularDistance(r[j]);
+    if (sum < best) best = sum, medoid = i;
+  }
+  Eigen::Vector4d mean = Eigen::Vector4d::Zero();
+  for (size_t i = 0; i < n; ++i) {
+    if (r[i].angularDistance(r[medoid]) > 5 * M_PI / 180) continue;
+    const double sign = r[i].coeffs().dot(r[medoid].coeffs()) < 0 ? -1.0 : 1.0;
+    mean += sign * r[i].coeffs();
+  }
+  return Eigen::Quaterniond(mean.normalized());  // coeffs order x, y, z, w
 }
 
 Eigen::Vector3d UprightGravity(const std::vector<Eigen::Quaterniond>& cam_from_model) {
@@ -176,7 +199,8 @@ double CollinearityRatio(const std::vector<Eigen::Vector3d>& points) {
 }
 
 const NameTable<GeoModel>& GeoModelNames() {
-  static const NameTable<GeoModel> table = {{"5dof", GeoModel::k5Dof}, {"7dof", GeoModel::k7Dof}};
+  static const NameTable<GeoModel> table = {
+      {"5dof", GeoModel::k5Dof}, {"7dof", GeoModel::k7Dof}, {"4dof", GeoModel::k4Dof}};
   return table;
 }
 
@@ -197,7 +221,7 @@ namespace {
 Sim3d RefineOnInliers(const Sim3d& t, const std::vector<Eigen::Vector3d>& src,
                       const std::vector<Eigen::Vector3d>& geo_centres,
                       const std::vector<int>& best_inliers, bool gravity_known,
-                      const GeoRegisterOptions& options) {
+                      const GeoRegisterOptions& options, bool fixed_yaw) {
   double log_scale = std::log(t.scale);
   double trans[3] = {t.translation.x(), t.translation.y(), t.translation.z()};
   double q[4] = {t.rotation.w(), t.rotation.x(), t.rotation.y(), t.rotation.z()};
@@ -217,6 +241,7 @@ Sim3d RefineOnInliers(const Sim3d& t, const std::vector<Eigen::Vector3d>& src,
     }
   }
   if (!gravity_known) problem.SetManifold(q, new ceres::QuaternionManifold());
+  if (gravity_known && fixed_yaw && !best_inliers.empty()) problem.SetParameterBlockConstant(&yaw);
   // Without altitudes the vertical offset is unobservable: keep it.
   if (!options.use_altitude) problem.SetManifold(trans, new ceres::SubsetManifold(3, {2}));
   ceres::Solver::Options so;
@@ -237,11 +262,14 @@ Sim3d RefineOnInliers(const Sim3d& t, const std::vector<Eigen::Vector3d>& src,
 
 GeoRegistration GeoRegister(const std::vector<Eigen::Vector3d>& model_centres,
                             const std::vector<Eigen::Vector3d>& geo_centres,
-                            const Eigen::Vector3d& gravity, const GeoRegisterOptions& options) {
+                            const Eigen::Vector3d& gravity, const GeoRegisterOptions& options,
+                            const Eigen::Quaterniond& world_from_model_rotation) {
   GeoRegistration out;
   const int n = static_cast<int>(model_centres.size());
   if (geo_centres.size() != model_centres.size()) throw Error("geo-register: sizes differ");
-  const bool gravity_known = options.model == GeoModel::k5Dof;  // 5DoF: yaw, scale, translation
+  // 5DoF: yaw, scale, translation; 4DoF: scale and translation (the rotation given).
+  const bool fixed_yaw = options.model == GeoModel::k4Dof;
+  const bool gravity_known = options.model == GeoModel::k5Dof || fixed_yaw;
   const int sample_size = gravity_known ? 2 : 3;
   if (n < sample_size) {
     out.message = "too few geotagged cameras (" + std::to_string(n) + ", need " +
@@ -251,12 +279,12 @@ GeoRegistration GeoRegister(const std::vector<Eigen::Vector3d>& model_centres,
   Eigen::Quaterniond upright = Eigen::Quaterniond::Identity();
   std::vector<Eigen::Vector3d> src = model_centres;
   if (gravity_known) {
-    upright = UprightRotation(gravity);
+    upright = fixed_yaw ? world_from_model_rotation.normalized() : UprightRotation(gravity);
     for (auto& p : src) p = upright * p;
   }
   auto estimate = [&](const std::vector<int>& idx) -> std::optional<Sim3d> {
     const auto s = Pick(src, idx), d = Pick(geo_centres, idx);
-    return gravity_known ? EstimateSim3Upright(s, d, options.use_altitude)
+    return gravity_known ? EstimateSim3Upright(s, d, options.use_altitude, fixed_yaw)
                          : EstimateSim3Umeyama(s, d);
   };
   auto inliers_of = [&](const Sim3d& t, std::vector<int>* idx, double* cost) {
@@ -337,7 +365,7 @@ GeoRegistration GeoRegister(const std::vector<Eigen::Vector3d>& model_centres,
     }
   }
   const Sim3d t = options.refine ? RefineOnInliers(*best, src, geo_centres, best_inliers,
-                                                   gravity_known, options)
+                                                   gravity_known, options, fixed_yaw)
                                  : *best;
   // world_from_model = t * upright (upright is the identity for 7DoF).
   out.world_from_model = t * Sim3d(1.0, upright, Eigen::Vector3d::Zero());

@@ -39,9 +39,17 @@ Eigen::Quaterniond UprightRotation(const Eigen::Vector3d& gravity);
 // Closed-form 5DoF least squares, src already upright (gravity = -z): dst = s Rz(yaw) src + t.
 // With `use_altitude` = false the z residuals are ignored and t.z is left at 0. nullopt for
 // fewer than 2 points or coincident points.
+// With `fixed_yaw` the rotation is the identity (src already in the world's orientation: 4dof):
+// scale and translation only.
 std::optional<Sim3d> EstimateSim3Upright(const std::vector<Eigen::Vector3d>& src,
                                          const std::vector<Eigen::Vector3d>& dst,
-                                         bool use_altitude = true);
+                                         bool use_altitude = true, bool fixed_yaw = false);
+
+// world_from_model rotation from cameras with known orientation: each camera gives
+// R_w^T R_m (its cam_from_world and cam_from_model rotations); the medoid of these (least summed
+// angle to the others), averaged with those within 5 degrees of it. Identity for none.
+Eigen::Quaterniond MedianRotation(const std::vector<Eigen::Quaterniond>& cam_from_model,
+                                  const std::vector<Eigen::Quaterniond>& cam_from_world);
 
 // Gravity in model coordinates from cameras with known orientation: for each camera,
 // cam_from_model rotation R_m and known cam_from_world rotation R_w, gravity (world -z) maps
@@ -56,9 +64,11 @@ Eigen::Vector3d MedianGravity(const std::vector<Eigen::Quaterniond>& cam_from_mo
 Eigen::Vector3d UprightGravity(const std::vector<Eigen::Quaterniond>& cam_from_model);
 
 // 5dof: gravity known (the model's up from cameras of known orientation), so yaw, scale and
-// translation; 7dof: a full similarity.
-enum class GeoModel { k5Dof, k7Dof };
-const NameTable<GeoModel>& GeoModelNames();  // 5dof, 7dof
+// translation; 7dof: a full similarity; 4dof: the whole rotation known (from the database
+// cameras' orientations, heading included: MedianRotation), so scale and translation only —
+// what noisy geotags leave least room for, since the positions fix no angle.
+enum class GeoModel { k5Dof, k7Dof, k4Dof };
+const NameTable<GeoModel>& GeoModelNames();  // 5dof, 7dof, 4dof
 
 // sqrt(second / largest eigenvalue) of the points' scatter: 0 for points on a line, 1 for a
 // round blob; how well a set of camera positions fixes a rotation about the line they lie on.
@@ -94,9 +104,12 @@ struct GeoRegistration {
   double rms_residual_m = 0;   // over the inliers
 };
 
-// `gravity` (model frame) is needed for 5dof and ignored for 7dof.
-GeoRegistration GeoRegister(const std::vector<Eigen::Vector3d>& model_centres,
-                            const std::vector<Eigen::Vector3d>& geo_centres,
-                            const Eigen::Vector3d& gravity, const GeoRegisterOptions& options);
+// `gravity` (model frame) is needed for 5dof, `world_from_model_rotation` for 4dof; both are
+// ignored otherwise.
+GeoRegistration GeoRegister(
+    const std::vector<Eigen::Vector3d>& model_centres,
+    const std::vector<Eigen::Vector3d>& geo_centres, const Eigen::Vector3d& gravity,
+    const GeoRegisterOptions& options,
+    const Eigen::Quaterniond& world_from_model_rotation = Eigen::Quaterniond::Identity());
 
 }  // namespace vloc

@@ -106,6 +106,50 @@ TEST(Similarity, LoRansacWithOutliersBothModels) {
   }
 }
 
+// Geotags with 3 m noise on cameras spread over 20 m: the angle they give is off by degrees;
+// 4dof takes the rotation from the cameras' known orientations (1 degree noise, one of them
+// wrong by 40 degrees: the medoid ignores it) and is within 1.5 degrees where 5dof is not.
+TEST(Similarity, KnownRotationSurvivesNoisyGeotags) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> gps(0, 3.0), tilt(0, M_PI / 180);
+  std::uniform_real_distribution<double> u(-10, 10);
+  std::vector<Eigen::Quaterniond> cam_from_model, cam_from_world;
+  for (int i = 0; i < 9; ++i) {
+    const Eigen::Quaterniond w(Eigen::AngleAxisd(u(rng), Eigen::Vector3d::UnitZ()));
+    const Eigen::Quaterniond noise(
+        i == 0 ? Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitX()))
+               : Eigen::AngleAxisd(tilt(rng), Eigen::Vector3d::UnitX()) *
+                     Eigen::AngleAxisd(tilt(rng), Eigen::Vector3d::UnitZ()));
+    cam_from_world.push_back(w * noise);
+    cam_from_model.push_back(w * kPlanted.rotation);  // the model's cameras are exact
+  }
+  const Eigen::Quaterniond rotation = MedianRotation(cam_from_model, cam_from_world);
+  EXPECT_LT(rotation.angularDistance(kPlanted.rotation) * 180 / M_PI, 1.5);
+  EXPECT_TRUE(MedianRotation({}, {}).isApprox(Eigen::Quaterniond::Identity()));
+
+  double worst4 = 0, worst5 = 0;
+  for (int trial = 0; trial < 10; ++trial) {
+    std::vector<Eigen::Vector3d> src, dst;
+    for (int i = 0; i < 6; ++i) {
+      const Eigen::Vector3d p(u(rng), u(rng) / 5, 0.1 * u(rng));
+      src.push_back(p);
+      dst.push_back(kPlanted * p + Eigen::Vector3d(gps(rng), gps(rng), gps(rng) / 2));
+    }
+    GeoRegisterOptions o;
+    o.threshold_m = 10;
+    o.model = GeoModel::k4Dof;
+    const GeoRegistration r4 = GeoRegister(src, dst, {}, o, rotation);
+    o.model = GeoModel::k5Dof;
+    const Eigen::Vector3d gravity = kPlanted.rotation.inverse() * Eigen::Vector3d(0, 0, -1);
+    const GeoRegistration r5 = GeoRegister(src, dst, gravity, o);
+    ASSERT_TRUE(r4.ok && r5.ok) << r4.message << r5.message;
+    worst4 = std::max(worst4, r4.world_from_model.rotation.angularDistance(kPlanted.rotation));
+    worst5 = std::max(worst5, r5.world_from_model.rotation.angularDistance(kPlanted.rotation));
+  }
+  EXPECT_LT(worst4 * 180 / M_PI, 1.5);
+  EXPECT_GT(worst5 * 180 / M_PI, 5.0);
+}
+
 TEST(Similarity, CollinearCamerasBreak7DofNot5Dof) {
   // A car driving down a street: model cameras on one line with 5 cm noise; the query stands
   // 10 m to the side of the line, where the unobservable roll about the line shows.

@@ -548,19 +548,19 @@ std::optional<GeoOrigin> DeriveGeoOrigin(const std::vector<const KaptureGnssReco
                   r->device_id + "': " + e.what());
     }
     latitude += r->y, longitude += r->x;
-    altitudes.push_back(r->z);
+    if (std::isfinite(r->z)) altitudes.push_back(r->z);
   }
   const double n = static_cast<double>(records.size());
   const UtmCoordinate centre = UtmFromWgs84(latitude / n, longitude / n);
-  std::nth_element(altitudes.begin(), altitudes.begin() + altitudes.size() / 2, altitudes.end());
   GeoOrigin origin;
   origin.zone = centre.zone;
   origin.northern = centre.northern;
   origin.easting_m = 100.0 * std::round(centre.easting_m / 100.0);
   origin.northing_m = 100.0 * std::round(centre.northing_m / 100.0);
-  origin.altitude_m = std::isfinite(altitudes[altitudes.size() / 2])
-                          ? std::round(altitudes[altitudes.size() / 2])
-                          : 0.0;
+  if (!altitudes.empty()) {
+    std::nth_element(altitudes.begin(), altitudes.begin() + altitudes.size() / 2, altitudes.end());
+    origin.altitude_m = std::round(altitudes[altitudes.size() / 2]);
+  }
   return origin;
 }
 

@@ -120,7 +120,16 @@ std::optional<Rigid3d> RegisterToGeotags(const nlohmann::json& rec,
       (*detail)["note"] = "no database orientation known: 7DoF instead of 5DoF (--gravity known)";
     }
   }
-  const GeoRegistration g = GeoRegister(src, dst, gravity, ro);
+  Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();
+  if (ro.model == GeoModel::k4Dof) {
+    if (cam_from_model.empty()) {
+      *why = "4dof needs database cameras of known orientation (none in this model)";
+      return std::nullopt;
+    }
+    rotation = MedianRotation(cam_from_model, cam_from_world);
+    (*detail)["rotation_source"] = "database_orientations";
+  }
+  const GeoRegistration g = GeoRegister(src, dst, gravity, ro, rotation);
   (*detail)["registration"] = NameOf(GeoModelNames(), ro.model);
   (*detail)["geotagged_cameras"] = static_cast<int>(src.size());
   (*detail)["inliers"] = g.num_inliers;
@@ -169,7 +178,8 @@ void AddGeoRegisterOptions(CLI::App& app, GeoRegisterStageOptions* o) {
   AddNamedOption(app, "--engine", &o->engine, GeoEngineNames(),
                  "vloc's LO-RANSAC, or COLMAP's model_aligner");
   AddNamedOption(app, "--model", &o->registration.model, GeoModelNames(),
-                 "gravity known (yaw, scale, translation) or a full similarity");
+                 "gravity known (yaw, scale, translation), a full similarity, or the rotation "
+                 "known from the database orientations (scale, translation)");
   AddNamedOption(app, "--gravity", &o->gravity, GravitySourceNames(),
                  "5dof: gravity from known database orientations, the upright prior where "
                  "none is known (auto), or either alone");
@@ -265,17 +275,25 @@ int RunGeoRegister(GeoRegisterStageOptions options, const nlohmann::json& resolv
       throw FormatError(options.models.string(),
                         "record " + std::to_string(index + 1) + ": " + e.what());
     }
-  WritePoses(options.output, poses);
+  // The details, then the poses (the make target), then their sidecar; poses whose sidecar
+  // cannot be written (a full disk) are removed, so a rerun redoes them.
   JsonLinesWriter details_out(options.details, kQueryDetailsFormat, /*resume=*/false);
   for (const nlohmann::json& detail : details) details_out.Append(detail);
   details_out.Commit();
+  WritePoses(options.output, poses);
   provenance.AddInput(options.models);
   if (!options.fallback_poses.empty()) provenance.AddInput(options.fallback_poses);
   provenance.AddOutput(options.output);
   provenance.AddOutput(options.details);
   provenance.SetCount("queries", static_cast<int64_t>(models.size()));
   for (const auto& [s, n] : sources) provenance.SetCount("pose_" + s, n);
-  provenance.WriteFor(options.output);
+  try {
+    provenance.WriteFor(options.output);
+  } catch (...) {
+    std::error_code ec;
+    std::filesystem::remove(options.output, ec);
+    throw;
+  }
   VLOC_LOG(Info) << models.size() << " queries: " << sources["local_model"]
                  << " from local models, " << sources["fallback_" + options.fallback_label]
                  << " fallback " << options.fallback_label << ", " << sources["none"]

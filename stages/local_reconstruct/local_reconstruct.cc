@@ -46,8 +46,7 @@ std::pair<std::string, std::string> RecordRegistration(const LocalSfmResult& res
     (*rec)["pnp"] = {{"status", pnp.pose.status},
                      {"correspondences", pnp.correspondences},
                      {"inliers", pnp.pose.num_inliers},
-                     {"iterations", pnp.pose.iterations},
-                     {"seconds", pnp.seconds}};
+                     {"iterations", pnp.pose.iterations}};
   }
   const std::optional<ColmapModel>& model = result.model;
   if (!model) return {"not_registered", "COLMAP built no model containing the query"};
@@ -185,6 +184,7 @@ nlohmann::json ReconstructOne(const Context& ctx, const std::string& query) {
   if (options.keep_workspace) rec["workspace"] = result.workspace.string();
   seconds["import"] = seconds["import"].get<double>() + result.import_seconds;
   seconds["reconstruction"] = result.reconstruction_seconds;
+  if (result.pnp) seconds["pnp"] = result.pnp->seconds;  // part of the reconstruction's
   if (sfm_init) rec["points_triangulated"] = result.points_triangulated;
   if (result.status != "ok") return finish(result.status, result.message);
 
