@@ -1,6 +1,6 @@
 # Rules shared by the indoor pipelines (thesis ch. 4, InLoc) on an RGB-D database, included once
-# by indoor-sparse.mk and indoor-dense.mk. DenseVLAD retrieval (top-100,
-# configs/retrieve/densevlad.toml) feeds both; then, per pipeline <p> in {sparse, dense}:
+# by indoor-sparse.mk and indoor-dense.mk. DenseVLAD retrieval (top-200, of which the
+# re-ranking verifies the top-100; configs/retrieve/densevlad.toml) feeds both; then, per pipeline <p> in {sparse, dense}:
 #   indoor-<p>/rerank.*              vloc-rerank, homography re-ranking   configs/rerank/indoor-<p>.toml
 #   indoor-<p>/lr-rgbd.jsonl         vloc-local-reconstruct --variant rgbd: pose candidates
 #   indoor-<p>/lr-rgbd.poses.txt     the most-inliers poses (fallback: the SR pose)
