@@ -93,7 +93,7 @@ struct Chain {
 };
 
 // The front both chains share: SIFT features of both parts (`sift_preset`), a small DenseVLAD
-// model, its descriptors of both parts and the top-100 shortlist.
+// model, its descriptors of both parts and the top-200 shortlist.
 void ExtractTrainRetrieve(const Chain& c, const std::string& sift_preset) {
   for (const std::string part : {"mapping", "query"}) {
     ASSERT_EQ(Extract({"--config", Preset("extract-sift", sift_preset), "--dataset", c.dataset,
@@ -158,7 +158,7 @@ void CheckMerge(const Chain& c) {
 void CheckShortlist(const Chain& c) {
   const std::vector<RetrievalPair> shortlist = ReadPairs(c.out("shortlist.txt"));
   const size_t database_size = ReadKaptureDataset(c.data).mapping.records_camera.size();
-  EXPECT_EQ(shortlist.size(), 3 * std::min<size_t>(100, database_size));
+  EXPECT_EQ(shortlist.size(), 3 * std::min<size_t>(200, database_size));  // the preset: top-200
   EXPECT_THROW(RunWith(AddRetrieveOptions, RunRetrieve,
                        {"--database", c.out("global-mapping.h5"), "--queries",
                         c.out("sift-query.h5"), "-o", c.out("bad.txt")}),
