@@ -1,9 +1,12 @@
 #include "common/localize/local_sfm.h"
 
 #include <algorithm>
+#include <cstdio>
 
+#include "common/util/error.h"
 #include "common/util/parallel.h"
 #include "common/util/resources.h"
+#include "common/util/text.h"
 #include "common/util/workspace.h"
 
 namespace vloc {
@@ -209,6 +212,74 @@ LocalMatching MatchLocalProblem(const std::vector<LocalFeatures>& features,
   return out;
 }
 
+namespace {
+
+// The mapper from scratch, attempt by attempt (MapperInit), until a model contains the query:
+// result->model (the largest such) and result->mapper_attempts. Returns "ok" (also when models
+// exist but none has the query), "reconstruction_failed" (no attempt built a model) or
+// "colmap_error" (result->message: the command and its log tail).
+std::string RunMapperAttempts(const ColmapRun& run, const fs::path& ws,
+                              const LocalSfmOptions& options, LocalSfmResult* result) {
+  auto with_flags = [&](std::vector<std::string> args) {
+    for (const std::string& flag : ColmapMapperFlags(options.colmap_threads)) args.push_back(flag);
+    return args;
+  };
+  const std::string& query = result->query;
+  const std::string database = (ws / "database.db").string(), image_path = (ws / "images").string();
+  bool any_model = false;
+  for (size_t k = 0; k < options.mapper_attempts.size() && !result->model; ++k) {
+    MapperAttempt attempt;
+    attempt.init = options.mapper_attempts[k];
+    WallTimer attempt_timer;
+    const fs::path sparse = ws / ("sparse" + std::to_string(k));
+    fs::create_directories(sparse);
+    const MapperInit& init = attempt.init;
+    const int code = RunColmap(
+        run, "mapper",
+        // A local model has ~10-20 images: COLMAP's default minimum model size (10) would
+        // discard most of them.
+        with_flags({"--database_path", database, "--image_path", image_path, "--output_path",
+                    sparse.string(), "--Mapper.min_model_size", "3",
+                    "--Mapper.init_min_tri_angle", FormatDouble(init.min_tri_angle_deg),
+                    "--Mapper.init_min_num_inliers", std::to_string(init.min_num_inliers),
+                    "--Mapper.init_max_forward_motion", FormatDouble(init.max_forward_motion)}),
+        &result->message);
+    if (code != 0) {
+      // COLMAP 3.8's mapper exits 1 when it finds no initial pair: a failed reconstruction
+      // (retried, or the query falls back), not a broken tool.
+      attempt.status = result->message.find("failed to create sparse model") != std::string::npos
+                           ? "no_initial_pair"
+                           : "colmap_error";
+    } else {
+      // Models sparse<k>/0, sparse<k>/1, ...: the largest one that contains the query.
+      for (const auto& entry : fs::directory_iterator(sparse)) {
+        if (!entry.is_directory() ||
+            entry.path().filename().string().find("_txt") != std::string::npos)
+          continue;
+        ColmapModel m = ReadColmapModelAnyFormat(run, entry.path());
+        ++attempt.models;
+        attempt.images_registered =
+            std::max(attempt.images_registered, static_cast<int>(m.images.size()));
+        if (m.FindImage(query) && (!result->model || m.images.size() > result->model->images.size()))
+          result->model = std::move(m);
+      }
+      any_model |= attempt.models > 0;
+      if (result->model) {
+        attempt.images_registered = static_cast<int>(result->model->images.size());
+        result->message.clear();
+      }
+      attempt.status = result->model ? "ok" : "no_query_model";
+    }
+    attempt.seconds = attempt_timer.Seconds();
+    result->mapper_attempts.push_back(attempt);
+    if (attempt.status == "colmap_error") return "colmap_error";
+  }
+  // A model without the query is "ok" with no model (the query is not registered).
+  return result->model || any_model ? "ok" : "reconstruction_failed";
+}
+
+}  // namespace
+
 LocalSfmResult ReconstructLocalProblem(const LocalProblem& problem,
                                        const LocalSfmOptions& options) {
   LocalSfmResult result;
@@ -216,6 +287,7 @@ LocalSfmResult ReconstructLocalProblem(const LocalProblem& problem,
   const fs::path root =
       options.workspace_root.empty() ? fs::temp_directory_path() : options.workspace_root;
   const std::string& query = problem.images.at(0);
+  result.query = query;
   const ScopedWorkspace workspace(root, "lr", query, options.keep_workspace);
   const fs::path& ws = workspace.path();
   result.workspace = ws;
@@ -244,8 +316,15 @@ LocalSfmResult ReconstructLocalProblem(const LocalProblem& problem,
                               "--input_path", (ws / "input").string(), "--output_path",
                               (ws / "triangulated").string(), "--Mapper.tri_ignore_two_view_tracks",
                               options.two_view_tracks ? "0" : "1"}),
-                  &result.message) != 0)
-      return fail("colmap_error");
+                  &result.message) != 0) {
+      if (!options.mapper_fallback) return fail("colmap_error");
+      // (point_triangulator's bundle adjustment aborts on some inconsistent problems)
+      const std::string status = RunMapperAttempts(run, ws, options, &result);
+      if (status != "ok") return fail(status);
+      result.mapper_fallback = true;
+      result.reconstruction_seconds = phase.Seconds();
+      return result;
+    }
     ColmapModel triangulated = ReadColmapModelAnyFormat(run, ws / "triangulated");
     result.points_triangulated = static_cast<int>(triangulated.points.size());
     if (options.registrar != QueryRegistrar::kP3p) {
@@ -269,33 +348,38 @@ LocalSfmResult ReconstructLocalProblem(const LocalProblem& problem,
         result.model = std::move(triangulated);  // without the query
       }
     }
+    // With database poses that disagree with the images (GPS-noisy geotags), the same problem
+    // from scratch: a model in its own frame, which vloc-geo-register fits to the geotags.
+    if (result.registered_by.empty() && options.mapper_fallback) {
+      result.model.reset();
+      const std::string status = RunMapperAttempts(run, ws, options, &result);
+      if (status != "ok") return fail(status);
+      result.mapper_fallback = true;
+    }
   } else {
-    fs::create_directories(ws / "sparse");
-    if (RunColmap(
-            run, "mapper",
-            // A local model has ~10-20 images: COLMAP's default minimum model size (10)
-            // would discard most of them.
-            with_flags({"--database_path", database, "--image_path", image_path, "--output_path",
-                        (ws / "sparse").string(), "--Mapper.min_model_size", "3"}),
-            &result.message) != 0) {
-      // COLMAP 3.8's mapper exits 1 when it finds no initial pair: a failed reconstruction
-      // (the query falls back), not a broken tool.
-      const bool no_model =
-          result.message.find("failed to create sparse model") != std::string::npos;
-      return fail(no_model ? "reconstruction_failed" : "colmap_error");
-    }
-    // Models sparse/0, sparse/1, ...: the largest one that contains the query.
-    for (const auto& entry : fs::directory_iterator(ws / "sparse")) {
-      if (!entry.is_directory() ||
-          entry.path().filename().string().find("_txt") != std::string::npos)
-        continue;
-      ColmapModel m = ReadColmapModelAnyFormat(run, entry.path());
-      if (m.FindImage(query) && (!result.model || m.images.size() > result.model->images.size()))
-        result.model = std::move(m);
-    }
+    const std::string status = RunMapperAttempts(run, ws, options, &result);
+    if (status != "ok") return fail(status);
   }
   result.reconstruction_seconds = phase.Seconds();
   return result;
+}
+
+std::string MapperInit::ToString() const {
+  return FormatDouble(min_tri_angle_deg) + "/" + std::to_string(min_num_inliers) + "/" +
+         FormatDouble(max_forward_motion);
+}
+
+MapperInit ParseMapperInit(const std::string& text) {
+  MapperInit init;
+  char extra = 0;
+  if (std::sscanf(text.c_str(), "%lf/%d/%lf%c", &init.min_tri_angle_deg, &init.min_num_inliers,
+                  &init.max_forward_motion, &extra) != 3 ||
+      !(init.min_tri_angle_deg > 0 && init.min_tri_angle_deg < 90) || init.min_num_inliers < 5 ||
+      !(init.max_forward_motion > 0 && init.max_forward_motion <= 1))
+    throw UsageError("--mapper-init '" + text +
+                     "': expected ANGLE/INLIERS/FORWARD, e.g. 16/100/0.95 (angle in (0, 90) "
+                     "degrees, inliers >= 5, forward motion in (0, 1])");
+  return init;
 }
 
 std::string LocalWorkspaceName(const std::string& query) { return WorkspaceName("lr", query); }

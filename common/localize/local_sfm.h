@@ -10,7 +10,10 @@
 //                            images both match the query), each matched and verified;
 //   ReconstructLocalProblem  the COLMAP workspace (database.db from our features and matches,
 //                            image links, the known poses for sfm-init) and the reconstruction:
-//                              sfm       `colmap mapper` from scratch (a model in its own frame);
+//                              sfm       `colmap mapper` from scratch (a model in its own frame),
+//                                        retried with relaxed initial-pair settings
+//                                        (MapperInit) where an attempt finds no model with
+//                                        the query;
 //                              sfm-init  database images fixed at their known poses:
 //                                        `colmap point_triangulator`, then the query
 //                                        registered (world frame) by one of
@@ -107,6 +110,31 @@ enum class LocalSfmEngine { kSfm, kSfmInit };
 enum class QueryRegistrar { kColmap, kP3p, kColmapThenP3p };
 const NameTable<QueryRegistrar>& QueryRegistrarNames();  // colmap, p3p, colmap-then-p3p
 
+// The mapper's initial-pair settings of one attempt (COLMAP's Mapper.init_min_tri_angle,
+// init_min_num_inliers, init_max_forward_motion). COLMAP's defaults (16 deg, 100, 0.95) refuse
+// the pairs of a forward-moving street capture, whose triangulation angles are small and whose
+// epipoles lie inside the images; relaxed attempts run only where the one before built no model
+// containing the query.
+struct MapperInit {
+  double min_tri_angle_deg = 16;
+  int min_num_inliers = 100;
+  double max_forward_motion = 0.95;
+  std::string ToString() const;  // "16/100/0.95"
+};
+// Parses "ANGLE/INLIERS/FORWARD" (angle in (0, 90) degrees, inliers >= 5, forward in (0, 1]);
+// throws UsageError naming the text otherwise.
+MapperInit ParseMapperInit(const std::string& text);
+
+// One mapper attempt and its outcome: ok (a model contains the query), no_query_model (models,
+// none with the query), no_initial_pair (COLMAP 3.8's exit 1), colmap_error.
+struct MapperAttempt {
+  MapperInit init;
+  std::string status;
+  int models = 0;
+  int images_registered = 0;  // of the chosen model (the largest with the query), or the largest
+  double seconds = 0;
+};
+
 struct LocalSfmOptions {
   LocalSfmEngine engine = LocalSfmEngine::kSfmInit;
   GeometryModel geometry = GeometryModel::kFundamental;  // written as the pairs' two-view config
@@ -120,6 +148,10 @@ struct LocalSfmOptions {
   int colmap_threads = 1;                              // -1 = all cores
   QueryRegistrar registrar = QueryRegistrar::kColmap;  // sfm-init only
   AbsolutePoseOptions pnp;                             // the p3p registrar's
+  std::vector<MapperInit> mapper_attempts = {MapperInit()};  // sfm: tried in order
+  // sfm-init: where the known poses register no query (GPS-noisy database poses), the same
+  // problem from scratch with mapper_attempts; the model is then in its own frame.
+  bool mapper_fallback = false;
 };
 
 // One local problem: images[0] is the query. Files are linked into the workspace; poses[i]
@@ -162,6 +194,9 @@ struct LocalSfmResult {
   std::string registered_by;    // sfm-init: "colmap", "p3p" or "" (not registered)
   std::optional<QueryPnp> pnp;  // sfm-init: the p3p registrar's attempt, when it ran
   int points_triangulated = 0;  // sfm-init: points of point_triangulator's model
+  std::vector<MapperAttempt> mapper_attempts;  // sfm, sfm-init's fallback: those that ran
+  bool mapper_fallback = false;  // sfm-init: `model` is the mapper's, in its own frame
+  std::string query;             // images[0]
 };
 
 LocalSfmResult ReconstructLocalProblem(const LocalProblem& problem, const LocalSfmOptions& options);

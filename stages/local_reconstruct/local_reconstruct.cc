@@ -180,7 +180,22 @@ nlohmann::json ReconstructOne(const Context& ctx, const std::string& query) {
   sfm.pnp = options.rgbd.pnp;
   sfm.min_pnp_inliers = options.min_observations;
   sfm.two_view_tracks = options.two_view_tracks;
+  sfm.mapper_fallback = options.mapper_fallback;
+  sfm.mapper_attempts.clear();
+  for (const std::string& text : options.mapper_init)
+    sfm.mapper_attempts.push_back(ParseMapperInit(text));
   const LocalSfmResult result = ReconstructLocalProblem(problem, sfm);
+  if (!result.mapper_attempts.empty()) {
+    nlohmann::json attempts = nlohmann::json::array();
+    for (const MapperAttempt& a : result.mapper_attempts)
+      attempts.push_back({{"init", a.init.ToString()},
+                          {"status", a.status},
+                          {"models", a.models},
+                          {"images_registered", a.images_registered},
+                          {"seconds", a.seconds}});
+    rec["mapper_attempts"] = attempts;
+  }
+  if (result.mapper_fallback) rec["fallback"] = "sfm";
   if (options.keep_workspace) rec["workspace"] = result.workspace.string();
   seconds["import"] = seconds["import"].get<double>() + result.import_seconds;
   seconds["reconstruction"] = result.reconstruction_seconds;
@@ -189,7 +204,7 @@ nlohmann::json ReconstructOne(const Context& ctx, const std::string& query) {
   if (result.status != "ok") return finish(result.status, result.message);
 
   // 4. The query's registration.
-  rec["frame"] = sfm_init ? "world" : "model";
+  rec["frame"] = sfm_init && !result.mapper_fallback ? "world" : "model";
   const auto [status, message] = RecordRegistration(result, query, options, &rec);
   return finish(status, message);
 }
@@ -213,6 +228,10 @@ void LocalReconstructOptions::Check() const {
   CheckOption(registrar == QueryRegistrar::kColmap || variant == LocalReconstructVariant::kSfmInit,
               "--registrar p3p or colmap-then-p3p needs --variant sfm-init");
   if (registrar != QueryRegistrar::kColmap) rgbd.pnp.Check();
+  CheckOption(!mapper_init.empty(), "--mapper-init needs at least one ANGLE/INLIERS/FORWARD");
+  for (const std::string& text : mapper_init) ParseMapperInit(text);
+  CheckOption(!mapper_fallback || variant == LocalReconstructVariant::kSfmInit,
+              "--mapper-fallback needs --variant sfm-init");
   CheckOption(
       dense_model.empty() || (variant == LocalReconstructVariant::kRgbd &&
                               rgbd.matcher == RgbdMatcher::kDense && dense_layers.size() == 2),
@@ -254,6 +273,14 @@ void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
   app.add_flag("--two-view-tracks,!--no-two-view-tracks", o->two_view_tracks,
                "sfm-init: triangulate points seen by two database images too (COLMAP drops "
                "them by default)");
+  app.add_option("--mapper-init", o->mapper_init,
+                 "sfm: the mapper's initial-pair settings per attempt, ANGLE/INLIERS/FORWARD "
+                 "(init_min_tri_angle, init_min_num_inliers, init_max_forward_motion); the next "
+                 "runs where one builds no model with the query")
+      ->capture_default_str();
+  app.add_flag("--mapper-fallback,!--no-mapper-fallback", o->mapper_fallback,
+               "sfm-init: where the known database poses register no query, reconstruct from "
+               "scratch (--mapper-init) for vloc-geo-register");
   AddNamedOption(app, "--pnp-solver", &o->rgbd.pnp.solver, PnpSolverNames(),
                  "rgbd, sfm-init p3p: vloc's P3P-LO-RANSAC or OpenCV's USAC");
   app.add_option("--pnp-threshold-px", o->rgbd.pnp.max_error_px,

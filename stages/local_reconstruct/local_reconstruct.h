@@ -98,6 +98,10 @@ struct LocalReconstructOptions {
   int min_observations = 12;  // query registrations with fewer 2D-3D inliers are rejected
   QueryRegistrar registrar = QueryRegistrar::kColmap;  // sfm-init: who registers the query
   bool two_view_tracks = false;  // sfm-init: triangulate points seen by two images too
+  // sfm (and sfm-init's fallback): the mapper's initial-pair settings, "ANGLE/INLIERS/FORWARD"
+  // per attempt (common/localize/local_sfm.h, MapperInit); COLMAP's defaults first.
+  std::vector<std::string> mapper_init = {"16/100/0.95"};
+  bool mapper_fallback = false;  // sfm-init: from scratch where the known poses register nothing
   MatchOptions match;
   VerifyOptions verify;
   std::filesystem::path colmap = "colmap";

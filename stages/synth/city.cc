@@ -98,6 +98,7 @@ City BuildCity(const CityOptions& options, uint64_t seed) {
   const double length_x = options.blocks_x * pitch + S, length_y = options.blocks_y * pitch + S;
   city.min_corner = {-20.0, -20.0};
   city.max_corner = {length_x + 20.0, length_y + 20.0};
+  city.street_m = S, city.sidewalk_m = W;
 
   const int asphalt = TexturedMaterial(&mesh, MakeAsphalt(256, rng));
   const int paving = TexturedMaterial(&mesh, MakePaving(128, 32.0f, rng));

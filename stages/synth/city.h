@@ -48,6 +48,7 @@ struct City {
   std::vector<StreetLine> streets;
   std::vector<SidewalkStrip> sidewalks;
   Eigen::Vector2d min_corner, max_corner;
+  double street_m = 0, sidewalk_m = 0;  // CityOptions'
   int num_buildings = 0;
 };
 

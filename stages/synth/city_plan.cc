@@ -46,6 +46,40 @@ bool SeesTheCity(const RayCaster& caster, const Camera& camera, const Rigid3d& c
   return hits >= 12 && facade_hits >= 6 && range_sum / hits >= min_mean_range;
 }
 
+// A phone camera: SIMPLE_RADIAL, field of view in [min_fov, max_fov], principal point within
+// 3 px of the centre, mild barrel distortion.
+Camera RandomPhoneCamera(int w, int h, double min_fov_deg, double max_fov_deg, Random& rng) {
+  const double focal = FocalForFov(w, rng.Uniform(min_fov_deg, max_fov_deg));
+  return Camera::Create(CameraModelId::kSimpleRadial, w, h,
+                        {focal, w / 2.0 + rng.Uniform(-3, 3), h / 2.0 + rng.Uniform(-3, 3),
+                         rng.Uniform(-0.04, 0.01)});
+}
+
+// Another day: the sun elsewhere, other ambient and diffuse light.
+Lighting RandomDaylight(Random& rng) {
+  const double sun_azimuth = rng.Uniform(0, 2 * M_PI), sun_elevation = rng.Uniform(0.3, 1.2);
+  Lighting lighting;
+  lighting.sun_direction =
+      Eigen::Vector3d(std::cos(sun_elevation) * std::sin(sun_azimuth),
+                      std::cos(sun_elevation) * std::cos(sun_azimuth), std::sin(sun_elevation));
+  lighting.ambient = static_cast<float>(rng.Uniform(0.35, 0.6));
+  lighting.diffuse = static_cast<float>(rng.Uniform(0.4, 0.7));
+  return lighting;
+}
+
+// A point on the sidewalks, uniform in their length: the strip and the position along it.
+const SidewalkStrip& RandomSidewalk(const City& city, Random& rng) {
+  double total_length = 0;
+  for (const SidewalkStrip& s : city.sidewalks) total_length += (s.b - s.a).norm();
+  double pick = rng.Uniform(0, total_length);
+  for (const SidewalkStrip& s : city.sidewalks) {
+    const double length = (s.b - s.a).norm();
+    if (pick <= length) return s;
+    pick -= length;
+  }
+  return city.sidewalks.front();
+}
+
 }  // namespace
 
 CityOptions CityPreset(const std::string& size) {
@@ -122,20 +156,9 @@ std::vector<View> PlanCity(const City& city, const CityPlanOptions& options, uin
   full.Append(city.query_extras);
   const RayCaster caster(full);
   Random rng(DeriveSeed(seed, 0x51));
-  double total_length = 0;
-  for (const SidewalkStrip& s : city.sidewalks) total_length += (s.b - s.a).norm();
   int attempts = 0;
   for (int q = 0; q < options.num_queries && attempts < options.num_queries * 200; ++attempts) {
-    double pick = rng.Uniform(0, total_length);
-    const SidewalkStrip* strip = &city.sidewalks.front();
-    for (const SidewalkStrip& s : city.sidewalks) {
-      const double length = (s.b - s.a).norm();
-      if (pick <= length) {
-        strip = &s;
-        break;
-      }
-      pick -= length;
-    }
+    const SidewalkStrip* strip = &RandomSidewalk(city, rng);
     const Eigen::Vector2d along = (strip->b - strip->a).normalized();
     const Eigen::Vector2d pos = strip->a +
                                 along * rng.Uniform(0.5, (strip->b - strip->a).norm() - 0.5) +
@@ -155,24 +178,116 @@ std::vector<View> PlanCity(const City& city, const CityPlanOptions& options, uin
     const double yaw = std::atan2(look.x(), look.y()) * 180 / M_PI + rng.Uniform(-spread, spread);
     const double pitch = rng.Uniform(0, 20), roll = rng.Normal(0, 2);
     const double height = rng.Uniform(1.4, 1.8) + 0.12;  // standing on the kerb-high sidewalk
-    const int w = options.query_width, h = options.query_height;
-    const double focal =
-        FocalForFov(w, rng.Uniform(options.query_min_fov_deg, options.query_max_fov_deg));
-    const Camera camera = Camera::Create(CameraModelId::kSimpleRadial, w, h,
-                                         {focal, w / 2.0 + rng.Uniform(-3, 3),
-                                          h / 2.0 + rng.Uniform(-3, 3), rng.Uniform(-0.04, 0.01)});
+    const Camera camera = RandomPhoneCamera(options.query_width, options.query_height,
+                                            options.query_min_fov_deg, options.query_max_fov_deg,
+                                            rng);
     const Rigid3d pose =
         CamFromWorldFromCenter(CamFromWorldRotation(yaw, pitch, roll), {pos.x(), pos.y(), height});
     if (!SeesTheCity(caster, camera, pose, 70.0, 7.0)) continue;
-    // Another day: the sun elsewhere, other light, exposure, white balance and sensor.
-    const double sun_azimuth = rng.Uniform(0, 2 * M_PI), sun_elevation = rng.Uniform(0.3, 1.2);
-    Lighting lighting;
-    lighting.sun_direction =
-        Eigen::Vector3d(std::cos(sun_elevation) * std::sin(sun_azimuth),
-                        std::cos(sun_elevation) * std::cos(sun_azimuth), std::sin(sun_elevation));
-    lighting.ambient = static_cast<float>(rng.Uniform(0.35, 0.6));
-    lighting.diffuse = static_cast<float>(rng.Uniform(0.4, 0.7));
-    views.push_back(MakeQueryView(q, camera, pose, lighting, AppearanceRanges(), rng, seed));
+    views.push_back(
+        MakeQueryView(q, camera, pose, RandomDaylight(rng), AppearanceRanges(), rng, seed));
+    ++q;
+  }
+  return views;
+}
+
+CityOptions StreetCityPreset(const std::string& size) {
+  CityOptions o;
+  if (size == "tiny") return o;
+  o.block_m = 48;
+  o.blocks_x = size == "large" ? 8 : 3;
+  o.blocks_y = size == "large" ? 8 : 2;
+  o.facade_texels_per_metre = 32;
+  return o;
+}
+
+StreetPlanOptions StreetPlanPreset(const std::string& size) {
+  StreetPlanOptions o;
+  if (size == "tiny") return o;
+  o.db_width = o.query_width = 640;
+  o.db_height = o.query_height = 480;
+  o.photo_spacing_m = 5;
+  o.num_queries = size == "large" ? 1000 : 100;
+  return o;
+}
+
+std::vector<View> PlanStreet(const City& city, const StreetPlanOptions& options, uint64_t seed) {
+  std::vector<View> views;
+  Random rng(DeriveSeed(seed, 0x57));
+  const int w = options.db_width, h = options.db_height;
+  const Camera db_camera =
+      Camera::Create(CameraModelId::kSimpleRadial, w, h,
+                     {FocalForFov(w, options.db_fov_deg), w / 2.0, h / 2.0, options.db_radial});
+  SceneMesh full = city.static_mesh;
+  full.Append(city.query_extras);
+  const RayCaster caster(full);
+  // The sidewalks' middle lines: the street centre line moved half a street width minus half a
+  // sidewalk to either side; the walker crosses the side streets on the way.
+  uint32_t timestamp = 0;
+  int walk = 0;
+  const double kerb_h = 0.12;
+  for (const StreetLine& street : city.streets) {
+    const double length = (street.b - street.a).norm();
+    const Eigen::Vector2d dir = (street.b - street.a) / length, left(-dir.y(), dir.x());
+    for (int side = -1; side <= 1; side += 2) {
+      for (int backwards = 0; backwards < 2; ++backwards, ++walk) {
+        const Eigen::Vector2d forward = backwards ? -dir : dir;
+        const double phase = rng.Uniform(0.3, 0.7) * options.photo_spacing_m;
+        int index = 0;
+        for (double s = phase; s < length - 1.0; s += options.photo_spacing_m, ++index) {
+          // (index counts positions, so a skipped photo leaves a gap in the names)
+          const double t = backwards ? length - s : s;
+          const Eigen::Vector2d p =
+              street.a + t * dir + side * 0.5 * (city.street_m - city.sidewalk_m) * left;
+          View v;
+          char name[96];
+          std::snprintf(name, sizeof(name), "db/w%02d_%04d.jpg", walk, index);
+          v.name = name;
+          v.group = v.name;  // every photo its own GPS fix
+          v.part = ViewPart::kMapping;
+          v.timestamp = timestamp++;
+          v.sensor = "phone";
+          v.camera = db_camera;
+          const double yaw = std::atan2(forward.x(), forward.y()) * 180 / M_PI +
+                             rng.Normal(0, options.heading_jitter_deg);
+          const double pitch = rng.Normal(options.pitch_deg, options.pitch_jitter_deg);
+          const double roll = rng.Normal(0, options.roll_jitter_deg);
+          const double height = rng.Uniform(options.min_height_m, options.max_height_m) + kerb_h;
+          v.cam_from_world = CamFromWorldFromCenter(CamFromWorldRotation(yaw, pitch, roll),
+                                                    {p.x(), p.y(), height});
+          // Nobody keeps a photo of the sky over the city's edge: the walker skips it.
+          if (!SeesTheCity(caster, db_camera, v.cam_from_world, 70.0, 5.0)) continue;
+          v.lighting = DatabaseLighting();
+          v.photometric.noise_sigma = 1.5f;
+          v.seed = DeriveSeed(seed, v.timestamp);
+          views.push_back(v);
+        }
+      }
+    }
+  }
+
+  // Queries: other pedestrians on the sidewalks, most looking along the street.
+  int attempts = 0;
+  for (int q = 0; q < options.num_queries && attempts < options.num_queries * 200; ++attempts) {
+    const SidewalkStrip& strip = RandomSidewalk(city, rng);
+    const Eigen::Vector2d along = (strip.b - strip.a).normalized();
+    const Eigen::Vector2d pos = strip.a + along * rng.Uniform(0.5, (strip.b - strip.a).norm() - 0.5) +
+                                strip.towards_facade * rng.Uniform(0.3, strip.width_m - 0.3);
+    const bool across = rng.Bernoulli(options.query_across_fraction);
+    const Eigen::Vector2d look = across ? Eigen::Vector2d(-strip.towards_facade)
+                                        : (rng.Bernoulli(0.5) ? along : Eigen::Vector2d(-along));
+    const double yaw = std::atan2(look.x(), look.y()) * 180 / M_PI +
+                       rng.Uniform(across ? -50 : -35, across ? 50 : 35);
+    const double pitch = rng.Uniform(0, 15), roll = rng.Normal(0, 2);
+    const double height = rng.Uniform(1.4, 1.8) + kerb_h;
+    const Camera camera = RandomPhoneCamera(options.query_width, options.query_height,
+                                            options.query_min_fov_deg, options.query_max_fov_deg,
+                                            rng);
+    const Rigid3d pose =
+        CamFromWorldFromCenter(CamFromWorldRotation(yaw, pitch, roll), {pos.x(), pos.y(), height});
+    if (!SeesTheCity(caster, camera, pose, 70.0, 7.0)) continue;
+    views.push_back(
+        MakeQueryView(q, camera, pose, RandomDaylight(rng), AppearanceRanges(), rng, seed));
     ++q;
   }
   return views;

@@ -230,7 +230,7 @@ void WriteReadme(const fs::path& root, const GeneratedScene& scene, const SynthO
                 : std::string())
         << ", poses (trajectories.txt), GNSS tags (records_gnss.txt)"
         << (DatabaseNoise(options).Active()
-                ? " with geotag noise (per panorama or scan; true poses in "
+                ? " with geotag noise (per panorama, scan or photo; true poses in "
                   "`ground_truth/database_poses.txt`)"
                 : "")
         << " |\n"
@@ -323,11 +323,19 @@ void RenderViews(const fs::path& root, const GeneratedScene& scene,
   if (!first_error.empty()) throw Error("rendering failed: " + first_error);
 }
 
+void SynthOptions::ResolveSceneDefaults() {
+  const bool street = scene == "street";
+  if (db_gps_sigma_m < 0) db_gps_sigma_m = street ? 3.0 : 0.0;
+  if (db_heading_sigma_deg < 0) db_heading_sigma_deg = street ? 2.0 : 0.0;
+  if (db_tilt_sigma_deg < 0) db_tilt_sigma_deg = street ? 1.0 : 0.0;
+}
+
 void SynthOptions::Check() const {
-  CheckOption(scene == "city" || scene == "building" || scene == "panoramas" || scene == "slants",
-              "unknown --scene '" + scene + "' (use city, building, panoramas or slants)");
-  CheckOption(shard.IsWhole() || scene == "city" || scene == "building",
-              "--shard applies to the city and building scenes only");
+  CheckOption(scene == "city" || scene == "street" || scene == "building" ||
+                  scene == "panoramas" || scene == "slants",
+              "unknown --scene '" + scene + "' (use city, street, building, panoramas or slants)");
+  CheckOption(shard.IsWhole() || scene == "city" || scene == "street" || scene == "building",
+              "--shard applies to the city, street and building scenes only");
   CheckOption(size == "tiny" || size == "small" || size == "large",
               "unknown --size '" + size + "' (use tiny, small or large)");
   CheckOption(panorama_pairs >= 0 && (panorama_pairs == 0 || scene == "panoramas"),
@@ -352,7 +360,7 @@ void SynthOptions::Check() const {
 }
 
 void AddSynthOptions(CLI::App& app, SynthOptions* o) {
-  app.add_option("--scene", o->scene, "city | building | panoramas | slants")
+  app.add_option("--scene", o->scene, "city | street | building | panoramas | slants")
       ->capture_default_str();
   app.add_option("--size", o->size, "tiny | small | large")->capture_default_str();
   app.add_option("--output,-o", o->output, "dataset folder to create")->required();
@@ -372,13 +380,15 @@ void AddSynthOptions(CLI::App& app, SynthOptions* o) {
   app.add_flag("--gps-prior-disc", o->gps_prior_disc,
                "query GPS prior uniform in a disc of radius --gps-sigma-m (thesis Sec. 3.5.2)");
   app.add_option("--db-gps-sigma-m", o->db_gps_sigma_m,
-                 "database geotag noise: GPS sigma per horizontal axis, metres (0 = exact)")
+                 "database geotag noise: GPS sigma per horizontal axis, metres (0 = exact; "
+                 "default: 3 for the street scene, 0 otherwise)")
       ->capture_default_str();
   app.add_option("--db-heading-sigma-deg", o->db_heading_sigma_deg,
-                 "database geotag noise: heading sigma, degrees")
+                 "database geotag noise: heading sigma, degrees (default: street 2, others 0)")
       ->capture_default_str();
   app.add_option("--db-tilt-sigma-deg", o->db_tilt_sigma_deg,
-                 "database geotag noise: pitch and roll sigma, degrees")
+                 "database geotag noise: pitch and roll sigma, degrees (default: street 1, "
+                 "others 0)")
       ->capture_default_str();
   app.add_option("--origin-latitude", o->origin_latitude, "latitude of the local origin, degrees")
       ->capture_default_str();
@@ -391,22 +401,29 @@ void AddSynthOptions(CLI::App& app, SynthOptions* o) {
 
 GeneratedScene GenerateScene(const std::string& scene, const std::string& size, uint64_t seed) {
   GeneratedScene out;
-  if (scene == "city") {
-    const CityOptions city_options = CityPreset(size);
-    const CityPlanOptions plan = CityPlanPreset(size);
+  if (scene == "city" || scene == "street") {
+    const CityOptions city_options = scene == "city" ? CityPreset(size) : StreetCityPreset(size);
     const City city = BuildCity(city_options, DeriveSeed(seed, 1));
-    out.views = PlanCity(city, plan, DeriveSeed(seed, 2));
     out.database_mesh = city.static_mesh;
     out.database_mesh.Append(city.database_extras);
     out.query_mesh = city.static_mesh;
     out.query_mesh.Append(city.query_extras);
-    out.summary = {
-        {"blocks", {city_options.blocks_x, city_options.blocks_y}},
-        {"block_m", city_options.block_m},
-        {"buildings", city.num_buildings},
-        {"streets", city.streets.size()},
-        {"pano_spacing_m", plan.pano_spacing_m},
-        {"cutouts_per_pano", static_cast<int>(360 / plan.yaw_step_deg) * plan.pitches_deg.size()}};
+    out.summary = {{"blocks", {city_options.blocks_x, city_options.blocks_y}},
+                   {"block_m", city_options.block_m},
+                   {"buildings", city.num_buildings},
+                   {"streets", city.streets.size()}};
+    if (scene == "city") {
+      const CityPlanOptions plan = CityPlanPreset(size);
+      out.views = PlanCity(city, plan, DeriveSeed(seed, 2));
+      out.summary["pano_spacing_m"] = plan.pano_spacing_m;
+      out.summary["cutouts_per_pano"] =
+          static_cast<int>(360 / plan.yaw_step_deg) * plan.pitches_deg.size();
+    } else {
+      const StreetPlanOptions plan = StreetPlanPreset(size);
+      out.views = PlanStreet(city, plan, DeriveSeed(seed, 2));
+      out.summary["photo_spacing_m"] = plan.photo_spacing_m;
+      out.summary["heading_jitter_deg"] = plan.heading_jitter_deg;
+    }
   } else {
     BuildingOptions building_options = BuildingPreset(size);
     const Building building = BuildBuilding(building_options, DeriveSeed(seed, 1));

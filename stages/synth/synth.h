@@ -35,7 +35,7 @@ enum class DepthFormat { kPng, kKapture };
 const NameTable<DepthFormat>& DepthFormatNames();  // png, kapture
 
 struct SynthOptions {
-  // Scene: city | building.
+  // Scene: city | street | building | panoramas | slants.
   std::string scene = "city";
   // Size preset: tiny (CI, < 1 min), small (demo, minutes), large (benchmark, shards).
   std::string size = "tiny";
@@ -60,15 +60,19 @@ struct SynthOptions {
   // group (a panorama, a scan): one GPS error (sigma per horizontal axis, half of it vertically)
   // moves the GNSS record and the trajectory's camera centre together, and one orientation error
   // (heading about the vertical; pitch and roll) turns the trajectory. The images stay rendered
-  // at the true poses, which go to ground_truth/database_poses.txt.
-  double db_gps_sigma_m = 0;
-  double db_heading_sigma_deg = 0;
-  double db_tilt_sigma_deg = 0;
+  // at the true poses, which go to ground_truth/database_poses.txt. Negative: the scene's
+  // default (ResolveSceneDefaults): exact, except the street scene's phone GPS.
+  double db_gps_sigma_m = -1;
+  double db_heading_sigma_deg = -1;
+  double db_tilt_sigma_deg = -1;
   // World position of the local frame's origin (WGS84 degrees, metres).
   double origin_latitude = 37.7749;
   double origin_longitude = -122.4194;
   double origin_altitude = 10.0;
 
+  // The street scene's database geotags are a phone's: GPS sigma 3 m per axis, heading 2 deg,
+  // pitch and roll 1 deg; the other scenes' are exact. Only options left negative are set.
+  void ResolveSceneDefaults();
   void Check() const;
 };
 

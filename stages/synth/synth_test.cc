@@ -282,6 +282,63 @@ TEST(SynthDataset, DatabaseGeotagNoiseIsPerCaptureAndThePriorDiscBounded) {
   EXPECT_GT(largest, 25.0);
 }
 
+// The street scene: walks of one phone along the sidewalks, consecutive photos a few metres
+// apart and looking ahead (forward motion), each photo its own GPS fix, noisy by default.
+TEST(SynthStreet, WalksForwardWithSmallBaselinesAndNoisyGeotagsByDefault) {
+  const GeneratedScene scene = GenerateScene("street", "tiny", 1);
+  std::map<std::string, std::vector<const View*>> walks;
+  int queries = 0;
+  for (const View& v : scene.views) {
+    if (v.part == ViewPart::kQuery) {
+      ++queries;
+      continue;
+    }
+    EXPECT_EQ(v.sensor, "phone");
+    EXPECT_EQ(v.camera.ModelName(), "SIMPLE_RADIAL");
+    EXPECT_EQ(v.group, v.name);
+    const double z = CameraCenter(v.cam_from_world).z();
+    EXPECT_GT(z, 1.5);
+    EXPECT_LT(z, 1.9);
+    walks[v.name.substr(0, 6)].push_back(&v);  // "db/wNN"
+  }
+  EXPECT_EQ(queries, 16);
+  ASSERT_GE(walks.size(), 6u);
+  int forward = 0, consecutive = 0;
+  for (const auto& [walk, views] : walks) {
+    for (size_t i = 0; i + 1 < views.size(); ++i) {
+      const Eigen::Vector3d a = CameraCenter(views[i]->cam_from_world),
+                            b = CameraCenter(views[i + 1]->cam_from_world);
+      if ((b - a).norm() > 6.5) continue;  // a skipped photo
+      EXPECT_GT((b - a).norm(), 5.5) << views[i]->name;
+      ++consecutive;
+      const Eigen::Vector3d axis =
+          views[i]->cam_from_world.rotation.conjugate() * Eigen::Vector3d::UnitZ();
+      if (axis.dot((b - a).normalized()) > std::cos(40 * M_PI / 180)) ++forward;
+    }
+  }
+  ASSERT_GT(consecutive, 50);
+  EXPECT_GT(forward, 0.9 * consecutive) << "the walker looks ahead";
+  // Consecutive photos see the same street: the geometry agrees between them (to 0.5% for
+  // 88% of the points: with radial distortion inverse depth is not affine between the four
+  // pixel centres that Reproject interpolates, and much of the view is road at grazing angles).
+  const std::vector<const View*>& walk = walks.begin()->second;
+  const Agreement agreement = Reproject(scene, *walk[0], *walk[1]);
+  EXPECT_GT(agreement.checked, 300);
+  EXPECT_GT(agreement.depth_ok, 0.85);
+  EXPECT_LT(agreement.colour_diff, 12.0);
+
+  SynthOptions street, city;
+  street.scene = "street";
+  street.ResolveSceneDefaults();
+  city.ResolveSceneDefaults();
+  EXPECT_EQ(street.db_gps_sigma_m, 3.0);
+  EXPECT_EQ(street.db_heading_sigma_deg, 2.0);
+  EXPECT_EQ(city.db_gps_sigma_m, 0.0);
+  street.db_gps_sigma_m = 0;  // an explicit value stays
+  street.ResolveSceneDefaults();
+  EXPECT_EQ(street.db_gps_sigma_m, 0.0);
+}
+
 TEST(SynthViews, HeadingConvention) {
   // Yaw 0 looks north (+y), yaw 90 east (+x); pitch up looks up; image y points down.
   const Eigen::Matrix3d north = CamFromWorldRotation(0, 0).toRotationMatrix().transpose();
