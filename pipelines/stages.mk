@@ -102,12 +102,13 @@ $(addprefix $(RUN)/%/,$(RERANK_PRODUCTS)): \
 endif
 
 # Local reconstruction around each query (per query: SHARDS), one rule set per preset in
-# configs/local-reconstruct/ (sfm, sfm-init, sfm-init-trans, sfm-init-colmap), then geo-registration with a
-# preset of configs/geo-register/ (5dof, 7dof, colmap, 4dof):
+# configs/local-reconstruct/ (sfm, sfm-init, sfm-init-trans, sfm-init-colmap, sfm-forward,
+# sfm-init-fallback), then geo-registration with a
+# preset of configs/geo-register/ (5dof, 7dof, colmap, 4dof, 4dof-gps):
 #   <variant>/lr-<lr preset>.jsonl              local models
 #   <variant>/lr-<lr preset>.<geo preset>.txt   poses (fallback: the SR pose)
-LR_PRESETS := sfm sfm-init sfm-init-trans sfm-init-colmap
-GEO_PRESETS := 5dof 7dof colmap 4dof
+LR_PRESETS := sfm sfm-init sfm-init-trans sfm-init-colmap sfm-forward sfm-init-fallback
+GEO_PRESETS := 5dof 7dof colmap 4dof 4dof-gps
 LR_INPUTS = $(RUN)/%/rerank.txt $(RUN)/sift-mapping.h5 $(RUN)/sift-query.h5 \
   $(VLOC_LOCAL_RECONSTRUCT) configs/local-reconstruct/$(1).toml
 lr_command = $(VLOC_LOCAL_RECONSTRUCT) --config configs/local-reconstruct/$(2).toml \

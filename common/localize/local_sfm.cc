@@ -1,7 +1,10 @@
 #include "common/localize/local_sfm.h"
 
 #include <algorithm>
+#include <cctype>
+#include <cmath>
 #include <cstdio>
+#include <cstring>
 
 #include "common/util/error.h"
 #include "common/util/parallel.h"
@@ -14,15 +17,20 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::vector<std::string> ColmapMapperFlags(int threads) {
-  return {"--Mapper.ba_refine_focal_length",
-          "0",
-          "--Mapper.ba_refine_principal_point",
-          "0",
-          "--Mapper.ba_refine_extra_params",
-          "0",
-          "--Mapper.num_threads",
-          std::to_string(threads)};
+std::vector<std::string> ColmapMapperFlags(const LocalSfmOptions& options) {
+  std::vector<std::string> flags = {"--Mapper.ba_refine_focal_length",
+                                    "0",
+                                    "--Mapper.ba_refine_principal_point",
+                                    "0",
+                                    "--Mapper.ba_refine_extra_params",
+                                    "0",
+                                    "--Mapper.num_threads",
+                                    std::to_string(options.colmap_threads)};
+  for (const auto& [key, value] : options.mapper_options) {
+    flags.push_back("--Mapper." + key);
+    flags.push_back(value);
+  }
+  return flags;
 }
 
 TwoViewConfig TwoViewConfigOf(GeometryModel model) {
@@ -131,10 +139,11 @@ bool RegisterQueryByPnp(const LocalProblem& problem, const AbsolutePoseOptions& 
   return true;
 }
 
-std::vector<std::string> SelectLocalImages(const std::vector<std::string>& shortlist,
-                                           const std::map<std::string, DatabaseImage>& database,
-                                           const Eigen::Vector3d& anchor_centre,
-                                           const LocalSelectionOptions& options) {
+std::vector<std::string> SelectLocalImages(
+    const std::vector<std::string>& shortlist, const std::map<std::string, DatabaseImage>& database,
+    const Eigen::Vector3d& anchor_centre, const LocalSelectionOptions& options,
+    const std::optional<Eigen::Vector3d>& anchor_axis) {
+  const double min_cos = std::cos(options.max_view_angle_deg * M_PI / 180);
   std::vector<std::string> selected;
   int considered = 0;
   for (const std::string& name : shortlist) {
@@ -145,6 +154,10 @@ std::vector<std::string> SelectLocalImages(const std::vector<std::string>& short
     const DatabaseImage& image = found->second;
     if (!image.position || !image.camera || (options.require_pose && !image.pose)) continue;
     if ((image.position->head<2>() - anchor_centre.head<2>()).norm() > options.radius_m) continue;
+    if (options.max_view_angle_deg > 0 && anchor_axis && image.pose) {
+      const Eigen::Vector3d axis = image.pose->rotation.conjugate() * Eigen::Vector3d::UnitZ();
+      if (axis.dot(anchor_axis->normalized()) < min_cos) continue;
+    }
     selected.push_back(name);
   }
   return selected;
@@ -221,7 +234,7 @@ namespace {
 std::string RunMapperAttempts(const ColmapRun& run, const fs::path& ws,
                               const LocalSfmOptions& options, LocalSfmResult* result) {
   auto with_flags = [&](std::vector<std::string> args) {
-    for (const std::string& flag : ColmapMapperFlags(options.colmap_threads)) args.push_back(flag);
+    for (const std::string& flag : ColmapMapperFlags(options)) args.push_back(flag);
     return args;
   };
   const std::string& query = result->query;
@@ -301,7 +314,7 @@ LocalSfmResult ReconstructLocalProblem(const LocalProblem& problem,
   run.log = ws / "colmap.log";
   const std::string database = (ws / "database.db").string(), image_path = (ws / "images").string();
   auto with_flags = [&](std::vector<std::string> args) {
-    for (const std::string& flag : ColmapMapperFlags(options.colmap_threads)) args.push_back(flag);
+    for (const std::string& flag : ColmapMapperFlags(options)) args.push_back(flag);
     return args;
   };
   auto fail = [&](const std::string& status) {
@@ -367,6 +380,22 @@ LocalSfmResult ReconstructLocalProblem(const LocalProblem& problem,
 std::string MapperInit::ToString() const {
   return FormatDouble(min_tri_angle_deg) + "/" + std::to_string(min_num_inliers) + "/" +
          FormatDouble(max_forward_motion);
+}
+
+std::pair<std::string, std::string> ParseMapperOption(const std::string& text) {
+  const size_t eq = text.find('=');
+  const std::string key = eq == std::string::npos ? "" : text.substr(0, eq);
+  const std::string value = eq == std::string::npos ? "" : text.substr(eq + 1);
+  auto word = [](const std::string& t, const char* extra) {
+    return !t.empty() && std::all_of(t.begin(), t.end(), [&](char c) {
+      return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || std::strchr(extra, c);
+    });
+  };
+  if (!word(key, "") || !word(value, ".-+"))
+    throw UsageError("--mapper-option '" + text +
+                     "': expected KEY=VALUE of COLMAP's Mapper options, e.g. "
+                     "abs_pose_min_num_inliers=15");
+  return {key, value};
 }
 
 MapperInit ParseMapperInit(const std::string& text) {

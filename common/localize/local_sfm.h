@@ -60,15 +60,20 @@ struct LocalSelectionOptions {
   double radius_m = 25;       // around the anchor, in the ground plane (thesis: 25 m)
   int max_images = 20;        // database images per local model
   bool require_pose = false;  // sfm-init: only images with a known pose
+  // Images of known orientation whose optical axis is more than this from the anchor's are left
+  // out (0 = off): on a street, photos of the opposite walking direction see the facades
+  // mirrored, and their matches (repeated windows) fold the local model onto itself.
+  double max_view_angle_deg = 0;
 };
 
 // The database images among the first top_n entries of `shortlist` (re-ranked order) that have
 // a position and a camera (and a pose if required) and lie within radius_m of `anchor_centre`
-// in the x-y plane; at most max_images, in shortlist order.
-std::vector<std::string> SelectLocalImages(const std::vector<std::string>& shortlist,
-                                           const std::map<std::string, DatabaseImage>& database,
-                                           const Eigen::Vector3d& anchor_centre,
-                                           const LocalSelectionOptions& options);
+// in the x-y plane (and, with max_view_angle_deg and `anchor_axis`, the anchor's world viewing
+// direction, look the same way); at most max_images, in shortlist order.
+std::vector<std::string> SelectLocalImages(
+    const std::vector<std::string>& shortlist, const std::map<std::string, DatabaseImage>& database,
+    const Eigen::Vector3d& anchor_centre, const LocalSelectionOptions& options,
+    const std::optional<Eigen::Vector3d>& anchor_axis = std::nullopt);
 
 // A verified pair of the local problem.
 struct LocalPair {
@@ -121,6 +126,9 @@ struct MapperInit {
   double max_forward_motion = 0.95;
   std::string ToString() const;  // "16/100/0.95"
 };
+// Parses "KEY=VALUE" for LocalSfmOptions::mapper_options: KEY of letters, digits and '_',
+// VALUE a number or a word (no spaces); throws UsageError otherwise.
+std::pair<std::string, std::string> ParseMapperOption(const std::string& text);
 // Parses "ANGLE/INLIERS/FORWARD" (angle in (0, 90) degrees, inliers >= 5, forward in (0, 1]);
 // throws UsageError naming the text otherwise.
 MapperInit ParseMapperInit(const std::string& text);
@@ -149,6 +157,9 @@ struct LocalSfmOptions {
   QueryRegistrar registrar = QueryRegistrar::kColmap;  // sfm-init only
   AbsolutePoseOptions pnp;                             // the p3p registrar's
   std::vector<MapperInit> mapper_attempts = {MapperInit()};  // sfm: tried in order
+  // More of COLMAP's Mapper.* options ("abs_pose_min_num_inliers" -> "15"), passed to mapper,
+  // point_triangulator and image_registrator after vloc's own (so they override them).
+  std::vector<std::pair<std::string, std::string>> mapper_options;
   // sfm-init: where the known poses register no query (GPS-noisy database poses), the same
   // problem from scratch with mapper_attempts; the model is then in its own frame.
   bool mapper_fallback = false;

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include "common/util/error.h"
 #include "tests/support/sfm_scene.h"
 #include "tests/support/temp_dir.h"
 
@@ -56,6 +57,25 @@ TEST(LocalSfm, SelectionKeepsShortlistOrderRadiusAndCaps) {
   options.radius_m = 4;
   EXPECT_EQ(SelectLocalImages(shortlist, database, Eigen::Vector3d::Zero(), options),
             (std::vector<std::string>{"near_a"}));
+
+  // The viewing direction: identity poses look along +z; near_b turned 90 deg about y looks
+  // along -x. With --max-view-angle-deg 60 an anchor looking along +z keeps near_c and near_a,
+  // one looking along -x keeps near_b; images without a pose stay (nothing to compare).
+  options.radius_m = 25;
+  options.require_pose = false;
+  database["near_b"].pose->rotation =
+      Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitY()));
+  options.max_view_angle_deg = 60;
+  EXPECT_EQ(
+      SelectLocalImages(shortlist, database, Eigen::Vector3d::Zero(), options,
+                        Eigen::Vector3d::UnitZ()),
+      (std::vector<std::string>{"near_c", "near_a", "near_no_pose"}));
+  EXPECT_EQ(
+      SelectLocalImages(shortlist, database, Eigen::Vector3d::Zero(), options,
+                        -Eigen::Vector3d::UnitX()),
+      (std::vector<std::string>{"near_no_pose", "near_b"}));
+  EXPECT_EQ(SelectLocalImages(shortlist, database, Eigen::Vector3d::Zero(), options).size(), 4u)
+      << "no anchor axis: no filter";
 }
 
 LocalMatchOptions SceneMatchOptions() {
@@ -211,6 +231,72 @@ TEST(LocalSfm, SfmInitRegistersTheQueryWithColmapOrP3p) {
   EXPECT_EQ(result.pnp->correspondences, 0);
   EXPECT_EQ(result.pnp->pose.status, "too_few_correspondences");
   EXPECT_EQ(result.model->FindImage("query.jpg"), nullptr);
+}
+
+// The mapper's attempts: one that finds no initial pair (a wrapper refusing COLMAP's default
+// 16 deg the way COLMAP 3.8 does), then a relaxed one that reconstructs; each attempt recorded.
+// sfm-init's mapper fallback: where the known poses register nothing (a point_triangulator
+// that triangulates nothing), the same problem from scratch, in the model's own frame.
+TEST(LocalSfm, MapperRetriesRelaxedInitAndSfmInitFallsBackToIt) {
+  TempDir dir;
+  const Scene s = MakeScene(6);
+  const int query = 3;
+  SceneLocalProblem local(s, query);
+  local.pairs =
+      MatchLocalProblem(local.features, local.problem.cameras, {}, SceneMatchOptions()).pairs;
+  const fs::path wrapper = dir.path() / "colmap-strict";
+  std::ofstream(wrapper)
+      << "#!/bin/bash\n"
+         "if [ \"$1\" = mapper ] && [[ \" $* \" == *' --Mapper.init_min_tri_angle 16 '* ]]; then\n"
+         "  echo 'ERROR: failed to create sparse model' >&2; exit 1\n"
+         "fi\n"
+         "if [ \"$1\" = point_triangulator ]; then\n"
+         "  while [ $# -gt 0 ]; do\n"
+         "    case $1 in --input_path) in=$2;; --output_path) out=$2;; esac\n"
+         "    shift\n"
+         "  done\n"
+         "  cp \"$in\"/* \"$out\"/; exit 0\n"
+         "fi\n"
+         "exec colmap \"$@\"\n";
+  fs::permissions(wrapper, fs::perms::owner_all);
+  LocalSfmOptions options;
+  options.workspace_root = dir.path();
+  options.colmap = wrapper;
+  options.engine = LocalSfmEngine::kSfm;
+  LocalSfmResult result = ReconstructLocalProblem(local.problem, options);
+  EXPECT_EQ(result.status, "reconstruction_failed");
+  ASSERT_EQ(result.mapper_attempts.size(), 1u);
+  EXPECT_EQ(result.mapper_attempts[0].status, "no_initial_pair");
+
+  options.mapper_attempts = {ParseMapperInit("16/100/0.95"), ParseMapperInit("4/30/0.99")};
+  result = ReconstructLocalProblem(local.problem, options);
+  ASSERT_EQ(result.status, "ok") << result.message;
+  ASSERT_EQ(result.mapper_attempts.size(), 2u);
+  EXPECT_EQ(result.mapper_attempts[0].status, "no_initial_pair");
+  EXPECT_EQ(result.mapper_attempts[1].status, "ok");
+  EXPECT_EQ(result.mapper_attempts[1].init.ToString(), "4/30/0.99");
+  ASSERT_TRUE(result.model && result.model->FindImage("query.jpg"));
+  EXPECT_EQ(result.mapper_attempts[1].images_registered, 6);
+
+  options.engine = LocalSfmEngine::kSfmInit;
+  options.registrar = QueryRegistrar::kP3p;
+  result = ReconstructLocalProblem(local.problem, options);
+  EXPECT_EQ(result.status, "ok");
+  EXPECT_EQ(result.registered_by, "");
+  EXPECT_FALSE(result.mapper_fallback);
+  EXPECT_TRUE(result.mapper_attempts.empty());
+  options.mapper_fallback = true;
+  result = ReconstructLocalProblem(local.problem, options);
+  ASSERT_EQ(result.status, "ok") << result.message;
+  EXPECT_TRUE(result.mapper_fallback);
+  EXPECT_EQ(result.registered_by, "");
+  ASSERT_EQ(result.mapper_attempts.size(), 2u);
+  ASSERT_TRUE(result.model && result.model->FindImage("query.jpg"));
+
+  EXPECT_THROW(ParseMapperInit("16/100"), UsageError);
+  EXPECT_THROW(ParseMapperInit("0/100/0.95"), UsageError);
+  EXPECT_THROW(ParseMapperInit("16/100/1.5"), UsageError);
+  EXPECT_THROW(ParseMapperInit("16/100/0.95x"), UsageError);
 }
 
 // COLMAP's outcomes become statuses (a fake colmap that fails the way COLMAP 3.8 does), and

@@ -110,10 +110,13 @@ nlohmann::json ReconstructOne(const Context& ctx, const std::string& query) {
   selection.radius_m = options.radius_m;
   selection.max_images = options.max_images;
   selection.require_pose = sfm_init;
+  selection.max_view_angle_deg = options.max_view_angle_deg;
   std::vector<std::string> images = {query};
   if (auto shortlist = ctx.shortlists.find(query); shortlist != ctx.shortlists.end()) {
+    const Eigen::Vector3d anchor_axis =
+        anchor->second.rotation.conjugate() * Eigen::Vector3d::UnitZ();
     for (std::string& db : SelectLocalImages(shortlist->second, ctx.database,
-                                             CameraCenter(anchor->second), selection))
+                                             CameraCenter(anchor->second), selection, anchor_axis))
       images.push_back(std::move(db));
   }
   rec["images_selected"] = static_cast<int>(images.size()) - 1;
@@ -184,6 +187,8 @@ nlohmann::json ReconstructOne(const Context& ctx, const std::string& query) {
   sfm.mapper_attempts.clear();
   for (const std::string& text : options.mapper_init)
     sfm.mapper_attempts.push_back(ParseMapperInit(text));
+  for (const std::string& text : options.mapper_options)
+    sfm.mapper_options.push_back(ParseMapperOption(text));
   const LocalSfmResult result = ReconstructLocalProblem(problem, sfm);
   if (!result.mapper_attempts.empty()) {
     nlohmann::json attempts = nlohmann::json::array();
@@ -230,6 +235,7 @@ void LocalReconstructOptions::Check() const {
   if (registrar != QueryRegistrar::kColmap) rgbd.pnp.Check();
   CheckOption(!mapper_init.empty(), "--mapper-init needs at least one ANGLE/INLIERS/FORWARD");
   for (const std::string& text : mapper_init) ParseMapperInit(text);
+  for (const std::string& text : mapper_options) ParseMapperOption(text);
   CheckOption(!mapper_fallback || variant == LocalReconstructVariant::kSfmInit,
               "--mapper-fallback needs --variant sfm-init");
   CheckOption(
@@ -239,6 +245,8 @@ void LocalReconstructOptions::Check() const {
   if (!dense_model.empty()) dense_network.Check();
   CheckOption(top_n >= 1 && max_images >= 2, "--top-n must be >= 1 and --max-images >= 2");
   CheckOption(radius_m > 0, "--radius-m must be > 0");
+  CheckOption(max_view_angle_deg >= 0 && max_view_angle_deg <= 180,
+              "--max-view-angle-deg must be in [0, 180]");
   CheckOption(threads >= 0, "--threads must be >= 0");
   CheckOption(colmap_threads == -1 || colmap_threads >= 1, "--colmap-threads must be -1 or >= 1");
   match.Check();
@@ -278,6 +286,10 @@ void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
                  "(init_min_tri_angle, init_min_num_inliers, init_max_forward_motion); the next "
                  "runs where one builds no model with the query")
       ->capture_default_str();
+  app.add_option("--mapper-option", o->mapper_options,
+                 "sfm, sfm-init: more of COLMAP's Mapper options, KEY=VALUE (e.g. "
+                 "abs_pose_min_num_inliers=15), passed to mapper, point_triangulator and "
+                 "image_registrator");
   app.add_flag("--mapper-fallback,!--no-mapper-fallback", o->mapper_fallback,
                "sfm-init: where the known database poses register no query, reconstruct from "
                "scratch (--mapper-init) for vloc-geo-register");
@@ -344,6 +356,10 @@ void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
   app.add_option("--radius-m", o->radius_m, "selection radius around the anchor, m")
       ->capture_default_str();
   app.add_option("--max-images", o->max_images, "database images per local model")
+      ->capture_default_str();
+  app.add_option("--max-view-angle-deg", o->max_view_angle_deg,
+                 "leave out database images of known orientation looking more than this away "
+                 "from the anchor pose (0 = any)")
       ->capture_default_str();
   app.add_option("--min-pair-inliers", o->min_pair_inliers, "inliers to import a pair")
       ->capture_default_str();

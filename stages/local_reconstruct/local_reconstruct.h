@@ -93,6 +93,7 @@ struct LocalReconstructOptions {
   int transitive_min_matches = 15;
   int top_n = 200;            // shortlist entries considered (thesis: top-200)
   double radius_m = 25;       // around the anchor pose (thesis: 25 m)
+  double max_view_angle_deg = 0;  // from the anchor's viewing direction (0 = any)
   int max_images = 20;        // database images per local model
   int min_pair_inliers = 15;  // a database pair with fewer inliers is not imported
   int min_observations = 12;  // query registrations with fewer 2D-3D inliers are rejected
@@ -102,6 +103,7 @@ struct LocalReconstructOptions {
   // per attempt (common/localize/local_sfm.h, MapperInit); COLMAP's defaults first.
   std::vector<std::string> mapper_init = {"16/100/0.95"};
   bool mapper_fallback = false;  // sfm-init: from scratch where the known poses register nothing
+  std::vector<std::string> mapper_options;  // more of COLMAP's Mapper.* options, KEY=VALUE
   MatchOptions match;
   VerifyOptions verify;
   std::filesystem::path colmap = "colmap";

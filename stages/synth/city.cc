@@ -100,8 +100,8 @@ City BuildCity(const CityOptions& options, uint64_t seed) {
   city.max_corner = {length_x + 20.0, length_y + 20.0};
   city.street_m = S, city.sidewalk_m = W;
 
-  const int asphalt = TexturedMaterial(&mesh, MakeAsphalt(256, rng));
-  const int paving = TexturedMaterial(&mesh, MakePaving(128, 32.0f, rng));
+  const int asphalt = TexturedMaterial(&mesh, MakeAsphalt(options.asphalt_texture_px, rng));
+  const int paving = TexturedMaterial(&mesh, MakePaving(options.paving_texture_px, 32.0f, rng));
   const int marking = PlainMaterial(&mesh, {0.92f, 0.92f, 0.88f});
   const int kerb = PlainMaterial(&mesh, {0.55f, 0.55f, 0.52f});
   const int pole = PlainMaterial(&mesh, {0.2f, 0.22f, 0.2f});

@@ -27,6 +27,10 @@ struct CityOptions {
   double min_height_m = 7.0, max_height_m = 24.0;
   float facade_texels_per_metre = 24.0f;
   float side_texels_per_metre = 10.0f;
+  // Ground texture tiles (32 texels per metre: 8 m and 4 m periods by default). Photos taken
+  // every few metres looking ahead see mostly ground, and a tile that repeats within a local
+  // problem matches photos 20 m apart as if they were one; the street scene uses 2048 (64 m).
+  int asphalt_texture_px = 256, paving_texture_px = 128;
   double parked_car_fraction = 0.35;   // share of kerb length with parked cars
   int pedestrians_per_block_edge = 3;  // at query time
 };

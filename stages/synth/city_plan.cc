@@ -193,6 +193,7 @@ std::vector<View> PlanCity(const City& city, const CityPlanOptions& options, uin
 
 CityOptions StreetCityPreset(const std::string& size) {
   CityOptions o;
+  o.asphalt_texture_px = o.paving_texture_px = 2048;  // no ground repetition within 64 m
   if (size == "tiny") return o;
   o.block_m = 48;
   o.blocks_x = size == "large" ? 8 : 3;

@@ -1,0 +1,83 @@
+#!/usr/bin/python3
+"""The street-capture targets (docs/OUTDOOR.md, "Street captures"): per method, the share of
+queries whose pose came from a local model (not the SR fallback: the details' source), the
+median 2D position error over all queries and over those, and the recall at 5 m / 5 deg (2D);
+against the database GPS noise (the 2D distance between each database photo's geotagged pose,
+mapping/sensors/trajectories.txt, and its true pose, ground_truth/database_poses.txt).
+
+  street_summary.py DATASET LABEL=POSES[:DETAILS] ...   (DETAILS default: <POSES stem>.details.jsonl)
+"""
+import json
+import math
+import os
+import statistics
+import sys
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "georegister"))
+from up_vector import centre, read_poses, rotation_error_deg  # noqa: E402
+
+
+def database_noise(dataset):
+    truth = read_poses(os.path.join(dataset, "ground_truth", "database_poses.txt"))
+    sensors = os.path.join(dataset, "mapping", "sensors")
+    path_of = {}
+    for line in open(os.path.join(sensors, "records_camera.txt")):
+        if line.startswith("#") or not line.strip():
+            continue
+        t, _, path = [v.strip() for v in line.split(",")]
+        path_of[t] = path
+    errors = []
+    for line in open(os.path.join(sensors, "trajectories.txt")):
+        if line.startswith("#") or not line.strip():
+            continue
+        v = [x.strip() for x in line.split(",")]
+        name = path_of.get(v[0])
+        if name in truth:
+            tagged = centre([float(x) for x in v[2:9]])
+            true = centre(truth[name])
+            errors.append(math.hypot(tagged[0] - true[0], tagged[1] - true[1]))
+    return errors
+
+
+def main():
+    if len(sys.argv) < 3:
+        sys.exit(__doc__)
+    dataset = sys.argv[1]
+    noise = database_noise(dataset)
+    if not noise:
+        sys.exit(f"{dataset}: no ground_truth/database_poses.txt (exact database geotags?)")
+    reference = read_poses(os.path.join(dataset, "ground_truth", "query_poses.txt"))
+    print(f"database GPS noise (2D, {len(noise)} photos): median {statistics.median(noise):.2f} m")
+    print(f"{'method':<28} {'local model':>11} {'median 2D m':>11} {'(local) m':>9} {'5 m, 5 deg':>10}")
+    for arg in sys.argv[2:]:
+        label, spec = arg.split("=", 1)
+        poses_path, _, details_path = spec.partition(":")
+        if not details_path:
+            details_path = os.path.splitext(poses_path)[0] + ".details.jsonl"
+        poses = read_poses(poses_path)
+        source = {}
+        for line in open(details_path):
+            if line.startswith("#") or not line.strip():
+                continue
+            d = json.loads(line)
+            if "name" in d:
+                source[d["name"]] = d.get("source", "")
+        errors, local_errors, hits = [], [], 0
+        for name, ref in reference.items():
+            if name not in poses:
+                errors.append(math.inf)
+                continue
+            c, r = centre(poses[name]), centre(ref)
+            e = math.hypot(c[0] - r[0], c[1] - r[1])
+            errors.append(e)
+            if source.get(name) == "local_model":
+                local_errors.append(e)
+            hits += e < 5 and rotation_error_deg(poses[name], ref) < 5
+        n = len(reference)
+        local = statistics.median(local_errors) if local_errors else math.nan
+        print(f"{label:<28} {100 * len(local_errors) / n:>10.1f}% {statistics.median(errors):>11.2f}"
+              f" {local:>9.2f} {100 * hits / n:>9.1f}%")
+
+
+if __name__ == "__main__":
+    main()

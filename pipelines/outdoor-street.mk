@@ -1,0 +1,10 @@
+# Street captures (docs/OUTDOOR.md, "Street captures"; vloc-synth --scene street): database
+# photos taken walking forward a few metres apart, positions from a phone's GPS. Use with
+# DATASET=data/street-small PIPELINES="outdoor outdoor-sfm-init outdoor-street":
+#   SR-SfM-forward        the mapper retried with relaxed initial-pair and registration settings
+#                         (configs/local-reconstruct/sfm-forward.toml), geo-registered by 4dof
+#                         at 8 m (configs/geo-register/4dof-gps.toml)
+#   SR-SfM-init-fallback  SR-SfM init. with the GPS-noisy database poses, from scratch where they
+#                         register nothing (sfm-init-fallback.toml), 4dof at 8 m for those
+METHODS += SR-SfM-forward=$(RUN)/densevlad/lr-sfm-forward.4dof-gps.txt \
+  SR-SfM-init-fallback=$(RUN)/densevlad/lr-sfm-init-fallback.4dof-gps.txt
