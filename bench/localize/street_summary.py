@@ -5,7 +5,13 @@ median 2D position error over all queries and over those, and the recall at 5 m 
 against the database GPS noise (the 2D distance between each database photo's geotagged pose,
 mapping/sensors/trajectories.txt, and its true pose, ground_truth/database_poses.txt).
 
-  street_summary.py DATASET LABEL=POSES[:DETAILS] ...   (DETAILS default: <POSES stem>.details.jsonl)
+  street_summary.py DATASET LABEL=POSES[:DETAILS] ... [MODELS.jsonl ...]
+      (DETAILS default: <POSES stem>.details.jsonl)
+
+For each local-models file (vloc.local_models, model frame), the shape of the models: the RMS
+distance of their database camera centres from the true ones after the best similarity
+(Umeyama), models within 1 m counted as right — a model folded by forward motion or wrong
+matches can still geo-register.
 """
 import json
 import math
@@ -39,9 +45,39 @@ def database_noise(dataset):
     return errors
 
 
+def model_shapes(dataset, path):
+    import numpy as np
+    truth = read_poses(os.path.join(dataset, "ground_truth", "database_poses.txt"))
+    rms = []
+    for line in open(path):
+        if line.startswith("#") or not line.strip():
+            continue
+        m = json.loads(line)
+        cams = [c for c in m.get("database", []) if c["image"] in truth]
+        if m.get("status") != "registered" or m.get("frame") == "world" or len(cams) < 3:
+            continue
+        src = np.array([centre(c["cam_from_frame"]) for c in cams])
+        dst = np.array([centre(truth[c["image"]]) for c in cams])
+        ms, md = src.mean(0), dst.mean(0)
+        u, sv, vt = np.linalg.svd((dst - md).T @ (src - ms) / len(src))
+        d = np.eye(3)
+        if np.linalg.det(u) * np.linalg.det(vt) < 0:
+            d[2, 2] = -1
+        r = u @ d @ vt
+        scale = np.trace(np.diag(sv) @ d) / ((src - ms) ** 2).sum() * len(src)
+        residual = dst - (scale * (r @ (src - ms).T).T + md)
+        rms.append(float(np.sqrt((residual ** 2).sum(1).mean())))
+    if rms:
+        good = sum(e < 1 for e in rms)
+        print(f"{os.path.basename(path)}: {good} of {len(rms)} registered models (>= 3 database "
+              f"images) within 1 m RMS of the true camera layout; median {statistics.median(rms):.2f} m")
+
+
 def main():
     if len(sys.argv) < 3:
         sys.exit(__doc__)
+    models = [a for a in sys.argv[2:] if a.endswith(".jsonl") and "=" not in a]
+    sys.argv = [a for a in sys.argv if a not in models]
     dataset = sys.argv[1]
     noise = database_noise(dataset)
     if not noise:
@@ -77,6 +113,8 @@ def main():
         local = statistics.median(local_errors) if local_errors else math.nan
         print(f"{label:<28} {100 * len(local_errors) / n:>10.1f}% {statistics.median(errors):>11.2f}"
               f" {local:>9.2f} {100 * hits / n:>9.1f}%")
+    for path in models:
+        model_shapes(dataset, path)
 
 
 if __name__ == "__main__":

@@ -139,10 +139,11 @@ bool RegisterQueryByPnp(const LocalProblem& problem, const AbsolutePoseOptions& 
   return true;
 }
 
-std::vector<std::string> SelectLocalImages(
-    const std::vector<std::string>& shortlist, const std::map<std::string, DatabaseImage>& database,
-    const Eigen::Vector3d& anchor_centre, const LocalSelectionOptions& options,
-    const std::optional<Eigen::Vector3d>& anchor_axis) {
+std::vector<std::string> SelectLocalImages(const std::vector<std::string>& shortlist,
+                                           const std::map<std::string, DatabaseImage>& database,
+                                           const Eigen::Vector3d& anchor_centre,
+                                           const LocalSelectionOptions& options,
+                                           const std::optional<Eigen::Vector3d>& anchor_axis) {
   const double min_cos = std::cos(options.max_view_angle_deg * M_PI / 180);
   std::vector<std::string> selected;
   int considered = 0;
@@ -252,10 +253,10 @@ std::string RunMapperAttempts(const ColmapRun& run, const fs::path& ws,
         // A local model has ~10-20 images: COLMAP's default minimum model size (10) would
         // discard most of them.
         with_flags({"--database_path", database, "--image_path", image_path, "--output_path",
-                    sparse.string(), "--Mapper.min_model_size", "3",
-                    "--Mapper.init_min_tri_angle", FormatDouble(init.min_tri_angle_deg),
-                    "--Mapper.init_min_num_inliers", std::to_string(init.min_num_inliers),
-                    "--Mapper.init_max_forward_motion", FormatDouble(init.max_forward_motion)}),
+                    sparse.string(), "--Mapper.min_model_size", "3", "--Mapper.init_min_tri_angle",
+                    FormatDouble(init.min_tri_angle_deg), "--Mapper.init_min_num_inliers",
+                    std::to_string(init.min_num_inliers), "--Mapper.init_max_forward_motion",
+                    FormatDouble(init.max_forward_motion)}),
         &result->message);
     if (code != 0) {
       // COLMAP 3.8's mapper exits 1 when it finds no initial pair: a failed reconstruction
@@ -273,7 +274,8 @@ std::string RunMapperAttempts(const ColmapRun& run, const fs::path& ws,
         ++attempt.models;
         attempt.images_registered =
             std::max(attempt.images_registered, static_cast<int>(m.images.size()));
-        if (m.FindImage(query) && (!result->model || m.images.size() > result->model->images.size()))
+        if (m.FindImage(query) &&
+            (!result->model || m.images.size() > result->model->images.size()))
           result->model = std::move(m);
       }
       any_model |= attempt.models > 0;

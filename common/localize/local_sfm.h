@@ -153,9 +153,9 @@ struct LocalSfmOptions {
   // sfm-init: point_triangulator keeps points seen by two images only (COLMAP drops them by
   // default: Mapper.tri_ignore_two_view_tracks), which thin local models need.
   bool two_view_tracks = false;
-  int colmap_threads = 1;                              // -1 = all cores
-  QueryRegistrar registrar = QueryRegistrar::kColmap;  // sfm-init only
-  AbsolutePoseOptions pnp;                             // the p3p registrar's
+  int colmap_threads = 1;                                    // -1 = all cores
+  QueryRegistrar registrar = QueryRegistrar::kColmap;        // sfm-init only
+  AbsolutePoseOptions pnp;                                   // the p3p registrar's
   std::vector<MapperInit> mapper_attempts = {MapperInit()};  // sfm: tried in order
   // More of COLMAP's Mapper.* options ("abs_pose_min_num_inliers" -> "15"), passed to mapper,
   // point_triangulator and image_registrator after vloc's own (so they override them).
@@ -202,9 +202,9 @@ struct LocalSfmResult {
   std::optional<ColmapModel> model;
   std::filesystem::path workspace;  // removed on return unless keep_workspace
   double import_seconds = 0, reconstruction_seconds = 0;
-  std::string registered_by;    // sfm-init: "colmap", "p3p" or "" (not registered)
-  std::optional<QueryPnp> pnp;  // sfm-init: the p3p registrar's attempt, when it ran
-  int points_triangulated = 0;  // sfm-init: points of point_triangulator's model
+  std::string registered_by;                   // sfm-init: "colmap", "p3p" or "" (not registered)
+  std::optional<QueryPnp> pnp;                 // sfm-init: the p3p registrar's attempt, when it ran
+  int points_triangulated = 0;                 // sfm-init: points of point_triangulator's model
   std::vector<MapperAttempt> mapper_attempts;  // sfm, sfm-init's fallback: those that ran
   bool mapper_fallback = false;  // sfm-init: `model` is the mapper's, in its own frame
   std::string query;             // images[0]

@@ -66,14 +66,12 @@ TEST(LocalSfm, SelectionKeepsShortlistOrderRadiusAndCaps) {
   database["near_b"].pose->rotation =
       Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitY()));
   options.max_view_angle_deg = 60;
-  EXPECT_EQ(
-      SelectLocalImages(shortlist, database, Eigen::Vector3d::Zero(), options,
-                        Eigen::Vector3d::UnitZ()),
-      (std::vector<std::string>{"near_c", "near_a", "near_no_pose"}));
-  EXPECT_EQ(
-      SelectLocalImages(shortlist, database, Eigen::Vector3d::Zero(), options,
-                        -Eigen::Vector3d::UnitX()),
-      (std::vector<std::string>{"near_no_pose", "near_b"}));
+  EXPECT_EQ(SelectLocalImages(shortlist, database, Eigen::Vector3d::Zero(), options,
+                              Eigen::Vector3d::UnitZ()),
+            (std::vector<std::string>{"near_c", "near_a", "near_no_pose"}));
+  EXPECT_EQ(SelectLocalImages(shortlist, database, Eigen::Vector3d::Zero(), options,
+                              -Eigen::Vector3d::UnitX()),
+            (std::vector<std::string>{"near_no_pose", "near_b"}));
   EXPECT_EQ(SelectLocalImages(shortlist, database, Eigen::Vector3d::Zero(), options).size(), 4u)
       << "no anchor axis: no filter";
 }

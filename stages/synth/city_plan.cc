@@ -178,9 +178,9 @@ std::vector<View> PlanCity(const City& city, const CityPlanOptions& options, uin
     const double yaw = std::atan2(look.x(), look.y()) * 180 / M_PI + rng.Uniform(-spread, spread);
     const double pitch = rng.Uniform(0, 20), roll = rng.Normal(0, 2);
     const double height = rng.Uniform(1.4, 1.8) + 0.12;  // standing on the kerb-high sidewalk
-    const Camera camera = RandomPhoneCamera(options.query_width, options.query_height,
-                                            options.query_min_fov_deg, options.query_max_fov_deg,
-                                            rng);
+    const Camera camera =
+        RandomPhoneCamera(options.query_width, options.query_height, options.query_min_fov_deg,
+                          options.query_max_fov_deg, rng);
     const Rigid3d pose =
         CamFromWorldFromCenter(CamFromWorldRotation(yaw, pitch, roll), {pos.x(), pos.y(), height});
     if (!SeesTheCity(caster, camera, pose, 70.0, 7.0)) continue;
@@ -272,7 +272,8 @@ std::vector<View> PlanStreet(const City& city, const StreetPlanOptions& options,
   for (int q = 0; q < options.num_queries && attempts < options.num_queries * 200; ++attempts) {
     const SidewalkStrip& strip = RandomSidewalk(city, rng);
     const Eigen::Vector2d along = (strip.b - strip.a).normalized();
-    const Eigen::Vector2d pos = strip.a + along * rng.Uniform(0.5, (strip.b - strip.a).norm() - 0.5) +
+    const Eigen::Vector2d pos = strip.a +
+                                along * rng.Uniform(0.5, (strip.b - strip.a).norm() - 0.5) +
                                 strip.towards_facade * rng.Uniform(0.3, strip.width_m - 0.3);
     const bool across = rng.Bernoulli(options.query_across_fraction);
     const Eigen::Vector2d look = across ? Eigen::Vector2d(-strip.towards_facade)
@@ -281,9 +282,9 @@ std::vector<View> PlanStreet(const City& city, const StreetPlanOptions& options,
                        rng.Uniform(across ? -50 : -35, across ? 50 : 35);
     const double pitch = rng.Uniform(0, 15), roll = rng.Normal(0, 2);
     const double height = rng.Uniform(1.4, 1.8) + kerb_h;
-    const Camera camera = RandomPhoneCamera(options.query_width, options.query_height,
-                                            options.query_min_fov_deg, options.query_max_fov_deg,
-                                            rng);
+    const Camera camera =
+        RandomPhoneCamera(options.query_width, options.query_height, options.query_min_fov_deg,
+                          options.query_max_fov_deg, rng);
     const Rigid3d pose =
         CamFromWorldFromCenter(CamFromWorldRotation(yaw, pitch, roll), {pos.x(), pos.y(), height});
     if (!SeesTheCity(caster, camera, pose, 70.0, 7.0)) continue;

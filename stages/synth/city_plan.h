@@ -41,7 +41,7 @@ std::vector<View> PlanCity(const City& city, const CityPlanOptions& options, uin
 // along the street, some across it, under other light. The database GPS noise is the scene's
 // default (SynthOptions, stages/synth/synth.h), not part of the plan.
 struct StreetPlanOptions {
-  double photo_spacing_m = 6.0;  // between consecutive photos of a walk
+  double photo_spacing_m = 6.0;      // between consecutive photos of a walk
   double heading_jitter_deg = 12.0;  // sigma about the walking direction
   double pitch_deg = 2.0, pitch_jitter_deg = 3.0, roll_jitter_deg = 3.0;
   double min_height_m = 1.45, max_height_m = 1.75;  // above the sidewalk

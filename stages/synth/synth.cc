@@ -331,8 +331,8 @@ void SynthOptions::ResolveSceneDefaults() {
 }
 
 void SynthOptions::Check() const {
-  CheckOption(scene == "city" || scene == "street" || scene == "building" ||
-                  scene == "panoramas" || scene == "slants",
+  CheckOption(scene == "city" || scene == "street" || scene == "building" || scene == "panoramas" ||
+                  scene == "slants",
               "unknown --scene '" + scene + "' (use city, street, building, panoramas or slants)");
   CheckOption(shard.IsWhole() || scene == "city" || scene == "street" || scene == "building",
               "--shard applies to the city, street and building scenes only");

@@ -388,6 +388,29 @@ void CheckP3pRegistrarAndGeoRegistration(const Chain& c) {
     EXPECT_GE(registered, 1) << registrar;
   }
 
+  // The street presets: every mapper run records its attempts (COLMAP's settings first, the
+  // relaxed ones only after an attempt without the query's model); sfm-init-fallback's records
+  // reconstructed from scratch are in the model frame.
+  ASSERT_NO_FATAL_FAILURE(local_reconstruct("sfm-forward", {}, "lr-forward.jsonl"));
+  ASSERT_NO_FATAL_FAILURE(local_reconstruct("sfm-init-fallback", {}, "lr-fallback.jsonl"));
+  int attempted = 0;
+  for (const char* file : {"lr-forward.jsonl", "lr-fallback.jsonl"}) {
+    for (const nlohmann::json& m : ReadJsonLines(c.out(file), kLocalModelsFormat)) {
+      const bool fallback = m.value("fallback", "") == "sfm";
+      if (std::string(file) == "lr-fallback.jsonl" && m.at("status") == "registered")
+        EXPECT_EQ(m.at("frame"), fallback ? "model" : "world") << m.dump();
+      if (!m.contains("mapper_attempts")) continue;
+      ++attempted;
+      const nlohmann::json& attempts = m.at("mapper_attempts");
+      ASSERT_GE(attempts.size(), 1u) << m.dump();
+      EXPECT_LE(attempts.size(), 3u);
+      EXPECT_EQ(attempts[0].at("init"), "16/100/0.95");
+      for (size_t k = 0; k + 1 < attempts.size(); ++k) EXPECT_NE(attempts[k].at("status"), "ok");
+      if (m.at("status") == "registered") EXPECT_EQ(attempts.back().at("status"), "ok");
+    }
+  }
+  EXPECT_GE(attempted, 1);
+
   ASSERT_NO_FATAL_FAILURE(local_reconstruct("sfm", {}, "lr-sfm.jsonl"));
   const std::vector<std::pair<std::string, std::vector<std::string>>> registrations = {
       {"5dof", {}}, {"5dof", {"--gravity", "upright"}}, {"7dof", {}}, {"colmap", {}}};
