@@ -152,6 +152,25 @@ struct SceneLocalProblem {
   SceneLocalProblem(const SceneLocalProblem&) = delete;
 };
 
+// A wrapper around the real colmap whose `command` copies its input model to its output
+// unchanged (registers or triangulates nothing), after the shell lines `prelude`.
+fs::path ColmapCopyingThrough(const fs::path& dir, const std::string& command,
+                              const std::string& prelude = "") {
+  const fs::path wrapper = dir / ("colmap-copying-" + command);
+  std::ofstream(wrapper) << "#!/bin/bash\n"
+                         << prelude << "if [ \"$1\" = " << command
+                         << " ]; then\n"
+                            "  while [ $# -gt 0 ]; do\n"
+                            "    case $1 in --input_path) in=$2;; --output_path) out=$2;; esac\n"
+                            "    shift\n"
+                            "  done\n"
+                            "  cp \"$in\"/* \"$out\"/; exit 0\n"
+                            "fi\n"
+                            "exec colmap \"$@\"\n";
+  fs::permissions(wrapper, fs::perms::owner_all);
+  return wrapper;
+}
+
 // The sfm-init path with the real COLMAP: database images fixed at their poses, the query
 // registered within 1 cm, by image_registrator or by vloc's P3P.
 TEST(LocalSfm, SfmInitRegistersTheQueryWithColmapOrP3p) {
@@ -193,18 +212,7 @@ TEST(LocalSfm, SfmInitRegistersTheQueryWithColmapOrP3p) {
   EXPECT_LT(result.model->MeanReprojectionError(*q, &observations), 1.0);
   EXPECT_EQ(observations, result.pnp->pose.num_inliers);
 
-  const fs::path wrapper = dir.path() / "colmap-without-registrator";
-  std::ofstream(wrapper) << "#!/bin/bash\n"
-                            "if [ \"$1\" = image_registrator ]; then\n"
-                            "  while [ $# -gt 0 ]; do\n"
-                            "    case $1 in --input_path) in=$2;; --output_path) out=$2;; esac\n"
-                            "    shift\n"
-                            "  done\n"
-                            "  cp \"$in\"/* \"$out\"/; exit 0\n"
-                            "fi\n"
-                            "exec colmap \"$@\"\n";
-  fs::permissions(wrapper, fs::perms::owner_all);
-  options.colmap = wrapper;
+  options.colmap = ColmapCopyingThrough(dir.path(), "image_registrator");
   options.registrar = QueryRegistrar::kColmap;
   result = ReconstructLocalProblem(local.problem, options);
   ASSERT_EQ(result.status, "ok") << result.message;
@@ -242,24 +250,13 @@ TEST(LocalSfm, MapperRetriesRelaxedInitAndSfmInitFallsBackToIt) {
   SceneLocalProblem local(s, query);
   local.pairs =
       MatchLocalProblem(local.features, local.problem.cameras, {}, SceneMatchOptions()).pairs;
-  const fs::path wrapper = dir.path() / "colmap-strict";
-  std::ofstream(wrapper)
-      << "#!/bin/bash\n"
-         "if [ \"$1\" = mapper ] && [[ \" $* \" == *' --Mapper.init_min_tri_angle 16 '* ]]; then\n"
-         "  echo 'ERROR: failed to create sparse model' >&2; exit 1\n"
-         "fi\n"
-         "if [ \"$1\" = point_triangulator ]; then\n"
-         "  while [ $# -gt 0 ]; do\n"
-         "    case $1 in --input_path) in=$2;; --output_path) out=$2;; esac\n"
-         "    shift\n"
-         "  done\n"
-         "  cp \"$in\"/* \"$out\"/; exit 0\n"
-         "fi\n"
-         "exec colmap \"$@\"\n";
-  fs::permissions(wrapper, fs::perms::owner_all);
   LocalSfmOptions options;
   options.workspace_root = dir.path();
-  options.colmap = wrapper;
+  options.colmap = ColmapCopyingThrough(
+      dir.path(), "point_triangulator",
+      "if [ \"$1\" = mapper ] && [[ \" $* \" == *' --Mapper.init_min_tri_angle 16 '* ]]; then\n"
+      "  echo 'ERROR: failed to create sparse model' >&2; exit 1\n"
+      "fi\n");
   options.engine = LocalSfmEngine::kSfm;
   LocalSfmResult result = ReconstructLocalProblem(local.problem, options);
   EXPECT_EQ(result.status, "reconstruction_failed");

@@ -67,6 +67,22 @@ Lighting RandomDaylight(Random& rng) {
   return lighting;
 }
 
+// The query `index` at `centre` looking at (yaw, pitch, roll) with a random phone camera and
+// daylight, added to `views` if it sees the city (70 m, 7 m mean range).
+template <typename PlanOptions>
+bool AddQuery(const RayCaster& caster, const PlanOptions& options, int index, double yaw,
+              double pitch, double roll, const Eigen::Vector3d& centre, Random& rng, uint64_t seed,
+              std::vector<View>* views) {
+  const Camera camera =
+      RandomPhoneCamera(options.query_width, options.query_height, options.query_min_fov_deg,
+                        options.query_max_fov_deg, rng);
+  const Rigid3d pose = CamFromWorldFromCenter(CamFromWorldRotation(yaw, pitch, roll), centre);
+  if (!SeesTheCity(caster, camera, pose, 70.0, 7.0)) return false;
+  views->push_back(
+      MakeQueryView(index, camera, pose, RandomDaylight(rng), AppearanceRanges(), rng, seed));
+  return true;
+}
+
 // A point on the sidewalks, uniform in their length: the strip and the position along it.
 const SidewalkStrip& RandomSidewalk(const City& city, Random& rng) {
   double total_length = 0;
@@ -178,15 +194,9 @@ std::vector<View> PlanCity(const City& city, const CityPlanOptions& options, uin
     const double yaw = std::atan2(look.x(), look.y()) * 180 / M_PI + rng.Uniform(-spread, spread);
     const double pitch = rng.Uniform(0, 20), roll = rng.Normal(0, 2);
     const double height = rng.Uniform(1.4, 1.8) + 0.12;  // standing on the kerb-high sidewalk
-    const Camera camera =
-        RandomPhoneCamera(options.query_width, options.query_height, options.query_min_fov_deg,
-                          options.query_max_fov_deg, rng);
-    const Rigid3d pose =
-        CamFromWorldFromCenter(CamFromWorldRotation(yaw, pitch, roll), {pos.x(), pos.y(), height});
-    if (!SeesTheCity(caster, camera, pose, 70.0, 7.0)) continue;
-    views.push_back(
-        MakeQueryView(q, camera, pose, RandomDaylight(rng), AppearanceRanges(), rng, seed));
-    ++q;
+    if (AddQuery(caster, options, q, yaw, pitch, roll, {pos.x(), pos.y(), height}, rng, seed,
+                 &views))
+      ++q;
   }
   return views;
 }
@@ -282,15 +292,9 @@ std::vector<View> PlanStreet(const City& city, const StreetPlanOptions& options,
                        rng.Uniform(across ? -50 : -35, across ? 50 : 35);
     const double pitch = rng.Uniform(0, 15), roll = rng.Normal(0, 2);
     const double height = rng.Uniform(1.4, 1.8) + kerb_h;
-    const Camera camera =
-        RandomPhoneCamera(options.query_width, options.query_height, options.query_min_fov_deg,
-                          options.query_max_fov_deg, rng);
-    const Rigid3d pose =
-        CamFromWorldFromCenter(CamFromWorldRotation(yaw, pitch, roll), {pos.x(), pos.y(), height});
-    if (!SeesTheCity(caster, camera, pose, 70.0, 7.0)) continue;
-    views.push_back(
-        MakeQueryView(q, camera, pose, RandomDaylight(rng), AppearanceRanges(), rng, seed));
-    ++q;
+    if (AddQuery(caster, options, q, yaw, pitch, roll, {pos.x(), pos.y(), height}, rng, seed,
+                 &views))
+      ++q;
   }
   return views;
 }
