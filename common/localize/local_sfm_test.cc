@@ -149,6 +149,10 @@ struct SceneLocalProblem {
     problem.features = &features;
     problem.pairs = &pairs;
   }
+  // All pairs matched and verified (SceneMatchOptions).
+  void MatchAll() {
+    pairs = MatchLocalProblem(features, problem.cameras, {}, SceneMatchOptions()).pairs;
+  }
   SceneLocalProblem(const SceneLocalProblem&) = delete;
 };
 
@@ -178,8 +182,7 @@ TEST(LocalSfm, SfmInitRegistersTheQueryWithColmapOrP3p) {
   const Scene s = MakeScene(6);
   const int query = 3;
   SceneLocalProblem local(s, query);
-  local.pairs =
-      MatchLocalProblem(local.features, local.problem.cameras, {}, SceneMatchOptions()).pairs;
+  local.MatchAll();
   LocalSfmOptions options;
   options.workspace_root = dir.path();
   LocalSfmResult result = ReconstructLocalProblem(local.problem, options);
@@ -248,8 +251,7 @@ TEST(LocalSfm, MapperRetriesRelaxedInitAndSfmInitFallsBackToIt) {
   const Scene s = MakeScene(6);
   const int query = 3;
   SceneLocalProblem local(s, query);
-  local.pairs =
-      MatchLocalProblem(local.features, local.problem.cameras, {}, SceneMatchOptions()).pairs;
+  local.MatchAll();
   LocalSfmOptions options;
   options.workspace_root = dir.path();
   options.colmap = ColmapCopyingThrough(

@@ -33,7 +33,30 @@ struct Context {
   std::map<std::string, DatabaseImage> database;
   std::map<std::string, const Camera*> query_cameras;
   int threads = 1;
+  LocalSfmOptions sfm;  // the reconstruction's settings, the same for every query
 };
+
+LocalSfmOptions SfmOptionsOf(const LocalReconstructOptions& options) {
+  LocalSfmOptions sfm;
+  sfm.engine = options.variant == LocalReconstructVariant::kSfmInit ? LocalSfmEngine::kSfmInit
+                                                                    : LocalSfmEngine::kSfm;
+  sfm.geometry = options.verify.model;
+  sfm.colmap = options.colmap;
+  sfm.workspace_root = options.workspace_root;
+  sfm.keep_workspace = options.keep_workspace;
+  sfm.colmap_threads = options.colmap_threads;
+  sfm.registrar = options.registrar;
+  sfm.pnp = options.rgbd.pnp;
+  sfm.min_pnp_inliers = options.min_observations;
+  sfm.two_view_tracks = options.two_view_tracks;
+  sfm.mapper_fallback = options.mapper_fallback;
+  sfm.mapper_attempts.clear();
+  for (const std::string& text : options.mapper_init)
+    sfm.mapper_attempts.push_back(ParseMapperInit(text));
+  for (const std::string& text : options.mapper_options)
+    sfm.mapper_options.push_back(ParseMapperOption(text));
+  return sfm;
+}
 
 // Step 4 of ReconstructOne: the model's database cameras and the query's registration into
 // `rec`; returns the query's status and its message.
@@ -172,24 +195,7 @@ nlohmann::json ReconstructOne(const Context& ctx, const std::string& query) {
     problem.files.push_back((i == 0 ? query_root : db_root) / images[i]);
     problem.poses.push_back(i == 0 ? std::nullopt : ctx.database.at(images[i]).pose);
   }
-  LocalSfmOptions sfm;
-  sfm.engine = sfm_init ? LocalSfmEngine::kSfmInit : LocalSfmEngine::kSfm;
-  sfm.geometry = options.verify.model;
-  sfm.colmap = options.colmap;
-  sfm.workspace_root = options.workspace_root;
-  sfm.keep_workspace = options.keep_workspace;
-  sfm.colmap_threads = options.colmap_threads;
-  sfm.registrar = options.registrar;
-  sfm.pnp = options.rgbd.pnp;
-  sfm.min_pnp_inliers = options.min_observations;
-  sfm.two_view_tracks = options.two_view_tracks;
-  sfm.mapper_fallback = options.mapper_fallback;
-  sfm.mapper_attempts.clear();
-  for (const std::string& text : options.mapper_init)
-    sfm.mapper_attempts.push_back(ParseMapperInit(text));
-  for (const std::string& text : options.mapper_options)
-    sfm.mapper_options.push_back(ParseMapperOption(text));
-  const LocalSfmResult result = ReconstructLocalProblem(problem, sfm);
+  const LocalSfmResult result = ReconstructLocalProblem(problem, ctx.sfm);
   if (!result.mapper_attempts.empty()) {
     nlohmann::json attempts = nlohmann::json::array();
     for (const MapperAttempt& a : result.mapper_attempts)
@@ -401,6 +407,7 @@ int RunLocalReconstruct(LocalReconstructOptions options, const nlohmann::json& r
   Context c;
   c.options = &options;
   c.threads = ResolveThreads(options.threads);
+  c.sfm = SfmOptionsOf(options);
   c.dataset = ReadKaptureDataset(options.dataset, options.parts);
   if (!c.dataset.query) throw Error(options.dataset.string() + ": dataset has no query part");
   c.query_file =

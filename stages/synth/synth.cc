@@ -324,10 +324,11 @@ void RenderViews(const fs::path& root, const GeneratedScene& scene,
 }
 
 void SynthOptions::ResolveSceneDefaults() {
+  // Only the sentinel -1 means "unset": other negative values stay, for Check() to refuse.
   const bool street = scene == "street";
-  if (db_gps_sigma_m < 0) db_gps_sigma_m = street ? 3.0 : 0.0;
-  if (db_heading_sigma_deg < 0) db_heading_sigma_deg = street ? 2.0 : 0.0;
-  if (db_tilt_sigma_deg < 0) db_tilt_sigma_deg = street ? 1.0 : 0.0;
+  if (db_gps_sigma_m == -1) db_gps_sigma_m = street ? 3.0 : 0.0;
+  if (db_heading_sigma_deg == -1) db_heading_sigma_deg = street ? 2.0 : 0.0;
+  if (db_tilt_sigma_deg == -1) db_tilt_sigma_deg = street ? 1.0 : 0.0;
 }
 
 void SynthOptions::Check() const {

@@ -60,8 +60,8 @@ struct SynthOptions {
   // group (a panorama, a scan): one GPS error (sigma per horizontal axis, half of it vertically)
   // moves the GNSS record and the trajectory's camera centre together, and one orientation error
   // (heading about the vertical; pitch and roll) turns the trajectory. The images stay rendered
-  // at the true poses, which go to ground_truth/database_poses.txt. Negative: the scene's
-  // default (ResolveSceneDefaults): exact, except the street scene's phone GPS.
+  // at the true poses, which go to ground_truth/database_poses.txt. -1: the scene's default
+  // (ResolveSceneDefaults): exact, except the street scene's phone GPS.
   double db_gps_sigma_m = -1;
   double db_heading_sigma_deg = -1;
   double db_tilt_sigma_deg = -1;
@@ -71,7 +71,7 @@ struct SynthOptions {
   double origin_altitude = 10.0;
 
   // The street scene's database geotags are a phone's: GPS sigma 3 m per axis, heading 2 deg,
-  // pitch and roll 1 deg; the other scenes' are exact. Only options left negative are set.
+  // pitch and roll 1 deg; the other scenes' are exact. Only options left at -1 are set.
   void ResolveSceneDefaults();
   void Check() const;
 };
