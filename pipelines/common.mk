@@ -15,9 +15,10 @@ VLOC_EVALUATE := $(call stage_bin,evaluate)
 VLOC_LOCAL_RECONSTRUCT := $(call stage_bin,local_reconstruct)
 VLOC_GEO_REGISTER := $(call stage_bin,geo_register)
 VLOC_VERIFY := $(call stage_bin,verify)
+VLOC_TRIANGULATE := $(call stage_bin,triangulate)
 VLOC_BINARIES := $(VLOC_DATASET_INFO) $(VLOC_SYNTH) $(VLOC_EXTRACT) $(VLOC_TRAIN) \
   $(VLOC_RETRIEVE) $(VLOC_RERANK) $(VLOC_MERGE) $(VLOC_EVALUATE) $(VLOC_LOCAL_RECONSTRUCT) \
-  $(VLOC_GEO_REGISTER) $(VLOC_VERIFY)
+  $(VLOC_GEO_REGISTER) $(VLOC_VERIFY) $(VLOC_TRIANGULATE)
 $(VLOC_BINARIES): | build ;
 
 # Methods compared by vloc-evaluate: "LABEL=POSES", added by each pipelines/<name>.mk.

@@ -103,18 +103,30 @@ endif
 
 # Local reconstruction around each query (per query: SHARDS), one rule set per preset in
 # configs/local-reconstruct/ (sfm, sfm-init, sfm-init-trans, sfm-init-colmap, sfm-forward,
-# sfm-init-fallback), then geo-registration with a
+# sfm-init-fallback, 3d-direct, 3d-retrieval), then geo-registration with a
 # preset of configs/geo-register/ (5dof, 7dof, colmap, 4dof, 4dof-gps):
 #   <variant>/lr-<lr preset>.jsonl              local models
 #   <variant>/lr-<lr preset>.<geo preset>.txt   poses (fallback: the SR pose)
-LR_PRESETS := sfm sfm-init sfm-init-trans sfm-init-colmap sfm-forward sfm-init-fallback
+# The 3D-structure-based baseline's presets (3d-direct, 3d-retrieval; pipelines/outdoor-3d.mk)
+# localize against the global model of the database instead of reconstructing:
+#   global-model.h5                    vloc-triangulate              configs/triangulate/
+LR_PRESETS := sfm sfm-init sfm-init-trans sfm-init-colmap sfm-forward sfm-init-fallback \
+  3d-direct 3d-retrieval
 GEO_PRESETS := 5dof 7dof colmap 4dof 4dof-gps
+LR_DEPS_3d-direct = $(RUN)/global-model.h5
+LR_DEPS_3d-retrieval = $(RUN)/global-model.h5
+LR_FLAGS_3d-direct = --model $(RUN)/global-model.h5
+LR_FLAGS_3d-retrieval = --model $(RUN)/global-model.h5
 LR_INPUTS = $(RUN)/%/rerank.txt $(RUN)/sift-mapping.h5 $(RUN)/sift-query.h5 \
-  $(VLOC_LOCAL_RECONSTRUCT) configs/local-reconstruct/$(1).toml
+  $(VLOC_LOCAL_RECONSTRUCT) configs/local-reconstruct/$(1).toml $(LR_DEPS_$(1))
 lr_command = $(VLOC_LOCAL_RECONSTRUCT) --config configs/local-reconstruct/$(2).toml \
   $(DATASET_FLAGS) --pairs $(RUN)/$(1)/rerank.txt --query-features $(RUN)/sift-query.h5 \
   --database-features $(RUN)/sift-mapping.h5 --matches $(RUN)/$(1)/rerank.matches.h5 \
-  --anchor-poses $(RUN)/$(1)/rerank.sr.txt -o $(RUN)/$(1)/lr-$(2).jsonl
+  --anchor-poses $(RUN)/$(1)/rerank.sr.txt -o $(RUN)/$(1)/lr-$(2).jsonl $(LR_FLAGS_$(2))
+
+$(RUN)/global-model.h5: $(RUN)/sift-mapping.h5 $(VLOC_TRIANGULATE) $(call preset,triangulate)
+	rm -f $@
+	$(VLOC_TRIANGULATE) --config $(call preset,triangulate) $(DATASET_FLAGS) --features $< -o $@
 define lr_rules
 ifeq ($(SHARDS),1)
 $(RUN)/%/lr-$(1).jsonl: $(call LR_INPUTS,$(1))

@@ -271,14 +271,15 @@ const char* ItemLeafDataset(const FormatId& format) {
   if (name == kGlobalFeaturesFormat.name) return "global_descriptor";
   if (name == kMatchesFormat.name) return "matches0";
   if (name == kBowFeaturesFormat.name) return "signatures";
+  if (name == kGlobalModelFormat.name) return "xyz";  // one item per tile (global_model.h)
   throw Error(std::string("vloc.") + format.name + " is not an itemized HDF5 artifact");
 }
 
 const FormatId& DetectArtifactFormat(const H5File& file) {
   if (file.HasRootAttribute("vloc_format")) {
     const std::string name = file.GetRootStringAttribute("vloc_format");
-    for (const FormatId* f :
-         {&kLocalFeaturesFormat, &kGlobalFeaturesFormat, &kMatchesFormat, &kBowFeaturesFormat}) {
+    for (const FormatId* f : {&kLocalFeaturesFormat, &kGlobalFeaturesFormat, &kMatchesFormat,
+                              &kBowFeaturesFormat, &kGlobalModelFormat}) {
       if (name == std::string("vloc.") + f->name) {
         file.CheckFormatStamp(*f);
         return *f;

@@ -37,6 +37,7 @@ inline constexpr FormatId kPoseCandidatesFormat{"pose_candidates", 1};
 inline constexpr FormatId kVerificationFormat{"verification", 1};
 inline constexpr FormatId kLabelClassesFormat{"label_classes", 1};
 inline constexpr FormatId kScanGraphFormat{"scan_graph", 1};
+inline constexpr FormatId kGlobalModelFormat{"global_model", 1};
 
 // Throws FormatError unless `found_name` is "vloc.<expected.name>" and 1 <= found_version <=
 // expected.version. Messages say what the file is and what to do.

@@ -216,6 +216,33 @@ std::vector<uint64_t> H5File::ReadUInt64(const std::string& object_path,
   return Read<uint64_t>(file_, path_, object_path, H5T_NATIVE_UINT64, dims);
 }
 
+void H5File::WriteDouble(const std::string& object_path, const std::vector<uint64_t>& dims,
+                         const double* data) {
+  std::lock_guard<std::recursive_mutex> lock(H5Mutex());
+  Write(file_, path_, object_path, dims, H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, data);
+}
+
+std::vector<double> H5File::ReadDouble(const std::string& object_path,
+                                       std::vector<uint64_t>* dims) const {
+  std::lock_guard<std::recursive_mutex> lock(H5Mutex());
+  return Read<double>(file_, path_, object_path, H5T_NATIVE_DOUBLE, dims);
+}
+
+void H5File::WriteText(const std::string& object_path, const std::string& text) {
+  std::lock_guard<std::recursive_mutex> lock(H5Mutex());
+  Write(file_, path_, object_path, {static_cast<uint64_t>(text.size())}, H5T_NATIVE_UINT8,
+        H5T_STD_U8LE, text.data());
+}
+
+std::string H5File::ReadText(const std::string& object_path) const {
+  std::lock_guard<std::recursive_mutex> lock(H5Mutex());
+  std::vector<uint64_t> dims;
+  const std::vector<uint8_t> bytes =
+      Read<uint8_t>(file_, path_, object_path, H5T_NATIVE_UINT8, &dims);
+  if (dims.size() != 1) throw FormatError(path_, "'" + object_path + "' is not 1-D text");
+  return std::string(bytes.begin(), bytes.end());
+}
+
 std::vector<float> H5File::ReadFloat(const std::string& object_path,
                                      std::vector<uint64_t>* dims) const {
   std::lock_guard<std::recursive_mutex> lock(H5Mutex());

@@ -36,11 +36,17 @@ class H5File {
                   const int32_t* data);
   void WriteUInt64(const std::string& object_path, const std::vector<uint64_t>& dims,
                    const uint64_t* data);
+  void WriteDouble(const std::string& object_path, const std::vector<uint64_t>& dims,
+                   const double* data);
+  // Text as a 1-D uint8 dataset of its bytes (h5py: bytes(f[path][()]).decode()).
+  void WriteText(const std::string& object_path, const std::string& text);
   // Reads with conversion from any stored numeric type (float16/64, integers, ...).
   std::vector<float> ReadFloat(const std::string& object_path, std::vector<uint64_t>* dims) const;
   std::vector<int32_t> ReadInt32(const std::string& object_path, std::vector<uint64_t>* dims) const;
   std::vector<uint64_t> ReadUInt64(const std::string& object_path,
                                    std::vector<uint64_t>* dims) const;
+  std::vector<double> ReadDouble(const std::string& object_path, std::vector<uint64_t>* dims) const;
+  std::string ReadText(const std::string& object_path) const;
 
   // Root attributes.
   void SetRootAttribute(const std::string& name, const std::string& value);

@@ -13,7 +13,6 @@
 #include "common/util/workspace.h"
 
 namespace vloc {
-namespace {
 
 namespace fs = std::filesystem;
 
@@ -33,7 +32,7 @@ std::vector<std::string> ColmapMapperFlags(const LocalSfmOptions& options) {
   return flags;
 }
 
-TwoViewConfig TwoViewConfigOf(GeometryModel model) {
+static TwoViewConfig TwoViewConfigOf(GeometryModel model) {
   switch (model) {
     case GeometryModel::kEssential:
       return TwoViewConfig::kCalibrated;
@@ -44,10 +43,8 @@ TwoViewConfig TwoViewConfigOf(GeometryModel model) {
   }
 }
 
-// database.db (cameras, images, keypoints, verified matches) and, for sfm-init, the input
-// model with the database images at their known poses.
-void ImportLocalProblem(const LocalProblem& problem, const LocalSfmOptions& options,
-                        const fs::path& workspace) {
+void ImportColmapWorkspace(const LocalProblem& problem, GeometryModel geometry, size_t first_posed,
+                           const fs::path& workspace) {
   const std::vector<std::string>& images = problem.images;
   std::vector<int> ids(images.size());
   ColmapModel input;
@@ -62,7 +59,7 @@ void ImportLocalProblem(const LocalProblem& problem, const LocalSfmOptions& opti
       const int camera_id = db.AddCamera(*problem.cameras[i]);
       ids[i] = db.AddImage(images[i], camera_id);
       db.AddKeypoints(ids[i], (*problem.features)[i]);
-      if (i > 0 && options.engine == LocalSfmEngine::kSfmInit) {
+      if (i >= first_posed) {
         input.cameras[camera_id] = *problem.cameras[i];
         ColmapImage image;
         image.image_id = ids[i], image.camera_id = camera_id, image.name = images[i];
@@ -70,12 +67,22 @@ void ImportLocalProblem(const LocalProblem& problem, const LocalSfmOptions& opti
         input.images[ids[i]] = image;
       }
     }
-    const TwoViewConfig config = TwoViewConfigOf(options.geometry);
+    const TwoViewConfig config = TwoViewConfigOf(geometry);
     for (const LocalPair& p : *problem.pairs)
       db.AddMatches(ids[p.a], ids[p.b], p.inliers.matches0, true, config);
     db.Commit();
   }
-  if (options.engine == LocalSfmEngine::kSfmInit) WriteColmapModelText(workspace / "input", input);
+  if (first_posed < images.size()) WriteColmapModelText(workspace / "input", input);
+}
+
+namespace {
+
+// database.db and, for sfm-init, the input model with the database images at their known poses.
+void ImportLocalProblem(const LocalProblem& problem, const LocalSfmOptions& options,
+                        const fs::path& workspace) {
+  ImportColmapWorkspace(problem, options.geometry,
+                        options.engine == LocalSfmEngine::kSfmInit ? 1 : problem.images.size(),
+                        workspace);
 }
 
 }  // namespace
@@ -164,6 +171,27 @@ std::vector<std::string> SelectLocalImages(const std::vector<std::string>& short
   return selected;
 }
 
+void MatchPairs(const std::vector<LocalFeatures>& features,
+                const std::vector<const Camera*>& cameras, const LocalMatchOptions& options,
+                std::vector<LocalPair>* pairs, Progress* progress) {
+  std::map<int, std::vector<LocalPair*>> by_first;
+  for (LocalPair& p : *pairs) by_first[p.a].push_back(&p);
+  std::vector<int> firsts;
+  for (const auto& [i, partners] : by_first) firsts.push_back(i);
+  // Each image is indexed once (as the query in vloc-rerank) and matched to its partners.
+  ParallelFor(static_cast<int>(firsts.size()), options.threads, [&](int f) {
+    const int a = firsts[f];
+    const QueryMatcher matcher(features[a].descriptors, options.match);
+    for (LocalPair* p : by_first.at(a)) {
+      const VerifyResult v = MatchAndVerify(matcher, features[a], features[p->b], cameras[a],
+                                            cameras[p->b], options.verify);
+      p->inliers = v.inliers;
+      p->num_inliers = v.num_inliers;
+      if (progress) progress->Tick();
+    }
+  });
+}
+
 LocalMatching MatchLocalProblem(const std::vector<LocalFeatures>& features,
                                 const std::vector<const Camera*>& cameras,
                                 std::vector<std::optional<Matches>> verified_query_matches,
@@ -205,16 +233,7 @@ LocalMatching MatchLocalProblem(const std::vector<LocalFeatures>& features,
       database_pairs.push_back(std::move(p));
     }
   }
-  std::map<int, std::vector<LocalPair*>> by_first;
-  for (LocalPair& p : database_pairs) by_first[p.a].push_back(&p);
-  std::vector<int> firsts;
-  for (const auto& [i, partners] : by_first) firsts.push_back(i);
-  // Each database image is indexed once (as the query in vloc-rerank) and matched to its later
-  // partners.
-  ParallelFor(static_cast<int>(firsts.size()), options.threads, [&](int f) {
-    const QueryMatcher matcher(features[firsts[f]].descriptors, options.match);
-    for (LocalPair* p : by_first.at(firsts[f])) verify(matcher, firsts[f], p);
-  });
+  MatchPairs(features, cameras, options, &database_pairs);
 
   for (LocalPair& p : query_pairs)
     if (p.num_inliers >= options.min_pair_inliers) out.pairs.push_back(std::move(p));

@@ -45,6 +45,7 @@
 #include "common/io/features_h5.h"
 #include "common/matching/matcher.h"
 #include "common/matching/verify.h"
+#include "common/util/progress.h"
 
 namespace vloc {
 
@@ -99,6 +100,13 @@ struct LocalMatching {
   int database_pairs_matched = 0;
   int database_pairs_verified = 0;  // kept database-database pairs
 };
+
+// Matches and verifies each pair (p.a, p.b) of `pairs` (indices into features/cameras), setting
+// its inliers: each first image is indexed once, in parallel over options.threads; `progress`
+// (optional) ticks once per pair.
+void MatchPairs(const std::vector<LocalFeatures>& features,
+                const std::vector<const Camera*>& cameras, const LocalMatchOptions& options,
+                std::vector<LocalPair>* pairs, Progress* progress = nullptr);
 
 // Matches the local problem. features[0] and cameras[0] are the query's; the others the
 // selected database images'. verified_query_matches[i - 1], when set, are vloc-rerank's
@@ -175,6 +183,17 @@ struct LocalProblem {
   std::vector<std::optional<Rigid3d>> poses;
   const std::vector<LocalPair>* pairs = nullptr;
 };
+
+// A COLMAP workspace of `problem`: the image links under workspace/images, database.db
+// (cameras, images, keypoints, the pairs' verified matches as two-view geometries of
+// `geometry`'s configuration) and, where images [first_posed, n) have known poses, the input
+// model workspace/input holding them (for point_triangulator). Local problems pass 1 (the
+// query, image 0, has no pose) or n (mapper from scratch); the global model passes 0.
+void ImportColmapWorkspace(const LocalProblem& problem, GeometryModel geometry, size_t first_posed,
+                           const std::filesystem::path& workspace);
+// The Mapper.* flags every COLMAP call of vloc gets: intrinsics fixed (ba_refine_* 0), the
+// thread count, then options.mapper_options.
+std::vector<std::string> ColmapMapperFlags(const LocalSfmOptions& options);
 
 // The p3p registrar's attempt on one query.
 struct QueryPnp {

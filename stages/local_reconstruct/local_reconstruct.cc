@@ -226,7 +226,8 @@ const NameTable<LocalReconstructVariant>& LocalReconstructVariants() {
   static const NameTable<LocalReconstructVariant> table = {
       {"sfm", LocalReconstructVariant::kSfm},
       {"sfm-init", LocalReconstructVariant::kSfmInit},
-      {"rgbd", LocalReconstructVariant::kRgbd}};
+      {"rgbd", LocalReconstructVariant::kRgbd},
+      {"global", LocalReconstructVariant::kGlobal}};
   return table;
 }
 
@@ -236,6 +237,15 @@ void LocalReconstructOptions::Check() const {
               "--dataset, --pairs, --query-features, --database-features, --anchor-poses and "
               "--output are required");
   if (variant == LocalReconstructVariant::kRgbd) rgbd.Check();
+  CheckOption((variant == LocalReconstructVariant::kGlobal) == !model.empty(),
+              "--model (vloc-triangulate's global model) goes with --variant global, and only "
+              "with it");
+  if (variant == LocalReconstructVariant::kGlobal) {
+    rgbd.pnp.Check();
+    CheckOption(model_match.top_k >= 0, "--model-top-k must be >= 0");
+    CheckOption(model_match.ratio >= 0, "--model-ratio must be >= 0");
+    CheckOption(model_match.checks >= 1, "--model-checks must be >= 1");
+  }
   CheckOption(registrar == QueryRegistrar::kColmap || variant == LocalReconstructVariant::kSfmInit,
               "--registrar p3p or colmap-then-p3p needs --variant sfm-init");
   if (registrar != QueryRegistrar::kColmap) rgbd.pnp.Check();
@@ -270,7 +280,19 @@ void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
   app.add_option("--anchor-poses", o->anchor_poses, "SR or NN poses: where to look")->required();
   app.add_option("--output,-o", o->output, "local models (JSON lines)")->required();
   AddNamedOption(app, "--variant", &o->variant, LocalReconstructVariants(),
-                 "SfM from scratch, SfM with the database poses fixed, or PnP on RGB-D depth");
+                 "SfM from scratch, SfM with the database poses fixed, PnP on RGB-D depth, or "
+                 "direct 2D-3D matching to a global model");
+  app.add_option("--model", o->model, "global: the model (vloc-triangulate)");
+  app.add_option("--model-top-k", o->model_match.top_k,
+                 "global: match only to the points seen by the top-K shortlisted images (0 = "
+                 "every point)")
+      ->capture_default_str();
+  app.add_option("--model-ratio", o->model_match.ratio,
+                 "global: Lowe's ratio of the 2D-3D matches (0 = off)")
+      ->capture_default_str();
+  app.add_option("--model-checks", o->model_match.checks,
+                 "global: FLANN leaves visited per query descriptor")
+      ->capture_default_str();
   app.add_option("--poses", o->poses, "rgbd: best poses (default <output stem>.poses.txt)");
   app.add_option("--match-pictures", o->match_pictures,
                  "rgbd: folder for a picture of the chosen candidate's matches per query");
@@ -398,6 +420,8 @@ int RunLocalReconstruct(LocalReconstructOptions options, const nlohmann::json& r
     options.rgbd.match.ratio = options.match.ratio;
     return RunRgbdLocalize(options, resolved_options);
   }
+  if (options.variant == LocalReconstructVariant::kGlobal)
+    return RunGlobalLocalize(options, resolved_options);
   Provenance provenance("vloc-local-reconstruct", resolved_options);
   CheckColmap(options.colmap);
   if (const int stale = RemoveStaleWorkspaces(

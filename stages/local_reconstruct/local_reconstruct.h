@@ -28,6 +28,11 @@
 //                 (--output, vloc.pose_candidates) and the most-inliers poses (--poses) with
 //                 the anchor pose as fallback; no geo-registration follows (stages 1-4 below
 //                 describe the sfm variants);
+//       global    the 3D-structure-based baseline (thesis Sec. 3.3.2): no reconstruction per
+//                 query; its descriptors are matched to the points of the global model
+//                 (--model, vloc-triangulate) — every point, or with --model-top-k K only those
+//                 seen by the top-K shortlisted images — then P3P-LO-RANSAC (--pnp-*); records
+//                 in the world frame (stage_costs and vloc-geo-register as for sfm-init);
 //     A query that cannot be reconstructed is recorded with its status (too_few_images,
 //     no_query_matches, reconstruction_failed, not_registered, colmap_error) and a message;
 //     the stage fails only if COLMAP itself fails on every query.
@@ -48,6 +53,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "common/localize/global_model.h"
 #include "common/localize/local_sfm.h"
 #include "common/localize/rgbd_localize.h"
 #include "common/retrieval/learned.h"
@@ -59,8 +65,9 @@
 
 namespace vloc {
 
-enum class LocalReconstructVariant { kSfm, kSfmInit, kRgbd };
-const NameTable<LocalReconstructVariant>& LocalReconstructVariants();  // sfm, sfm-init, rgbd
+enum class LocalReconstructVariant { kSfm, kSfmInit, kRgbd, kGlobal };
+// sfm, sfm-init, rgbd, global
+const NameTable<LocalReconstructVariant>& LocalReconstructVariants();
 
 struct LocalReconstructOptions {
   std::filesystem::path dataset;
@@ -76,6 +83,9 @@ struct LocalReconstructOptions {
   // to "<output stem>.poses.txt".
   RgbdLocalizeOptions rgbd;
   std::filesystem::path poses;
+  // global: the model of vloc-triangulate and how the query is matched to it (PnP: rgbd.pnp).
+  std::filesystem::path model;
+  ModelMatchOptions model_match;
   // rgbd: a folder for one match picture per localized query (MatchPicture of the chosen
   // candidate; vloc-evaluate shows those of its examples). Empty: none.
   std::filesystem::path match_pictures;
@@ -126,5 +136,8 @@ int RunLocalReconstruct(LocalReconstructOptions options, const nlohmann::json& r
 // The rgbd variant (rgbd_variant.cc), called by RunLocalReconstruct.
 int RunRgbdLocalize(const LocalReconstructOptions& options, const nlohmann::json& resolved_options);
 std::filesystem::path RgbdPosesPath(const LocalReconstructOptions& options);
+// The global variant (global_variant.cc), called by RunLocalReconstruct.
+int RunGlobalLocalize(const LocalReconstructOptions& options,
+                      const nlohmann::json& resolved_options);
 
 }  // namespace vloc
