@@ -124,9 +124,24 @@ lr_command = $(VLOC_LOCAL_RECONSTRUCT) --config configs/local-reconstruct/$(2).t
   --database-features $(RUN)/sift-mapping.h5 --matches $(RUN)/$(1)/rerank.matches.h5 \
   --anchor-poses $(RUN)/$(1)/rerank.sr.txt -o $(RUN)/$(1)/lr-$(2).jsonl $(LR_FLAGS_$(2))
 
+# With SHARDS > 1, the model's tiles (configs/triangulate: tile-size-m) are split over the
+# shards (a Slurm array: the "triangulate" step of scripts/slurm/submit.sh), then merged.
+triangulate_command = $(VLOC_TRIANGULATE) --config $(call preset,triangulate) $(DATASET_FLAGS) \
+  --features $(RUN)/sift-mapping.h5 -o $(RUN)/global-model.h5
+ifeq ($(SHARDS),1)
 $(RUN)/global-model.h5: $(RUN)/sift-mapping.h5 $(VLOC_TRIANGULATE) $(call preset,triangulate)
 	rm -f $@
-	$(VLOC_TRIANGULATE) --config $(call preset,triangulate) $(DATASET_FLAGS) --features $< -o $@
+	$(triangulate_command)
+else
+define triangulate_shard_rule
+$(RUN)/global-model.shard-$(1)-of-$(SHARDS).h5: $(RUN)/sift-mapping.h5 $(VLOC_TRIANGULATE) $(call preset,triangulate)
+	rm -f $$@
+	$$(triangulate_command) --shard $(1)/$(SHARDS)
+endef
+$(foreach k,$(SHARD_IDS),$(eval $(call triangulate_shard_rule,$(k))))
+$(RUN)/global-model.h5: $(foreach k,$(SHARD_IDS),$(RUN)/global-model.shard-$(k)-of-$(SHARDS).h5) $(VLOC_MERGE)
+	$(VLOC_MERGE) -o $@ --shards $(SHARDS)
+endif
 define lr_rules
 ifeq ($(SHARDS),1)
 $(RUN)/%/lr-$(1).jsonl: $(call LR_INPUTS,$(1))
@@ -192,12 +207,14 @@ $(eval $(call rerun_stage,evaluate,$(RUN)/report,$(RUN)/report/evaluation.json))
 # per-query stages; then for each per-query stage S in SLURM_STAGES, an array of
 # `slurm-shard-S SHARD=K` and one `slurm-merge-S`; finally `benchmark` evaluates.
 .PHONY: slurm-prepare slurm-shard-rerank slurm-merge-rerank slurm-shard-local-reconstruct \
-  slurm-merge-local-reconstruct
+  slurm-merge-local-reconstruct slurm-shard-triangulate slurm-merge-triangulate
 RERANK_VARIANTS = $(sort $(foreach f,$(method_files),$(notdir $(patsubst %/,%,$(dir $(f))))))
 # Local models behind the methods: <variant>/lr-<preset>.jsonl.
 LR_MODELS = $(sort $(foreach f,$(method_files),$(if $(findstring /lr-,$(f)),\
   $(dir $(f))$(firstword $(subst ., ,$(notdir $(f)))).jsonl)))
-SLURM_STAGES = rerank $(if $(LR_MODELS),local-reconstruct)
+# The global model (3d-* presets) is built before local-reconstruct, its tiles over the array.
+GLOBAL_MODEL_USERS = $(filter %/lr-3d-direct.jsonl %/lr-3d-retrieval.jsonl,$(LR_MODELS))
+SLURM_STAGES = rerank $(if $(GLOBAL_MODEL_USERS),triangulate) $(if $(LR_MODELS),local-reconstruct)
 shard_of = $(if $(filter 1,$(SHARDS)),$(1),$(basename $(1)).shard-$(SHARD)-of-$(SHARDS)$(suffix $(1)))
 slurm-prepare: $(foreach v,$(RERANK_VARIANTS),$(RUN)/$(v)/shortlist.txt) \
     $(RUN)/sift-mapping.h5 $(RUN)/sift-query.h5
@@ -205,6 +222,8 @@ slurm-shard-rerank: $(foreach v,$(RERANK_VARIANTS),$(call shard_of,$(RUN)/$(v)/r
 slurm-merge-rerank: $(foreach v,$(RERANK_VARIANTS),$(RUN)/$(v)/rerank.txt)
 slurm-shard-local-reconstruct: $(foreach m,$(LR_MODELS),$(call shard_of,$(m)))
 slurm-merge-local-reconstruct: $(LR_MODELS)
+slurm-shard-triangulate: $(call shard_of,$(RUN)/global-model.h5)
+slurm-merge-triangulate: $(RUN)/global-model.h5
 
 # `make -f Makefile.eval -s print-RUN` prints a variable (used by the cluster scripts).
 print-%:

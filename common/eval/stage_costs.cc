@@ -43,6 +43,17 @@ StageCost CostFromProvenance(const nlohmann::json& p, const std::string& output)
       r.phases += (r.phases.empty() ? "" : ", ") + s.str();
     }
   }
+  // A model built once (vloc-triangulate): its size and the seconds of its phases.
+  if (computed <= 0 && p.contains("counts") && p["counts"].contains("points")) {
+    std::ostringstream s;
+    s << "model: " << p["counts"]["points"].get<int64_t>() << " points";
+    if (p.contains("notes") && p["notes"].contains("model_mb"))
+      s << ", " << std::fixed << std::setprecision(1) << p["notes"]["model_mb"].get<double>()
+        << " MB";
+    for (const auto& [phase, sec] : p.value("phase_seconds", nlohmann::json::object()).items())
+      s << ", " << phase << " " << std::fixed << std::setprecision(1) << sec.get<double>() << " s";
+    r.phases = s.str();
+  }
   // Inputs are {"path": ...} objects, outputs plain paths (docs/FORMATS.md).
   const auto path_of = [](const nlohmann::json& f) {
     return f.is_string() ? f.get<std::string>() : f.value("path", std::string());

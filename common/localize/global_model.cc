@@ -312,6 +312,9 @@ ModelTileResult TriangulateTile(const ModelTile& tile,
   points.descriptors.resize(dim, static_cast<Eigen::Index>(means.size()));
   for (size_t i = 0; i < means.size(); ++i) points.descriptors.col(i) = means[i];
   result.triangulation_seconds = phase.Seconds();
+  if (points.size() != static_cast<int>(model.points.size()))
+    VLOC_LOG(Info) << tile.name << ": " << points.size() << " of them kept (their cameras' mean "
+                   << "centre in the tile's cell, at least two views)";
   return result;
 }
 

@@ -263,8 +263,13 @@ nlohmann::json CostTable(const std::vector<Method>& methods, const std::vector<f
                          Report* report) {
   std::vector<fs::path> method_files;
   for (const Method& m : methods) method_files.push_back(m.poses);
-  report->timings.header = {
-      "stage", "output", "wall s", "CPU s", "peak MB", "s / query", "phases (s / query)"};
+  report->timings.header = {"stage",
+                            "output",
+                            "wall s",
+                            "CPU s",
+                            "peak MB",
+                            "s / query",
+                            "phases (s / query; a model build: its totals)"};
   nlohmann::json json_costs = nlohmann::json::array();
   for (const StageCost& t : Lineage(ReadStageCosts(run_dirs), method_files)) {
     report->timings.rows.push_back(

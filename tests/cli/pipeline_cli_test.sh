@@ -39,6 +39,20 @@ LR_ARGS=(--dataset "$WORK/data/city-tiny" --pairs "$RUN/densevlad/rerank.txt"
 expect_exit 1 "$LR" "${LR_ARGS[@]}" -o "$WORK/lr/x.jsonl" --colmap /nonexistent/colmap
 expect_lines "$ERR" 1 "missing COLMAP: one line"
 expect_contains "$ERR" "COLMAP not found" "missing COLMAP named"
+# The 3D-structure baseline's binaries: a database without poses and a corrupt global model are
+# one-line errors, and nothing is written.
+TRI="$BIN/triangulate/vloc-triangulate"
+mkdir -p "$WORK/noposes" && cp -r "$WORK/data/city-tiny/." "$WORK/noposes/"
+rm "$WORK/noposes/mapping/sensors/trajectories.txt"
+expect_exit 1 "$TRI" --dataset "$WORK/noposes" --features "$RUN/sift-mapping.h5" -o "$WORK/gm.h5"
+expect_lines "$ERR" 1 "database without poses: one line"
+expect_contains "$ERR" "needs the database poses" "missing poses named"
+CHECKS=$((CHECKS + 1)); [[ ! -e "$WORK/gm.h5" ]] || fail "a model without poses was written"
+printf 'not hdf5' >"$WORK/junk-model.h5"
+expect_exit 1 "$LR" "${LR_ARGS[@]}" --variant global --model "$WORK/junk-model.h5" -o "$WORK/lr/g.jsonl"
+expect_lines "$ERR" 1 "corrupt model: one line"
+expect_contains "$ERR" "junk-model.h5" "corrupt model named"
+expect_exit 2 "$LR" "${LR_ARGS[@]}" --variant sfm-init --model "$WORK/junk-model.h5" -o "$WORK/lr/g.jsonl"
 printf '#!/bin/sh\n[ "$1" = help ] && exit 0\necho "F1213 something broke" >&2; exit 3\n' >"$WORK/fakecolmap"
 chmod +x "$WORK/fakecolmap"
 expect_exit 1 "$LR" "${LR_ARGS[@]}" -o "$WORK/lr/y.jsonl" --colmap "$WORK/fakecolmap" --shard 0/6

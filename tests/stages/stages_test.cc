@@ -12,6 +12,8 @@
 #include "common/io/format.h"
 #include "common/image/image_io.h"
 #include "common/io/kapture.h"
+#include "common/io/provenance.h"
+#include "common/localize/global_model.h"
 #include "common/io/text_artifacts.h"
 #include "common/util/cli.h"
 #include "common/util/error.h"
@@ -25,6 +27,7 @@
 #include "stages/rerank/rerank.h"
 #include "stages/retrieve/retrieve.h"
 #include "stages/train/train.h"
+#include "stages/triangulate/triangulate.h"
 #include "stages/verify/verify.h"
 #include "tests/support/micro_dataset.h"
 #include "tests/support/temp_dir.h"
@@ -454,6 +457,106 @@ void CheckP3pRegistrarAndGeoRegistration(const Chain& c) {
   }
 }
 
+// The 3D-structure baseline: vloc-triangulate builds the global model (one tile, and two
+// tiles as two shards merged by vloc-merge; a rerun resumes), local-reconstruct --variant global
+// localizes against it (3d-direct, 3d-retrieval: every registered query within 5 m / 10 deg, at
+// least one each), geo-register keeps every query; a database without poses, --model with
+// another variant and a corrupt model are refused.
+void CheckGlobalModel(const Chain& c) {
+  auto triangulate = [&](std::vector<std::string> extra) {
+    std::vector<std::string> args = {
+        "--config",   Preset("triangulate", "tiny"), "--dataset",        c.dataset,
+        "--features", c.out("sift-mapping.h5"),      "--workspace-root", c.dir.path().string()};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return RunWith(AddTriangulateOptions, RunTriangulate, args);
+  };
+  ASSERT_EQ(triangulate({"-o", c.out("global-model.h5")}), 0);
+  std::vector<ModelTileInfo> tiles;
+  const ModelPoints model = ReadGlobalModel(c.out("global-model.h5"), &tiles);
+  ASSERT_EQ(tiles.size(), 1u);
+  EXPECT_EQ(tiles[0].status, "ok") << tiles[0].message;
+  EXPECT_GT(model.size(), 50);
+  const nlohmann::json prov = ReadProvenance(ProvenancePath(c.out("global-model.h5")));
+  EXPECT_EQ(prov.at("counts").at("points").get<int>(), model.size()) << prov.dump();
+  // A rerun finds its tile done.
+  ASSERT_EQ(triangulate({"-o", c.out("global-model.h5")}), 0);
+  EXPECT_EQ(ReadProvenance(ProvenancePath(c.out("global-model.h5")))
+                .at("counts")
+                .at("tiles_computed")
+                .get<int>(),
+            0);
+  // Tiles of 15 m as two shards, merged: several tiles, each once, every one with points.
+  for (const std::string shard : {"0/2", "1/2"})
+    ASSERT_EQ(triangulate({"--tile-size-m", "15", "--shard", shard, "-o", c.out("tiled.h5")}), 0);
+  ASSERT_EQ(RunWith(AddMergeOptions, RunMerge, {"-o", c.out("tiled.h5"), "--shards", "2"}), 0);
+  tiles.clear();
+  const ModelPoints tiled = ReadGlobalModel(c.out("tiled.h5"), &tiles);
+  EXPECT_GE(tiles.size(), 2u);
+  EXPECT_GT(tiled.size(), model.size() / 2);
+
+  std::map<std::string, Rigid3d> truth;
+  for (const NamedPose& p : ReadPoses(c.data / "ground_truth/query_poses.txt"))
+    truth[p.name] = p.cam_from_world;
+  auto localize = [&](const std::string& preset, std::vector<std::string> extra) {
+    std::vector<std::string> args = {"--config",
+                                     Preset("local-reconstruct", preset),
+                                     "--dataset",
+                                     c.dataset,
+                                     "--pairs",
+                                     c.out("rerank.txt"),
+                                     "--query-features",
+                                     c.out("sift-query.h5"),
+                                     "--database-features",
+                                     c.out("sift-mapping.h5"),
+                                     "--anchor-poses",
+                                     c.out("rerank.sr.txt"),
+                                     "-o",
+                                     c.out("lr-" + preset + ".jsonl")};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return RunWith(AddLocalReconstructOptions, RunLocalReconstruct, args);
+  };
+  for (const std::string preset : {"3d-direct", "3d-retrieval"}) {
+    ASSERT_EQ(localize(preset, {"--model", c.out("global-model.h5")}), 0);
+    int registered = 0;
+    for (const nlohmann::json& m :
+         ReadJsonLines(c.out("lr-" + preset + ".jsonl"), kLocalModelsFormat)) {
+      EXPECT_EQ(m.at("variant"), "global");
+      EXPECT_EQ(m.at("scope"), preset == "3d-direct" ? "all" : "top-20");
+      if (m.at("status") != "registered") continue;
+      ++registered;
+      EXPECT_EQ(m.at("frame"), "world");
+      const Rigid3d pose = PoseFromJson(m.at("query").at("cam_from_frame"));
+      EXPECT_LT(PositionError(truth.at(m.at("name")), pose), 5.0) << m.dump();
+      EXPECT_LT(RotationErrorDeg(truth.at(m.at("name")), pose), 10.0) << m.dump();
+    }
+    EXPECT_GE(registered, 1) << preset;
+    ASSERT_EQ(RunWith(AddGeoRegisterOptions, RunGeoRegister,
+                      {"--config", Preset("geo-register", "5dof"), "--models",
+                       c.out("lr-" + preset + ".jsonl"), "--dataset", c.dataset, "--fallback-poses",
+                       c.out("rerank.sr.txt"), "-o", c.out(preset + ".txt")}),
+              0);
+    EXPECT_EQ(Names(ReadPoses(c.out(preset + ".txt"))), c.queries);
+  }
+
+  // Bad input.
+  EXPECT_THROW(localize("sfm-init", {"--model", c.out("global-model.h5")}), UsageError);
+  std::ofstream(c.out("corrupt-model.h5")) << "not hdf5";
+  EXPECT_THROW(localize("3d-direct", {"--model", c.out("corrupt-model.h5")}), FormatError);
+  const fs::path no_poses = c.dir.path() / "no-poses";
+  fs::copy(c.data, no_poses, fs::copy_options::recursive);
+  fs::remove(no_poses / "mapping/sensors/trajectories.txt");
+  try {
+    RunWith(AddTriangulateOptions, RunTriangulate,
+            {"--dataset", no_poses.string(), "--features", c.out("sift-mapping.h5"), "-o",
+             c.out("no-poses.h5")});
+    ADD_FAILURE() << "a database without poses was triangulated";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("needs the database poses"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_FALSE(fs::exists(c.out("no-poses.h5")));
+}
+
 void CheckExportAndEvaluate(const Chain& c) {
   // export: the LTVL submission, bare file names and no header line; names that collide
   // once shortened are refused.
@@ -603,6 +706,7 @@ TEST(Stages, OutdoorChain) {
   ASSERT_NO_FATAL_FAILURE(CheckConvert(c));
   ASSERT_NO_FATAL_FAILURE(CheckLocalReconstructAndGeoRegister(c));
   ASSERT_NO_FATAL_FAILURE(CheckP3pRegistrarAndGeoRegistration(c));
+  ASSERT_NO_FATAL_FAILURE(CheckGlobalModel(c));
   ASSERT_NO_FATAL_FAILURE(CheckExportAndEvaluate(c));
 }
 
