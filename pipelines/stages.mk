@@ -103,26 +103,26 @@ endif
 
 # Local reconstruction around each query (per query: SHARDS), one rule set per preset in
 # configs/local-reconstruct/ (sfm, sfm-init, sfm-init-trans, sfm-init-colmap, sfm-forward,
-# sfm-init-fallback, 3d-direct, 3d-retrieval), then geo-registration with a
+# sfm-init-fallback, 3d-direct, 3d-retrieval, 3d-retrieval-desc), then geo-registration with a
 # preset of configs/geo-register/ (5dof, 7dof, colmap, 4dof, 4dof-gps):
 #   <variant>/lr-<lr preset>.jsonl              local models
 #   <variant>/lr-<lr preset>.<geo preset>.txt   poses (fallback: the SR pose)
 # The 3D-structure-based baseline's presets (3d-direct, 3d-retrieval; pipelines/outdoor-3d.mk)
 # localize against the global model of the database instead of reconstructing:
 #   global-model.h5                    vloc-triangulate              configs/triangulate/
+GLOBAL_MODEL_PRESETS := 3d-direct 3d-retrieval 3d-retrieval-desc
 LR_PRESETS := sfm sfm-init sfm-init-trans sfm-init-colmap sfm-forward sfm-init-fallback \
-  3d-direct 3d-retrieval
+  $(GLOBAL_MODEL_PRESETS)
 GEO_PRESETS := 5dof 7dof colmap 4dof 4dof-gps
-LR_DEPS_3d-direct = $(RUN)/global-model.h5
-LR_DEPS_3d-retrieval = $(RUN)/global-model.h5
-LR_FLAGS_3d-direct = --model $(RUN)/global-model.h5
-LR_FLAGS_3d-retrieval = --model $(RUN)/global-model.h5
+uses_model = $(filter $(1),$(GLOBAL_MODEL_PRESETS))
 LR_INPUTS = $(RUN)/%/rerank.txt $(RUN)/sift-mapping.h5 $(RUN)/sift-query.h5 \
-  $(VLOC_LOCAL_RECONSTRUCT) configs/local-reconstruct/$(1).toml $(LR_DEPS_$(1))
+  $(VLOC_LOCAL_RECONSTRUCT) configs/local-reconstruct/$(1).toml \
+  $(if $(call uses_model,$(1)),$(RUN)/global-model.h5)
 lr_command = $(VLOC_LOCAL_RECONSTRUCT) --config configs/local-reconstruct/$(2).toml \
   $(DATASET_FLAGS) --pairs $(RUN)/$(1)/rerank.txt --query-features $(RUN)/sift-query.h5 \
   --database-features $(RUN)/sift-mapping.h5 --matches $(RUN)/$(1)/rerank.matches.h5 \
-  --anchor-poses $(RUN)/$(1)/rerank.sr.txt -o $(RUN)/$(1)/lr-$(2).jsonl $(LR_FLAGS_$(2))
+  --anchor-poses $(RUN)/$(1)/rerank.sr.txt -o $(RUN)/$(1)/lr-$(2).jsonl \
+  $(if $(call uses_model,$(2)),--model $(RUN)/global-model.h5)
 
 # With SHARDS > 1, the model's tiles (configs/triangulate: tile-size-m) are split over the
 # shards (a Slurm array: the "triangulate" step of scripts/slurm/submit.sh), then merged.
@@ -213,7 +213,7 @@ RERANK_VARIANTS = $(sort $(foreach f,$(method_files),$(notdir $(patsubst %/,%,$(
 LR_MODELS = $(sort $(foreach f,$(method_files),$(if $(findstring /lr-,$(f)),\
   $(dir $(f))$(firstword $(subst ., ,$(notdir $(f)))).jsonl)))
 # The global model (3d-* presets) is built before local-reconstruct, its tiles over the array.
-GLOBAL_MODEL_USERS = $(filter %/lr-3d-direct.jsonl %/lr-3d-retrieval.jsonl,$(LR_MODELS))
+GLOBAL_MODEL_USERS = $(filter $(foreach p,$(GLOBAL_MODEL_PRESETS),%/lr-$(p).jsonl),$(LR_MODELS))
 SLURM_STAGES = rerank $(if $(GLOBAL_MODEL_USERS),triangulate) $(if $(LR_MODELS),local-reconstruct)
 shard_of = $(if $(filter 1,$(SHARDS)),$(1),$(basename $(1)).shard-$(SHARD)-of-$(SHARDS)$(suffix $(1)))
 slurm-prepare: $(foreach v,$(RERANK_VARIANTS),$(RUN)/$(v)/shortlist.txt) \

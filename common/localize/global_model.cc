@@ -20,6 +20,11 @@ namespace fs = std::filesystem;
 // Integer cell of a coordinate.
 int64_t Cell(double v, double size) { return static_cast<int64_t>(std::floor(v / size)); }
 
+// Restricted searches over fewer points than this are exact (blocks of 512 query rows: at most
+// 60 MB of distances per thread). On city-small (top-20: about 4,000 points) exact search
+// gave 86.0% at 5 m / 5 deg in 0.13 s per query, a k-means tree 84.0% in 0.34 s.
+constexpr Eigen::Index kExactBelow = 30000;
+
 std::string JoinLines(const std::vector<std::string>& lines) {
   std::string out;
   for (size_t i = 0; i < lines.size(); ++i) out += (i ? "\n" : "") + lines[i];
@@ -374,13 +379,23 @@ ModelPoints ReadGlobalModel(const fs::path& path, std::vector<ModelTileInfo>* ti
   return all;
 }
 
+const NameTable<ModelMatching>& ModelMatchingNames() {
+  static const NameTable<ModelMatching> table = {{"descriptors", ModelMatching::kDescriptors},
+                                                 {"image-matches", ModelMatching::kImageMatches}};
+  return table;
+}
+
 ModelMatcher::ModelMatcher(const ModelPoints& model, bool build_full_index) : model_(model) {
   for (int i = 0; i < model.size(); ++i) {
     for (int32_t o = model.track_offsets[i]; o < model.track_offsets[i + 1]; ++o) {
-      std::vector<int>& seen = points_of_image_[model.images[model.track_images[o]]];
+      const std::string& image = model.images[model.track_images[o]];
+      std::vector<int>& seen = points_of_image_[image];
       if (seen.empty() || seen.back() != i) seen.push_back(i);
+      observations_of_image_[image].emplace_back(model.track_keypoints[o], i);
     }
   }
+  for (auto& [image, observations] : observations_of_image_)
+    std::sort(observations.begin(), observations.end());
   if (build_full_index && model.size() >= 2) {
     rows_ = ToRows(model.descriptors);
     index_ = std::make_unique<KnnIndex>(rows_, KnnIndex::Params());
@@ -415,8 +430,9 @@ ModelMatches ModelMatcher::Match(const LocalFeatures& query, const std::vector<s
     DescriptorRows rows(static_cast<Eigen::Index>(subset.size()), queries.cols());
     for (size_t k = 0; k < subset.size(); ++k)
       rows.row(static_cast<Eigen::Index>(k)) = model_.descriptors.col(subset[k]).transpose();
-    // Below a few thousand points the exact search is as fast as building an index.
-    if (rows.rows() < 2000) {
+    // Exact search (one matrix product) below kExactBelow points: building a k-means tree per
+    // query costs more, and FLANN builds run one at a time (knn.cc).
+    if (rows.rows() < kExactBelow) {
       BruteForceKnn(rows, queries, 2, &idx, &dist);
     } else {
       const KnnIndex index(rows, KnnIndex::Params());
@@ -438,6 +454,27 @@ ModelMatches ModelMatcher::Match(const LocalFeatures& query, const std::vector<s
   }
   for (const auto& [p, d] : best) out.matches.emplace_back(d.second, p);
   std::sort(out.matches.begin(), out.matches.end());
+  return out;
+}
+
+ModelMatches ModelMatcher::Lift(
+    const std::vector<std::pair<std::string, Matches>>& image_matches) const {
+  ModelMatches out;
+  std::map<int, int> point_of_query;  // query keypoint -> point
+  for (const auto& [image, matches] : image_matches) {
+    auto observations = observations_of_image_.find(image);
+    if (observations == observations_of_image_.end()) continue;
+    out.candidate_points += static_cast<int>(observations->second.size());
+    const auto& obs = observations->second;
+    for (size_t q = 0; q < matches.matches0.size(); ++q) {
+      const int t = matches.matches0[q];
+      if (t < 0) continue;
+      auto it = std::lower_bound(obs.begin(), obs.end(), std::make_pair(t, -1));
+      if (it != obs.end() && it->first == t)
+        point_of_query.emplace(static_cast<int>(q), it->second);
+    }
+  }
+  for (const auto& [q, p] : point_of_query) out.matches.emplace_back(q, p);
   return out;
 }
 

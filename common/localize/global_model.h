@@ -44,6 +44,7 @@
 #include "common/io/h5_file.h"
 #include "common/localize/local_sfm.h"
 #include "common/matching/knn.h"
+#include "common/util/names.h"
 
 namespace vloc {
 
@@ -136,10 +137,20 @@ struct ModelTileInfo {
 ModelPoints ReadGlobalModel(const std::filesystem::path& path,
                             std::vector<ModelTileInfo>* tiles = nullptr);
 
+// How the query's 2D-3D matches are found:
+//   descriptors    its descriptors matched to the points' (FLANN, Lowe's ratio): over every
+//                  point, or with top_k over the points seen by its top-k shortlisted images;
+//   image-matches  hloc's localize_sfm: its verified 2D-2D matches with its top-k shortlisted
+//                  images (vloc-rerank's), each database keypoint that is an observation of a
+//                  model point giving that point.
+enum class ModelMatching { kDescriptors, kImageMatches };
+const NameTable<ModelMatching>& ModelMatchingNames();  // descriptors, image-matches
+
 struct ModelMatchOptions {
-  double ratio = 0.8;  // Lowe's ratio on distances (0 or >= 1: off)
-  int checks = 64;     // FLANN leaves visited per query descriptor
-  int top_k = 0;       // 0: every point (3D-direct); k: the points seen by the top-k images
+  ModelMatching matching = ModelMatching::kDescriptors;
+  double ratio = 0.8;  // descriptors: Lowe's ratio on distances (0 or >= 1: off)
+  int checks = 64;     // descriptors: FLANN leaves visited per query descriptor
+  int top_k = 0;       // 0: every point (descriptors only); k: the top-k shortlisted images
 };
 
 // The query's tentative 2D-3D matches: query keypoint index and model point index.
@@ -163,12 +174,18 @@ class ModelMatcher {
   // database images (names unknown to the model are skipped).
   ModelMatches Match(const LocalFeatures& query, const std::vector<std::string>& images,
                      const ModelMatchOptions& options) const;
+  // Lifts 2D-2D matches of the query with database images (image name, matches0 of the
+  // query's keypoints into that image's) to the points their database keypoints observe; a
+  // query keypoint keeps the point it reaches first.
+  ModelMatches Lift(const std::vector<std::pair<std::string, Matches>>& image_matches) const;
 
  private:
   const ModelPoints& model_;
   DescriptorRows rows_;  // N x D, for the full index
   std::unique_ptr<KnnIndex> index_;
   std::map<std::string, std::vector<int>> points_of_image_;
+  // Per image: (keypoint, point) of its observations, sorted by keypoint.
+  std::map<std::string, std::vector<std::pair<int, int>>> observations_of_image_;
 };
 
 // P3P-LO-RANSAC on the matches (query keypoints in hloc pixels through `camera`).

@@ -97,7 +97,8 @@ ModelBuildOptions SceneBuildOptions(const fs::path& workspace_root) {
 // The whole path with the real COLMAP: a model of five database cameras at their known poses,
 // its points where the scene's are, each with its point's descriptor; written, read back; a
 // sixth camera localized by direct matching within 1 cm, over all points and over the points of
-// two images; the model split into tiles gives the same points once each.
+// two images, and by its matches with two images lifted to the points; the model split into tiles
+// gives the same points once each.
 TEST(GlobalModel, TriangulatedModelLocalizesANewCameraByDirectMatching) {
   const Scene s = MakeScene(6);
   SceneDatabase scene(s, {0, 1, 2, 3, 4});
@@ -160,6 +161,19 @@ TEST(GlobalModel, TriangulatedModelLocalizesANewCameraByDirectMatching) {
     EXPECT_LT(RotationErrorDeg(s.poses[5], pose.cam_from_world), 0.05) << top_k;
   }
   EXPECT_TRUE(matcher.Match(s.features[5], {"unknown.jpg"}, match).matches.empty());
+  // hloc's way: the query's 2D-2D matches with two images lifted to the points they observe.
+  std::vector<std::pair<std::string, Matches>> image_matches = {
+      {"db/4.jpg", Matches{testing::TrueMatches(s, 5, 4), {}}},
+      {"db/3.jpg", Matches{testing::TrueMatches(s, 5, 3), {}}},
+      {"unknown.jpg", Matches{testing::TrueMatches(s, 5, 2), {}}}};
+  const ModelMatches lifted = matcher.Lift(image_matches);
+  EXPECT_GT(lifted.matches.size(), 100u);
+  for (const auto& [q, p] : lifted.matches)
+    ASSERT_LT((read.xyz[p] - s.points[s.point_of_keypoint[5][q]]).norm(), 1e-3) << q;
+  const AbsolutePoseResult lifted_pose =
+      PoseFromModelMatches(s.features[5], s.camera, read, lifted, AbsolutePoseOptions());
+  ASSERT_EQ(lifted_pose.status, "ok");
+  EXPECT_LT(PositionError(s.poses[5], lifted_pose.cam_from_world), 0.01);
 
   // Two tiles of 2 m with a 3 m margin: every image of the line takes part in both, each tile
   // keeps the points whose cameras' mean centre is in its cell, together the same points.

@@ -34,14 +34,36 @@ struct GlobalContext {
   const std::map<std::string, const Camera*>& query_cameras;
 };
 
-// One query's record (features read by the caller: HDF5 stays on one thread).
+// The query's top-k shortlisted database images.
+std::vector<std::string> TopImages(const GlobalContext& ctx, const std::string& query) {
+  std::vector<std::string> images;
+  if (auto s = ctx.shortlists.find(query); s != ctx.shortlists.end())
+    for (const std::string& db : s->second) {
+      if (static_cast<int>(images.size()) >= ctx.options.model_match.top_k) break;
+      images.push_back(db);
+    }
+  return images;
+}
+
+// What one query's localization reads from HDF5 (on the caller's thread): its features and,
+// for image-matches, its verified matches with its top-k images.
+struct QueryInputs {
+  LocalFeatures features;
+  std::vector<std::pair<std::string, Matches>> image_matches;
+  double import_seconds = 0;
+};
+
+// One query's record.
 nlohmann::json LocalizeAgainstModel(const GlobalContext& ctx, const std::string& query,
-                                    const LocalFeatures& features, double import_seconds) {
+                                    const QueryInputs& inputs) {
+  const LocalFeatures& features = inputs.features;
+  const double import_seconds = inputs.import_seconds;
   const LocalReconstructOptions& options = ctx.options;
   WallTimer total;
   nlohmann::json rec = {{"name", query},
                         {"variant", "global"},
                         {"frame", "world"},
+                        {"matching", NameOf(ModelMatchingNames(), options.model_match.matching)},
                         {"scope", options.model_match.top_k == 0
                                       ? std::string("all")
                                       : "top-" + std::to_string(options.model_match.top_k)}};
@@ -58,23 +80,25 @@ nlohmann::json LocalizeAgainstModel(const GlobalContext& ctx, const std::string&
     return finish("no_camera", "the query's camera model is unknown");
   std::vector<std::string> images;
   if (options.model_match.top_k > 0) {
-    if (auto s = ctx.shortlists.find(query); s != ctx.shortlists.end())
-      for (const std::string& db : s->second) {
-        if (static_cast<int>(images.size()) >= options.model_match.top_k) break;
-        images.push_back(db);
-      }
+    images = TopImages(ctx, query);
     rec["images_searched"] = static_cast<int>(images.size());
     if (images.empty()) return finish("no_query_matches", "empty shortlist");
   }
   WallTimer phase;
-  const ModelMatches matches = ctx.matcher.Match(features, images, options.model_match);
+  const bool lift = options.model_match.matching == ModelMatching::kImageMatches;
+  if (lift) rec["images_matched"] = static_cast<int>(inputs.image_matches.size());
+  const ModelMatches matches = lift ? ctx.matcher.Lift(inputs.image_matches)
+                                    : ctx.matcher.Match(features, images, options.model_match);
   seconds["matching"] = phase.Seconds();
   rec["model_points_searched"] = matches.candidate_points;
   rec["matches"] = static_cast<int>(matches.matches.size());
   if (matches.matches.size() < 4)
-    return finish("no_query_matches", std::to_string(matches.matches.size()) +
-                                          " 2D-3D matches pass the ratio test (of " +
-                                          std::to_string(matches.candidate_points) + " points)");
+    return finish("no_query_matches",
+                  std::to_string(matches.matches.size()) + " 2D-3D matches (of " +
+                      std::to_string(matches.candidate_points) + " points" +
+                      (lift ? ", lifted from the verified matches of " +
+                                  std::to_string(inputs.image_matches.size()) + " images)"
+                            : ", after the ratio test)"));
   phase.Restart();
   const AbsolutePoseResult pose =
       PoseFromModelMatches(features, *camera->second, ctx.model, matches, options.rgbd.pnp);
@@ -103,6 +127,9 @@ int RunGlobalLocalize(const LocalReconstructOptions& options, const nlohmann::js
   const KaptureDataset dataset = ReadKaptureDataset(options.dataset, options.parts);
   if (!dataset.query) throw Error(options.dataset.string() + ": dataset has no query part");
   const H5File query_file = OpenFeatureFile(options.query_features, kLocalFeaturesFormat);
+  std::unique_ptr<H5File> matches_file;
+  if (options.model_match.matching == ModelMatching::kImageMatches)
+    matches_file = std::make_unique<H5File>(OpenFeatureFile(options.matches, kMatchesFormat));
   std::map<std::string, std::vector<std::string>> shortlists;
   for (const RetrievalPair& p : ReadPairs(options.pairs)) shortlists[p.query].push_back(p.database);
   const auto query_cameras = dataset.query->CamerasByImage();
@@ -131,7 +158,10 @@ int RunGlobalLocalize(const LocalReconstructOptions& options, const nlohmann::js
   JsonLinesWriter out(output, kLocalModelsFormat, !options.overwrite);
   const std::vector<std::string> todo = out.Pending(queries);
   VLOC_LOG(Info) << "global ("
-                 << (options.model_match.top_k == 0
+                 << (options.model_match.matching == ModelMatching::kImageMatches
+                         ? "verified matches with the top-" +
+                               std::to_string(options.model_match.top_k) + ", lifted"
+                     : options.model_match.top_k == 0
                          ? std::string("every point")
                          : "points of the top-" + std::to_string(options.model_match.top_k))
                  << ") for " << todo.size() << " queries, " << threads << " threads";
@@ -143,16 +173,21 @@ int RunGlobalLocalize(const LocalReconstructOptions& options, const nlohmann::js
   const size_t batch = static_cast<size_t>(std::max(1, threads)) * 4;
   for (size_t begin = 0; begin < todo.size(); begin += batch) {
     const size_t end = std::min(todo.size(), begin + batch);
-    std::vector<LocalFeatures> features(end - begin);
-    std::vector<double> import(end - begin);
+    std::vector<QueryInputs> inputs(end - begin);
     for (size_t i = begin; i < end; ++i) {
       WallTimer t;
-      features[i - begin] = ReadLocalFeatures(query_file, todo[i]);
-      import[i - begin] = t.Seconds();
+      QueryInputs& in = inputs[i - begin];
+      in.features = ReadLocalFeatures(query_file, todo[i]);
+      if (matches_file) {
+        for (const std::string& db : TopImages(context, todo[i]))
+          if (HasMatches(*matches_file, todo[i], db))
+            in.image_matches.emplace_back(db, ReadMatches(*matches_file, todo[i], db));
+      }
+      in.import_seconds = t.Seconds();
     }
     std::vector<nlohmann::json> records(end - begin);
     ParallelFor(static_cast<int>(end - begin), threads, [&](int k) {
-      records[k] = LocalizeAgainstModel(context, todo[begin + k], features[k], import[k]);
+      records[k] = LocalizeAgainstModel(context, todo[begin + k], inputs[k]);
     });
     for (const nlohmann::json& rec : records) {
       status_counts[rec.at("status").get<std::string>()]++;

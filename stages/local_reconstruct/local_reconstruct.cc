@@ -245,6 +245,10 @@ void LocalReconstructOptions::Check() const {
     CheckOption(model_match.top_k >= 0, "--model-top-k must be >= 0");
     CheckOption(model_match.ratio >= 0, "--model-ratio must be >= 0");
     CheckOption(model_match.checks >= 1, "--model-checks must be >= 1");
+    CheckOption(model_match.matching != ModelMatching::kImageMatches ||
+                    (model_match.top_k >= 1 && !matches.empty()),
+                "--model-matching image-matches needs --model-top-k >= 1 and --matches "
+                "(vloc-rerank's verified matches)");
   }
   CheckOption(registrar == QueryRegistrar::kColmap || variant == LocalReconstructVariant::kSfmInit,
               "--registrar p3p or colmap-then-p3p needs --variant sfm-init");
@@ -283,6 +287,9 @@ void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
                  "SfM from scratch, SfM with the database poses fixed, PnP on RGB-D depth, or "
                  "direct 2D-3D matching to a global model");
   app.add_option("--model", o->model, "global: the model (vloc-triangulate)");
+  AddNamedOption(app, "--model-matching", &o->model_match.matching, ModelMatchingNames(),
+                 "global: the query's descriptors to the points' (3D-direct), or its verified "
+                 "matches with the top-K images lifted to their points (hloc's localize_sfm)");
   app.add_option("--model-top-k", o->model_match.top_k,
                  "global: match only to the points seen by the top-K shortlisted images (0 = "
                  "every point)")

@@ -339,6 +339,31 @@ void CheckLocalReconstructAndGeoRegister(const Chain& c) {
   EXPECT_EQ(Names(ReadPoses(c.out("poses.txt"))), c.queries);
 }
 
+// vloc-local-reconstruct with a preset on the chain's re-ranked shortlist and matches.
+int LocalReconstruct(const Chain& c, const std::string& preset, const std::string& output,
+                     const std::vector<std::string>& extra) {
+  std::vector<std::string> args = {"--config",
+                                   Preset("local-reconstruct", preset),
+                                   "--dataset",
+                                   c.dataset,
+                                   "--pairs",
+                                   c.out("rerank.txt"),
+                                   "--query-features",
+                                   c.out("sift-query.h5"),
+                                   "--database-features",
+                                   c.out("sift-mapping.h5"),
+                                   "--matches",
+                                   c.out("rerank.matches.h5"),
+                                   "--anchor-poses",
+                                   c.out("rerank.sr.txt"),
+                                   "--workspace-root",
+                                   c.dir.path().string(),
+                                   "-o",
+                                   c.out(output)};
+  args.insert(args.end(), extra.begin(), extra.end());
+  return RunWith(AddLocalReconstructOptions, RunLocalReconstruct, args);
+}
+
 // The query's registration by vloc's P3P (the sfm-init preset) or by COLMAP (sfm-init-colmap),
 // and geo-registration of models from
 // scratch (sfm) by 5dof (known orientations, then the upright prior), 7dof and COLMAP's
@@ -351,26 +376,7 @@ void CheckP3pRegistrarAndGeoRegistration(const Chain& c) {
     truth[p.name] = p.cam_from_world;
   auto local_reconstruct = [&](const std::string& preset, std::vector<std::string> extra,
                                const std::string& output) {
-    std::vector<std::string> args = {"--config",
-                                     Preset("local-reconstruct", preset),
-                                     "--dataset",
-                                     c.dataset,
-                                     "--pairs",
-                                     c.out("rerank.txt"),
-                                     "--query-features",
-                                     c.out("sift-query.h5"),
-                                     "--database-features",
-                                     c.out("sift-mapping.h5"),
-                                     "--matches",
-                                     c.out("rerank.matches.h5"),
-                                     "--anchor-poses",
-                                     c.out("rerank.sr.txt"),
-                                     "--workspace-root",
-                                     c.dir.path().string(),
-                                     "-o",
-                                     c.out(output)};
-    args.insert(args.end(), extra.begin(), extra.end());
-    ASSERT_EQ(RunWith(AddLocalReconstructOptions, RunLocalReconstruct, args), 0);
+    ASSERT_EQ(LocalReconstruct(c, preset, output, extra), 0);
   };
   // The sfm-init preset's registrar is P3P (lr.jsonl, CheckLocalReconstructAndGeoRegister);
   // sfm-init-colmap's is image_registrator.
@@ -459,9 +465,9 @@ void CheckP3pRegistrarAndGeoRegistration(const Chain& c) {
 
 // The 3D-structure baseline: vloc-triangulate builds the global model (one tile, and two
 // tiles as two shards merged by vloc-merge; a rerun resumes), local-reconstruct --variant global
-// localizes against it (3d-direct, 3d-retrieval: every registered query within 5 m / 10 deg, at
-// least one each), geo-register keeps every query; a database without poses, --model with
-// another variant and a corrupt model are refused.
+// localizes against it (3d-direct, 3d-retrieval, 3d-retrieval-desc: every registered query
+// within 5 m / 10 deg, at least one each), geo-register keeps every query; a database without
+// poses, --model with another variant and a corrupt model are refused.
 void CheckGlobalModel(const Chain& c) {
   auto triangulate = [&](std::vector<std::string> extra) {
     std::vector<std::string> args = {
@@ -498,30 +504,16 @@ void CheckGlobalModel(const Chain& c) {
   for (const NamedPose& p : ReadPoses(c.data / "ground_truth/query_poses.txt"))
     truth[p.name] = p.cam_from_world;
   auto localize = [&](const std::string& preset, std::vector<std::string> extra) {
-    std::vector<std::string> args = {"--config",
-                                     Preset("local-reconstruct", preset),
-                                     "--dataset",
-                                     c.dataset,
-                                     "--pairs",
-                                     c.out("rerank.txt"),
-                                     "--query-features",
-                                     c.out("sift-query.h5"),
-                                     "--database-features",
-                                     c.out("sift-mapping.h5"),
-                                     "--anchor-poses",
-                                     c.out("rerank.sr.txt"),
-                                     "-o",
-                                     c.out("lr-" + preset + ".jsonl")};
-    args.insert(args.end(), extra.begin(), extra.end());
-    return RunWith(AddLocalReconstructOptions, RunLocalReconstruct, args);
+    return LocalReconstruct(c, preset, "lr-" + preset + ".jsonl", extra);
   };
-  for (const std::string preset : {"3d-direct", "3d-retrieval"}) {
+  for (const std::string preset : {"3d-direct", "3d-retrieval", "3d-retrieval-desc"}) {
     ASSERT_EQ(localize(preset, {"--model", c.out("global-model.h5")}), 0);
     int registered = 0;
     for (const nlohmann::json& m :
          ReadJsonLines(c.out("lr-" + preset + ".jsonl"), kLocalModelsFormat)) {
       EXPECT_EQ(m.at("variant"), "global");
       EXPECT_EQ(m.at("scope"), preset == "3d-direct" ? "all" : "top-20");
+      EXPECT_EQ(m.at("matching"), preset == "3d-retrieval" ? "image-matches" : "descriptors");
       if (m.at("status") != "registered") continue;
       ++registered;
       EXPECT_EQ(m.at("frame"), "world");
@@ -540,6 +532,10 @@ void CheckGlobalModel(const Chain& c) {
 
   // Bad input.
   EXPECT_THROW(localize("sfm-init", {"--model", c.out("global-model.h5")}), UsageError);
+  EXPECT_THROW(localize("3d-direct",
+                        {"--model", c.out("global-model.h5"), "--model-matching", "image-matches"}),
+               UsageError)
+      << "image-matches needs --model-top-k";
   std::ofstream(c.out("corrupt-model.h5")) << "not hdf5";
   EXPECT_THROW(localize("3d-direct", {"--model", c.out("corrupt-model.h5")}), FormatError);
   const fs::path no_poses = c.dir.path() / "no-poses";
