@@ -50,7 +50,8 @@ StageCost CostFromProvenance(const nlohmann::json& p, const std::string& output)
     if (p.contains("notes") && p["notes"].contains("model_mb"))
       s << ", " << std::fixed << std::setprecision(1) << p["notes"]["model_mb"].get<double>()
         << " MB";
-    for (const auto& [phase, sec] : p.value("phase_seconds", nlohmann::json::object()).items())
+    const nlohmann::json phases = p.value("phase_seconds", nlohmann::json::object());
+    for (const auto& [phase, sec] : phases.items())
       s << ", " << phase << " " << std::fixed << std::setprecision(1) << sec.get<double>() << " s";
     r.phases = s.str();
   }

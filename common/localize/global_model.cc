@@ -21,7 +21,7 @@ namespace fs = std::filesystem;
 int64_t Cell(double v, double size) { return static_cast<int64_t>(std::floor(v / size)); }
 
 // Restricted searches over fewer points than this are exact (blocks of 512 query rows: at most
-// 60 MB of distances per thread). On city-small (top-20: about 4,000 points) exact search
+// 60 MB of distances per thread). On city-small (top-20: a median 5,950 points) exact search
 // gave 86.0% at 5 m / 5 deg in 0.13 s per query, a k-means tree 84.0% in 0.34 s.
 constexpr Eigen::Index kExactBelow = 30000;
 

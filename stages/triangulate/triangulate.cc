@@ -219,6 +219,13 @@ int RunTriangulate(const TriangulateOptions& options, const nlohmann::json& reso
                 writer.partial_path().string());
   }
   writer.Commit();
+  // The whole output's totals (a resumed run computed only some of its tiles).
+  std::vector<ModelTileInfo> infos;
+  const ModelPoints written = ReadGlobalModel(output, &infos);
+  ok = static_cast<int>(std::count_if(infos.begin(), infos.end(),
+                                      [](const ModelTileInfo& t) { return t.status == "ok"; }));
+  points = written.size();
+  observations = static_cast<int64_t>(written.track_images.size());
   provenance.AddInput(options.features);
   provenance.AddOutput(output);
   provenance.SetCount("images", static_cast<int64_t>(db.names.size()));
@@ -227,6 +234,7 @@ int RunTriangulate(const TriangulateOptions& options, const nlohmann::json& reso
   provenance.SetCount("geotag_pairs", static_cast<int64_t>(pairs.size()));
   provenance.SetCount("tiles", static_cast<int64_t>(all_tiles.size()));
   provenance.SetCount("tiles_computed", static_cast<int64_t>(todo.size()));
+  provenance.SetCount("tiles_in_output", static_cast<int64_t>(infos.size()));
   provenance.SetCount("tiles_ok", ok);
   provenance.SetCount("points", points);
   provenance.SetCount("observations", observations);
@@ -239,8 +247,9 @@ int RunTriangulate(const TriangulateOptions& options, const nlohmann::json& reso
   provenance.SetNote("model_mb", static_cast<double>(fs::file_size(output)) / (1 << 20));
   provenance.WriteFor(output);
   VLOC_LOG(Info) << points << " points (" << observations << " observations) from " << ok << " of "
-                 << todo.size() << " tiles, " << pairs_verified << " of " << pairs_matched
-                 << " pairs verified; " << fs::file_size(output) / (1 << 20) << " MB in "
+                 << infos.size() << " tiles (" << todo.size()
+                 << " computed here: " << pairs_verified << " of " << pairs_matched
+                 << " pairs verified); " << fs::file_size(output) / (1 << 20) << " MB in "
                  << total.Seconds() << " s";
   return kExitOk;
 }

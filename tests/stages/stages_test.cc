@@ -530,6 +530,26 @@ void CheckGlobalModel(const Chain& c) {
     EXPECT_EQ(Names(ReadPoses(c.out(preset + ".txt"))), c.queries);
   }
 
+  // The report's stage table: the model's build with its size, beside the per-query stages.
+  ASSERT_EQ(RunWith(AddEvaluateOptions, RunEvaluate,
+                    {"--config", Preset("evaluate", "tiny"), "--dataset", c.dataset, "--method",
+                     "3D-direct=" + c.out("3d-direct.txt"), "--run-dir", c.dir.path().string(),
+                     "-o", c.out("report-3d")}),
+            0);
+  bool model_row = false;
+  const nlohmann::json report =
+      ReadJsonArtifact(c.out("report-3d/evaluation.json"), kEvaluationFormat);
+  for (const nlohmann::json& stage : report.at("stages")) {
+    if (stage.at("tool") != "vloc-triangulate") continue;
+    model_row = true;
+    EXPECT_EQ(stage.at("phases_per_query")
+                  .get<std::string>()
+                  .rfind("model: " + std::to_string(model.size()) + " points", 0),
+              0u)
+        << stage.dump();
+  }
+  EXPECT_TRUE(model_row) << "no vloc-triangulate row in the stage table";
+
   // Bad input.
   EXPECT_THROW(localize("sfm-init", {"--model", c.out("global-model.h5")}), UsageError);
   EXPECT_THROW(localize("3d-direct",
