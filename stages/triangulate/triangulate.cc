@@ -83,6 +83,73 @@ void AddTriangulateOptions(CLI::App& app, TriangulateOptions* o) {
   app.add_flag("--overwrite", o->overwrite, "recompute tiles already in the output");
 }
 
+namespace {
+
+// The database images with a known pose, a camera and local features, in name order; the
+// others are counted (and logged). Throws Error when none is left.
+ModelDatabase LoadModelDatabase(const KaptureDataset& dataset, const H5File& features,
+                                const TriangulateOptions& options, int* no_pose, int* no_features) {
+  ModelDatabase db;
+  db.features = &features;
+  const Kapture& mapping = dataset.mapping;
+  const auto cameras = mapping.CamerasByImage();
+  const fs::path images_root = RecordsDataDir(dataset.MappingRoot());
+  std::vector<const KaptureRecord*> records;
+  for (const KaptureRecord& r : mapping.records_camera) records.push_back(&r);
+  std::sort(records.begin(), records.end(),
+            [](const KaptureRecord* a, const KaptureRecord* b) { return a->path < b->path; });
+  for (const KaptureRecord* r : records) {
+    const std::optional<Rigid3d> pose = mapping.SensorFromWorld(r->timestamp, r->device_id);
+    auto camera = cameras.find(r->path);
+    if (!pose || camera == cameras.end() || !camera->second) {
+      ++*no_pose;
+      continue;
+    }
+    if (!HasLocalFeatures(features, r->path)) {
+      ++*no_features;
+      continue;
+    }
+    db.names.push_back(r->path);
+    db.files.push_back(images_root / r->path);
+    db.cameras.push_back(camera->second);
+    db.poses.push_back(*pose);
+  }
+  if (db.names.empty()) {
+    throw Error(options.dataset.string() + ": " +
+                (*no_pose > 0 && *no_features == 0
+                     ? "no mapping image has a known pose (trajectories.txt): a global model "
+                       "needs the database poses"
+                     : "no mapping image has both a known pose and local features in " +
+                           options.features.string()));
+  }
+  if (*no_pose > 0)
+    VLOC_LOG(Warning) << *no_pose
+                      << " mapping images have no pose or camera: left out of the model";
+  if (*no_features > 0)
+    VLOC_LOG(Warning) << *no_features << " mapping images have no local features in "
+                      << options.features.string() << ": left out of the model";
+  return db;
+}
+
+ModelBuildOptions BuildOptionsOf(const TriangulateOptions& options) {
+  ModelBuildOptions build;
+  build.match.match = options.match;
+  build.match.verify = options.verify;
+  build.match.min_pair_inliers = options.min_pair_inliers;
+  build.match.threads = ResolveThreads(options.threads);
+  build.sfm.geometry = options.verify.model;
+  build.sfm.colmap = options.colmap;
+  build.sfm.colmap_threads = options.colmap_threads;
+  build.sfm.two_view_tracks = options.two_view_tracks;
+  build.sfm.workspace_root = options.workspace_root;
+  build.sfm.keep_workspace = options.keep_workspace;
+  for (const std::string& text : options.mapper_options)
+    build.sfm.mapper_options.push_back(ParseMapperOption(text));
+  return build;
+}
+
+}  // namespace
+
 int RunTriangulate(const TriangulateOptions& options, const nlohmann::json& resolved_options) {
   Provenance provenance("vloc-triangulate", resolved_options);
   WallTimer total;
@@ -94,46 +161,8 @@ int RunTriangulate(const TriangulateOptions& options, const nlohmann::json& reso
   const KaptureDataset dataset = ReadKaptureDataset(options.dataset, options.parts);
   const H5File features = OpenFeatureFile(options.features, kLocalFeaturesFormat);
 
-  // The database images with a known pose, a camera and features.
-  ModelDatabase db;
-  db.features = &features;
-  const Kapture& mapping = dataset.mapping;
-  const auto cameras = mapping.CamerasByImage();
-  const fs::path images_root = RecordsDataDir(dataset.MappingRoot());
   int no_pose = 0, no_features = 0;
-  std::vector<const KaptureRecord*> records;
-  for (const KaptureRecord& r : mapping.records_camera) records.push_back(&r);
-  std::sort(records.begin(), records.end(),
-            [](const KaptureRecord* a, const KaptureRecord* b) { return a->path < b->path; });
-  for (const KaptureRecord* r : records) {
-    const std::optional<Rigid3d> pose = mapping.SensorFromWorld(r->timestamp, r->device_id);
-    auto camera = cameras.find(r->path);
-    if (!pose || camera == cameras.end() || !camera->second) {
-      ++no_pose;
-      continue;
-    }
-    if (!HasLocalFeatures(features, r->path)) {
-      ++no_features;
-      continue;
-    }
-    db.names.push_back(r->path);
-    db.files.push_back(images_root / r->path);
-    db.cameras.push_back(camera->second);
-    db.poses.push_back(*pose);
-  }
-  if (db.names.empty()) {
-    throw Error(options.dataset.string() + ": " +
-                (no_pose > 0 && no_features == 0
-                     ? "no mapping image has a known pose (trajectories.txt): a global model "
-                       "needs the database poses"
-                     : "no mapping image has both a known pose and local features in " +
-                           options.features.string()));
-  }
-  if (no_pose > 0)
-    VLOC_LOG(Warning) << no_pose << " mapping images have no pose or camera: left out of the model";
-  if (no_features > 0)
-    VLOC_LOG(Warning) << no_features << " mapping images have no local features in "
-                      << options.features.string() << ": left out of the model";
+  const ModelDatabase db = LoadModelDatabase(dataset, features, options, &no_pose, &no_features);
 
   std::vector<Eigen::Vector3d> centres, axes;
   for (const Rigid3d& pose : db.poses) {
@@ -158,19 +187,7 @@ int RunTriangulate(const TriangulateOptions& options, const nlohmann::json& reso
                  << all_tiles.size() << " tiles (" << todo.size() << " to build here) -> "
                  << output.string();
 
-  ModelBuildOptions build;
-  build.match.match = options.match;
-  build.match.verify = options.verify;
-  build.match.min_pair_inliers = options.min_pair_inliers;
-  build.match.threads = ResolveThreads(options.threads);
-  build.sfm.geometry = options.verify.model;
-  build.sfm.colmap = options.colmap;
-  build.sfm.colmap_threads = options.colmap_threads;
-  build.sfm.two_view_tracks = options.two_view_tracks;
-  build.sfm.workspace_root = options.workspace_root;
-  build.sfm.keep_workspace = options.keep_workspace;
-  for (const std::string& text : options.mapper_options)
-    build.sfm.mapper_options.push_back(ParseMapperOption(text));
+  const ModelBuildOptions build = BuildOptionsOf(options);
 
   const StopOnSignal stop_on_signal;
   Progress progress("triangulate", todo.size());
