@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <map>
+#include <set>
 
 #include "common/io/features_h5.h"
 #include "common/io/kapture.h"
@@ -119,6 +120,41 @@ nlohmann::json LocalizeAgainstModel(const GlobalContext& ctx, const std::string&
   return finish("registered");
 }
 
+// A model of another dataset, or (image-matches, which lifts database keypoint indices) one
+// built from other local features than --database-features, would give poses that look right
+// and are not: refused. The features are compared through the two provenance sidecars, where
+// both exist.
+void CheckModelFitsInputs(const LocalReconstructOptions& options, const KaptureDataset& dataset,
+                          const ModelPoints& model) {
+  std::set<std::string> mapping;
+  for (const KaptureRecord& r : dataset.mapping.records_camera) mapping.insert(r.path);
+  for (const std::string& image : model.images)
+    if (!mapping.count(image))
+      throw Error(options.model.string() + ": its image " + image + " is not a mapping image of " +
+                  options.dataset.string() + " (a model of another dataset?)");
+  if (options.model_match.matching != ModelMatching::kImageMatches) return;
+  const fs::path model_sidecar = ProvenancePath(options.model);
+  const fs::path features_sidecar = ProvenancePath(options.database_features);
+  if (!fs::exists(model_sidecar) || !fs::exists(features_sidecar)) {
+    VLOC_LOG(Warning) << "cannot check that " << options.model.string() << " was built from "
+                      << options.database_features.string() << " (no provenance sidecar)";
+    return;
+  }
+  const nlohmann::json built = ReadProvenance(model_sidecar);
+  const nlohmann::json features = ReadProvenance(features_sidecar);
+  if (built.value("tool", "") != "vloc-triangulate" || !built.contains("inputs") ||
+      built["inputs"].empty() || !features.contains("output_checksums"))
+    return;
+  const std::string used = built["inputs"][0].value("checksum", "");
+  const std::string given = features["output_checksums"].value(
+      options.database_features.filename().string(), std::string());
+  if (!used.empty() && !given.empty() && used != given)
+    throw Error(options.model.string() + " was built from other local features than " +
+                options.database_features.string() +
+                " (checksums differ): its keypoint indices do not fit the verified matches; "
+                "rebuild the model from these features");
+}
+
 }  // namespace
 
 int RunGlobalLocalize(const LocalReconstructOptions& options, const nlohmann::json& resolved) {
@@ -146,6 +182,7 @@ int RunGlobalLocalize(const LocalReconstructOptions& options, const nlohmann::js
   if (model.size() == 0)
     throw Error(options.model.string() + ": the model has no points (" +
                 std::to_string(tiles.size()) + " tiles); rebuild it with vloc-triangulate");
+  CheckModelFitsInputs(options, dataset, model);
   const ModelMatcher matcher(model, options.model_match.top_k == 0);
   const double load_seconds = load.Seconds();
   VLOC_LOG(Info) << "global model: " << model.size() << " points of " << model.images.size()

@@ -556,6 +556,40 @@ void CheckGlobalModel(const Chain& c) {
                         {"--model", c.out("global-model.h5"), "--model-matching", "image-matches"}),
                UsageError)
       << "image-matches needs --model-top-k";
+  // A model whose sidecar says it was built from other features (image-matches lifts keypoint
+  // indices), and a model of another dataset's images.
+  fs::copy_file(c.out("global-model.h5"), c.out("other-features.h5"));
+  {
+    nlohmann::json sidecar = ReadProvenance(ProvenancePath(c.out("global-model.h5")));
+    sidecar["inputs"][0]["checksum"] = "xxh3-128:0";
+    std::ofstream(ProvenancePath(c.out("other-features.h5"))) << sidecar.dump();
+  }
+  try {
+    localize("3d-retrieval", {"--model", c.out("other-features.h5")});
+    ADD_FAILURE() << "a model of other features was used";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("other local features"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(localize("3d-direct", {"--model", c.out("other-features.h5")}), 0)
+      << "descriptor matching does not use the database keypoints";
+  {
+    ModelTileResult foreign;
+    foreign.points.images = {"mapping/elsewhere.jpg"};
+    foreign.points.xyz = {Eigen::Vector3d(1, 2, 3), Eigen::Vector3d(2, 3, 4)};
+    foreign.points.error = {0.5f, 0.5f};
+    foreign.points.descriptors = DescriptorMatrix::Ones(128, 2);
+    foreign.points.track_offsets = {0, 1, 2};
+    foreign.points.track_images = {0, 0};
+    foreign.points.track_keypoints = {3, 4};
+    H5File file = OpenFeatureFile(c.out("foreign.h5"), kGlobalModelFormat, H5File::Mode::kCreate);
+    WriteModelTile(file, "all", foreign);
+  }
+  try {
+    localize("3d-direct", {"--model", c.out("foreign.h5")});
+    ADD_FAILURE() << "a model of another dataset was used";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("another dataset"), std::string::npos) << e.what();
+  }
   std::ofstream(c.out("corrupt-model.h5")) << "not hdf5";
   EXPECT_THROW(localize("3d-direct", {"--model", c.out("corrupt-model.h5")}), FormatError);
   const fs::path no_poses = c.dir.path() / "no-poses";
