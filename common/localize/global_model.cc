@@ -150,14 +150,18 @@ void ModelPoints::Check(const std::string& where) const {
     if (!p.allFinite()) fail("a point is not finite");
 }
 
-void ModelPoints::Append(const ModelPoints& other) {
-  if (other.size() > 0 && size() > 0 && other.descriptors.rows() != descriptors.rows())
-    throw Error("model tiles have descriptors of different dimensions");
-  std::map<std::string, int> index;
-  for (size_t i = 0; i < images.size(); ++i) index[images[i]] = static_cast<int>(i);
+namespace {
+
+// Appends everything of `other` but its descriptors to `all`, its image indices remapped
+// through `index` (all's image -> its index, kept up to date here).
+void AppendTracks(const ModelPoints& other, std::map<std::string, int>* index, ModelPoints* all) {
+  std::vector<std::string>& images = all->images;
+  std::vector<int32_t>& track_offsets = all->track_offsets;
+  std::vector<int32_t>& track_images = all->track_images;
+  std::vector<int32_t>& track_keypoints = all->track_keypoints;
   std::vector<int> remap(other.images.size());
   for (size_t i = 0; i < other.images.size(); ++i) {
-    auto [it, inserted] = index.emplace(other.images[i], static_cast<int>(images.size()));
+    auto [it, inserted] = index->emplace(other.images[i], static_cast<int>(images.size()));
     if (inserted) images.push_back(other.images[i]);
     remap[i] = it->second;
   }
@@ -168,15 +172,36 @@ void ModelPoints::Append(const ModelPoints& other) {
   for (int32_t k : other.track_images) track_images.push_back(remap[k]);
   track_keypoints.insert(track_keypoints.end(), other.track_keypoints.begin(),
                          other.track_keypoints.end());
-  xyz.insert(xyz.end(), other.xyz.begin(), other.xyz.end());
-  error.insert(error.end(), other.error.begin(), other.error.end());
-  if (other.size() > 0) {
-    DescriptorMatrix joined(other.descriptors.rows(),
-                            descriptors.cols() + other.descriptors.cols());
-    if (descriptors.cols() > 0) joined.leftCols(descriptors.cols()) = descriptors;
-    joined.rightCols(other.descriptors.cols()) = other.descriptors;
-    descriptors = std::move(joined);
+  all->xyz.insert(all->xyz.end(), other.xyz.begin(), other.xyz.end());
+  all->error.insert(all->error.end(), other.error.begin(), other.error.end());
+}
+
+}  // namespace
+
+void ModelPoints::Append(const ModelPoints& other) { *this = Concatenate({this, &other}); }
+
+ModelPoints ModelPoints::Concatenate(const std::vector<const ModelPoints*>& parts) {
+  ModelPoints all;
+  all.track_offsets = {0};
+  Eigen::Index dim = -1;  // of the parts with points (an empty tile may say 0)
+  for (const ModelPoints* p : parts) {
+    if (p->size() == 0) continue;
+    if (dim >= 0 && p->descriptors.rows() != dim)
+      throw Error("model tiles have descriptors of different dimensions");
+    dim = p->descriptors.rows();
   }
+  std::map<std::string, int> index;
+  for (const ModelPoints* p : parts) AppendTracks(*p, &index, &all);
+  // The descriptors are allocated once: appending tile by tile would copy the growing matrix
+  // for every tile.
+  all.descriptors.resize(std::max<Eigen::Index>(dim, 0), all.size());
+  Eigen::Index column = 0;
+  for (const ModelPoints* p : parts) {
+    if (p->size() == 0) continue;
+    all.descriptors.middleCols(column, p->size()) = p->descriptors;
+    column += p->size();
+  }
+  return all;
 }
 
 ModelTileResult TriangulateTile(const ModelTile& tile,
@@ -346,8 +371,8 @@ ModelPoints ReadGlobalModel(const fs::path& path, std::vector<ModelTileInfo>* ti
   const H5File file = OpenFeatureFile(path, kGlobalModelFormat);
   if (!file.HasRootAttribute("vloc_format"))
     throw FormatError(path.string(), "not a vloc global model (vloc-triangulate writes one)");
-  ModelPoints all;
-  all.track_offsets = {0};
+  std::vector<ModelPoints> parts;
+  Eigen::Index dim = -1;  // of the tiles with points
   for (const std::string& tile : file.GroupsWithDataset("xyz")) {
     const std::string where = path.string() + " (tile " + tile + ")";
     std::vector<uint64_t> dims;
@@ -366,17 +391,19 @@ ModelPoints ReadGlobalModel(const fs::path& path, std::vector<ModelTileInfo>* ti
     p.track_keypoints = file.ReadInt32(tile + "/track_keypoints", nullptr);
     p.images = SplitLines(file.ReadText(tile + "/images"));
     p.Check(where);
-    if (all.size() > 0 && p.size() > 0 && p.descriptors.rows() != all.descriptors.rows())
+    if (p.size() > 0 && dim >= 0 && p.descriptors.rows() != dim)
       throw FormatError(where, "descriptors of " + std::to_string(p.descriptors.rows()) +
-                                   " dimensions, other tiles have " +
-                                   std::to_string(all.descriptors.rows()));
+                                   " dimensions, other tiles have " + std::to_string(dim));
+    if (p.size() > 0) dim = p.descriptors.rows();
     if (tiles) {
       tiles->push_back(
           {tile, file.ReadText(tile + "/status"), file.ReadText(tile + "/message"), p.size()});
     }
-    all.Append(p);
+    parts.push_back(std::move(p));
   }
-  return all;
+  std::vector<const ModelPoints*> pointers;
+  for (const ModelPoints& p : parts) pointers.push_back(&p);
+  return ModelPoints::Concatenate(pointers);
 }
 
 const NameTable<ModelMatching>& ModelMatchingNames() {
@@ -388,17 +415,16 @@ const NameTable<ModelMatching>& ModelMatchingNames() {
 ModelMatcher::ModelMatcher(const ModelPoints& model, bool build_full_index) : model_(model) {
   for (int i = 0; i < model.size(); ++i) {
     for (int32_t o = model.track_offsets[i]; o < model.track_offsets[i + 1]; ++o) {
-      const std::string& image = model.images[model.track_images[o]];
-      std::vector<int>& seen = points_of_image_[image];
-      if (seen.empty() || seen.back() != i) seen.push_back(i);
-      observations_of_image_[image].emplace_back(model.track_keypoints[o], i);
+      observations_of_image_[model.images[model.track_images[o]]].emplace_back(
+          model.track_keypoints[o], i);
     }
   }
   for (auto& [image, observations] : observations_of_image_)
     std::sort(observations.begin(), observations.end());
-  if (build_full_index && model.size() >= 2) {
+  if (build_full_index) {
     rows_ = ToRows(model.descriptors);
-    index_ = std::make_unique<KnnIndex>(rows_, KnnIndex::Params());
+    // (A model of one point is searched exactly.)
+    if (model.size() >= 2) index_ = std::make_unique<KnnIndex>(rows_, KnnIndex::Params());
   }
 }
 
@@ -416,13 +442,18 @@ ModelMatches ModelMatcher::Match(const LocalFeatures& query, const std::vector<s
   std::vector<float> dist;
   std::vector<int> subset;  // model point of each row searched (restricted search)
   if (images.empty()) {
-    if (!index_) throw Error("ModelMatcher: no index over every point was built");
+    if (rows_.rows() != model_.size())
+      throw Error("ModelMatcher: no index over every point was built");
     out.candidate_points = model_.size();
-    index_->Search(queries, 2, options.checks, &idx, &dist);
+    if (index_) {
+      index_->Search(queries, 2, options.checks, &idx, &dist);
+    } else {
+      BruteForceKnn(rows_, queries, 2, &idx, &dist);
+    }
   } else {
     for (const std::string& image : images)
-      if (auto p = points_of_image_.find(image); p != points_of_image_.end())
-        subset.insert(subset.end(), p->second.begin(), p->second.end());
+      if (auto o = observations_of_image_.find(image); o != observations_of_image_.end())
+        for (const auto& [keypoint, point] : o->second) subset.push_back(point);
     std::sort(subset.begin(), subset.end());
     subset.erase(std::unique(subset.begin(), subset.end()), subset.end());
     out.candidate_points = static_cast<int>(subset.size());

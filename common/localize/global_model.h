@@ -92,6 +92,9 @@ struct ModelPoints {
   void Check(const std::string& where) const;
   // Appends `other`'s points, its image indices remapped into this->images.
   void Append(const ModelPoints& other);
+  // All parts' points in order (descriptors copied once); throws Error if the parts with points
+  // disagree on the descriptor dimension.
+  static ModelPoints Concatenate(const std::vector<const ModelPoints*>& parts);
 };
 
 // One tile's outcome: "ok", or "colmap_error" / "no_pairs" with a message (no points).
@@ -181,9 +184,8 @@ class ModelMatcher {
 
  private:
   const ModelPoints& model_;
-  DescriptorRows rows_;  // N x D, for the full index
+  DescriptorRows rows_;  // N x D, for the full search
   std::unique_ptr<KnnIndex> index_;
-  std::map<std::string, std::vector<int>> points_of_image_;
   // Per image: (keypoint, point) of its observations, sorted by keypoint.
   std::map<std::string, std::vector<std::pair<int, int>>> observations_of_image_;
 };

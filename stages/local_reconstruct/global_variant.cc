@@ -49,6 +49,7 @@ std::vector<std::string> TopImages(const GlobalContext& ctx, const std::string& 
 // What one query's localization reads from HDF5 (on the caller's thread): its features and,
 // for image-matches, its verified matches with its top-k images.
 struct QueryInputs {
+  std::vector<std::string> images;  // the top-k shortlisted images (top-k > 0)
   LocalFeatures features;
   std::vector<std::pair<std::string, Matches>> image_matches;
   double import_seconds = 0;
@@ -79,9 +80,8 @@ nlohmann::json LocalizeAgainstModel(const GlobalContext& ctx, const std::string&
   auto camera = ctx.query_cameras.find(query);
   if (camera == ctx.query_cameras.end() || !camera->second)
     return finish("no_camera", "the query's camera model is unknown");
-  std::vector<std::string> images;
+  const std::vector<std::string>& images = inputs.images;
   if (options.model_match.top_k > 0) {
-    images = TopImages(ctx, query);
     rec["images_searched"] = static_cast<int>(images.size());
     if (images.empty()) return finish("no_query_matches", "empty shortlist");
   }
@@ -215,8 +215,9 @@ int RunGlobalLocalize(const LocalReconstructOptions& options, const nlohmann::js
       WallTimer t;
       QueryInputs& in = inputs[i - begin];
       in.features = ReadLocalFeatures(query_file, todo[i]);
+      if (options.model_match.top_k > 0) in.images = TopImages(context, todo[i]);
       if (matches_file) {
-        for (const std::string& db : TopImages(context, todo[i]))
+        for (const std::string& db : in.images)
           if (HasMatches(*matches_file, todo[i], db))
             in.image_matches.emplace_back(db, ReadMatches(*matches_file, todo[i], db));
       }
