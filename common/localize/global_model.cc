@@ -148,6 +148,7 @@ void ModelPoints::Check(const std::string& where) const {
   }
   for (const Eigen::Vector3d& p : xyz)
     if (!p.allFinite()) fail("a point is not finite");
+  if (!descriptors.allFinite()) fail("a descriptor is not finite");
 }
 
 namespace {

@@ -1,6 +1,7 @@
 #include "common/localize/global_model.h"
 
 #include <fstream>
+#include <limits>
 #include <set>
 
 #include <gtest/gtest.h>
@@ -269,6 +270,24 @@ TEST(GlobalModel, FailedTilesAreRecordedAndCorruptModelsRefused) {
     WriteModelTile(file, "all", bad);
   }
   EXPECT_THROW(ReadGlobalModel(corrupt), FormatError);
+  // A NaN descriptor (consistent arrays otherwise).
+  bad.points.track_offsets = {0, 1};
+  bad.points.descriptors(5, 0) = std::numeric_limits<float>::quiet_NaN();
+  {
+    H5File file = OpenFeatureFile(corrupt, kGlobalModelFormat, H5File::Mode::kCreate);
+    WriteModelTile(file, "all", bad);
+  }
+  EXPECT_THROW(
+      {
+        try {
+          ReadGlobalModel(corrupt);
+        } catch (const FormatError& e) {
+          EXPECT_NE(std::string(e.what()).find("descriptor is not finite"), std::string::npos)
+              << e.what();
+          throw;
+        }
+      },
+      FormatError);
   // Local features are not a model.
   EXPECT_THROW(ReadGlobalModel(dir.path() / "missing.h5"), Error);
   const fs::path features = dir.path() / "features.h5";
