@@ -30,13 +30,21 @@ preset = configs/$(1)/$(CONFIG).toml
 # A dataset summary with its provenance sidecar. DATASET must name a kapture dataset.
 $(OUT)/info.json: $(VLOC_DATASET_INFO)
 	@test -n "$(DATASET)" || { echo "set DATASET=path/to/kapture"; exit 2; }
-	$(VLOC_DATASET_INFO) --config configs/dataset-info/default.toml $(DATASET_FLAGS) --json $@
+	$(VLOC_DATASET_INFO) --config configs/dataset-info/default.toml $(DATASET_PART_FLAGS) --json $@
 
 # Synthetic datasets: data/<scene>-<size>, e.g. data/city-small, data/building-tiny.
 # vloc-synth publishes the whole folder at once, so any file in it means it is complete; the
 # stages depend on the mapping's camera records (DATASET_READY), which a user's own kapture
 # dataset has too.
-DATASET_READY = $(DATASET)/$(MAPPING_PART)/sensors/records_camera.txt
+DATASET_RECORDS = $(DATASET)/$(MAPPING_PART)/sensors/records_camera.txt
+DATASET_READY = $(DATASET_RECORDS) $(RUN)/dataset.json
+
+# The run's record of its dataset: the summary, and the geo origin every stage then reads
+# (RUN_GEO_ORIGIN in Makefile.eval; docs/OUTDOOR.md "Geotags of real collections").
+$(RUN)/dataset.json: $(DATASET_RECORDS) | $(VLOC_DATASET_INFO)
+	@mkdir -p $(@D)
+	$(VLOC_DATASET_INFO) $(DATASET_PART_FLAGS) --skip-file-check --json $@ \
+	  --write-geo-origin $(RUN_GEO_ORIGIN) > /dev/null
 $(DATA)/%/mapping/sensors/records_camera.txt: | $(VLOC_SYNTH)
 	$(VLOC_SYNTH) --scene $(firstword $(subst -, ,$*)) --size $(lastword $(subst -, ,$*)) \
 	  --seed $(SEED) --output $(DATA)/$* --overwrite

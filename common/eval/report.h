@@ -9,7 +9,8 @@
 //   title, reference       the report title and where the reference poses came from
 //   recall_table           recall at each threshold, median errors, localized (thesis Tab. 3.2)
 //   recall_note            how recall is counted
-//   quantile_table         error quantiles
+//   quantile_table         error quantiles (position, orientation, reprojection)
+//   quantile_note          which reference points the reprojection error uses
 //   position_cdf, orientation_cdf   the curves (HTML: data URIs; Markdown: the PNG file names)
 //   examples               the per-query examples section (empty without examples)
 //   timing_table           time and memory per stage
@@ -50,7 +51,7 @@ struct ReportExample {
 struct Report {
   std::string title, reference;
   ReportTable recall, quantiles, timings;
-  std::string recall_note;
+  std::string recall_note, quantile_note;
   cv::Mat position_cdf, orientation_cdf;  // BGR
   std::string position_cdf_file = "cdf_position.png", orientation_cdf_file = "cdf_orientation.png";
   std::string examples_method;  // the method whose queries the examples show

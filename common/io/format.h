@@ -38,6 +38,7 @@ inline constexpr FormatId kVerificationFormat{"verification", 1};
 inline constexpr FormatId kLabelClassesFormat{"label_classes", 1};
 inline constexpr FormatId kScanGraphFormat{"scan_graph", 1};
 inline constexpr FormatId kGlobalModelFormat{"global_model", 1};
+inline constexpr FormatId kReferencePointsFormat{"reference_points", 1};
 
 // Throws FormatError unless `found_name` is "vloc.<expected.name>" and 1 <= found_version <=
 // expected.version. Messages say what the file is and what to do.

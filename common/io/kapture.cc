@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -238,6 +239,25 @@ void ReadGnss(const fs::path& path, Kapture* kapture) {
   }
 }
 
+void ReadAccelerometer(const fs::path& path, Kapture* kapture) {
+  KaptureFileReader file(path);
+  ReadOptionalVersion(file, path);
+  std::vector<std::string> f;
+  while (file.Next(&f)) {
+    file.ExpectFields(f, 5, "timestamp, device_id, x_acc, y_acc, z_acc");
+    KaptureAccelerometerRecord r;
+    r.timestamp = file.lines().ParseUint64(f[0], "timestamp");
+    r.device_id = f[1];
+    if (!kapture->sensors.count(r.device_id)) {
+      file.lines().Fail("device '" + r.device_id + "' is not in sensors.txt");
+    }
+    r.x = file.lines().ParseDouble(f[2], "x_acc");
+    r.y = file.lines().ParseDouble(f[3], "y_acc");
+    r.z = file.lines().ParseDouble(f[4], "z_acc");
+    kapture->records_accelerometer.push_back(r);
+  }
+}
+
 std::string Join(const std::vector<std::string>& fields) {
   std::string out;
   for (size_t i = 0; i < fields.size(); ++i) out += (i ? ", " : "") + fields[i];
@@ -288,6 +308,8 @@ Kapture ReadKapture(const fs::path& root) {
                 &kapture.records_depth);
   }
   if (fs::exists(dir / "records_gnss.txt")) ReadGnss(dir / "records_gnss.txt", &kapture);
+  if (fs::exists(dir / "records_accelerometer.txt"))
+    ReadAccelerometer(dir / "records_accelerometer.txt", &kapture);
   kapture.BuildIndex();
   return kapture;
 }
@@ -351,6 +373,64 @@ void WriteKapture(const fs::path& root, const Kapture& kapture) {
     }
     WriteKaptureFile(dir / "records_gnss.txt", "timestamp, device_id, x, y, z, utc, dop", lines);
   }
+  if (!kapture.records_accelerometer.empty()) {
+    lines.clear();
+    for (const KaptureAccelerometerRecord& r : kapture.records_accelerometer) {
+      lines.push_back(Join({std::to_string(r.timestamp), r.device_id, FormatDouble(r.x),
+                            FormatDouble(r.y), FormatDouble(r.z)}));
+    }
+    WriteKaptureFile(dir / "records_accelerometer.txt", "timestamp, device_id, x_acc, y_acc, z_acc",
+                     lines);
+  }
+}
+
+std::map<std::string, Eigen::Vector3d> Kapture::UpInCameraByImage(int* rejected) const {
+  constexpr double kG = 9.80665;
+  std::multimap<uint64_t, const KaptureAccelerometerRecord*> by_time;
+  for (const KaptureAccelerometerRecord& r : records_accelerometer)
+    by_time.emplace(r.timestamp, &r);
+  std::multimap<std::string, std::string> rigs_of;  // sensor -> its rigs (may be several)
+  for (const auto& [rig, sensors] : rigs)
+    for (const auto& [sensor, pose] : sensors) rigs_of.emplace(sensor, rig);
+  std::map<std::string, Eigen::Vector3d> up;
+  int bad = 0;
+  for (const KaptureRecord& image : records_camera) {
+    const auto [first, last] = by_time.equal_range(image.timestamp);
+    if (first == last) continue;
+    // The first accelerometer record at the image's timestamp that shares a rig with its
+    // camera (no trajectory needed: the database may have positions from GNSS only), or, for
+    // a camera in no rig, one in no rig.
+    const auto [rig_first, rig_last] = rigs_of.equal_range(image.device_id);
+    const KaptureAccelerometerRecord* a = nullptr;
+    const std::map<std::string, Rigid3d>* rig = nullptr;
+    for (auto it = first; it != last && !a; ++it) {
+      const std::string& device = it->second->device_id;
+      if (rig_first == rig_last) {
+        if (!rigs_of.count(device)) a = it->second;
+        continue;
+      }
+      for (auto r = rig_first; r != rig_last && !a; ++r) {
+        const auto& sensors = rigs.at(r->second);
+        if (sensors.count(device)) a = it->second, rig = &sensors;
+      }
+    }
+    if (!a) continue;
+    Eigen::Vector3d reading(a->x, a->y, a->z);
+    const double g = reading.norm();
+    if (!(std::abs(g - kG) <= 0.2 * kG)) {
+      ++bad;
+      continue;
+    }
+    reading /= g;
+    if (rig) {  // accelerometer frame -> rig -> camera (rigs hold sensor_from_rig)
+      const Eigen::Quaterniond& cam_from_rig = rig->at(image.device_id).rotation;
+      const Eigen::Quaterniond& accel_from_rig = rig->at(a->device_id).rotation;
+      reading = cam_from_rig * (accel_from_rig.conjugate() * reading);
+    }
+    up[image.path] = reading;
+  }
+  if (rejected) *rejected = bad;
+  return up;
 }
 
 std::optional<Rigid3d> Kapture::SensorFromWorld(uint64_t timestamp,
@@ -457,7 +537,8 @@ const KaptureGnssRecord* Kapture::GnssForImage(const KaptureRecord& image) const
   const std::string rig = RigOf(image.device_id);
   for (size_t i : GnssAt(image.timestamp)) {
     const KaptureGnssRecord& gnss = records_gnss[i];
-    if (rig.empty() || RigOf(gnss.device_id) == rig) return &gnss;
+    // The receiver is in the image's rig (one receiver id may be in many rigs).
+    if (rig.empty() || rigs.at(rig).count(gnss.device_id)) return &gnss;
   }
   return nullptr;
 }

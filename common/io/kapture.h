@@ -59,6 +59,14 @@ struct KaptureGnssRecord {
   double dop = 0;              // 0 if not available
 };
 
+// kapture's records_accelerometer.txt: the specific force in the accelerometer's frame, m/s^2.
+// At rest it points up (the reaction to gravity), which is what vloc uses it for.
+struct KaptureAccelerometerRecord {
+  uint64_t timestamp = 0;
+  std::string device_id;
+  double x = 0, y = 0, z = 0;
+};
+
 using TrajectoryKey = std::pair<uint64_t, std::string>;  // (timestamp, device_id)
 
 struct Kapture {
@@ -69,6 +77,7 @@ struct Kapture {
   std::vector<KaptureRecord> records_camera;
   std::vector<KaptureRecord> records_depth;
   std::vector<KaptureGnssRecord> records_gnss;
+  std::vector<KaptureAccelerometerRecord> records_accelerometer;
 
   // sensor_from_world at a timestamp: the sensor's own trajectory, or its rig's composed with
   // the rig calibration. nullopt if neither is known.
@@ -88,6 +97,13 @@ struct Kapture {
   // The GNSS record at the image's timestamp from a GNSS sensor of the same rig (or any
   // GNSS sensor if the camera has no rig). nullptr if none.
   const KaptureGnssRecord* GnssForImage(const KaptureRecord& image) const;
+  // Per image path, the up direction (unit) in its camera frame from the accelerometer record
+  // taken with it: same timestamp, an accelerometer of the image's rig (the rig calibration
+  // turns it into the camera frame), or, for a camera in no rig, an accelerometer in no rig,
+  // taken as aligned with the camera (phone datasets without rigs.txt). Readings whose
+  // magnitude is not within 20% of g (the device was accelerating) are left out and counted
+  // in `*rejected`.
+  std::map<std::string, Eigen::Vector3d> UpInCameraByImage(int* rejected = nullptr) const;
 
   // Indexes records_depth and records_gnss by timestamp, so the two lookups above cost
   // O(records at that timestamp) instead of a scan of all records. ReadKapture builds it;

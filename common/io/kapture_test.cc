@@ -434,3 +434,58 @@ TEST(Kapture, TimestampIndexAgreesWithScan) {
 
 }  // namespace
 }  // namespace vloc
+
+namespace vloc {
+namespace {
+
+// kapture's records_accelerometer.txt: read and written back; the up direction of an image in
+// its camera frame goes through the rig calibration (accelerometer and camera turned apart in
+// one rig, a shared accelerometer id in another); a reading far from g (the phone was moving)
+// is left out and counted; a camera in no rig pairs with an accelerometer in no rig.
+TEST(Kapture, AccelerometerUpInCamera) {
+  testing::TempDir dir;
+  Kapture k;
+  k.sensors["cam0"] = {"cam0", "", "camera", {}, Camera::CreatePinhole(64, 48, 50, 50, 32, 24)};
+  k.sensors["cam1"] = k.sensors["cam0"];
+  k.sensors["cam1"].id = "cam1";
+  k.sensors["cam2"] = k.sensors["cam0"];
+  k.sensors["cam2"].id = "cam2";
+  k.sensors["imu"] = {"imu", "", "accelerometer", {}, std::nullopt};
+  k.sensors["imu_free"] = {"imu_free", "", "accelerometer", {}, std::nullopt};
+  // Rig A: the camera turned 90 degrees about its z axis from the accelerometer.
+  const Eigen::Quaterniond turn(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()));
+  k.rigs["A"]["cam0"] = Rigid3d(turn, Eigen::Vector3d::Zero());
+  k.rigs["A"]["imu"] = Rigid3d();
+  k.rigs["B"]["cam1"] = Rigid3d();
+  k.rigs["B"]["imu"] = Rigid3d();
+  k.records_camera = {{1, "cam0", "a.jpg"},
+                      {2, "cam1", "b.jpg"},
+                      {3, "cam1", "c.jpg"},
+                      {4, "cam2", "d.jpg"},
+                      {5, "cam0", "e.jpg"}};
+  k.records_accelerometer = {{1, "imu", 0, -9.81, 0},  // up along the accelerometer's -y
+                             {2, "imu", 0, 0, 9.7},    // up along +z
+                             {3, "imu", 0, 0, 20.0},   // 2 g: moving
+                             {4, "imu_free", 9.8, 0, 0}};
+  WriteKapture(dir.path(), k);
+  const Kapture back = ReadKapture(dir.path());
+  ASSERT_EQ(back.records_accelerometer.size(), 4u);
+  EXPECT_EQ(back.records_accelerometer[0].device_id, "imu");
+  EXPECT_DOUBLE_EQ(back.records_accelerometer[2].z, 20.0);
+  int rejected = -1;
+  const auto up = back.UpInCameraByImage(&rejected);
+  EXPECT_EQ(rejected, 1);
+  ASSERT_EQ(up.size(), 3u);
+  EXPECT_LT((up.at("a.jpg") - turn * Eigen::Vector3d(0, -1, 0)).norm(), 1e-12);
+  EXPECT_LT((up.at("b.jpg") - Eigen::Vector3d(0, 0, 1)).norm(), 1e-12);
+  EXPECT_LT((up.at("d.jpg") - Eigen::Vector3d(1, 0, 0)).norm(), 1e-12);
+  EXPECT_FALSE(up.count("e.jpg"));  // no record at its timestamp
+
+  std::ofstream(dir / "sensors" / "records_accelerometer.txt") << "1, nobody, 0, 0, 9.8\n";
+  EXPECT_THROW(ReadKapture(dir.path()), FormatError);
+  std::ofstream(dir / "sensors" / "records_accelerometer.txt") << "1, imu, 0, nan, 9.8\n";
+  EXPECT_THROW(ReadKapture(dir.path()), FormatError);
+}
+
+}  // namespace
+}  // namespace vloc

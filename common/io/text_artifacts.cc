@@ -123,6 +123,38 @@ void WritePoses(const fs::path& path, const std::vector<NamedPose>& poses, bool 
   });
 }
 
+std::map<std::string, std::vector<ReferencePoint>> ReadReferencePoints(const fs::path& path) {
+  std::map<std::string, std::vector<ReferencePoint>> points;
+  ForEachDataLine(
+      path, kReferencePointsFormat,
+      [&](const LineReader& reader, const std::vector<std::string>& f) {
+        if (f.size() != 6) {
+          reader.Fail("expected '<query> x y X Y Z', got " + std::to_string(f.size()) + " fields");
+        }
+        static const char* kNames[] = {"x", "y", "X", "Y", "Z"};
+        double v[5];
+        for (int i = 0; i < 5; ++i) v[i] = reader.ParseDouble(f[i + 1], kNames[i]);
+        points[f[0]].push_back({Eigen::Vector2d(v[0], v[1]), Eigen::Vector3d(v[2], v[3], v[4])});
+      });
+  return points;
+}
+
+void WriteReferencePoints(const fs::path& path,
+                          const std::map<std::string, std::vector<ReferencePoint>>& points) {
+  for (const auto& [name, list] : points) CheckName(name);
+  WriteTextFileAtomic(path, [&](std::ostream& out) {
+    out << TextFormatHeader(kReferencePointsFormat) << "\n";
+    for (const auto& [name, list] : points) {
+      for (const ReferencePoint& p : list) {
+        out << name;
+        for (double v : {p.pixel.x(), p.pixel.y(), p.world.x(), p.world.y(), p.world.z()})
+          out << " " << FormatDouble(v);
+        out << "\n";
+      }
+    }
+  });
+}
+
 namespace {
 
 nlohmann::json JsonLinesHeader(const FormatId& format) {

@@ -5,6 +5,8 @@
 //                        (hloc's pairs files have no score and are read too)
 //   poses                "<name> <qw> <qx> <qy> <qz> <tx> <ty> <tz>", cam_from_world, the
 //                        Long-Term Visual Localization benchmark's submission format
+//   reference points     "<query> <x> <y> <X> <Y> <Z>": 2D-3D correspondences of a query at
+//                        its reference pose (pixel, world point), for the reprojection error
 //   query details        JSON lines: a header object, then one object per query (candidates,
 //                        inlier counts, fallback used, per-phase times)
 //
@@ -14,6 +16,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <set>
 #include <string>
 #include <vector>
@@ -54,6 +57,19 @@ std::vector<NamedPose> ReadPoses(const std::filesystem::path& path);
 // `header` = false writes the bare benchmark format (for submission).
 void WritePoses(const std::filesystem::path& path, const std::vector<NamedPose>& poses,
                 bool header = true);
+
+// A reference 2D-3D correspondence of a query (thesis Sec. 3.5.1, Tab. 3.3): a pixel of the
+// query image (COLMAP's convention: (0, 0) is the top-left corner of the top-left pixel) and
+// the world point seen there at the query's reference pose.
+struct ReferencePoint {
+  Eigen::Vector2d pixel;
+  Eigen::Vector3d world;
+};
+// Per query name, in file order. Non-finite values and malformed lines are FormatErrors.
+std::map<std::string, std::vector<ReferencePoint>> ReadReferencePoints(
+    const std::filesystem::path& path);
+void WriteReferencePoints(const std::filesystem::path& path,
+                          const std::map<std::string, std::vector<ReferencePoint>>& points);
 
 // Reads a JSON-lines artifact: checks the header line, returns the records. A malformed line
 // is a FormatError with its line number.

@@ -44,7 +44,7 @@ std::string UnknownConfigKeyMessage(const CLI::App& app, const std::string& what
 // existing path is an input.
 bool IsOutputOption(const std::string& name) {
   for (const char* o : {"output", "details", "matches", "sr-poses", "nn-poses", "poses", "pictures",
-                        "match-pictures", "output-dir", "json"}) {
+                        "match-pictures", "output-dir", "json", "write-geo-origin"}) {
     if (name == o) return true;
   }
   return false;

@@ -168,6 +168,8 @@ void DatasetInfoOptions::Check() const {
   CheckOption(!dataset.empty(), "--dataset is required");
   CheckOption(max_depth_maps >= 0, "--max-depth-maps must be >= 0");
   CheckOption(json.empty() || !fs::is_directory(json), "--json must name a file, not a folder");
+  CheckOption(write_geo_origin.empty() || !fs::is_directory(write_geo_origin),
+              "--write-geo-origin must name a file, not a folder");
 }
 
 void AddDatasetInfoOptions(CLI::App& app, DatasetInfoOptions* o) {
@@ -176,6 +178,9 @@ void AddDatasetInfoOptions(CLI::App& app, DatasetInfoOptions* o) {
       ->required();
   AddDatasetPartOptions(app, &o->parts);
   app.add_option("--json", o->json, "also write the summary as JSON to this file");
+  app.add_option("--write-geo-origin", o->write_geo_origin,
+                 "write the geo origin the stages use (file, --geo-origin or derived from GNSS) "
+                 "to this geo_origin.json; nothing when the dataset has none");
   app.add_flag("--skip-file-check", o->skip_file_check,
                "do not check that every record's file exists (faster on huge datasets)");
   app.add_flag("--depth-stats", o->depth_stats, "read depth maps: valid-pixel fraction and range");
@@ -320,6 +325,18 @@ int RunDatasetInfo(const DatasetInfoOptions& options, const nlohmann::json& reso
     provenance.SetCount("images_mapping", dataset.mapping.records_camera.size());
     provenance.SetCount("images_query", dataset.query ? dataset.query->records_camera.size() : 0);
     provenance.WriteFor(options.json);
+  }
+  if (!options.write_geo_origin.empty()) {
+    if (dataset.geo_origin) {
+      WriteGeoOrigin(options.write_geo_origin, *dataset.geo_origin);
+      VLOC_LOG(Info) << "geo origin (" << NameOf(GeoOriginSources(), dataset.geo_origin_source)
+                     << ") written to " << options.write_geo_origin.string();
+    } else {
+      std::error_code ec;
+      fs::remove(options.write_geo_origin, ec);  // a stale one would name a frame the data lacks
+      VLOC_LOG(Info) << "no geo origin (no geo_origin.json, no GNSS records): "
+                     << options.write_geo_origin.string() << " not written";
+    }
   }
   return kExitOk;
 }

@@ -7,7 +7,9 @@
 //
 // Reads:  <dataset>/{mapping,query}/sensors/*.txt, <dataset>/geo_origin.json, record files.
 // Writes: stdout (text), and with --json FILE the summary (format vloc.dataset_info 1) plus
-//         its provenance sidecar.
+//         its provenance sidecar; with --write-geo-origin FILE the geo origin the stages use
+//         (the dataset's geo_origin.json, --geo-origin, or the one derived from GNSS) as a
+//         geo_origin.json that every later stage of a run reads back (--geo-origin FILE).
 
 #include <filesystem>
 #include <string>
@@ -28,6 +30,9 @@ struct DatasetInfoOptions {
   DatasetParts parts;  // --mapping-part, --query-part
   // Optional JSON summary output (written atomically, with a provenance sidecar).
   std::filesystem::path json;
+  // Optional: the resolved geo origin written here (nothing, and a stale file removed, when
+  // the dataset has none), so that every stage of a run uses the one recorded in its folder.
+  std::filesystem::path write_geo_origin;
   // Skip checking that every record's file exists under sensors/records_data/.
   bool skip_file_check = false;
   // Read depth maps to measure the fraction of pixels with depth and the depth range.

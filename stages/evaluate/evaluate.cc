@@ -7,6 +7,7 @@
 #include <iomanip>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -49,6 +50,9 @@ struct Method {
   std::string label;
   fs::path poses;
   std::vector<QueryError> errors;
+  // Per entry of `errors`: the mean reprojection error in pixels (inf: not localized, or a
+  // point behind the camera or outside the camera model's domain; NaN: no reference points).
+  std::vector<double> reprojection_px;
   int unknown = 0;               // estimates for names without a reference
   int matched_by_file_name = 0;  // estimates named by a bare file name or camera/file
 };
@@ -85,6 +89,70 @@ std::vector<NamedPose> LoadReference(const EvaluateOptions& o, std::string* sour
   }
   *source = (d.QueryRoot() / "sensors" / "trajectories.txt").string();
   return out;
+}
+
+// The reprojection error's reference (thesis Sec. 3.5.1, Tab. 3.3): per query its reference
+// 2D-3D correspondences and its camera.
+struct ReprojectionReference {
+  std::string source;
+  std::map<std::string, std::vector<ReferencePoint>> points;
+  std::map<std::string, Camera> cameras;  // per query with points
+};
+
+std::optional<ReprojectionReference> LoadReprojectionReference(const EvaluateOptions& o) {
+  fs::path path = o.reference_points;
+  if (path.empty()) {
+    if (o.dataset.empty()) return std::nullopt;
+    path = o.dataset / "ground_truth" / "query_points.txt";
+    if (!fs::exists(path)) return std::nullopt;
+  }
+  ReprojectionReference ref;
+  ref.source = path.string();
+  ref.points = ReadReferencePoints(path);
+  const KaptureDataset d = ReadKaptureDataset(o.dataset, o.parts);
+  if (!d.query) throw Error(o.dataset.string() + ": no query part, so no query cameras");
+  for (const KaptureRecord& r : d.query->records_camera) {
+    if (!ref.points.count(r.path)) continue;
+    const auto sensor = d.query->sensors.find(r.device_id);
+    if (sensor == d.query->sensors.end() || !sensor->second.camera) {
+      throw Error(r.path + ": its sensor '" + r.device_id +
+                  "' has no perspective camera model, so no reprojection error");
+    }
+    ref.cameras.emplace(r.path, *sensor->second.camera);
+  }
+  for (const auto& [name, list] : ref.points) {
+    if (!ref.cameras.count(name))
+      throw Error(path.string() + ": query '" + name + "' is not an image of the query part");
+  }
+  return ref;
+}
+
+// The mean distance between the reference pixels and their world points projected at
+// `estimate`; infinity when a point falls behind the camera (or outside its model's domain).
+double MeanReprojectionError(const std::vector<ReferencePoint>& points, const Camera& camera,
+                             const Rigid3d& estimate) {
+  double sum = 0;
+  for (const ReferencePoint& p : points) {
+    const Eigen::Vector3d in_cam = estimate * p.world;
+    if (!(in_cam.z() > 0)) return INFINITY;
+    const std::optional<Eigen::Vector2d> pixel = camera.Project(in_cam);
+    if (!pixel) return INFINITY;
+    sum += (*pixel - p.pixel).norm();
+  }
+  return sum / static_cast<double>(points.size());
+}
+
+void AddReprojectionErrors(const ReprojectionReference& ref, Method* m) {
+  for (const QueryError& e : m->errors) {
+    auto it = ref.points.find(e.name);
+    if (it == ref.points.end() || it->second.empty())
+      m->reprojection_px.push_back(NAN);
+    else if (!e.localized)
+      m->reprojection_px.push_back(INFINITY);
+    else
+      m->reprojection_px.push_back(
+          MeanReprojectionError(it->second, ref.cameras.at(e.name), e.estimate));
+  }
 }
 
 cv::Mat Thumbnail(const fs::path& image, int width) {
@@ -204,13 +272,19 @@ nlohmann::json MethodTables(const std::vector<Method>& methods,
   for (const char* h : {"median °", "localized"}) recall_table.header.push_back(h);
   report->quantiles.header = {"method",  "pos 25%", "pos 50%", "pos 75%",
                               "rot 25%", "rot 50%", "rot 75%"};
+  const bool reprojection = !methods.empty() && !methods[0].reprojection_px.empty();
+  if (reprojection)
+    for (const char* h : {"reproj 25% px", "reproj 50% px", "reproj 75% px"})
+      report->quantiles.header.push_back(h);
   nlohmann::json json_methods = nlohmann::json::array();
   std::ostringstream csv;
-  csv << "method,query,localized,position_m,rotation_deg,position_3d_m\n";
+  csv << "method,query,localized,position_m,rotation_deg,position_3d_m"
+      << (reprojection ? ",reprojection_px" : "") << "\n";
   for (const Method& m : methods) {
-    std::vector<double> pos, pos3, rot;
+    std::vector<double> pos, pos3, rot, reproj;
     int localized = 0;
-    for (const QueryError& e : m.errors) {
+    for (size_t i = 0; i < m.errors.size(); ++i) {
+      const QueryError& e = m.errors[i];
       pos.push_back(e.position_m);
       pos3.push_back(e.position_3d_m);
       rot.push_back(e.rotation_deg);
@@ -218,7 +292,13 @@ nlohmann::json MethodTables(const std::vector<Method>& methods,
       csv << m.label << "," << e.name << "," << (e.localized ? 1 : 0) << ","
           << (e.localized ? FormatDouble(e.position_m) : "inf") << ","
           << (e.localized ? FormatDouble(e.rotation_deg) : "inf") << ","
-          << (e.localized ? FormatDouble(e.position_3d_m) : "inf") << "\n";
+          << (e.localized ? FormatDouble(e.position_3d_m) : "inf");
+      if (reprojection) {
+        const double r = m.reprojection_px[i];
+        if (!std::isnan(r)) reproj.push_back(r);
+        csv << "," << (std::isnan(r) ? "" : std::isinf(r) ? "inf" : FormatDouble(r));
+      }
+      csv << "\n";
     }
     std::vector<std::string> row = {m.label};
     nlohmann::json recalls = nlohmann::json::array();
@@ -232,10 +312,16 @@ nlohmann::json MethodTables(const std::vector<Method>& methods,
     row.push_back(Fixed(Quantile(rot, 0.5), 2));
     row.push_back(std::to_string(localized) + "/" + std::to_string(m.errors.size()));
     recall_table.rows.push_back(row);
-    report->quantiles.rows.push_back({m.label, Fixed(Quantile(pos, 0.25), 2),
-                                      Fixed(Quantile(pos, 0.5), 2), Fixed(Quantile(pos, 0.75), 2),
-                                      Fixed(Quantile(rot, 0.25), 2), Fixed(Quantile(rot, 0.5), 2),
-                                      Fixed(Quantile(rot, 0.75), 2)});
+    std::vector<std::string> quantile_row = {m.label,
+                                             Fixed(Quantile(pos, 0.25), 2),
+                                             Fixed(Quantile(pos, 0.5), 2),
+                                             Fixed(Quantile(pos, 0.75), 2),
+                                             Fixed(Quantile(rot, 0.25), 2),
+                                             Fixed(Quantile(rot, 0.5), 2),
+                                             Fixed(Quantile(rot, 0.75), 2)};
+    if (reprojection)
+      for (double q : {0.25, 0.5, 0.75}) quantile_row.push_back(Fixed(Quantile(reproj, q), 1));
+    report->quantiles.rows.push_back(quantile_row);
     json_methods.push_back({{"label", m.label},
                             {"poses", m.poses.string()},
                             {"queries", m.errors.size()},
@@ -252,6 +338,12 @@ nlohmann::json MethodTables(const std::vector<Method>& methods,
                             {"rotation_quantiles_deg",
                              {FiniteOrNull(Quantile(rot, 0.25)), FiniteOrNull(Quantile(rot, 0.5)),
                               FiniteOrNull(Quantile(rot, 0.75))}}});
+    if (reprojection) {
+      json_methods.back()["reprojection_quantiles_px"] = {FiniteOrNull(Quantile(reproj, 0.25)),
+                                                          FiniteOrNull(Quantile(reproj, 0.5)),
+                                                          FiniteOrNull(Quantile(reproj, 0.75))};
+      json_methods.back()["reprojection_queries"] = reproj.size();
+    }
   }
   *csv_text = csv.str();
   return json_methods;
@@ -369,6 +461,8 @@ void EvaluateOptions::Check() const {
   CheckOption(!methods.empty(), "at least one --method LABEL=POSES is required");
   CheckOption(!reference.empty() || !dataset.empty(), "--reference or --dataset is required");
   CheckOption(!output_dir.empty(), "--output-dir is required");
+  CheckOption(reference_points.empty() || !dataset.empty(),
+              "--reference-points needs --dataset (the query cameras)");
   CheckOption(examples >= 0, "--examples must be >= 0");
   ParseThresholds(thresholds);
 }
@@ -378,6 +472,9 @@ void AddEvaluateOptions(CLI::App& app, EvaluateOptions* o) {
       ->required();
   app.add_option("--reference", o->reference, "reference poses (default: from --dataset)");
   app.add_option("--dataset", o->dataset, "dataset root (reference poses, example images)");
+  app.add_option("--reference-points", o->reference_points,
+                 "reference 2D-3D correspondences of the queries for the reprojection error "
+                 "(vloc.reference_points; default: the dataset's ground_truth/query_points.txt)");
   AddDatasetPartOptions(app, &o->parts);
   app.add_option("--thresholds", o->thresholds, "outdoor | indoor | ltvl | \"M,DEG;M,DEG\"")
       ->capture_default_str();
@@ -404,7 +501,34 @@ int RunEvaluate(const EvaluateOptions& options, const nlohmann::json& resolved_o
   if (reference.empty()) throw Error(report.reference + ": no reference poses");
   provenance.AddInput(report.reference);
   std::vector<fs::path> run_dirs = options.run_dirs;
-  const std::vector<Method> methods = LoadMethods(options, reference, &provenance, &run_dirs);
+  std::vector<Method> methods = LoadMethods(options, reference, &provenance, &run_dirs);
+  const std::optional<ReprojectionReference> reprojection = LoadReprojectionReference(options);
+  if (reprojection) {
+    provenance.AddInput(reprojection->source);
+    size_t with_points = 0, total_points = 0;
+    std::vector<double> counts;
+    for (const NamedPose& r : reference) {
+      auto it = reprojection->points.find(r.name);
+      if (it == reprojection->points.end() || it->second.empty()) continue;
+      ++with_points;
+      total_points += it->second.size();
+      counts.push_back(static_cast<double>(it->second.size()));
+    }
+    for (Method& m : methods) AddReprojectionErrors(*reprojection, &m);
+    report.quantile_note =
+        "Reprojection error (thesis Tab. 3.3): per query, the mean distance in pixels between "
+        "its reference 2D-3D correspondences' pixels and their 3D points projected at the "
+        "estimated pose; quantiles over the " +
+        std::to_string(with_points) + " of " + std::to_string(reference.size()) +
+        " queries that have correspondences (" + std::to_string(total_points) + " points, median " +
+        Fixed(Quantile(counts, 0.5), 0) + " per query, from " + reprojection->source +
+        "). Unlocalized queries, and estimates with a point behind the camera, count as "
+        "infinite.";
+  } else {
+    report.quantile_note =
+        "No reprojection error: no reference 2D-3D correspondences (--reference-points, or "
+        "the dataset's ground_truth/query_points.txt).";
+  }
   const fs::path& out = options.output_dir;
   fs::create_directories(out);
 
@@ -447,6 +571,8 @@ int RunEvaluate(const EvaluateOptions& options, const nlohmann::json& resolved_o
   written.files.push_back(json_path);
   WriteJsonArtifact(json_path, kEvaluationFormat,
                     {{"reference", report.reference},
+                     {"reference_points", reprojection ? nlohmann::json(reprojection->source)
+                                                       : nlohmann::json(nullptr)},
                      {"position_2d", options.position_2d},
                      {"methods", json_methods},
                      {"stages", json_costs}});

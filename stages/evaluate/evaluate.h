@@ -8,7 +8,9 @@
 // Reads:  --method LABEL=POSES (repeatable; vloc.poses or the bare benchmark format),
 //         --reference POSES or --dataset (its ground_truth/query_poses.txt, else the query
 //         kapture's trajectories), --run-dir (where the stages' *.prov.json are; default: the
-//         folders of the pose files).
+//         folders of the pose files), --reference-points (2D-3D correspondences of the
+//         queries at their reference poses for the reprojection error of thesis Tab. 3.3;
+//         default: the dataset's ground_truth/query_points.txt when it exists).
 // Writes: in --output-dir: evaluation.json (vloc.evaluation, written last), table.md, table.txt,
 //         errors.csv,
 //         cdf_position.png, cdf_orientation.png, report.md, report.html, and the provenance
@@ -27,6 +29,8 @@ namespace vloc {
 struct EvaluateOptions {
   std::vector<std::string> methods;  // "LABEL=POSES" or "POSES" (label = file name)
   std::filesystem::path reference;
+  // vloc.reference_points (text_artifacts.h); needs --dataset for the query cameras.
+  std::filesystem::path reference_points;
   std::filesystem::path dataset;  // reference poses and images for the examples
   DatasetParts parts;             // --mapping-part, --query-part
   std::string thresholds = "outdoor";

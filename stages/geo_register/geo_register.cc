@@ -25,7 +25,18 @@ namespace fs = std::filesystem;
 struct Geotag {
   std::optional<Eigen::Vector3d> position;  // local geo frame
   std::optional<Rigid3d> pose;              // known cam_from_world (orientation for gravity)
+  std::optional<Eigen::Vector3d> up;        // up in the camera frame, from an accelerometer
 };
+
+// Gravity in model coordinates from accelerometer readings: each camera's up (camera frame)
+// turned into the model frame by its cam_from_model rotation; minus their normalized mean.
+Eigen::Vector3d AccelerometerGravity(const std::vector<Eigen::Quaterniond>& cam_from_model,
+                                     const std::vector<Eigen::Vector3d>& up_in_camera) {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (size_t i = 0; i < cam_from_model.size(); ++i)
+    sum += cam_from_model[i].conjugate() * up_in_camera[i];
+  return -sum.normalized();
+}
 
 // COLMAP's model_aligner on the model's cameras (the peer baseline): returns the query's
 // pose in the geo frame, or nullopt with `message` set.
@@ -92,10 +103,16 @@ std::optional<Rigid3d> RegisterToGeotags(const nlohmann::json& rec,
                                          std::string* why) {
   std::vector<Eigen::Vector3d> src, dst;
   std::vector<Eigen::Quaterniond> cam_from_model, cam_from_world, all_cam_from_model;
+  std::vector<Eigen::Quaterniond> accel_cam_from_model;
+  std::vector<Eigen::Vector3d> accel_up;
   for (const nlohmann::json& cam : rec.at("database")) {
     const Rigid3d m = PoseFromJson(cam.at("cam_from_frame"));
     all_cam_from_model.push_back(m.rotation);
     auto t = tags.find(cam.at("image").get<std::string>());
+    if (t != tags.end() && t->second.up) {
+      accel_cam_from_model.push_back(m.rotation);
+      accel_up.push_back(*t->second.up);
+    }
     if (t == tags.end() || !t->second.position) continue;
     src.push_back(CameraCenter(m));
     dst.push_back(*t->second.position);
@@ -108,16 +125,25 @@ std::optional<Rigid3d> RegisterToGeotags(const nlohmann::json& rec,
   GeoRegisterOptions ro = registration;
   Eigen::Vector3d gravity(0, 0, -1);
   if (ro.model == GeoModel::k5Dof) {
-    if (!cam_from_model.empty() && gravity_source != GravitySource::kUpright) {
+    const bool any = gravity_source == GravitySource::kAuto;
+    if (!cam_from_model.empty() && (any || gravity_source == GravitySource::kKnown)) {
       gravity = MedianGravity(cam_from_model, cam_from_world);
       (*detail)["gravity_source"] = "database_orientations";
-    } else if (gravity_source != GravitySource::kKnown) {
+    } else if (!accel_up.empty() && (any || gravity_source == GravitySource::kAccelerometer)) {
+      gravity = AccelerometerGravity(accel_cam_from_model, accel_up);
+      (*detail)["gravity_source"] = "accelerometer";
+      (*detail)["accelerometer_cameras"] = static_cast<int>(accel_up.size());
+    } else if (any || gravity_source == GravitySource::kUpright) {
       all_cam_from_model.push_back(PoseFromJson(rec.at("query").at("cam_from_frame")).rotation);
       gravity = UprightGravity(all_cam_from_model);
       (*detail)["gravity_source"] = "upright_prior";
     } else {
-      ro.model = GeoModel::k7Dof;  // no known orientation: no gravity
-      (*detail)["note"] = "no database orientation known: 7DoF instead of 5DoF (--gravity known)";
+      ro.model = GeoModel::k7Dof;  // the asked-for source has nothing here: no gravity
+      (*detail)["note"] = gravity_source == GravitySource::kKnown
+                              ? "no database orientation known: 7DoF instead of 5DoF "
+                                "(--gravity known)"
+                              : "no accelerometer record for the model's database images: "
+                                "7DoF instead of 5DoF (--gravity accelerometer)";
     }
   }
   Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();
@@ -149,6 +175,7 @@ std::optional<Rigid3d> RegisterToGeotags(const nlohmann::json& rec,
 const NameTable<GravitySource>& GravitySourceNames() {
   static const NameTable<GravitySource> table = {{"auto", GravitySource::kAuto},
                                                  {"known", GravitySource::kKnown},
+                                                 {"accelerometer", GravitySource::kAccelerometer},
                                                  {"upright", GravitySource::kUpright}};
   return table;
 }
@@ -181,8 +208,8 @@ void AddGeoRegisterOptions(CLI::App& app, GeoRegisterStageOptions* o) {
                  "gravity known (yaw, scale, translation), a full similarity, or the rotation "
                  "known from the database orientations (scale, translation)");
   AddNamedOption(app, "--gravity", &o->gravity, GravitySourceNames(),
-                 "5dof: gravity from known database orientations, the upright prior where "
-                 "none is known (auto), or either alone");
+                 "5dof: gravity from known database orientations, else from accelerometer "
+                 "records, else the upright prior (auto), or one of them alone");
   app.add_option("--threshold-m", o->registration.threshold_m, "LO-RANSAC inlier threshold, m")
       ->capture_default_str();
   app.add_option("--max-iterations", o->registration.max_iterations, "LO-RANSAC iterations")
@@ -215,8 +242,18 @@ int RunGeoRegister(GeoRegisterStageOptions options, const nlohmann::json& resolv
   }
   const KaptureDataset dataset = ReadKaptureDataset(options.dataset, options.parts);
   std::map<std::string, Geotag> tags;
+  int accel_rejected = 0;
+  const std::map<std::string, Eigen::Vector3d> up =
+      dataset.mapping.UpInCameraByImage(&accel_rejected);
+  if (!dataset.mapping.records_accelerometer.empty()) {
+    VLOC_LOG(Info) << "accelerometer: up directions for " << up.size() << " database images"
+                   << (accel_rejected ? " (" + std::to_string(accel_rejected) +
+                                            " readings not within 20% of g left out)"
+                                      : std::string());
+  }
   for (const KaptureRecord& r : dataset.mapping.records_camera) {
     Geotag t;
+    if (auto u = up.find(r.path); u != up.end()) t.up = u->second;
     t.pose = dataset.mapping.SensorFromWorld(r.timestamp, r.device_id);
     if (auto p = PositionOfImage(dataset.mapping, r, dataset.geo_origin)) t.position = p->local;
     tags[r.path] = t;

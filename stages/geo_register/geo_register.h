@@ -35,8 +35,8 @@ namespace vloc {
 enum class GeoEngine { kVloc, kColmap };
 const NameTable<GeoEngine>& GeoEngineNames();  // vloc, colmap
 
-enum class GravitySource { kAuto, kKnown, kUpright };
-const NameTable<GravitySource>& GravitySourceNames();  // auto, known, upright
+enum class GravitySource { kAuto, kKnown, kAccelerometer, kUpright };
+const NameTable<GravitySource>& GravitySourceNames();  // auto, known, accelerometer, upright
 
 struct GeoRegisterStageOptions {
   std::filesystem::path models;
@@ -52,9 +52,11 @@ struct GeoRegisterStageOptions {
   double max_jump_m = 50;
   GeoRegisterOptions registration;
   // 5dof's gravity in the model frame (--gravity):
-  //   auto     from the database cameras of known orientation (MedianGravity), else the upright
-  //            prior;
+  //   auto     from the database cameras of known orientation (MedianGravity), else from
+  //            the accelerometer records taken with them (kapture records_accelerometer.txt),
+  //            else the upright prior;
   //   known    from known orientations only; none known: 7DoF instead (noted);
+  //   accelerometer  from accelerometer records only; none: 7DoF instead (noted);
   //   upright  the upright prior always (UprightGravity: the mean image-down axis of the
   //            model's cameras, as hand-held and vehicle photos are taken upright — COLMAP's
   //            model_orientation_aligner makes the same assumption).

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <memory>
 #include <fstream>
+#include <map>
 #include <mutex>
 #include <set>
 #include <sstream>
@@ -125,6 +126,7 @@ void WriteDatasetFiles(const fs::path& root, const GeneratedScene& scene,
   Kapture query;
   std::vector<NamedPose> reference, database_truth;
   Random gps_noise(DeriveSeed(options.seed, 0x6e55));
+  Random accel_noise(DeriveSeed(options.seed, 0xacce1));
   const DatabaseNoise db_noise(options);
   for (const View& v : scene.views) {
     Kapture& k = v.part == ViewPart::kMapping ? dataset.mapping : query;
@@ -143,6 +145,22 @@ void WriteDatasetFiles(const fs::path& root, const GeneratedScene& scene,
       if (!k.sensors.count("gnss"))
         k.sensors["gnss"] = {"gnss", "", "gnss", {"EPSG:4326"}, std::nullopt};
       k.rigs[rig]["gnss"] = Rigid3d();
+      if (options.accelerometer_sigma_deg >= 0) {
+        // At rest the specific force points up: the true up in the camera frame, tilted about
+        // a random horizontal axis, times g. The rig's accelerometer is aligned with its camera.
+        if (!k.sensors.count("accelerometer"))
+          k.sensors["accelerometer"] = {"accelerometer", "", "accelerometer", {}, std::nullopt};
+        k.rigs[rig]["accelerometer"] = Rigid3d();
+        const double axis_angle = accel_noise.Uniform(0, 2 * M_PI);
+        const double tilt = accel_noise.Normal(0, options.accelerometer_sigma_deg) * M_PI / 180;
+        const Eigen::Vector3d up_world =
+            Eigen::AngleAxisd(tilt,
+                              Eigen::Vector3d(std::cos(axis_angle), std::sin(axis_angle), 0)) *
+            Eigen::Vector3d::UnitZ();
+        const Eigen::Vector3d reading = 9.80665 * (v.cam_from_world.rotation * up_world);
+        k.records_accelerometer.push_back(
+            {v.timestamp, "accelerometer", reading.x(), reading.y(), reading.z()});
+      }
       const LatLonAlt geo = origin.Wgs84FromLocal(centre);
       k.records_gnss.push_back(
           {v.timestamp, "gnss", geo.longitude_deg, geo.latitude_deg, geo.altitude_m, 0, 0});
@@ -201,6 +219,8 @@ nlohmann::json GenerationParameters(const SynthOptions& options) {
       {"vloc_version", VersionString()}};
   if (options.depth_format != DepthFormat::kPng)
     parameters["depth_format"] = NameOf(DepthFormatNames(), options.depth_format);
+  if (options.accelerometer_sigma_deg >= 0)
+    parameters["accelerometer_sigma_deg"] = options.accelerometer_sigma_deg;
   return parameters;
 }
 
@@ -216,6 +236,9 @@ void WriteReadme(const fs::path& root, const GeneratedScene& scene, const SynthO
                 ? " --db-gps-sigma-m " + FormatDouble(options.db_gps_sigma_m) +
                       " --db-heading-sigma-deg " + FormatDouble(options.db_heading_sigma_deg) +
                       " --db-tilt-sigma-deg " + FormatDouble(options.db_tilt_sigma_deg)
+                : std::string())
+        << (options.accelerometer_sigma_deg >= 0
+                ? " --accelerometer-sigma-deg " + FormatDouble(options.accelerometer_sigma_deg)
                 : std::string())
         << " --output <folder>\n\n"
         << "The same command gives byte-identical files.\n\n"
@@ -242,6 +265,9 @@ void WriteReadme(const fs::path& root, const GeneratedScene& scene, const SynthO
         << "; no poses |\n"
         << "| `ground_truth/query_poses.txt` | exact reference poses of the queries (vloc.poses, "
            "cam_from_world) |\n"
+        << "| `ground_truth/query_points.txt` | reference 2D-3D correspondences of the queries "
+           "(vloc.reference_points: the scene point at the centre of each cell of a 16 x 12 "
+           "grid), for vloc-evaluate's reprojection error |\n"
         << (scene.label_classes.empty()
                 ? std::string()
                 : "| `query/normals/`, `query/labels/` | exact per-pixel surface normals (16-bit "
@@ -275,6 +301,36 @@ void WriteContactSheet(const fs::path& root, const GeneratedScene& scene) {
   place(db, 0);
   place(queries, 2);
   WriteImage(root / "contact_sheet.jpg", sheet, 90);
+}
+
+// Reference 2D-3D correspondences of the queries, for vloc-evaluate's reprojection error
+// (thesis Sec. 3.5.1, Tab. 3.3): the scene point seen at the centre of each cell of a 16 x 12
+// grid, ray cast in the query-time scene at the query's true pose; cells that see the sky
+// have none. The thesis uses the correspondences of its reference SfM; a grid covers the image
+// evenly and does not depend on a feature detector.
+void WriteQueryReferencePoints(const fs::path& root, const GeneratedScene& scene) {
+  constexpr int kColumns = 16, kRows = 12;
+  std::map<std::string, std::vector<ReferencePoint>> points;
+  std::unique_ptr<RayCaster> caster;
+  for (const View& v : scene.views) {
+    if (v.part != ViewPart::kQuery) continue;
+    if (!caster) caster = std::make_unique<RayCaster>(scene.query_mesh);
+    const Eigen::Matrix3d world_from_cam = v.cam_from_world.rotation.toRotationMatrix().transpose();
+    const Eigen::Vector3d centre = CameraCenter(v.cam_from_world);
+    std::vector<ReferencePoint>& list = points[v.name];
+    for (int row = 0; row < kRows; ++row) {
+      for (int column = 0; column < kColumns; ++column) {
+        const Eigen::Vector2d pixel((column + 0.5) * v.camera.width / kColumns,
+                                    (row + 0.5) * v.camera.height / kRows);
+        const Eigen::Vector3d ray_cam = v.camera.Unproject(pixel);
+        if (!ray_cam.allFinite()) continue;
+        const Eigen::Vector3d ray = (world_from_cam * ray_cam).normalized();
+        const RayCaster::Hit hit = caster->Cast(centre, ray);
+        if (hit.triangle >= 0) list.push_back({pixel, centre + hit.distance * ray});
+      }
+    }
+  }
+  if (!points.empty()) WriteReferencePoints(root / "ground_truth" / "query_points.txt", points);
 }
 
 }  // namespace
@@ -349,6 +405,8 @@ void SynthOptions::Check() const {
               "--db-gps-sigma-m must be in [0, 1000], --db-heading-sigma-deg and "
               "--db-tilt-sigma-deg in [0, 90]");
   CheckOption(threads >= 0 && threads <= 256, "--threads must be 0..256");
+  CheckOption(std::isfinite(accelerometer_sigma_deg) && accelerometer_sigma_deg <= 90,
+              "--accelerometer-sigma-deg must be <= 90 (negative: no accelerometer)");
   CheckOption(std::abs(origin_latitude) <= 80 && std::abs(origin_longitude) <= 180,
               "--origin-latitude/--origin-longitude must lie in UTM's domain (|lat| <= 80)");
   if (!overwrite && IsNonEmptyDirectory(output)) {
@@ -390,6 +448,10 @@ void AddSynthOptions(CLI::App& app, SynthOptions* o) {
   app.add_option("--db-tilt-sigma-deg", o->db_tilt_sigma_deg,
                  "database geotag noise: pitch and roll sigma, degrees (default: street 1, "
                  "others 0)")
+      ->capture_default_str();
+  app.add_option("--accelerometer-sigma-deg", o->accelerometer_sigma_deg,
+                 "database rigs carry an accelerometer whose up is tilted by this sigma, "
+                 "degrees (negative: none)")
       ->capture_default_str();
   app.add_option("--origin-latitude", o->origin_latitude, "latitude of the local origin, degrees")
       ->capture_default_str();
@@ -591,6 +653,7 @@ int RunSynth(const SynthOptions& options, const nlohmann::json& resolved_options
   if (const int stale = RemoveStaleTemporaries(partial)) {
     VLOC_LOG(Info) << "removed " << stale << " temporary files left by an interrupted run";
   }
+  WriteQueryReferencePoints(partial, scene);
   WriteReadme(partial, scene, options, counts);
   WriteContactSheet(partial, scene);
   fs::remove_all(state);

@@ -65,6 +65,10 @@ struct SynthOptions {
   double db_gps_sigma_m = -1;
   double db_heading_sigma_deg = -1;
   double db_tilt_sigma_deg = -1;
+  // >= 0: the database rigs also carry an accelerometer (kapture records_accelerometer.txt)
+  // whose reading at each photo is the true up direction, tilted by this sigma (degrees), times
+  // g: the gravity source of real phone captures. Negative: none.
+  double accelerometer_sigma_deg = -1;
   // World position of the local frame's origin (WGS84 degrees, metres).
   double origin_latitude = 37.7749;
   double origin_longitude = -122.4194;

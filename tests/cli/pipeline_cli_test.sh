@@ -32,6 +32,24 @@ best=$(awk -F, '$1 == "SR-SfM-init" && $3 == 1 {print $4}' "$RUN/report/errors.c
 CHECKS=$((CHECKS + 1)); awk "BEGIN{exit !(${best:-99} < 0.1)}" || fail "best SfM-init position error ${best:-?} m"
 CHECKS=$((CHECKS + 1)); grep -q '"source":"fallback_SR"' "$RUN/densevlad/lr-sfm.5dof.details.jsonl" || fail "fallback not recorded"
 CHECKS=$((CHECKS + 1)); grep -q '"reason":"' "$RUN/densevlad/lr-sfm.5dof.details.jsonl" || fail "fallback reason not recorded"
+# The reprojection error (thesis Tab. 3.3) against the dataset's reference points: exact at the
+# reference poses, a few pixels for SfM-init's best query; a malformed points file is a one-line
+# error naming it.
+expect_contains "$(cat "$RUN/report/report.md")" "reproj 50% px" "reprojection quantiles reported"
+expect_exit 0 "$EVALUATE" --dataset "$WORK/data/city-tiny" -o "$WORK/eval-gt" \
+  -m "GT=$WORK/data/city-tiny/ground_truth/query_poses.txt"
+worst=$(awk -F, 'NR > 1 {print $7}' "$WORK/eval-gt/errors.csv" | sort -g | tail -1)
+CHECKS=$((CHECKS + 1)); awk "BEGIN{exit !(${worst:-99} < 1e-6)}" || fail "reprojection at the reference poses ${worst:-?} px"
+best=$(awk -F, '$1 == "SR-SfM-init" && $3 == 1 {print $7}' "$RUN/report/errors.csv" | sort -g | head -1)
+CHECKS=$((CHECKS + 1)); awk "BEGIN{exit !(${best:-99} < 2)}" || fail "best SfM-init reprojection error ${best:-?} px"
+printf '# vloc format: vloc.reference_points 1\nquery/q0000.jpg 1 2 3\n' >"$WORK/bad-points.txt"
+expect_exit 1 "$EVALUATE" --dataset "$WORK/data/city-tiny" -o "$WORK/eval-bad" \
+  -m "GT=$WORK/data/city-tiny/ground_truth/query_poses.txt" --reference-points "$WORK/bad-points.txt"
+expect_lines "$ERR" 1 "bad reference points: one line"
+expect_contains "$ERR" "bad-points.txt" "bad reference points named"
+# The run's geo origin is written into the run folder and every stage reads it from there.
+CHECKS=$((CHECKS + 1)); cmp -s "$RUN/geo_origin.json" "$WORK/data/city-tiny/geo_origin.json" || fail "run geo origin differs from the dataset's"
+CHECKS=$((CHECKS + 1)); grep -q "$RUN/geo_origin.json" "$RUN/densevlad/rerank.txt.prov.json" 2>/dev/null || grep -rq "$RUN/geo_origin.json" "$RUN/densevlad/" || fail "stages do not read the run's geo origin"
 LR="$BIN/local_reconstruct/vloc-local-reconstruct"
 LR_ARGS=(--dataset "$WORK/data/city-tiny" --pairs "$RUN/densevlad/rerank.txt"
          --query-features "$RUN/sift-query.h5" --database-features "$RUN/sift-mapping.h5"

@@ -461,6 +461,52 @@ void CheckP3pRegistrarAndGeoRegistration(const Chain& c) {
     if (preset == "colmap") EXPECT_GE(accurate, 1) << "model_aligner: " << from_models;
     if (preset == "5dof") EXPECT_GE(from_models, 1) << "5dof registered no model";
   }
+
+  // A database with positions from GNSS only (no trajectories, so no known orientation) and a
+  // phone accelerometer per rig (kapture records_accelerometer.txt): 5dof takes gravity from
+  // the accelerometer and is as accurate; --gravity known has none and falls back to 7DoF,
+  // saying so. geo-register reads the sensors files only, so they alone are copied.
+  const fs::path accel_dataset = c.dir.path() / "accel-dataset";
+  Kapture mapping = ReadKapture(c.data / "mapping");
+  for (const KaptureRecord& r : mapping.records_camera) {
+    const Rigid3d pose = *mapping.SensorFromWorld(r.timestamp, r.device_id);
+    const std::string rig = mapping.RigOf(r.device_id);
+    ASSERT_FALSE(rig.empty()) << r.path;
+    mapping.rigs[rig]["accelerometer"] = Rigid3d();
+    const Eigen::Vector3d reading = pose.rotation * Eigen::Vector3d(0, 0, 9.81);
+    mapping.records_accelerometer.push_back(
+        {r.timestamp, "accelerometer", reading.x(), reading.y(), reading.z()});
+  }
+  mapping.sensors["accelerometer"] = {"accelerometer", "",          "accelerometer", {},
+                                      std::nullopt,    std::nullopt};
+  mapping.trajectories.clear();
+  WriteKapture(accel_dataset / "mapping", mapping);
+  fs::copy_file(c.data / "geo_origin.json", accel_dataset / "geo_origin.json");
+  for (const char* gravity : {"auto", "known"}) {
+    const std::string out = c.out(std::string("geo-accel-") + gravity + ".txt");
+    ASSERT_EQ(
+        RunWith(AddGeoRegisterOptions, RunGeoRegister,
+                {"--config", Preset("geo-register", "5dof"), "--models", c.out("lr-sfm.jsonl"),
+                 "--dataset", accel_dataset.string(), "--fallback-poses", c.out("rerank.sr.txt"),
+                 "--gravity", gravity, "-o", out, "--details", out + ".jsonl"}),
+        0);
+    std::map<std::string, Rigid3d> poses;
+    for (const NamedPose& p : ReadPoses(out)) poses[p.name] = p.cam_from_world;
+    int from_models = 0;
+    for (const nlohmann::json& d : ReadJsonLines(out + ".jsonl", kQueryDetailsFormat)) {
+      if (d.at("source") != "local_model") continue;
+      ++from_models;
+      const std::string name = d.at("name");
+      if (std::string(gravity) == "auto") {
+        EXPECT_EQ(d.value("gravity_source", ""), "accelerometer") << d.dump();
+        EXPECT_LT(PositionError(truth.at(name), poses.at(name)), 5.0) << d.dump();
+        EXPECT_LT(RotationErrorDeg(truth.at(name), poses.at(name)), 10.0) << d.dump();
+      } else {
+        EXPECT_EQ(d.value("registration", ""), "7dof") << d.dump();
+      }
+    }
+    if (std::string(gravity) == "auto") EXPECT_GE(from_models, 1);
+  }
 }
 
 // The 3D-structure baseline: vloc-triangulate builds the global model (one tile, and two
