@@ -71,6 +71,10 @@ void TrainOptions::Check() const {
   CheckOption(pca_images >= 0 && pca_dims >= 0, "--pca-images and --pca-dims must be >= 0");
   CheckOption(kmeans_iterations >= 1, "--kmeans-iterations must be >= 1");
   CheckOption(threads >= 0, "--threads must be >= 0");
+  CheckOption(pca_dataset.empty() || type == TrainType::kDenseVlad,
+              "--pca-dataset applies to --type densevlad");
+  CheckOption(pca_dataset.empty() || fs::is_directory(pca_dataset),
+              "--pca-dataset " + pca_dataset.string() + ": no such dataset folder");
   CheckOption(type != TrainType::kRca || !features.empty(),
               "--type rca needs --features (vloc-extract --feature chunklet-sift of the mapping)");
   dense.Check();
@@ -91,6 +95,8 @@ void AddTrainOptions(CLI::App& app, TrainOptions* o) {
                  "dense descriptors kept per image")
       ->capture_default_str();
   app.add_option("--pca-images", o->pca_images, "images for PCA (0 = all)")->capture_default_str();
+  app.add_option("--pca-dataset", o->pca_dataset,
+                 "train the PCA on this dataset's mapping images (default: the database's)");
   app.add_option("--pca-dims", o->pca_dims, "dimensions after PCA whitening (0 = no PCA)")
       ->capture_default_str();
   app.add_option("--kmeans-iterations", o->kmeans_iterations, "Lloyd iterations")
@@ -213,18 +219,35 @@ int RunTrain(const TrainOptions& options, const nlohmann::json& resolved_options
   // 2. PCA whitening of the VLAD vectors.
   if (options.pca_dims > 0) {
     timer.Restart();
-    const std::vector<std::string> pca_images = Spread(images, options.pca_images);
+    fs::path pca_root = records_root;
+    const fs::path& pca_source = options.pca_dataset.empty() ? options.dataset : options.pca_dataset;
+    std::vector<std::string> pca_pool = images;
+    if (!options.pca_dataset.empty()) {
+      pca_pool = DatasetImages(options.pca_dataset, DatasetParts{}, DatasetPart::kMapping, &pca_root);
+      if (pca_pool.size() < 2)
+        throw Error(options.pca_dataset.string() + ": fewer than 2 mapping images to train the PCA");
+      provenance.AddInput(options.pca_dataset);
+    }
+    const std::vector<std::string> pca_images = Spread(pca_pool, options.pca_images);
     Eigen::MatrixXf vlads(options.clusters * 128, static_cast<Eigen::Index>(pca_images.size()));
     ParallelFor(pca_images.size(), threads, "vlad", [&](size_t i) {
       vlads.col(static_cast<Eigen::Index>(i)) = Vlad(
-          DenseRootSift(ReadImage(records_root / pca_images[i], ColorMode::kGray), options.dense),
+          DenseRootSift(ReadImage(pca_root / pca_images[i], ColorMode::kGray), options.dense),
           model.codebook);
     });
     model.pca = TrainPcaWhitening(vlads, options.pca_dims);
     VLOC_LOG(Info) << "PCA whitening: " << vlads.rows() << " -> " << model.pca.output_dims()
-                   << " dims from " << pca_images.size() << " images";
+                   << " dims from " << pca_images.size() << " images of " << pca_source.string();
+    if (model.pca.output_dims() < options.pca_dims) {
+      VLOC_LOG(Warning) << "PCA keeps " << model.pca.output_dims() << " of the "
+                        << options.pca_dims << " dimensions asked for: at most (images - 1); "
+                        << options.pca_dims + 1
+                        << " or more training images (--pca-images, --pca-dataset) give them all";
+    }
     provenance.AddPhaseSeconds("pca", timer.Seconds());
     provenance.SetCount("pca_images", static_cast<int64_t>(pca_images.size()));
+    provenance.SetCount("pca_dims", static_cast<int64_t>(model.pca.output_dims()));
+    provenance.SetNote("pca_dataset", pca_source.string());
   }
   WriteDenseVladModel(options.output, model);
   provenance.AddInput(options.dataset);

@@ -25,6 +25,22 @@ expect_exit 0 "$RECALL" "$D" "$WORK/pairs.txt"
 r10=$(echo "$OUT" | sed -E 's/.*R@10 +([0-9.]+)%.*/\1/')
 CHECKS=$((CHECKS + 1)); awk "BEGIN{exit !($r10 >= 60)}" || fail "DenseVLAD recall@10 $r10% is too low: $OUT"
 
+# PCA whitening trained on another city's images (--pca-dataset): named in the provenance,
+# and retrieval still well above chance; a missing PCA dataset is a usage error.
+expect_exit 0 "$SYNTH" --scene city --size tiny --seed 2 -o "$WORK/city2"
+expect_exit 0 "$TRAIN" --dataset "$D" -o "$WORK/model-pca2.h5" --clusters 32 --codebook-images 40 \
+  --descriptors-per-image 200 --pca-dims 128 --pca-images 200 --stride 8 --pca-dataset "$WORK/city2"
+expect_contains "$(cat "$WORK/model-pca2.h5.prov.json")" "\"pca_dataset\": \"$WORK/city2\"" "PCA dataset in provenance"
+for part in mapping query; do
+  expect_exit 0 "$EXTRACT" --dataset "$D" --part $part --feature densevlad --model "$WORK/model-pca2.h5" -o "$WORK/pca2-$part.h5"
+done
+expect_exit 0 "$RETRIEVE" --database "$WORK/pca2-mapping.h5" --queries "$WORK/pca2-query.h5" -o "$WORK/pca2-pairs.txt" --top-k 20
+expect_exit 0 "$RECALL" "$D" "$WORK/pca2-pairs.txt"
+r10=$(echo "$OUT" | sed -E 's/.*R@10 +([0-9.]+)%.*/\1/')
+CHECKS=$((CHECKS + 1)); awk "BEGIN{exit !($r10 >= 50)}" || fail "recall@10 with another city's PCA $r10%: $OUT"
+expect_exit 2 "$TRAIN" --dataset "$D" -o "$WORK/x.h5" --pca-dataset "$WORK/nowhere"
+expect_contains "$ERR" "nowhere" "missing PCA dataset named"
+
 # Shards over queries concatenate to the unsharded shortlist, byte for byte.
 for k in 0 1 2; do
   expect_exit 0 "$RETRIEVE" --database "$WORK/mapping.h5" --queries "$WORK/query.h5" -o "$WORK/pairs.txt" \
