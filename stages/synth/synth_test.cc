@@ -282,6 +282,35 @@ TEST(SynthDataset, DatabaseGeotagNoiseIsPerCaptureAndThePriorDiscBounded) {
   EXPECT_GT(largest, 25.0);
 }
 
+// --accelerometer-sigma-deg: one reading per database photo, in the photo's rig; exact (sigma 0)
+// it is the true up in the camera frame times g, with sigma 2 the tilts spread around 2 deg.
+TEST(SynthDataset, AccelerometerReadingsAreTheTrueUpTilted) {
+  const GeneratedScene scene = GenerateScene("city", "tiny", 3);
+  for (const double sigma : {0.0, 2.0}) {
+    testing::TempDir dir;
+    SynthOptions options;
+    options.accelerometer_sigma_deg = sigma;
+    WriteDatasetFiles(dir.path(), scene, options);
+    const KaptureDataset dataset = ReadKaptureDataset(dir.path());
+    ASSERT_EQ(dataset.mapping.records_accelerometer.size(), dataset.mapping.records_camera.size());
+    const auto up = dataset.mapping.UpInCameraByImage();
+    ASSERT_EQ(up.size(), dataset.mapping.records_camera.size());
+    std::vector<double> tilts;
+    for (const KaptureRecord& image : dataset.mapping.records_camera) {
+      const Rigid3d pose = *dataset.mapping.SensorFromWorld(image.timestamp, image.device_id);
+      const Eigen::Vector3d truth = pose.rotation * Eigen::Vector3d::UnitZ();
+      tilts.push_back(std::acos(std::min(1.0, truth.dot(up.at(image.path)))) * 180 / M_PI);
+    }
+    std::sort(tilts.begin(), tilts.end());
+    if (sigma == 0) {
+      EXPECT_LT(tilts.back(), 1e-6);
+    } else {
+      EXPECT_GT(tilts[tilts.size() / 2], 0.5);
+      EXPECT_LT(tilts[tilts.size() / 2], 4.0);
+    }
+  }
+}
+
 // The street scene: walks of one phone along the sidewalks, consecutive photos a few metres
 // apart and looking ahead (forward motion), each photo its own GPS fix, noisy by default.
 TEST(SynthStreet, WalksForwardWithSmallBaselinesAndNoisyGeotagsByDefault) {
