@@ -6,5 +6,9 @@
 #                         at 8 m (configs/geo-register/4dof-gps.toml)
 #   SR-SfM-init-fallback  SR-SfM init. with the GPS-noisy database poses, from scratch where they
 #                         register nothing (sfm-init-fallback.toml), 4dof at 8 m for those
+#   SR-SfM-init-gps       SR-SfM init. that adjusts the GPS-noisy database poses with the points,
+#                         each held at its geotag by a prior (sfm-init-gps.toml), the same
+#                         fallback
 METHODS += SR-SfM-forward=$(RUN)/densevlad/lr-sfm-forward.4dof-gps.txt \
-  SR-SfM-init-fallback=$(RUN)/densevlad/lr-sfm-init-fallback.4dof-gps.txt
+  SR-SfM-init-fallback=$(RUN)/densevlad/lr-sfm-init-fallback.4dof-gps.txt \
+  SR-SfM-init-gps=$(RUN)/densevlad/lr-sfm-init-gps.4dof-gps.txt

@@ -361,6 +361,14 @@ LocalSfmResult ReconstructLocalProblem(const LocalProblem& problem,
     }
     ColmapModel triangulated = ReadColmapModelAnyFormat(run, ws / "triangulated");
     result.points_triangulated = static_cast<int>(triangulated.points.size());
+    if (options.database_pose_sigma_m > 0) {
+      // Noisy geotags: poses and points adjusted together, each pose held near its geotag
+      // (a failed adjustment leaves the triangulated model as it was, recorded).
+      PosePriorBaOptions ba;
+      ba.sigma_m = options.database_pose_sigma_m;
+      ba.sigma_deg = options.database_pose_sigma_deg;
+      result.pose_prior_ba = RefineWithPosePriors(&triangulated, ba);
+    }
     if (options.registrar != QueryRegistrar::kP3p) {
       fs::create_directories(ws / "registered");
       if (RunColmap(run, "image_registrator",

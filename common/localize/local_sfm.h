@@ -40,6 +40,7 @@
 
 #include "common/camera/camera.h"
 #include "common/colmap/colmap.h"
+#include "common/localize/pose_prior_ba.h"
 #include "common/geometry/absolute_pose.h"
 #include "common/geometry/pose.h"
 #include "common/io/features_h5.h"
@@ -171,6 +172,12 @@ struct LocalSfmOptions {
   // sfm-init: where the known poses register no query (GPS-noisy database poses), the same
   // problem from scratch with mapper_attempts; the model is then in its own frame.
   bool mapper_fallback = false;
+  // sfm-init: > 0 refines the database poses with the points (RefineWithPosePriors,
+  // pose_prior_ba.h) after point_triangulator, each pose held by a prior of this sigma on its
+  // centre (m, per axis) and of database_pose_sigma_deg on its orientation; the query is then
+  // registered (p3p) into the refined model, still in the world frame. 0: the poses stay fixed.
+  double database_pose_sigma_m = 0;
+  double database_pose_sigma_deg = 2;
 };
 
 // One local problem: images[0] is the query. Files are linked into the workspace; poses[i]
@@ -226,7 +233,8 @@ struct LocalSfmResult {
   int points_triangulated = 0;                 // sfm-init: points of point_triangulator's model
   std::vector<MapperAttempt> mapper_attempts;  // sfm, sfm-init's fallback: those that ran
   bool mapper_fallback = false;  // sfm-init: `model` is the mapper's, in its own frame
-  std::string query;             // images[0]
+  std::optional<PosePriorBaResult> pose_prior_ba;  // sfm-init with database_pose_sigma_m > 0
+  std::string query;                               // images[0]
 };
 
 LocalSfmResult ReconstructLocalProblem(const LocalProblem& problem, const LocalSfmOptions& options);

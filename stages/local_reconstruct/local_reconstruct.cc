@@ -1,6 +1,7 @@
 #include "stages/local_reconstruct/local_reconstruct.h"
 
 #include <algorithm>
+#include <cmath>
 #include <map>
 #include <optional>
 #include <thread>
@@ -50,6 +51,8 @@ LocalSfmOptions SfmOptionsOf(const LocalReconstructOptions& options) {
   sfm.min_pnp_inliers = options.min_observations;
   sfm.two_view_tracks = options.two_view_tracks;
   sfm.mapper_fallback = options.mapper_fallback;
+  sfm.database_pose_sigma_m = options.database_pose_sigma_m;
+  sfm.database_pose_sigma_deg = options.database_pose_sigma_deg;
   sfm.mapper_attempts.clear();
   for (const std::string& text : options.mapper_init)
     sfm.mapper_attempts.push_back(ParseMapperInit(text));
@@ -212,6 +215,19 @@ nlohmann::json ReconstructOne(const Context& ctx, const std::string& query) {
   seconds["reconstruction"] = result.reconstruction_seconds;
   if (result.pnp) seconds["pnp"] = result.pnp->seconds;  // part of the reconstruction's
   if (sfm_init) rec["points_triangulated"] = result.points_triangulated;
+  if (const auto& ba = result.pose_prior_ba) {
+    rec["pose_prior_ba"] = {{"ok", ba->ok},
+                            {"observations", ba->observations},
+                            {"dropped_observations", ba->dropped_observations},
+                            {"points_before", ba->points_before},
+                            {"points_after", ba->points_after},
+                            {"rms_before_px", ba->rms_before_px},
+                            {"rms_after_px", ba->rms_after_px},
+                            {"median_shift_m", ba->median_shift_m},
+                            {"max_shift_m", ba->max_shift_m},
+                            {"seconds", ba->seconds}};
+    if (!ba->ok) rec["pose_prior_ba"]["message"] = ba->message;
+  }
   if (result.status != "ok") return finish(result.status, result.message);
 
   // 4. The query's registration.
@@ -258,6 +274,13 @@ void LocalReconstructOptions::Check() const {
   for (const std::string& text : mapper_options) ParseMapperOption(text);
   CheckOption(!mapper_fallback || variant == LocalReconstructVariant::kSfmInit,
               "--mapper-fallback needs --variant sfm-init");
+  CheckOption(std::isfinite(database_pose_sigma_m) && database_pose_sigma_m >= 0 &&
+                  std::isfinite(database_pose_sigma_deg) && database_pose_sigma_deg > 0,
+              "--database-pose-sigma-m must be >= 0 and --database-pose-sigma-deg > 0");
+  CheckOption(database_pose_sigma_m == 0 || (variant == LocalReconstructVariant::kSfmInit &&
+                                             registrar == QueryRegistrar::kP3p),
+              "--database-pose-sigma-m needs --variant sfm-init --registrar p3p (the query is "
+              "registered into the adjusted model, which image_registrator does not see)");
   CheckOption(
       dense_model.empty() || (variant == LocalReconstructVariant::kRgbd &&
                               rgbd.matcher == RgbdMatcher::kDense && dense_layers.size() == 2),
@@ -325,6 +348,13 @@ void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
                  "sfm, sfm-init: more of COLMAP's Mapper options, KEY=VALUE (e.g. "
                  "abs_pose_min_num_inliers=15), passed to mapper, point_triangulator and "
                  "image_registrator");
+  app.add_option("--database-pose-sigma-m", o->database_pose_sigma_m,
+                 "sfm-init: adjust the database poses with the points, each held at its geotag "
+                 "by a prior of this sigma (m per axis; 0 = poses fixed)")
+      ->capture_default_str();
+  app.add_option("--database-pose-sigma-deg", o->database_pose_sigma_deg,
+                 "sfm-init with --database-pose-sigma-m: the orientation prior's sigma, degrees")
+      ->capture_default_str();
   app.add_flag("--mapper-fallback,!--no-mapper-fallback", o->mapper_fallback,
                "sfm-init: where the known database poses register no query, reconstruct from "
                "scratch (--mapper-init) for vloc-geo-register");

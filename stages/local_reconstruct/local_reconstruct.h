@@ -113,6 +113,10 @@ struct LocalReconstructOptions {
   // per attempt (common/localize/local_sfm.h, MapperInit); COLMAP's defaults first.
   std::vector<std::string> mapper_init = {"16/100/0.95"};
   bool mapper_fallback = false;  // sfm-init: from scratch where the known poses register nothing
+  // sfm-init: > 0 adjusts the database poses with the points, each held by priors of these
+  // sigmas at its geotag (LocalSfmOptions::database_pose_sigma_m); 0 keeps them fixed.
+  double database_pose_sigma_m = 0;
+  double database_pose_sigma_deg = 2;
   std::vector<std::string> mapper_options;  // more of COLMAP's Mapper.* options, KEY=VALUE
   MatchOptions match;
   VerifyOptions verify;

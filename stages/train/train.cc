@@ -220,28 +220,30 @@ int RunTrain(const TrainOptions& options, const nlohmann::json& resolved_options
   if (options.pca_dims > 0) {
     timer.Restart();
     fs::path pca_root = records_root;
-    const fs::path& pca_source = options.pca_dataset.empty() ? options.dataset : options.pca_dataset;
+    const fs::path& pca_source =
+        options.pca_dataset.empty() ? options.dataset : options.pca_dataset;
     std::vector<std::string> pca_pool = images;
     if (!options.pca_dataset.empty()) {
-      pca_pool = DatasetImages(options.pca_dataset, DatasetParts{}, DatasetPart::kMapping, &pca_root);
+      pca_pool =
+          DatasetImages(options.pca_dataset, DatasetParts{}, DatasetPart::kMapping, &pca_root);
       if (pca_pool.size() < 2)
-        throw Error(options.pca_dataset.string() + ": fewer than 2 mapping images to train the PCA");
+        throw Error(options.pca_dataset.string() +
+                    ": fewer than 2 mapping images to train the PCA");
       provenance.AddInput(options.pca_dataset);
     }
     const std::vector<std::string> pca_images = Spread(pca_pool, options.pca_images);
     Eigen::MatrixXf vlads(options.clusters * 128, static_cast<Eigen::Index>(pca_images.size()));
     ParallelFor(pca_images.size(), threads, "vlad", [&](size_t i) {
-      vlads.col(static_cast<Eigen::Index>(i)) = Vlad(
-          DenseRootSift(ReadImage(pca_root / pca_images[i], ColorMode::kGray), options.dense),
-          model.codebook);
+      vlads.col(static_cast<Eigen::Index>(i)) =
+          Vlad(DenseRootSift(ReadImage(pca_root / pca_images[i], ColorMode::kGray), options.dense),
+               model.codebook);
     });
     model.pca = TrainPcaWhitening(vlads, options.pca_dims);
     VLOC_LOG(Info) << "PCA whitening: " << vlads.rows() << " -> " << model.pca.output_dims()
                    << " dims from " << pca_images.size() << " images of " << pca_source.string();
     if (model.pca.output_dims() < options.pca_dims) {
-      VLOC_LOG(Warning) << "PCA keeps " << model.pca.output_dims() << " of the "
-                        << options.pca_dims << " dimensions asked for: at most (images - 1); "
-                        << options.pca_dims + 1
+      VLOC_LOG(Warning) << "PCA keeps " << model.pca.output_dims() << " of the " << options.pca_dims
+                        << " dimensions asked for: at most (images - 1); " << options.pca_dims + 1
                         << " or more training images (--pca-images, --pca-dataset) give them all";
     }
     provenance.AddPhaseSeconds("pca", timer.Seconds());
