@@ -128,9 +128,25 @@ PosePriorBaResult RefineWithPosePriors(ColmapModel* model, const PosePriorBaOpti
   result.observations = static_cast<int>(observations.size());
   result.rms_before_px = rms();
 
-  for (const double loss_px : options.loss_px) {
+  std::vector<char> active(observations.size(), 1);
+  for (size_t round = 0; round < options.loss_px.size(); ++round) {
+    const double loss_px = options.loss_px[round];
+    if (round > 0) {
+      // Observations beyond twice the previous round's loss scale take no further part: the
+      // wrong matches the wide first tolerances let in would otherwise pull the poses.
+      const double cut = 2 * options.loss_px[round - 1];
+      for (size_t i = 0; i < observations.size(); ++i) {
+        const Observation& o = observations[i];
+        const auto& pose = poses.at(o.image_id);
+        if (active[i] &&
+            PixelError(o, pose.data(), pose.data() + 3, points.at(o.point_id).data()) > cut)
+          active[i] = 0;
+      }
+    }
     ceres::Problem problem;
-    for (const Observation& o : observations) {
+    for (size_t i = 0; i < observations.size(); ++i) {
+      const Observation& o = observations[i];
+      if (!active[i]) continue;
       auto& pose = poses.at(o.image_id);
       problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ReprojectionResidual, 2, 3, 3, 3>(
                                    new ReprojectionResidual{o.normalized, o.focal}),
@@ -159,7 +175,6 @@ PosePriorBaResult RefineWithPosePriors(ColmapModel* model, const PosePriorBaOpti
       return result;
     }
   }
-  result.rms_after_px = rms();
 
   // Write back; drop the observations beyond the threshold and the points left thin.
   std::vector<double> shifts;
@@ -176,17 +191,23 @@ PosePriorBaResult RefineWithPosePriors(ColmapModel* model, const PosePriorBaOpti
   result.median_shift_m = shifts[shifts.size() / 2];
   result.max_shift_m = shifts.back();
   std::map<int64_t, std::pair<double, int>> kept;  // point -> (error sum, count)
-  for (const Observation& o : observations) {
+  double kept_sum2 = 0;
+  int kept_count = 0;
+  for (size_t i = 0; i < observations.size(); ++i) {
+    const Observation& o = observations[i];
     const auto& pose = poses.at(o.image_id);
     const double e = PixelError(o, pose.data(), pose.data() + 3, points.at(o.point_id).data());
-    if (e > options.max_error_px) {
+    if (!active[i] || e > options.max_error_px) {
       model->images.at(o.image_id).point3d_ids[o.index] = -1;
       ++result.dropped_observations;
       continue;
     }
     kept[o.point_id].first += e;
     kept[o.point_id].second += 1;
+    kept_sum2 += e * e;
+    ++kept_count;
   }
+  result.rms_after_px = kept_count > 0 ? std::sqrt(kept_sum2 / kept_count) : 0;
   for (auto it = model->points.begin(); it != model->points.end();) {
     auto k = kept.find(it->first);
     if (k == kept.end() || k->second.second < 2) {

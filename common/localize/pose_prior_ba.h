@@ -19,8 +19,9 @@ struct PosePriorBaOptions {
   double sigma_m = 3;    // prior on each camera centre, per axis (the geotags' GPS sigma)
   double sigma_deg = 2;  // prior on each camera orientation (angle of R R_prior^T)
   // Cauchy loss scales (px) of the successive rounds: a wide one first, as the noisy poses
-  // start tens of pixels off, then a tight one.
-  std::vector<double> loss_px = {16, 4};
+  // start tens of pixels off, then tighter ones; before each later round, observations beyond
+  // twice the previous scale are left out (the wrong matches wide tolerances let in).
+  std::vector<double> loss_px = {16, 4, 2};
   // After the last round, observations farther than this from their projection are dropped,
   // and points left with fewer than 2 observations.
   double max_error_px = 4;
@@ -33,7 +34,8 @@ struct PosePriorBaResult {
   int observations = 0;          // adjusted (tracks of 2 or more images)
   int dropped_observations = 0;  // beyond max_error_px afterwards
   int points_before = 0, points_after = 0;
-  double rms_before_px = 0, rms_after_px = 0;  // over the adjusted observations
+  double rms_before_px = 0;                    // over the observations entering the adjustment
+  double rms_after_px = 0;                     // over those kept (within max_error_px)
   double median_shift_m = 0, max_shift_m = 0;  // camera centres moved from their priors
   double seconds = 0;
 };

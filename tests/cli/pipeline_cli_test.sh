@@ -71,6 +71,10 @@ expect_exit 1 "$LR" "${LR_ARGS[@]}" --variant global --model "$WORK/junk-model.h
 expect_lines "$ERR" 1 "corrupt model: one line"
 expect_contains "$ERR" "junk-model.h5" "corrupt model named"
 expect_exit 2 "$LR" "${LR_ARGS[@]}" --variant sfm-init --model "$WORK/junk-model.h5" -o "$WORK/lr/g.jsonl"
+# Database-pose priors need sfm-init with the p3p registrar (the adjusted model is vloc's own).
+expect_exit 2 "$LR" "${LR_ARGS[@]}" --variant sfm --database-pose-sigma-m 3 -o "$WORK/lr/p.jsonl"
+expect_contains "$ERR" "--database-pose-sigma-m needs" "pose priors without sfm-init refused"
+expect_exit 2 "$LR" "${LR_ARGS[@]}" --variant sfm-init --registrar p3p --database-pose-sigma-m -1 -o "$WORK/lr/p.jsonl"
 printf '#!/bin/sh\n[ "$1" = help ] && exit 0\necho "F1213 something broke" >&2; exit 3\n' >"$WORK/fakecolmap"
 chmod +x "$WORK/fakecolmap"
 expect_exit 1 "$LR" "${LR_ARGS[@]}" -o "$WORK/lr/y.jsonl" --colmap "$WORK/fakecolmap" --shard 0/6

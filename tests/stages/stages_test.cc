@@ -398,6 +398,26 @@ void CheckP3pRegistrarAndGeoRegistration(const Chain& c) {
     EXPECT_GE(registered, 1) << registrar;
   }
 
+  // SfM init. with the database poses adjusted under priors at their geotags (sfm-init-gps;
+  // exact geotags here): the adjustment is recorded and ends within a pixel, the models stay
+  // in the world frame, and every query registered into one is within 5 m and 10 degrees.
+  // (The cameras may move metres from exact geotags in thin models of a few panoramas, whose
+  // cutouts share a centre the adjustment does not know of: docs/OUTDOOR.md.)
+  ASSERT_NO_FATAL_FAILURE(local_reconstruct("sfm-init-gps", {}, "lr-gps.jsonl"));
+  int adjusted = 0;
+  for (const nlohmann::json& m : ReadJsonLines(c.out("lr-gps.jsonl"), kLocalModelsFormat)) {
+    if (m.contains("pose_prior_ba") && m.at("pose_prior_ba").at("ok").get<bool>()) {
+      ++adjusted;
+      EXPECT_LT(m.at("pose_prior_ba").at("rms_after_px").get<double>(), 1.0) << m.dump();
+    }
+    if (m.at("status") != "registered" || m.value("fallback", "") == "sfm") continue;
+    EXPECT_EQ(m.at("frame"), "world");
+    const Rigid3d pose = PoseFromJson(m.at("query").at("cam_from_frame"));
+    EXPECT_LT(PositionError(truth.at(m.at("name")), pose), 5.0) << m.dump();
+    EXPECT_LT(RotationErrorDeg(truth.at(m.at("name")), pose), 10.0) << m.dump();
+  }
+  EXPECT_GE(adjusted, 1);
+
   // The street presets: every mapper run records its attempts (COLMAP's settings first, the
   // relaxed ones only after an attempt without the query's model); sfm-init-fallback's records
   // reconstructed from scratch are in the model frame.
