@@ -103,7 +103,7 @@ endif
 
 # Local reconstruction around each query (per query: SHARDS), one rule set per preset in
 # configs/local-reconstruct/ (sfm, sfm-init, sfm-init-trans, sfm-init-colmap, sfm-forward,
-# sfm-init-fallback, 3d-direct, 3d-retrieval, 3d-retrieval-desc), then geo-registration with a
+# sfm-init-fallback, sfm-init-gps, 3d-direct, 3d-retrieval, 3d-retrieval-desc), then geo-registration with a
 # preset of configs/geo-register/ (5dof, 7dof, colmap, 4dof, 4dof-gps):
 #   <variant>/lr-<lr preset>.jsonl              local models
 #   <variant>/lr-<lr preset>.<geo preset>.txt   poses (fallback: the SR pose)
@@ -111,7 +111,7 @@ endif
 # localize against the global model of the database instead of reconstructing:
 #   global-model.h5                    vloc-triangulate              configs/triangulate/
 GLOBAL_MODEL_PRESETS := 3d-direct 3d-retrieval 3d-retrieval-desc
-LR_PRESETS := sfm sfm-init sfm-init-trans sfm-init-colmap sfm-forward sfm-init-fallback \
+LR_PRESETS := sfm sfm-init sfm-init-trans sfm-init-colmap sfm-forward sfm-init-fallback sfm-init-gps \
   $(GLOBAL_MODEL_PRESETS)
 GEO_PRESETS := 5dof 7dof colmap 4dof 4dof-gps
 uses_model = $(filter $(1),$(GLOBAL_MODEL_PRESETS))

@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <map>
+#include <set>
 
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
@@ -13,16 +14,17 @@
 namespace vloc {
 namespace {
 
-// Pixel residual of a world point in a camera (angle-axis rotation, translation): the
-// normalized projection against the observation's normalized coordinates, times the focal.
+// Pixel residual of a world point in a camera (angle-axis rotation cam_from_world, centre):
+// the normalized projection of R (X - C) against the observation's normalized coordinates,
+// times the focal length.
 struct ReprojectionResidual {
   Eigen::Vector2d normalized;
   double focal;
   template <typename T>
-  bool operator()(const T* rotation, const T* translation, const T* point, T* residual) const {
+  bool operator()(const T* rotation, const T* centre, const T* point, T* residual) const {
+    const T relative[3] = {point[0] - centre[0], point[1] - centre[1], point[2] - centre[2]};
     T p[3];
-    ceres::AngleAxisRotatePoint(rotation, point, p);
-    for (int i = 0; i < 3; ++i) p[i] += translation[i];
+    ceres::AngleAxisRotatePoint(rotation, relative, p);
     if (p[2] <= T(1e-9)) p[2] = T(1e-9);  // behind the camera: a large, finite residual
     residual[0] = T(focal) * (p[0] / p[2] - T(normalized.x()));
     residual[1] = T(focal) * (p[1] / p[2] - T(normalized.y()));
@@ -30,16 +32,25 @@ struct ReprojectionResidual {
   }
 };
 
-// The camera centre C = -R^T t against its prior, per axis, in sigmas.
+// A capture position against its geotag, per axis, in sigmas.
 struct CentrePrior {
-  Eigen::Vector3d centre;
+  Eigen::Vector3d prior;
   double sigma;
   template <typename T>
-  bool operator()(const T* rotation, const T* translation, T* residual) const {
-    const T inverse[3] = {-rotation[0], -rotation[1], -rotation[2]};
-    T c[3];
-    ceres::AngleAxisRotatePoint(inverse, translation, c);
-    for (int i = 0; i < 3; ++i) residual[i] = (-c[i] - T(centre[i])) / T(sigma);
+  bool operator()(const T* centre, T* residual) const {
+    for (int i = 0; i < 3; ++i) residual[i] = (centre[i] - T(prior[i])) / T(sigma);
+    return true;
+  }
+};
+
+// A very weak pull of a point to where it was triangulated (100 m sigma): it changes nothing
+// the images constrain, and keeps each point's block of the normal equations invertible where
+// its rays are nearly parallel (distant points, points ahead of a camera moving forward).
+struct PointAnchor {
+  Eigen::Vector3d start;
+  template <typename T>
+  bool operator()(const T* point, T* residual) const {
+    for (int i = 0; i < 3; ++i) residual[i] = (point[i] - T(start[i])) / T(100.0);
     return true;
   }
 };
@@ -70,10 +81,18 @@ struct Observation {
   double focal;
 };
 
-double PixelError(const Observation& o, const double* rotation, const double* translation,
+// Whether the point lies in front of the camera (positive depth).
+bool InFront(const double* rotation, const double* centre, const double* point) {
+  const double relative[3] = {point[0] - centre[0], point[1] - centre[1], point[2] - centre[2]};
+  double p[3];
+  ceres::AngleAxisRotatePoint(rotation, relative, p);
+  return p[2] > 0;
+}
+
+double PixelError(const Observation& o, const double* rotation, const double* centre,
                   const double* point) {
   double r[2];
-  ReprojectionResidual{o.normalized, o.focal}(rotation, translation, point, r);
+  ReprojectionResidual{o.normalized, o.focal}(rotation, centre, point, r);
   return std::hypot(r[0], r[1]);
 }
 
@@ -101,14 +120,45 @@ PosePriorBaResult RefineWithPosePriors(ColmapModel* model, const PosePriorBaOpti
     result.message = "no point seen by two images";
     return result;
   }
-  std::map<int, std::array<double, 6>> poses;  // angle-axis, translation
+  // Per image its rotation; per capture position (images whose geotagged centres agree to a
+  // centimetre: the cutouts of one panorama, the cameras of one rig pose) one centre, so
+  // cutouts cannot drift apart and one geotag is counted once.
+  std::map<int, std::array<double, 3>> rotations;  // angle-axis cam_from_world
+  std::vector<std::array<double, 3>> centres;
+  std::vector<Eigen::Vector3d> centre_priors;
+  std::map<int, size_t> centre_of;  // image -> index into centres
   std::map<int, Rigid3d> priors;
   for (const auto& [id, image] : model->images) {
     const Eigen::AngleAxisd aa(image.cam_from_world.rotation.normalized());
     const Eigen::Vector3d v = aa.angle() * aa.axis();
-    const Eigen::Vector3d& t = image.cam_from_world.translation;
-    poses[id] = {v.x(), v.y(), v.z(), t.x(), t.y(), t.z()};
+    rotations[id] = {v.x(), v.y(), v.z()};
     priors[id] = image.cam_from_world;
+    const Eigen::Vector3d c = CameraCenter(image.cam_from_world);
+    size_t k = 0;
+    while (k < centre_priors.size() && (centre_priors[k] - c).norm() > 0.01) ++k;
+    if (k == centre_priors.size()) {
+      centre_priors.push_back(c);
+      centres.push_back({c.x(), c.y(), c.z()});
+    }
+    centre_of[id] = k;
+  }
+  auto rotation_of = [&](int image) { return rotations.at(image).data(); };
+  auto position_of = [&](int image) { return centres[centre_of.at(image)].data(); };
+  // A point seen from one capture position only (cutouts of one panorama) has no parallax:
+  // its depth is free, so it takes no part.
+  {
+    std::map<int64_t, std::set<size_t>> positions_of_point;
+    for (const Observation& o : observations)
+      positions_of_point[o.point_id].insert(centre_of.at(o.image_id));
+    observations.erase(std::remove_if(observations.begin(), observations.end(),
+                                      [&](const Observation& o) {
+                                        return positions_of_point.at(o.point_id).size() < 2;
+                                      }),
+                       observations.end());
+    if (observations.empty()) {
+      result.message = "no point seen from two capture positions";
+      return result;
+    }
   }
   std::map<int64_t, std::array<double, 3>> points;
   for (const auto& [id, count] : seen) {
@@ -119,8 +169,8 @@ PosePriorBaResult RefineWithPosePriors(ColmapModel* model, const PosePriorBaOpti
   auto rms = [&] {
     double sum = 0;
     for (const Observation& o : observations) {
-      const auto& pose = poses.at(o.image_id);
-      const double e = PixelError(o, pose.data(), pose.data() + 3, points.at(o.point_id).data());
+      const double e = PixelError(o, rotation_of(o.image_id), position_of(o.image_id),
+                                  points.at(o.point_id).data());
       sum += e * e;
     }
     return std::sqrt(sum / static_cast<double>(observations.size()));
@@ -131,43 +181,61 @@ PosePriorBaResult RefineWithPosePriors(ColmapModel* model, const PosePriorBaOpti
   std::vector<char> active(observations.size(), 1);
   for (size_t round = 0; round < options.loss_px.size(); ++round) {
     const double loss_px = options.loss_px[round];
-    if (round > 0) {
-      // Observations beyond twice the previous round's loss scale take no further part: the
-      // wrong matches the wide first tolerances let in would otherwise pull the poses.
-      const double cut = 2 * options.loss_px[round - 1];
-      for (size_t i = 0; i < observations.size(); ++i) {
-        const Observation& o = observations[i];
-        const auto& pose = poses.at(o.image_id);
-        if (active[i] &&
-            PixelError(o, pose.data(), pose.data() + 3, points.at(o.point_id).data()) > cut)
-          active[i] = 0;
-      }
+    // Observations of points behind their camera, and after the first round those beyond
+    // twice the previous round's loss scale, take no further part: the wrong matches the wide
+    // first tolerances let in would otherwise pull the poses.
+    const double cut = round > 0 ? 2 * options.loss_px[round - 1] : INFINITY;
+    for (size_t i = 0; i < observations.size(); ++i) {
+      const Observation& o = observations[i];
+      const double* point = points.at(o.point_id).data();
+      if (active[i] &&
+          (!InFront(rotation_of(o.image_id), position_of(o.image_id), point) ||
+           PixelError(o, rotation_of(o.image_id), position_of(o.image_id), point) > cut))
+        active[i] = 0;
     }
+    // A point left with observations from one capture position has its depth free: out too.
+    std::map<int64_t, std::set<size_t>> positions_of_point;
+    for (size_t i = 0; i < observations.size(); ++i)
+      if (active[i])
+        positions_of_point[observations[i].point_id].insert(centre_of.at(observations[i].image_id));
+    for (size_t i = 0; i < observations.size(); ++i)
+      if (active[i] && positions_of_point[observations[i].point_id].size() < 2) active[i] = 0;
     ceres::Problem problem;
     for (size_t i = 0; i < observations.size(); ++i) {
       const Observation& o = observations[i];
       if (!active[i]) continue;
-      auto& pose = poses.at(o.image_id);
       problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ReprojectionResidual, 2, 3, 3, 3>(
                                    new ReprojectionResidual{o.normalized, o.focal}),
-                               new ceres::CauchyLoss(loss_px), pose.data(), pose.data() + 3,
-                               points.at(o.point_id).data());
+                               new ceres::CauchyLoss(loss_px), rotation_of(o.image_id),
+                               position_of(o.image_id), points.at(o.point_id).data());
     }
-    for (auto& [id, pose] : poses) {
-      if (!problem.HasParameterBlock(pose.data())) continue;  // an image without points
-      const Rigid3d& prior = priors.at(id);
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<CentrePrior, 3, 3, 3>(
-                                   new CentrePrior{CameraCenter(prior), options.sigma_m}),
-                               nullptr, pose.data(), pose.data() + 3);
+    for (auto& [id, rotation] : rotations) {
+      if (!problem.HasParameterBlock(rotation.data())) continue;  // an image without points
       problem.AddResidualBlock(
-          new ceres::AutoDiffCostFunction<RotationPrior, 3, 3>(
-              new RotationPrior{prior.rotation.normalized(), options.sigma_deg * M_PI / 180}),
-          nullptr, pose.data());
+          new ceres::AutoDiffCostFunction<RotationPrior, 3, 3>(new RotationPrior{
+              priors.at(id).rotation.normalized(), options.sigma_deg * M_PI / 180}),
+          nullptr, rotation.data());
+    }
+    for (auto& [id, point] : points) {
+      if (!problem.HasParameterBlock(point.data())) continue;
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PointAnchor, 3, 3>(
+                                   new PointAnchor{model->points.at(id).xyz}),
+                               nullptr, point.data());
+    }
+    for (size_t k = 0; k < centres.size(); ++k) {
+      if (!problem.HasParameterBlock(centres[k].data())) continue;
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<CentrePrior, 3, 3>(
+                                   new CentrePrior{centre_priors[k], options.sigma_m}),
+                               nullptr, centres[k].data());
     }
     ceres::Solver::Options so;
-    so.linear_solver_type = ceres::SPARSE_SCHUR;
+    // Conjugate gradients on the reduced camera system: no Cholesky factorization to fail where
+    // rays are nearly parallel (forward motion), and cheap at a few dozen cameras.
+    so.linear_solver_type = ceres::ITERATIVE_SCHUR;
+    so.preconditioner_type = ceres::SCHUR_JACOBI;
     so.max_num_iterations = options.max_iterations;
     so.num_threads = 1;
+    so.logging_type = ceres::SILENT;
     ceres::Solver::Summary summary;
     ceres::Solve(so, &problem, &summary);
     if (!summary.IsSolutionUsable()) {
@@ -179,12 +247,13 @@ PosePriorBaResult RefineWithPosePriors(ColmapModel* model, const PosePriorBaOpti
   // Write back; drop the observations beyond the threshold and the points left thin.
   std::vector<double> shifts;
   for (auto& [id, image] : model->images) {
-    const auto& pose = poses.at(id);
-    const Eigen::Vector3d v(pose[0], pose[1], pose[2]);
+    const double* r = rotation_of(id);
+    const double* c = position_of(id);
+    const Eigen::Vector3d v(r[0], r[1], r[2]);
     const double angle = v.norm();
     const Eigen::Quaterniond q = angle > 0 ? Eigen::Quaterniond(Eigen::AngleAxisd(angle, v / angle))
                                            : Eigen::Quaterniond::Identity();
-    image.cam_from_world = Rigid3d(q, Eigen::Vector3d(pose[3], pose[4], pose[5]));
+    image.cam_from_world = CamFromWorldFromCenter(q, Eigen::Vector3d(c[0], c[1], c[2]));
     shifts.push_back((CameraCenter(image.cam_from_world) - CameraCenter(priors.at(id))).norm());
   }
   std::sort(shifts.begin(), shifts.end());
@@ -195,8 +264,8 @@ PosePriorBaResult RefineWithPosePriors(ColmapModel* model, const PosePriorBaOpti
   int kept_count = 0;
   for (size_t i = 0; i < observations.size(); ++i) {
     const Observation& o = observations[i];
-    const auto& pose = poses.at(o.image_id);
-    const double e = PixelError(o, pose.data(), pose.data() + 3, points.at(o.point_id).data());
+    const double e = PixelError(o, rotation_of(o.image_id), position_of(o.image_id),
+                                points.at(o.point_id).data());
     if (!active[i] || e > options.max_error_px) {
       model->images.at(o.image_id).point3d_ids[o.index] = -1;
       ++result.dropped_observations;

@@ -40,7 +40,9 @@ struct PosePriorBaResult {
   double seconds = 0;
 };
 
-// Refines every image pose and every point of `model` in place (intrinsics fixed): reprojection
+// Images whose centres agree to a centimetre on entry (the cutouts of one panorama, one rig
+// pose) share one centre, with one prior. Refines every image pose and every point of `model`
+// in place (intrinsics fixed): reprojection
 // error in pixels (each camera's normalized coordinates times its mean focal length) under a
 // Cauchy loss, plus the centre and orientation priors at the poses on entry. Then drops the
 // observations beyond max_error_px and the points left with fewer than 2 observations (the

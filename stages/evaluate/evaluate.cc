@@ -50,8 +50,8 @@ struct Method {
   std::string label;
   fs::path poses;
   std::vector<QueryError> errors;
-  // Per entry of `errors`: the mean reprojection error in pixels (inf: not localized, or a
-  // point behind the camera or outside the camera model's domain; NaN: no reference points).
+  // Per entry of `errors`: the mean reprojection error in pixels, each point's capped at the
+  // image diagonal (inf: not localized; NaN: no reference points).
   std::vector<double> reprojection_px;
   int unknown = 0;               // estimates for names without a reference
   int matched_by_file_name = 0;  // estimates named by a bare file name or camera/file
@@ -128,16 +128,19 @@ std::optional<ReprojectionReference> LoadReprojectionReference(const EvaluateOpt
 }
 
 // The mean distance between the reference pixels and their world points projected at
-// `estimate`; infinity when a point falls behind the camera (or outside its model's domain).
+// `estimate`. A point's distance is capped at the image diagonal, which is also what a point
+// behind the camera (or outside the camera model's domain) counts: a pose metres off puts the
+// nearest ground points behind the camera, and one such point must not make the query's error
+// infinite or its mirrored projection dominate the mean.
 double MeanReprojectionError(const std::vector<ReferencePoint>& points, const Camera& camera,
                              const Rigid3d& estimate) {
+  const double diagonal = std::hypot(camera.width, camera.height);
   double sum = 0;
   for (const ReferencePoint& p : points) {
     const Eigen::Vector3d in_cam = estimate * p.world;
-    if (!(in_cam.z() > 0)) return INFINITY;
-    const std::optional<Eigen::Vector2d> pixel = camera.Project(in_cam);
-    if (!pixel) return INFINITY;
-    sum += (*pixel - p.pixel).norm();
+    const std::optional<Eigen::Vector2d> pixel =
+        in_cam.z() > 0 ? camera.Project(in_cam) : std::nullopt;
+    sum += pixel ? std::min((*pixel - p.pixel).norm(), diagonal) : diagonal;
   }
   return sum / static_cast<double>(points.size());
 }
@@ -522,8 +525,8 @@ int RunEvaluate(const EvaluateOptions& options, const nlohmann::json& resolved_o
         std::to_string(with_points) + " of " + std::to_string(reference.size()) +
         " queries that have correspondences (" + std::to_string(total_points) + " points, median " +
         Fixed(Quantile(counts, 0.5), 0) + " per query, from " + reprojection->source +
-        "). Unlocalized queries, and estimates with a point behind the camera, count as "
-        "infinite.";
+        "). A point's error is capped at the image diagonal, which is also what a point "
+        "behind the camera counts; unlocalized queries count as infinite.";
   } else {
     report.quantile_note =
         "No reprojection error: no reference 2D-3D correspondences (--reference-points, or "

@@ -409,6 +409,7 @@ void CheckP3pRegistrarAndGeoRegistration(const Chain& c) {
     if (m.contains("pose_prior_ba") && m.at("pose_prior_ba").at("ok").get<bool>()) {
       ++adjusted;
       EXPECT_LT(m.at("pose_prior_ba").at("rms_after_px").get<double>(), 1.0) << m.dump();
+      EXPECT_LT(m.at("pose_prior_ba").at("median_shift_m").get<double>(), 1.0) << m.dump();
     }
     if (m.at("status") != "registered" || m.value("fallback", "") == "sfm") continue;
     EXPECT_EQ(m.at("frame"), "world");
