@@ -17,6 +17,7 @@
 #include "common/io/text_artifacts.h"
 #include "common/util/cli.h"
 #include "common/util/error.h"
+#include "common/util/random.h"
 #include "stages/convert/convert.h"
 #include "stages/evaluate/evaluate.h"
 #include "stages/export/export.h"
@@ -341,11 +342,11 @@ void CheckLocalReconstructAndGeoRegister(const Chain& c) {
 
 // vloc-local-reconstruct with a preset on the chain's re-ranked shortlist and matches.
 int LocalReconstruct(const Chain& c, const std::string& preset, const std::string& output,
-                     const std::vector<std::string>& extra) {
+                     const std::vector<std::string>& extra, const std::string& dataset = "") {
   std::vector<std::string> args = {"--config",
                                    Preset("local-reconstruct", preset),
                                    "--dataset",
-                                   c.dataset,
+                                   dataset.empty() ? c.dataset : dataset,
                                    "--pairs",
                                    c.out("rerank.txt"),
                                    "--query-features",
@@ -398,26 +399,51 @@ void CheckP3pRegistrarAndGeoRegistration(const Chain& c) {
     EXPECT_GE(registered, 1) << registrar;
   }
 
-  // SfM init. with the database poses adjusted under priors at their geotags (sfm-init-gps;
-  // exact geotags here): the adjustment is recorded and ends within a pixel, the models stay
-  // in the world frame, and every query registered into one is within 5 m and 10 degrees.
-  // (The cameras may move metres from exact geotags in thin models of a few panoramas, whose
-  // cutouts share a centre the adjustment does not know of: docs/OUTDOOR.md.)
-  ASSERT_NO_FATAL_FAILURE(local_reconstruct("sfm-init-gps", {}, "lr-gps.jsonl"));
-  int adjusted = 0;
-  for (const nlohmann::json& m : ReadJsonLines(c.out("lr-gps.jsonl"), kLocalModelsFormat)) {
-    if (m.contains("pose_prior_ba") && m.at("pose_prior_ba").at("ok").get<bool>()) {
-      ++adjusted;
-      EXPECT_LT(m.at("pose_prior_ba").at("rms_after_px").get<double>(), 1.0) << m.dump();
-      EXPECT_LT(m.at("pose_prior_ba").at("median_shift_m").get<double>(), 1.0) << m.dump();
+  // GPS-noisy database poses (each database trajectory moved by 2 m and turned by 1 deg per
+  // axis, sigma): SfM init. with the poses fixed (sfm-init) against SfM init. adjusting them
+  // under priors at the geotags (sfm-init-gps). The adjustment is recorded and ends within a
+  // pixel; its models stay in the world frame; it registers more queries within the geotags'
+  // noise level (8 m, 10 deg) than the fixed poses do (measured: 3 of 3 at 2-6 m against none
+  // registered), and at least one. Only the sensors files are rewritten; images and queries
+  // are the micro city's (links).
+  const fs::path noisy = c.dir.path() / "noisy-dataset";
+  {
+    Kapture noisy_mapping = ReadKapture(c.data / "mapping");
+    Random rng(11);
+    for (auto& [key, pose] : noisy_mapping.trajectories) {
+      const Eigen::Quaterniond turn(
+          Eigen::AngleAxisd(rng.Normal(0, 1) * M_PI / 180, Eigen::Vector3d::UnitX()) *
+          Eigen::AngleAxisd(rng.Normal(0, 1) * M_PI / 180, Eigen::Vector3d::UnitY()) *
+          Eigen::AngleAxisd(rng.Normal(0, 1) * M_PI / 180, Eigen::Vector3d::UnitZ()));
+      const Eigen::Vector3d offset(rng.Normal(0, 2), rng.Normal(0, 2), rng.Normal(0, 1));
+      pose = CamFromWorldFromCenter(pose.rotation * turn, CameraCenter(pose) + offset);
     }
-    if (m.at("status") != "registered" || m.value("fallback", "") == "sfm") continue;
-    EXPECT_EQ(m.at("frame"), "world");
-    const Rigid3d pose = PoseFromJson(m.at("query").at("cam_from_frame"));
-    EXPECT_LT(PositionError(truth.at(m.at("name")), pose), 5.0) << m.dump();
-    EXPECT_LT(RotationErrorDeg(truth.at(m.at("name")), pose), 10.0) << m.dump();
+    WriteKapture(noisy / "mapping", noisy_mapping);
+    fs::create_directory_symlink(fs::absolute(c.data / "mapping" / "sensors" / "records_data"),
+                                 noisy / "mapping" / "sensors" / "records_data");
+    fs::create_directory_symlink(fs::absolute(c.data / "query"), noisy / "query");
+    fs::copy_file(c.data / "geo_origin.json", noisy / "geo_origin.json");
   }
-  EXPECT_GE(adjusted, 1);
+  std::map<std::string, int> accurate;
+  for (const std::string preset : {"sfm-init", "sfm-init-gps"}) {
+    ASSERT_EQ(LocalReconstruct(c, preset, "lr-noisy-" + preset + ".jsonl", {}, noisy.string()), 0);
+    int adjusted = 0;
+    for (const nlohmann::json& m :
+         ReadJsonLines(c.out("lr-noisy-" + preset + ".jsonl"), kLocalModelsFormat)) {
+      if (m.contains("pose_prior_ba") && m.at("pose_prior_ba").at("ok").get<bool>()) {
+        ++adjusted;
+        EXPECT_LT(m.at("pose_prior_ba").at("rms_after_px").get<double>(), 1.0) << m.dump();
+      }
+      if (m.at("status") != "registered" || m.value("fallback", "") == "sfm") continue;
+      EXPECT_EQ(m.at("frame"), "world");
+      const Rigid3d pose = PoseFromJson(m.at("query").at("cam_from_frame"));
+      accurate[preset] += PositionError(truth.at(m.at("name")), pose) < 8.0 &&
+                          RotationErrorDeg(truth.at(m.at("name")), pose) < 10.0;
+    }
+    if (preset == "sfm-init-gps") EXPECT_GE(adjusted, 1);
+  }
+  EXPECT_GT(accurate["sfm-init-gps"], accurate["sfm-init"])
+      << "fixed " << accurate["sfm-init"] << ", adjusted " << accurate["sfm-init-gps"];
 
   // The street presets: every mapper run records its attempts (COLMAP's settings first, the
   // relaxed ones only after an attempt without the query's model); sfm-init-fallback's records
