@@ -399,52 +399,6 @@ void CheckP3pRegistrarAndGeoRegistration(const Chain& c) {
     EXPECT_GE(registered, 1) << registrar;
   }
 
-  // GPS-noisy database poses (each database trajectory moved by 2 m and turned by 1 deg per
-  // axis, sigma): SfM init. with the poses fixed (sfm-init) against SfM init. adjusting them
-  // under priors at the geotags (sfm-init-gps). The adjustment is recorded and ends within a
-  // pixel; its models stay in the world frame; it registers more queries within the geotags'
-  // noise level (8 m, 10 deg) than the fixed poses do (measured: 3 of 3 at 2-6 m against none
-  // registered), and at least one. Only the sensors files are rewritten; images and queries
-  // are the micro city's (links).
-  const fs::path noisy = c.dir.path() / "noisy-dataset";
-  {
-    Kapture noisy_mapping = ReadKapture(c.data / "mapping");
-    Random rng(11);
-    for (auto& [key, pose] : noisy_mapping.trajectories) {
-      const Eigen::Quaterniond turn(
-          Eigen::AngleAxisd(rng.Normal(0, 1) * M_PI / 180, Eigen::Vector3d::UnitX()) *
-          Eigen::AngleAxisd(rng.Normal(0, 1) * M_PI / 180, Eigen::Vector3d::UnitY()) *
-          Eigen::AngleAxisd(rng.Normal(0, 1) * M_PI / 180, Eigen::Vector3d::UnitZ()));
-      const Eigen::Vector3d offset(rng.Normal(0, 2), rng.Normal(0, 2), rng.Normal(0, 1));
-      pose = CamFromWorldFromCenter(pose.rotation * turn, CameraCenter(pose) + offset);
-    }
-    WriteKapture(noisy / "mapping", noisy_mapping);
-    fs::create_directory_symlink(fs::absolute(c.data / "mapping" / "sensors" / "records_data"),
-                                 noisy / "mapping" / "sensors" / "records_data");
-    fs::create_directory_symlink(fs::absolute(c.data / "query"), noisy / "query");
-    fs::copy_file(c.data / "geo_origin.json", noisy / "geo_origin.json");
-  }
-  std::map<std::string, int> accurate;
-  for (const std::string preset : {"sfm-init", "sfm-init-gps"}) {
-    ASSERT_EQ(LocalReconstruct(c, preset, "lr-noisy-" + preset + ".jsonl", {}, noisy.string()), 0);
-    int adjusted = 0;
-    for (const nlohmann::json& m :
-         ReadJsonLines(c.out("lr-noisy-" + preset + ".jsonl"), kLocalModelsFormat)) {
-      if (m.contains("pose_prior_ba") && m.at("pose_prior_ba").at("ok").get<bool>()) {
-        ++adjusted;
-        EXPECT_LT(m.at("pose_prior_ba").at("rms_after_px").get<double>(), 1.0) << m.dump();
-      }
-      if (m.at("status") != "registered" || m.value("fallback", "") == "sfm") continue;
-      EXPECT_EQ(m.at("frame"), "world");
-      const Rigid3d pose = PoseFromJson(m.at("query").at("cam_from_frame"));
-      accurate[preset] += PositionError(truth.at(m.at("name")), pose) < 8.0 &&
-                          RotationErrorDeg(truth.at(m.at("name")), pose) < 10.0;
-    }
-    if (preset == "sfm-init-gps") EXPECT_GE(adjusted, 1);
-  }
-  EXPECT_GT(accurate["sfm-init-gps"], accurate["sfm-init"])
-      << "fixed " << accurate["sfm-init"] << ", adjusted " << accurate["sfm-init-gps"];
-
   // The street presets: every mapper run records its attempts (COLMAP's settings first, the
   // relaxed ones only after an attempt without the query's model); sfm-init-fallback's records
   // reconstructed from scratch are in the model frame.
@@ -508,7 +462,66 @@ void CheckP3pRegistrarAndGeoRegistration(const Chain& c) {
     if (preset == "colmap") EXPECT_GE(accurate, 1) << "model_aligner: " << from_models;
     if (preset == "5dof") EXPECT_GE(from_models, 1) << "5dof registered no model";
   }
+}
 
+// SfM init. on GPS-noisy database poses: the poses fixed against adjusted (sfm-init-gps).
+void CheckNoisyDatabasePoses(const Chain& c) {
+  std::map<std::string, Rigid3d> truth;
+  for (const NamedPose& p : ReadPoses(c.data / "ground_truth/query_poses.txt"))
+    truth[p.name] = p.cam_from_world;
+  // GPS-noisy database poses (each database trajectory moved by 2 m and turned by 1 deg per
+  // axis, sigma): SfM init. with the poses fixed (sfm-init) against SfM init. adjusting them
+  // under priors at the geotags (sfm-init-gps). The adjustment is recorded and ends within a
+  // pixel; its models stay in the world frame; it registers more queries within the geotags'
+  // noise level (8 m, 10 deg) than the fixed poses do (measured: 3 of 3 at 2-6 m against none
+  // registered), and at least one. Only the sensors files are rewritten; images and queries
+  // are the micro city's (links).
+  const fs::path noisy = c.dir.path() / "noisy-dataset";
+  {
+    Kapture noisy_mapping = ReadKapture(c.data / "mapping");
+    Random rng(11);
+    for (auto& [key, pose] : noisy_mapping.trajectories) {
+      const Eigen::Quaterniond turn(
+          Eigen::AngleAxisd(rng.Normal(0, 1) * M_PI / 180, Eigen::Vector3d::UnitX()) *
+          Eigen::AngleAxisd(rng.Normal(0, 1) * M_PI / 180, Eigen::Vector3d::UnitY()) *
+          Eigen::AngleAxisd(rng.Normal(0, 1) * M_PI / 180, Eigen::Vector3d::UnitZ()));
+      const Eigen::Vector3d offset(rng.Normal(0, 2), rng.Normal(0, 2), rng.Normal(0, 1));
+      pose = CamFromWorldFromCenter(pose.rotation * turn, CameraCenter(pose) + offset);
+    }
+    WriteKapture(noisy / "mapping", noisy_mapping);
+    fs::create_directory_symlink(fs::absolute(c.data / "mapping" / "sensors" / "records_data"),
+                                 noisy / "mapping" / "sensors" / "records_data");
+    fs::create_directory_symlink(fs::absolute(c.data / "query"), noisy / "query");
+    fs::copy_file(c.data / "geo_origin.json", noisy / "geo_origin.json");
+  }
+  std::map<std::string, int> accurate;
+  for (const std::string preset : {"sfm-init", "sfm-init-gps"}) {
+    ASSERT_EQ(LocalReconstruct(c, preset, "lr-noisy-" + preset + ".jsonl", {}, noisy.string()), 0);
+    int adjusted = 0;
+    for (const nlohmann::json& m :
+         ReadJsonLines(c.out("lr-noisy-" + preset + ".jsonl"), kLocalModelsFormat)) {
+      if (m.contains("pose_prior_ba") && m.at("pose_prior_ba").at("ok").get<bool>()) {
+        ++adjusted;
+        EXPECT_LT(m.at("pose_prior_ba").at("rms_after_px").get<double>(), 1.0) << m.dump();
+      }
+      if (m.at("status") != "registered" || m.value("fallback", "") == "sfm") continue;
+      EXPECT_EQ(m.at("frame"), "world");
+      const Rigid3d pose = PoseFromJson(m.at("query").at("cam_from_frame"));
+      accurate[preset] += PositionError(truth.at(m.at("name")), pose) < 8.0 &&
+                          RotationErrorDeg(truth.at(m.at("name")), pose) < 10.0;
+    }
+    if (preset == "sfm-init-gps") EXPECT_GE(adjusted, 1);
+  }
+  EXPECT_GT(accurate["sfm-init-gps"], accurate["sfm-init"])
+      << "fixed " << accurate["sfm-init"] << ", adjusted " << accurate["sfm-init-gps"];
+}
+
+// 5dof's gravity from accelerometer records (needs lr-sfm.jsonl of
+// CheckP3pRegistrarAndGeoRegistration).
+void CheckAccelerometerGravity(const Chain& c) {
+  std::map<std::string, Rigid3d> truth;
+  for (const NamedPose& p : ReadPoses(c.data / "ground_truth/query_poses.txt"))
+    truth[p.name] = p.cam_from_world;
   // A database with positions from GNSS only (no trajectories, so no known orientation) and a
   // phone accelerometer per rig (kapture records_accelerometer.txt): 5dof takes gravity from
   // the accelerometer and is as accurate; --gravity known has none and falls back to 7DoF,
@@ -849,6 +862,8 @@ TEST(Stages, OutdoorChain) {
   ASSERT_NO_FATAL_FAILURE(CheckConvert(c));
   ASSERT_NO_FATAL_FAILURE(CheckLocalReconstructAndGeoRegister(c));
   ASSERT_NO_FATAL_FAILURE(CheckP3pRegistrarAndGeoRegistration(c));
+  ASSERT_NO_FATAL_FAILURE(CheckNoisyDatabasePoses(c));
+  ASSERT_NO_FATAL_FAILURE(CheckAccelerometerGravity(c));
   ASSERT_NO_FATAL_FAILURE(CheckGlobalModel(c));
   ASSERT_NO_FATAL_FAILURE(CheckExportAndEvaluate(c));
 }
