@@ -43,8 +43,8 @@ DATASET_READY = $(DATASET_RECORDS) $(RUN)/dataset.json
 # (RUN_GEO_ORIGIN in Makefile.eval; docs/OUTDOOR.md "Geotags of real collections").
 $(RUN)/dataset.json: $(DATASET_RECORDS) | $(VLOC_DATASET_INFO)
 	@mkdir -p $(@D)
-	$(VLOC_DATASET_INFO) $(DATASET_PART_FLAGS) --skip-file-check --json $@ \
-	  --write-geo-origin $(RUN_GEO_ORIGIN) > /dev/null
+	$(VLOC_DATASET_INFO) $(DATASET_PART_FLAGS) $(if $(GEO_ORIGIN),--geo-origin $(GEO_ORIGIN)) \
+	  --skip-file-check --json $@ --write-geo-origin $(RUN_GEO_ORIGIN) > /dev/null
 $(DATA)/%/mapping/sensors/records_camera.txt: | $(VLOC_SYNTH)
 	$(VLOC_SYNTH) --scene $(firstword $(subst -, ,$*)) --size $(lastword $(subst -, ,$*)) \
 	  --seed $(SEED) --output $(DATA)/$* --overwrite
