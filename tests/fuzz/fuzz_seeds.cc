@@ -66,6 +66,10 @@ int main(int argc, char** argv) {
   origin.northing_m = 4180998.88;
   origin.altitude_m = 10;
   WriteGeoOrigin(work / "geo_origin.json", origin);
+  WriteReferencePoints(work / "points.txt",
+                       {{"query/q0.jpg",
+                         {{Eigen::Vector2d(12.5, 12.5), Eigen::Vector3d(42.8, 64.0, 7.2)},
+                          {Eigen::Vector2d(37.5, 12.5), Eigen::Vector3d(43.6, 64.0, 7.4)}}}});
   Provenance provenance("vloc-fuzz-seeds", {{"threads", "1"}});
   provenance.AddOutput(work / "poses.txt");
   provenance.WriteFor(work / "poses.txt");
@@ -76,6 +80,7 @@ int main(int argc, char** argv) {
   TextSeed(text, "candidates", 3, work / "candidates.jsonl");
   TextSeed(text, "geo_origin", 4, work / "geo_origin.json");
   TextSeed(text, "provenance", 5, ProvenancePath(work / "poses.txt"));
+  TextSeed(text, "reference_points", 6, work / "points.txt");
 
   // Kapture: the six files joined by "----" lines.
   Seed(out / "kapture", "rig",

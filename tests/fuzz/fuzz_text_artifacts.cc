@@ -1,5 +1,6 @@
 // Fuzz target: vloc's text artifact readers — pairs, poses, JSON lines (local models, pose
-// candidates), JSON artifacts (geo_origin.json, provenance). The first byte picks the reader.
+// candidates), JSON artifacts (geo_origin.json, provenance), reference points. The first byte
+// picks the reader.
 #include <cstddef>
 #include <cstdint>
 
@@ -12,7 +13,7 @@
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace vloc;
   if (size == 0) return 0;
-  const uint8_t which = data[0] % 6;
+  const uint8_t which = data[0] % 7;
   const auto path = fuzz::WriteFile(fuzz::Scratch() / "artifact", data + 1, size - 1);
   fuzz::ExpectOnlyVlocErrors([&] {
     switch (which) {
@@ -33,8 +34,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       case 4:
         ReadGeoOrigin(path);
         break;
-      default:
+      case 5:
         ReadProvenance(path);
+        break;
+      default:
+        for (const auto& [name, points] : ReadReferencePoints(path)) (void)points.size();
     }
   });
   return 0;
