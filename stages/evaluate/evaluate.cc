@@ -120,9 +120,27 @@ std::optional<ReprojectionReference> LoadReprojectionReference(const EvaluateOpt
     }
     ref.cameras.emplace(r.path, *sensor->second.camera);
   }
-  for (const auto& [name, list] : ref.points) {
-    if (!ref.cameras.count(name))
-      throw Error(path.string() + ": query '" + name + "' is not an image of the query part");
+  // Points of images the query part does not have (a query part rebuilt from another one) are
+  // left out, said in a warning, as poses without a reference are.
+  int unknown = 0;
+  std::string example;
+  for (auto it = ref.points.begin(); it != ref.points.end();) {
+    if (ref.cameras.count(it->first)) {
+      ++it;
+      continue;
+    }
+    if (unknown++ == 0) example = it->first;
+    it = ref.points.erase(it);
+  }
+  if (unknown > 0) {
+    VLOC_LOG(Warning) << path.string() << ": reference points of " << unknown
+                      << " images that are not in the query part (e.g. '" << example
+                      << "') left out";
+  }
+  if (ref.points.empty()) {
+    VLOC_LOG(Warning) << path.string() << ": no reference points of this query part: no "
+                      << "reprojection error";
+    return std::nullopt;
   }
   return ref;
 }
