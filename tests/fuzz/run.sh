@@ -4,8 +4,9 @@
 #   tests/fuzz/run.sh BUILD_FUZZ_DIR SECONDS_PER_TARGET [OUT_DIR]
 # Exit 1 if any target found a crash, leak, timeout or non-vloc exception in vloc's code (the
 # reproducer is kept in OUT_DIR/<target>/findings/, its log in OUT_DIR/<target>.log). A crash
-# whose innermost frames are in libhdf5 (HDF5 1.10 has known overflows on corrupt files) is
-# reported as the library's and does not fail the run.
+# whose innermost frames are in libhdf5 (HDF5 1.10 has known overflows on corrupt files), or an
+# allocation beyond the fuzzer's malloc limit made by libhdf5 itself (a corrupt file claiming a
+# gigabyte-sized object), is reported as the library's and does not fail the run.
 set -uo pipefail
 BUILD="$1"; SECONDS_PER_TARGET="$2"; OUT="${3:-$BUILD/fuzz-out}"
 BIN="$BUILD/tests/fuzz"
@@ -30,6 +31,12 @@ for t in text_artifacts kapture features_h5 preset; do
   elif awk '/ERROR: AddressSanitizer/ {on = 1} on && /^ *#[0-9]+ / {n++; if ($0 ~ /libhdf5/) lib = 1; if (n == 3) exit} END {exit !lib}' "$OUT/$t.log"; then
     # A crash inside HDF5 itself on a corrupt file (a bug of the library, reported, not ours).
     result="stopped by a crash inside libhdf5 on a corrupt file (library bug): $(ls "$OUT/$t/findings" | head -1) (log $OUT/$t.log)"
+  elif awk '/ERROR: libFuzzer: out-of-memory \(malloc/ {on = 1} on && /^ *#[0-9]+ / {
+              if (after) { lib = ($0 ~ /libhdf5/); exit }
+              if ($0 ~ / in (malloc|calloc|realloc|operator new)/) after = 1 } END {exit !lib}' \
+         "$OUT/$t.log"; then
+    # libhdf5 asking for the gigabytes a corrupt file's header claims (the library's, not ours).
+    result="stopped by an allocation of libhdf5 beyond the malloc limit on a corrupt file (library): $(ls "$OUT/$t/findings" | head -1) (log $OUT/$t.log)"
   else
     result="FOUND $found: $(ls "$OUT/$t/findings" | head -3 | tr '\n' ' ')(log $OUT/$t.log)"; status=1; fi
   printf '%-16s %10s %8s %10s  %s\n' "$t" "${execs:-?}" "${speed:-?}" "$corpus" "$result"
