@@ -296,6 +296,39 @@ void LocalReconstructOptions::Check() const {
   verify.Check();
 }
 
+namespace {
+
+// The SfM and SfM-init options: who registers the query, COLMAP's mapper settings, the
+// database-pose priors, the mapper fallback.
+void AddSfmOptions(CLI::App& app, LocalReconstructOptions* o) {
+  AddNamedOption(app, "--registrar", &o->registrar, QueryRegistrarNames(),
+                 "sfm-init: who registers the query into the triangulated model");
+  app.add_flag("--two-view-tracks,!--no-two-view-tracks", o->two_view_tracks,
+               "sfm-init: triangulate points seen by two database images too (COLMAP drops "
+               "them by default)");
+  app.add_option("--mapper-init", o->mapper_init,
+                 "sfm: the mapper's initial-pair settings per attempt, ANGLE/INLIERS/FORWARD "
+                 "(init_min_tri_angle, init_min_num_inliers, init_max_forward_motion); the next "
+                 "runs where one builds no model with the query")
+      ->capture_default_str();
+  app.add_option("--mapper-option", o->mapper_options,
+                 "sfm, sfm-init: more of COLMAP's Mapper options, KEY=VALUE (e.g. "
+                 "abs_pose_min_num_inliers=15), passed to mapper, point_triangulator and "
+                 "image_registrator");
+  app.add_option("--database-pose-sigma-m", o->database_pose_sigma_m,
+                 "sfm-init: adjust the database poses with the points, each held at its geotag "
+                 "by a prior of this sigma (m per axis; 0 = poses fixed)")
+      ->capture_default_str();
+  app.add_option("--database-pose-sigma-deg", o->database_pose_sigma_deg,
+                 "sfm-init with --database-pose-sigma-m: the orientation prior's sigma, degrees")
+      ->capture_default_str();
+  app.add_flag("--mapper-fallback,!--no-mapper-fallback", o->mapper_fallback,
+               "sfm-init: where the known database poses register no query, reconstruct from "
+               "scratch (--mapper-init) for vloc-geo-register");
+}
+
+}  // namespace
+
 void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
   app.add_option("--dataset", o->dataset, "dataset root")->required();
   AddDatasetPartOptions(app, &o->parts);
@@ -334,30 +367,7 @@ void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
   app.add_option("--min-pnp-inliers", o->rgbd.min_inliers,
                  "rgbd: PnP inliers for a usable candidate")
       ->capture_default_str();
-  AddNamedOption(app, "--registrar", &o->registrar, QueryRegistrarNames(),
-                 "sfm-init: who registers the query into the triangulated model");
-  app.add_flag("--two-view-tracks,!--no-two-view-tracks", o->two_view_tracks,
-               "sfm-init: triangulate points seen by two database images too (COLMAP drops "
-               "them by default)");
-  app.add_option("--mapper-init", o->mapper_init,
-                 "sfm: the mapper's initial-pair settings per attempt, ANGLE/INLIERS/FORWARD "
-                 "(init_min_tri_angle, init_min_num_inliers, init_max_forward_motion); the next "
-                 "runs where one builds no model with the query")
-      ->capture_default_str();
-  app.add_option("--mapper-option", o->mapper_options,
-                 "sfm, sfm-init: more of COLMAP's Mapper options, KEY=VALUE (e.g. "
-                 "abs_pose_min_num_inliers=15), passed to mapper, point_triangulator and "
-                 "image_registrator");
-  app.add_option("--database-pose-sigma-m", o->database_pose_sigma_m,
-                 "sfm-init: adjust the database poses with the points, each held at its geotag "
-                 "by a prior of this sigma (m per axis; 0 = poses fixed)")
-      ->capture_default_str();
-  app.add_option("--database-pose-sigma-deg", o->database_pose_sigma_deg,
-                 "sfm-init with --database-pose-sigma-m: the orientation prior's sigma, degrees")
-      ->capture_default_str();
-  app.add_flag("--mapper-fallback,!--no-mapper-fallback", o->mapper_fallback,
-               "sfm-init: where the known database poses register no query, reconstruct from "
-               "scratch (--mapper-init) for vloc-geo-register");
+  AddSfmOptions(app, o);
   AddNamedOption(app, "--pnp-solver", &o->rgbd.pnp.solver, PnpSolverNames(),
                  "rgbd, sfm-init p3p: vloc's P3P-LO-RANSAC or OpenCV's USAC");
   app.add_option("--pnp-threshold-px", o->rgbd.pnp.max_error_px,
