@@ -2,7 +2,9 @@
 """The street-capture targets (docs/OUTDOOR.md, "Street captures"): per method, the share of
 queries whose pose came from a local model (not the SR fallback: the details' source), the
 median 2D position error over all queries and over those, and the recall at 5 m / 5 deg (2D);
-against the database GPS noise (the 2D distance between each database photo's geotagged pose,
+the local-model share again for queries viewed alike by a database photo (one within 10 m looks
+within 30 deg of their direction) and for those looking across the street; against the
+database GPS noise (the 2D distance between each database photo's geotagged pose,
 mapping/sensors/trajectories.txt, and its true pose, ground_truth/database_poses.txt).
 
   street_summary.py DATASET LABEL=POSES[:DETAILS] ... [MODELS.jsonl ...]
@@ -20,7 +22,7 @@ import statistics
 import sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "georegister"))
-from up_vector import centre, read_poses, rotation_error_deg  # noqa: E402
+from up_vector import centre, read_poses, rotation, rotation_error_deg  # noqa: E402
 
 
 def database_noise(dataset):
@@ -43,6 +45,23 @@ def database_noise(dataset):
             true = centre(truth[name])
             errors.append(math.hypot(tagged[0] - true[0], tagged[1] - true[1]))
     return errors
+
+
+def viewed_alike(dataset, reference, radius_m=10.0, max_angle_deg=30.0):
+    """The queries that a database photo within radius_m (2D) sees within max_angle_deg of their
+    viewing direction (true poses): the rest look across the street, where the database photos,
+    all looking ahead, see the facades only at grazing angles."""
+    truth = read_poses(os.path.join(dataset, "ground_truth", "database_poses.txt"))
+    cams = [(centre(p), rotation(p[:4])[2]) for p in truth.values()]
+    alike = set()
+    for name, pose in reference.items():
+        c, axis = centre(pose), rotation(pose[:4])[2]
+        for dc, daxis in cams:
+            if math.hypot(dc[0] - c[0], dc[1] - c[1]) <= radius_m and sum(
+                    a * b for a, b in zip(axis, daxis)) >= math.cos(math.radians(max_angle_deg)):
+                alike.add(name)
+                break
+    return alike
 
 
 def model_shapes(dataset, path):
@@ -84,7 +103,9 @@ def main():
         sys.exit(f"{dataset}: no ground_truth/database_poses.txt (exact database geotags?)")
     reference = read_poses(os.path.join(dataset, "ground_truth", "query_poses.txt"))
     print(f"database GPS noise (2D, {len(noise)} photos): median {statistics.median(noise):.2f} m")
-    print(f"{'method':<28} {'local model':>11} {'median 2D m':>11} {'(local) m':>9} {'5 m, 5 deg':>10}")
+    alike = viewed_alike(dataset, reference)
+    print(f"{'method':<28} {'local model':>11} {'median 2D m':>11} {'(local) m':>9} {'5 m, 5 deg':>10}"
+          f"  local model: {len(alike)} along / {len(reference) - len(alike)} across")
     for arg in sys.argv[2:]:
         label, spec = arg.split("=", 1)
         poses_path, _, details_path = spec.partition(":")
@@ -98,7 +119,7 @@ def main():
             d = json.loads(line)
             if "name" in d:
                 source[d["name"]] = d.get("source", "")
-        errors, local_errors, hits = [], [], 0
+        errors, local_errors, hits, local_alike = [], [], 0, 0
         for name, ref in reference.items():
             if name not in poses:
                 errors.append(math.inf)
@@ -108,11 +129,13 @@ def main():
             errors.append(e)
             if source.get(name) == "local_model":
                 local_errors.append(e)
+                local_alike += name in alike
             hits += e < 5 and rotation_error_deg(poses[name], ref) < 5
         n = len(reference)
         local = statistics.median(local_errors) if local_errors else math.nan
         print(f"{label:<28} {100 * len(local_errors) / n:>10.1f}% {statistics.median(errors):>11.2f}"
-              f" {local:>9.2f} {100 * hits / n:>9.1f}%")
+              f" {local:>9.2f} {100 * hits / n:>9.1f}%  {local_alike:>4} / {len(alike)}"
+              f" {len(local_errors) - local_alike:>4} / {n - len(alike)}")
     for path in models:
         model_shapes(dataset, path)
 
