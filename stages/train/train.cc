@@ -29,9 +29,10 @@ namespace {
 namespace fs = std::filesystem;
 
 // `count` images spread evenly over the sorted list (all if count <= 0 or >= size).
-std::vector<std::string> Spread(const std::vector<std::string>& images, int count) {
+template <typename T>
+std::vector<T> Spread(const std::vector<T>& images, int count) {
   if (count <= 0 || count >= static_cast<int>(images.size())) return images;
-  std::vector<std::string> out;
+  std::vector<T> out;
   for (int i = 0; i < count; ++i)
     out.push_back(images[static_cast<size_t>(i) * images.size() / count]);
   return out;
@@ -71,10 +72,10 @@ void TrainOptions::Check() const {
   CheckOption(pca_images >= 0 && pca_dims >= 0, "--pca-images and --pca-dims must be >= 0");
   CheckOption(kmeans_iterations >= 1, "--kmeans-iterations must be >= 1");
   CheckOption(threads >= 0, "--threads must be >= 0");
-  CheckOption(pca_dataset.empty() || type == TrainType::kDenseVlad,
+  CheckOption(pca_datasets.empty() || type == TrainType::kDenseVlad,
               "--pca-dataset applies to --type densevlad");
-  CheckOption(pca_dataset.empty() || fs::is_directory(pca_dataset),
-              "--pca-dataset " + pca_dataset.string() + ": no such dataset folder");
+  for (const fs::path& d : pca_datasets)
+    CheckOption(fs::is_directory(d), "--pca-dataset " + d.string() + ": no such dataset folder");
   CheckOption(type != TrainType::kRca || !features.empty(),
               "--type rca needs --features (vloc-extract --feature chunklet-sift of the mapping)");
   dense.Check();
@@ -95,8 +96,9 @@ void AddTrainOptions(CLI::App& app, TrainOptions* o) {
                  "dense descriptors kept per image")
       ->capture_default_str();
   app.add_option("--pca-images", o->pca_images, "images for PCA (0 = all)")->capture_default_str();
-  app.add_option("--pca-dataset", o->pca_dataset,
-                 "train the PCA on this dataset's mapping images (default: the database's)");
+  app.add_option("--pca-dataset", o->pca_datasets,
+                 "train the PCA on this dataset's mapping images (default: the database's); "
+                 "repeat it to pool several");
   app.add_option("--pca-dims", o->pca_dims, "dimensions after PCA whitening (0 = no PCA)")
       ->capture_default_str();
   app.add_option("--kmeans-iterations", o->kmeans_iterations, "Lloyd iterations")
@@ -219,28 +221,38 @@ int RunTrain(const TrainOptions& options, const nlohmann::json& resolved_options
   // 2. PCA whitening of the VLAD vectors.
   if (options.pca_dims > 0) {
     timer.Restart();
-    fs::path pca_root = records_root;
-    const fs::path& pca_source =
-        options.pca_dataset.empty() ? options.dataset : options.pca_dataset;
-    std::vector<std::string> pca_pool = images;
-    if (!options.pca_dataset.empty()) {
-      pca_pool =
-          DatasetImages(options.pca_dataset, DatasetParts{}, DatasetPart::kMapping, &pca_root);
+    // The PCA's images: the database's, or those of the --pca-dataset folders pooled, each
+    // with the records root it is read from.
+    std::vector<std::pair<fs::path, std::string>> pca_pool;
+    std::string pca_source = options.dataset.string();
+    if (options.pca_datasets.empty()) {
+      for (const std::string& image : images) pca_pool.emplace_back(records_root, image);
+    } else {
+      pca_source.clear();
+      for (const fs::path& d : options.pca_datasets) {
+        fs::path root;
+        const std::vector<std::string> found =
+            DatasetImages(d, DatasetParts{}, DatasetPart::kMapping, &root);
+        if (found.empty()) throw Error(d.string() + ": no mapping images to train the PCA");
+        for (const std::string& image : found) pca_pool.emplace_back(root, image);
+        provenance.AddInput(d);
+        pca_source += (pca_source.empty() ? "" : ",") + d.string();
+      }
       if (pca_pool.size() < 2)
-        throw Error(options.pca_dataset.string() +
-                    ": fewer than 2 mapping images to train the PCA");
-      provenance.AddInput(options.pca_dataset);
+        throw Error("--pca-dataset: fewer than 2 mapping images to train the PCA");
     }
-    const std::vector<std::string> pca_images = Spread(pca_pool, options.pca_images);
+    const std::vector<std::pair<fs::path, std::string>> pca_images =
+        Spread(pca_pool, options.pca_images);
     Eigen::MatrixXf vlads(options.clusters * 128, static_cast<Eigen::Index>(pca_images.size()));
     ParallelFor(pca_images.size(), threads, "vlad", [&](size_t i) {
       vlads.col(static_cast<Eigen::Index>(i)) =
-          Vlad(DenseRootSift(ReadImage(pca_root / pca_images[i], ColorMode::kGray), options.dense),
+          Vlad(DenseRootSift(ReadImage(pca_images[i].first / pca_images[i].second, ColorMode::kGray),
+                             options.dense),
                model.codebook);
     });
     model.pca = TrainPcaWhitening(vlads, options.pca_dims);
     VLOC_LOG(Info) << "PCA whitening: " << vlads.rows() << " -> " << model.pca.output_dims()
-                   << " dims from " << pca_images.size() << " images of " << pca_source.string();
+                   << " dims from " << pca_images.size() << " images of " << pca_source;
     if (model.pca.output_dims() < options.pca_dims) {
       VLOC_LOG(Warning) << "PCA keeps " << model.pca.output_dims() << " of the " << options.pca_dims
                         << " dimensions asked for: at most (images - 1); " << options.pca_dims + 1
@@ -248,8 +260,9 @@ int RunTrain(const TrainOptions& options, const nlohmann::json& resolved_options
     }
     provenance.AddPhaseSeconds("pca", timer.Seconds());
     provenance.SetCount("pca_images", static_cast<int64_t>(pca_images.size()));
+    provenance.SetCount("pca_pool_images", static_cast<int64_t>(pca_pool.size()));
     provenance.SetCount("pca_dims", static_cast<int64_t>(model.pca.output_dims()));
-    provenance.SetNote("pca_dataset", pca_source.string());
+    provenance.SetNote("pca_dataset", pca_source);
   }
   WriteDenseVladModel(options.output, model);
   provenance.AddInput(options.dataset);

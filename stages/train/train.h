@@ -12,8 +12,8 @@
 //                     --descriptor-metric common / per-feature --rca).
 //
 // Reads:  <dataset>/mapping images (with --pca-dataset, the PCA's images come from that
-//         dataset's mapping part instead: a separate training set, as the thesis trains its
-//         PCA on other images than the database it searches).
+//         dataset's mapping part instead, or from several pooled: a separate training set, as
+//         the thesis trains its PCA on other images than the database it searches).
 // Writes: --output, a vloc.densevlad_model (common/retrieval/densevlad.h), vloc.bow_model
 //         (common/retrieval/bow.h) or vloc.rca_model (common/matching/mahalanobis.h) HDF5
 //         file, and its provenance sidecar.
@@ -54,7 +54,7 @@ struct TrainOptions {
   int pca_images = 2000;
   // Another dataset whose mapping images train the PCA (empty: the database's own). PCA keeps
   // at most (images - 1) dimensions, so 4096 needs more than 4096 training images.
-  std::filesystem::path pca_dataset;
+  std::vector<std::filesystem::path> pca_datasets;  // pooled; empty: the database's images
   // Output dimensions after PCA whitening (thesis: 4096); 0 = no PCA.
   int pca_dims = 4096;
   int kmeans_iterations = 20;

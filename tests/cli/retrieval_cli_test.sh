@@ -31,6 +31,12 @@ expect_exit 0 "$SYNTH" --scene city --size tiny --seed 2 -o "$WORK/city2"
 expect_exit 0 "$TRAIN" --dataset "$D" -o "$WORK/model-pca2.h5" --clusters 32 --codebook-images 40 \
   --descriptors-per-image 200 --pca-dims 128 --pca-images 200 --stride 8 --pca-dataset "$WORK/city2"
 expect_contains "$(cat "$WORK/model-pca2.h5.prov.json")" "\"pca_dataset\": \"$WORK/city2\"" "PCA dataset in provenance"
+# Several pooled (the way to 4096 dimensions: more training images than one city has).
+expect_exit 0 "$TRAIN" --dataset "$D" -o "$WORK/model-pool.h5" --clusters 32 --codebook-images 40 \
+  --descriptors-per-image 200 --pca-dims 16 --pca-images 60 --stride 8 --pca-dataset "$WORK/city2" \
+  --pca-dataset "$D"
+expect_contains "$(cat "$WORK/model-pool.h5.prov.json")" "\"pca_dataset\": \"$WORK/city2,$D\"" "pooled PCA datasets"
+expect_contains "$(cat "$WORK/model-pool.h5.prov.json")" "\"pca_pool_images\": 1104" "both cities' 552 images pooled"
 for part in mapping query; do
   expect_exit 0 "$EXTRACT" --dataset "$D" --part $part --feature densevlad --model "$WORK/model-pca2.h5" -o "$WORK/pca2-$part.h5"
 done
