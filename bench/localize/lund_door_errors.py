@@ -11,15 +11,13 @@ Prints one line per method: METHOD LOCAL MEDIAN_M MAX_M MAX_DEG, then: noise MED
 import csv
 import json
 import math
+import os
 import statistics
 import sys
 
-
-def qmul(a, b):
-    return (a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
-            a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
-            a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
-            a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0])
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tests",
+                                "support"))
+from make_lund_door_dataset import qmul  # noqa: E402
 
 
 def centre(p):

@@ -245,10 +245,10 @@ int RunTrain(const TrainOptions& options, const nlohmann::json& resolved_options
         Spread(pca_pool, options.pca_images);
     Eigen::MatrixXf vlads(options.clusters * 128, static_cast<Eigen::Index>(pca_images.size()));
     ParallelFor(pca_images.size(), threads, "vlad", [&](size_t i) {
-      vlads.col(static_cast<Eigen::Index>(i)) =
-          Vlad(DenseRootSift(ReadImage(pca_images[i].first / pca_images[i].second, ColorMode::kGray),
-                             options.dense),
-               model.codebook);
+      vlads.col(static_cast<Eigen::Index>(i)) = Vlad(
+          DenseRootSift(ReadImage(pca_images[i].first / pca_images[i].second, ColorMode::kGray),
+                        options.dense),
+          model.codebook);
     });
     model.pca = TrainPcaWhitening(vlads, options.pca_dims);
     VLOC_LOG(Info) << "PCA whitening: " << vlads.rows() << " -> " << model.pca.output_dims()
