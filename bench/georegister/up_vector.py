@@ -3,7 +3,10 @@
 queries whose pose came from a local model (the details' source), the angle between the
 estimated and the true camera up axis (-y of the camera in the world frame) — the roll a 7DoF
 registration can give along a straight street, which 5DoF's gravity fixes — and the recall at
-5 m / 5 deg (2D) over all queries.
+5 m / 5 deg (2D) over all queries. The up axis turns with an error of yaw too where the camera
+is pitched (by about pitch x yaw error); the tilt is the yaw-free part: the angle between the
+estimated and the true world vertical in camera coordinates (column 2 of cam_from_world), the
+error that a wrong gravity makes and a wrong heading does not.
 
   up_vector.py REFERENCE LABEL=POSES[:DETAILS] ...   (DETAILS default: <POSES stem>.details.jsonl)
 """
@@ -37,6 +40,11 @@ def up_axis(pose):  # world direction of the camera's -y: row 1 of R, negated
     return [-r[1][0], -r[1][1], -r[1][2]]
 
 
+def gravity_in_camera(pose):  # the world's up (z) in camera coordinates: column 2 of R
+    r = rotation(pose[:4])
+    return [r[0][2], r[1][2], r[2][2]]
+
+
 def centre(pose):
     r = rotation(pose[:4])
     t = pose[4:]
@@ -66,8 +74,8 @@ def main():
     if len(sys.argv) < 3:
         sys.exit(__doc__)
     reference = read_poses(sys.argv[1])
-    print("%-22s %9s %9s %9s %9s %9s" % ("method", "5 m, 5°", "models", "up med °", "up p90 °",
-                                         "up > 2°"))
+    print("%-22s %9s %9s %9s %9s %9s %9s %9s" % ("method", "5 m, 5°", "models", "up med °",
+                                                 "up p90 °", "up > 2°", "tilt med", "tilt > 2"))
     for spec in sys.argv[2:]:
         label, _, files = spec.partition("=")
         poses_path, _, details_path = files.partition(":")
@@ -81,7 +89,7 @@ def main():
                     d = json.loads(line)
                     if d.get("source") == "local_model":
                         from_model.add(d["name"])
-        ups, hits = [], 0
+        ups, tilts, hits = [], [], 0
         for name, ref in reference.items():
             est = poses.get(name)
             if est is None:
@@ -91,10 +99,12 @@ def main():
                 hits += 1
             if name in from_model:
                 ups.append(angle_deg(up_axis(est), up_axis(ref)))
+                tilts.append(angle_deg(gravity_in_camera(est), gravity_in_camera(ref)))
         ups.sort()
         p90 = ups[int(0.9 * (len(ups) - 1))] if ups else float("nan")
-        print("%-22s %8.1f%% %9d %9.2f %9.2f %9d" % (label, 100.0 * hits / len(reference), len(ups),
-                                                    median(ups), p90, sum(u > 2 for u in ups)))
+        print("%-22s %8.1f%% %9d %9.2f %9.2f %9d %9.2f %9d" % (
+            label, 100.0 * hits / len(reference), len(ups), median(ups), p90,
+            sum(u > 2 for u in ups), median(tilts), sum(t > 2 for t in tilts)))
 
 
 if __name__ == "__main__":
