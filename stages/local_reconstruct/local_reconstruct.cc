@@ -67,13 +67,6 @@ std::pair<std::string, std::string> RecordRegistration(const LocalSfmResult& res
                                                        const std::string& query,
                                                        const LocalReconstructOptions& options,
                                                        nlohmann::json* rec) {
-  if (result.pnp) {
-    const QueryPnp& pnp = *result.pnp;
-    (*rec)["pnp"] = {{"status", pnp.pose.status},
-                     {"correspondences", pnp.correspondences},
-                     {"inliers", pnp.pose.num_inliers},
-                     {"iterations", pnp.pose.iterations}};
-  }
   const std::optional<ColmapModel>& model = result.model;
   if (!model) return {"not_registered", "COLMAP built no model containing the query"};
   (*rec)["points"] = static_cast<int64_t>(model->points.size());
@@ -213,7 +206,15 @@ nlohmann::json ReconstructOne(const Context& ctx, const std::string& query) {
   if (options.keep_workspace) rec["workspace"] = result.workspace.string();
   seconds["import"] = seconds["import"].get<double>() + result.import_seconds;
   seconds["reconstruction"] = result.reconstruction_seconds;
-  if (result.pnp) seconds["pnp"] = result.pnp->seconds;  // part of the reconstruction's
+  if (result.pnp) {
+    // Recorded also where a mapper fallback after it failed: the P3P attempt stays visible.
+    const QueryPnp& pnp = *result.pnp;
+    rec["pnp"] = {{"status", pnp.pose.status},
+                  {"correspondences", pnp.correspondences},
+                  {"inliers", pnp.pose.num_inliers},
+                  {"iterations", pnp.pose.iterations}};
+    seconds["pnp"] = pnp.seconds;  // part of the reconstruction's
+  }
   if (sfm_init) rec["points_triangulated"] = result.points_triangulated;
   if (const auto& ba = result.pose_prior_ba) {
     rec["pose_prior_ba"] = {{"ok", ba->ok},
