@@ -17,7 +17,7 @@ PANORAMAS="${2:-4}"
 BUILD="${BUILD:-build}"
 SYNTH="$BUILD/stages/synth/vloc-synth"
 BENCH="$BUILD/bench/matching/bench_matching"
-T() { /usr/bin/time -f "$1: %e s wall, %M kB peak" "${@:2}"; }
+source "$(dirname "$0")/../lib.sh"
 mkdir -p "$OUT"
 [[ -f "$OUT/slants-data/README.md" ]] ||
   "$SYNTH" --scene slants --size small -o "$OUT/slants-data" --log-level warning

@@ -15,8 +15,7 @@ BUILD="${BUILD:-build}"
 B="$BUILD/stages"
 mkdir -p "$OUT"
 [[ -f "$DATASET/README.md" ]] || make -f Makefile.eval "$DATASET"
-once() { local f="$1"; shift; [[ -f "$f" ]] || "$@"; }
-T() { /usr/bin/time -f "$1: %e s wall, %M kB peak" "${@:2}"; }
+source "$(dirname "$0")/../lib.sh"
 pool=()
 for seed in 2 3 4; do
   d="$OUT/city-small-s$seed"

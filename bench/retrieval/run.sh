@@ -16,9 +16,7 @@ B="$BUILD/stages"
 WORDS="${WORDS:-4096}"
 mkdir -p "$OUT"
 [[ -f "$DATASET/README.md" ]] || make -f Makefile.eval "$DATASET"
-# once FILE CMD...: runs CMD unless FILE exists.
-once() { local f="$1"; shift; [[ -f "$f" ]] || "$@"; }
-T() { /usr/bin/time -f "$1: %e s wall, %M kB peak" "${@:2}"; }
+source "$(dirname "$0")/../lib.sh"
 
 once "$OUT/model.h5" T "train densevlad" "$B/train/vloc-train" --dataset "$DATASET" -o "$OUT/model.h5" --log-level warning
 once "$OUT/bow-model.h5" T "train bow ($WORDS words)" "$B/train/vloc-train" --dataset "$DATASET" --type bow \

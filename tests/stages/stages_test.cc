@@ -71,6 +71,13 @@ int Extract(const std::vector<std::string>& args) {
   return RunWith(AddExtractOptions, RunExtract, args);
 }
 
+// A poses file as a map from image name to cam_from_world.
+std::map<std::string, Rigid3d> PosesByName(const fs::path& path) {
+  std::map<std::string, Rigid3d> poses;
+  for (const NamedPose& p : ReadPoses(path)) poses[p.name] = p.cam_from_world;
+  return poses;
+}
+
 std::set<std::string> Names(const std::vector<NamedPose>& poses) {
   std::set<std::string> out;
   for (const NamedPose& p : poses) out.insert(p.name);
@@ -372,9 +379,7 @@ int LocalReconstruct(const Chain& c, const std::string& preset, const std::strin
 // aligner's (the micro city's local models are thin: 2-20 images, tens of points; SR poses are
 // 7 m, 24 deg off).
 void CheckP3pRegistrarAndGeoRegistration(const Chain& c) {
-  std::map<std::string, Rigid3d> truth;
-  for (const NamedPose& p : ReadPoses(c.data / "ground_truth/query_poses.txt"))
-    truth[p.name] = p.cam_from_world;
+  const std::map<std::string, Rigid3d> truth = PosesByName(c.data / "ground_truth/query_poses.txt");
   auto local_reconstruct = [&](const std::string& preset, std::vector<std::string> extra,
                                const std::string& output) {
     ASSERT_EQ(LocalReconstruct(c, preset, output, extra), 0);
@@ -440,9 +445,7 @@ void CheckP3pRegistrarAndGeoRegistration(const Chain& c) {
                                      c.out("geo-" + preset + ".jsonl")};
     args.insert(args.end(), extra.begin(), extra.end());
     ASSERT_EQ(RunWith(AddGeoRegisterOptions, RunGeoRegister, args), 0);
-    std::map<std::string, Rigid3d> poses;
-    for (const NamedPose& p : ReadPoses(c.out("geo-" + preset + ".txt")))
-      poses[p.name] = p.cam_from_world;
+    const std::map<std::string, Rigid3d> poses = PosesByName(c.out("geo-" + preset + ".txt"));
     int from_models = 0, accurate = 0;
     for (const nlohmann::json& d :
          ReadJsonLines(c.out("geo-" + preset + ".jsonl"), kQueryDetailsFormat)) {
@@ -466,9 +469,7 @@ void CheckP3pRegistrarAndGeoRegistration(const Chain& c) {
 
 // SfM init. on GPS-noisy database poses: the poses fixed against adjusted (sfm-init-gps).
 void CheckNoisyDatabasePoses(const Chain& c) {
-  std::map<std::string, Rigid3d> truth;
-  for (const NamedPose& p : ReadPoses(c.data / "ground_truth/query_poses.txt"))
-    truth[p.name] = p.cam_from_world;
+  const std::map<std::string, Rigid3d> truth = PosesByName(c.data / "ground_truth/query_poses.txt");
   // GPS-noisy database poses (each database trajectory moved by 2 m and turned by 1 deg per
   // axis, sigma): SfM init. with the poses fixed (sfm-init) against SfM init. adjusting them
   // under priors at the geotags (sfm-init-gps). The adjustment is recorded and ends within a
@@ -519,9 +520,7 @@ void CheckNoisyDatabasePoses(const Chain& c) {
 // 5dof's gravity from accelerometer records (needs lr-sfm.jsonl of
 // CheckP3pRegistrarAndGeoRegistration).
 void CheckAccelerometerGravity(const Chain& c) {
-  std::map<std::string, Rigid3d> truth;
-  for (const NamedPose& p : ReadPoses(c.data / "ground_truth/query_poses.txt"))
-    truth[p.name] = p.cam_from_world;
+  const std::map<std::string, Rigid3d> truth = PosesByName(c.data / "ground_truth/query_poses.txt");
   // A database with positions from GNSS only (no trajectories, so no known orientation) and a
   // phone accelerometer per rig (kapture records_accelerometer.txt): 5dof takes gravity from
   // the accelerometer and is as accurate; --gravity known has none and falls back to 7DoF,
@@ -550,8 +549,7 @@ void CheckAccelerometerGravity(const Chain& c) {
                  "--dataset", accel_dataset.string(), "--fallback-poses", c.out("rerank.sr.txt"),
                  "--gravity", gravity, "-o", out, "--details", out + ".jsonl"}),
         0);
-    std::map<std::string, Rigid3d> poses;
-    for (const NamedPose& p : ReadPoses(out)) poses[p.name] = p.cam_from_world;
+    const std::map<std::string, Rigid3d> poses = PosesByName(out);
     int from_models = 0;
     for (const nlohmann::json& d : ReadJsonLines(out + ".jsonl", kQueryDetailsFormat)) {
       if (d.at("source") != "local_model") continue;
@@ -606,9 +604,7 @@ void CheckGlobalModel(const Chain& c) {
   EXPECT_GE(tiles.size(), 2u);
   EXPECT_GT(tiled.size(), model.size() / 2);
 
-  std::map<std::string, Rigid3d> truth;
-  for (const NamedPose& p : ReadPoses(c.data / "ground_truth/query_poses.txt"))
-    truth[p.name] = p.cam_from_world;
+  const std::map<std::string, Rigid3d> truth = PosesByName(c.data / "ground_truth/query_poses.txt");
   auto localize = [&](const std::string& preset, std::vector<std::string> extra) {
     return LocalReconstruct(c, preset, "lr-" + preset + ".jsonl", extra);
   };
