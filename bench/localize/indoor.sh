@@ -3,7 +3,8 @@
 # and the pose-verification variants of vloc-verify (DensePV, DenseNV, DensePNV, +S, with and
 # without the scan graph) on the small synthetic building through Makefile.eval (generated if
 # absent), then the per-query time of each stage, the candidate oracle (best of the top-10)
-# beside the chosen pose, and per verification variant its cost and rendered coverage.
+# beside the chosen pose, the share of queries whose shortlists hold an image that sees them
+# (retrieval top-100 against the re-ranked top-10), and per verification variant its cost and rendered coverage.
 #   bash bench/localize/indoor.sh [DATASET=data/building-small] [OUT=out]
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
@@ -16,6 +17,11 @@ echo
 echo "== candidates: chosen (most PnP inliers) vs oracle (some usable candidate), at 10 deg"
 /usr/bin/python3 bench/localize/candidates_oracle.py "$dataset/ground_truth/query_poses.txt" \
   SparsePE="$run/indoor-sparse/lr-rgbd.jsonl" DensePE="$run/indoor-dense/lr-rgbd.jsonl"
+echo
+echo "== where queries are lost: a database image that sees the query among the first K"
+/usr/bin/python3 bench/localize/indoor_overlap.py "$dataset" \
+  retrieval="$run/densevlad/shortlist.txt" rerank-sparse="$run/indoor-sparse/rerank.txt" \
+  rerank-dense="$run/indoor-dense/rerank.txt"
 echo
 echo "== online seconds per query (wall, 2 threads): rerank + rgbd pose estimation"
 for p in sparse dense; do

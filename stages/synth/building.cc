@@ -178,6 +178,18 @@ Building BuildBuilding(const BuildingOptions& options, uint64_t seed) {
   const double D = options.room_depth_m, C = options.corridor_m / 2;
   SceneMesh database = base, query = base;
   nlohmann::json floors_json = nlohmann::json::array();
+  Random belongings(DeriveSeed(seed, 101));
+  // A picture that is in the room at both times: a quad from `origin` (its top-left corner as
+  // seen from the room) along u (left to right) and down by `height_m`.
+  auto persistent = [&](const cv::Mat& picture, const Vector3d& origin, const Vector3d& u,
+                        double height_m, float tpm) {
+    for (SceneMesh* mesh : {&database, &query}) {
+      Material m;
+      m.texture = mesh->AddTexture(picture);
+      m.label = static_cast<int>(L::kPoster);
+      mesh->AddQuad(origin, u, {0, 0, -height_m}, mesh->AddMaterial(m), tpm);
+    }
+  };
 
   for (int f = 0; f < options.floors; ++f) {
     const double z0 = f * options.floor_height_m, z1 = z0 + options.ceiling_m;
@@ -271,6 +283,35 @@ Building BuildBuilding(const BuildingOptions& options, uint64_t seed) {
                 MakePoster(static_cast<int>(pw * tpm), static_cast<int>(ph * tpm), rng));
             qm.label = static_cast<int>(L::kPoster);
             query.AddQuad(origin, u, {0, 0, -ph}, query.AddMaterial(qm), tpm);
+          }
+        }
+        if (options.belongings) {
+          const float tpm = 160.0f;
+          // Whiteboard on the divider wall (x = xb, room side), between the corridor wall and
+          // the shelf; seen from the room, left is +y.
+          const double mid = (y_wall + y_out) / 2;
+          const double ya = std::min(y_wall + sign * 0.4, mid - sign * 0.55);
+          const double yb = std::max(y_wall + sign * 0.4, mid - sign * 0.55);
+          const double bw = std::min(yb - ya, belongings.Uniform(1.0, 1.6));
+          const double bh = belongings.Uniform(0.8, 1.1);
+          const double yc = (ya + yb) / 2;
+          persistent(
+              MakeWhiteboard(static_cast<int>(bw * tpm), static_cast<int>(bh * tpm), belongings),
+              {xb - 0.01, yc + bw / 2, z0 + 0.95 + bh}, {0, -bw, 0}, bh, tpm);
+          // A picture on the corridor wall beside the door, where there is room for it.
+          const double x0 = door_x + 1.15, x1 = xb - 0.15;
+          if (x1 - x0 >= 0.5) {
+            const double pw = std::min(x1 - x0, belongings.Uniform(0.4, 0.7));
+            const double ph = pw * belongings.Uniform(0.7, 1.3);
+            const double xc = (x0 + x1) / 2;
+            const cv::Mat picture =
+                MakePoster(static_cast<int>(pw * tpm), static_cast<int>(ph * tpm), belongings);
+            if (side == 0)
+              persistent(picture, {xc - pw / 2, y_wall + sign * 0.01, z0 + 1.3 + ph}, {pw, 0, 0},
+                         ph, tpm);
+            else
+              persistent(picture, {xc + pw / 2, y_wall + sign * 0.01, z0 + 1.3 + ph}, {-pw, 0, 0},
+                         ph, tpm);
           }
         }
       }

@@ -51,6 +51,13 @@ struct BuildingOptions {
   double min_room_m = 4.5, max_room_m = 6.5;
   double moved_fraction = 0.4;  // furniture moved between database and query time
   double poster_change_fraction = 0.4;
+  // Each office's own belongings, the same at database and query time: a whiteboard with its
+  // own writing on the divider wall and a picture beside the door (0 = bare offices that
+  // differ only by size, door position, posters and furniture placement). Real offices are
+  // told apart by such things (InLoc's rooms have their own clutter); without them every room
+  // repeats every other one texel for texel. Drawn from their own random stream, so the
+  // layout, furniture and posters do not change with this option.
+  bool belongings = true;
 };
 
 struct BuildingPlanOptions {

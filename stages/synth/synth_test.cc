@@ -9,6 +9,7 @@
 #include "common/image/image_io.h"
 #include "common/io/kapture.h"
 #include "common/util/text.h"
+#include "stages/synth/building.h"
 #include "stages/synth/query_maps.h"
 #include "stages/synth/special.h"
 #include "common/io/text_artifacts.h"
@@ -115,6 +116,51 @@ TEST(SynthBuilding, DepthBackProjectsIntoOtherScans) {
   EXPECT_GT(agreement.checked, 300);
   EXPECT_GT(agreement.depth_ok, 0.97);
   EXPECT_LT(agreement.colour_diff, 10.0);
+}
+
+// Poster-labelled textures of a mesh, as their pixels (for comparing two meshes).
+std::vector<cv::Mat> PosterTextures(const SceneMesh& mesh) {
+  std::vector<cv::Mat> out;
+  for (const Material& m : mesh.materials()) {
+    if (m.label == static_cast<int>(BuildingLabel::kPoster) && m.texture >= 0)
+      out.push_back(mesh.textures()[m.texture]->level(0));
+  }
+  return out;
+}
+
+bool HasSamePixels(const std::vector<cv::Mat>& set, const cv::Mat& image) {
+  for (const cv::Mat& m : set) {
+    if (m.size() == image.size() && m.type() == image.type() &&
+        cv::norm(m, image, cv::NORM_INF) == 0)
+      return true;
+  }
+  return false;
+}
+
+TEST(SynthBuilding, EachOfficeHasBelongingsThatStayAtQueryTime) {
+  BuildingOptions options = BuildingPreset("tiny");
+  options.belongings = false;
+  const Building bare = BuildBuilding(options, 3);
+  options.belongings = true;
+  const Building office = BuildBuilding(options, 3);
+  // Their own random stream: the layout does not change.
+  ASSERT_EQ(bare.rooms.size(), office.rooms.size());
+  for (size_t i = 0; i < bare.rooms.size(); ++i) {
+    EXPECT_EQ(bare.rooms[i].min, office.rooms[i].min);
+    EXPECT_EQ(bare.rooms[i].max, office.rooms[i].max);
+  }
+  const int offices = static_cast<int>(office.rooms.size()) - office.floors;  // less corridors
+  const std::vector<cv::Mat> db_bare = PosterTextures(bare.database_mesh);
+  const std::vector<cv::Mat> db = PosterTextures(office.database_mesh);
+  const std::vector<cv::Mat> query = PosterTextures(office.query_mesh);
+  // At least a whiteboard per office, in the database and, unchanged, at query time.
+  EXPECT_GE(db.size(), db_bare.size() + offices);
+  int kept = 0;
+  for (const cv::Mat& t : db) {
+    if (!HasSamePixels(db_bare, t)) kept += HasSamePixels(query, t);
+  }
+  EXPECT_GE(kept, offices);
+  EXPECT_GT(office.database_mesh.triangles().size(), bare.database_mesh.triangles().size());
 }
 
 TEST(SynthBuilding, QueryMapsAreTheSurfacesNormalsAndLabels) {

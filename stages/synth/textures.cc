@@ -426,6 +426,40 @@ cv::Mat MakePoster(int width, int height, Random& rng) {
   return image;
 }
 
+cv::Mat MakeWhiteboard(int width, int height, Random& rng) {
+  cv::Mat image(height, width, CV_8UC3, cv::Scalar(242, 244, 244));
+  const cv::Vec3b markers[4] = {{30, 30, 30}, {150, 40, 20}, {30, 40, 170}, {30, 120, 40}};
+  const int strokes = rng.Int(4, 9);
+  for (int i = 0; i < strokes; ++i) {  // random-walk polylines: diagrams and arrows
+    std::vector<cv::Point> pts = {{rng.Int(width), rng.Int(height)}};
+    const int n = rng.Int(3, 9);
+    for (int k = 0; k < n; ++k) {
+      const cv::Point& last = pts.back();
+      pts.push_back({std::clamp(last.x + rng.Int(-width / 5, width / 5), 0, width - 1),
+                     std::clamp(last.y + rng.Int(-height / 5, height / 5), 0, height - 1)});
+    }
+    cv::polylines(image, pts, false, ToScalar(markers[rng.Int(4)]), std::max(1, width / 120),
+                  cv::LINE_AA);
+  }
+  const int boxes = rng.Int(1, 4);
+  for (int i = 0; i < boxes; ++i) {
+    const int w = rng.Int(width / 8, width / 3), h = rng.Int(height / 10, height / 4);
+    cv::rectangle(image,
+                  cv::Rect(rng.Int(std::max(1, width - w)), rng.Int(std::max(1, height - h)), w, h),
+                  ToScalar(markers[rng.Int(4)]), std::max(1, width / 150), cv::LINE_AA);
+  }
+  const int lines = rng.Int(2, 5);
+  for (int i = 0; i < lines; ++i) {
+    const int lh = height / 10;
+    DrawText(image, RandomWord(rng, 3, 9),
+             cv::Rect(rng.Int(width / 10, width / 3), rng.Int(height - lh), width / 2, lh),
+             markers[rng.Int(4)], rng);
+  }
+  cv::rectangle(image, cv::Rect(0, 0, width, height), cv::Scalar(175, 178, 182),
+                std::max(2, width / 50));
+  return image;
+}
+
 cv::Mat MakeDoor(int width, int height, Random& rng) {
   cv::Mat image = MakeWood(std::max(width, height), rng)(cv::Rect(0, 0, width, height)).clone();
   const int m = std::max(1, width / 8);

@@ -42,6 +42,9 @@ cv::Mat MakeWood(int size, Random& rng);
 cv::Mat MakeCeiling(int size, float texels_per_metre, Random& rng);
 // A unique picture: poster, painting or notice board, `width` x `height` texels.
 cv::Mat MakePoster(int width, int height, Random& rng);
+// A whiteboard with a room's own writing: handwritten-like strokes, words and boxes in marker
+// colours on white, in an aluminium frame, `width` x `height` texels.
+cv::Mat MakeWhiteboard(int width, int height, Random& rng);
 // A door leaf with frame and handle.
 cv::Mat MakeDoor(int width, int height, Random& rng);
 
