@@ -2,6 +2,8 @@
 # verification with view synthesis (vloc-verify, configs/verify/densepv.toml). Use with
 # indoor-dense for the DensePE row beside it: PIPELINES="indoor-sparse indoor-dense indoor-pv".
 # The variants of Sec. 4.4 are indoor-pnv (normals), indoor-semantic (+S) and indoor-graph
-# (the scan graph).
+# (the scan graph). DensePV-rel ranks the same renderings against each other
+# (configs/verify/densepv-rel.toml, docs/INDOOR.md).
 include pipelines/indoor.mk
 METHODS += DensePV=$(RUN)/indoor-dense/verify-pv.txt
+METHODS += DensePV-rel=$(RUN)/indoor-dense/verify-pv-rel.txt

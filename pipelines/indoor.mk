@@ -62,6 +62,7 @@ $(RUN)/indoor-dense/verify-$(1).txt $(RUN)/indoor-dense/verify-$(1).details.json
 	  $(if $(findstring graph,$(3)),--scan-graph $(RUN)/scan-graph.json)
 endef
 $(eval $(call verify_rule,pv,densepv,))
+$(eval $(call verify_rule,pv-rel,densepv-rel,))
 $(eval $(call verify_rule,nv,densenv,normals))
 $(eval $(call verify_rule,pnv,densepnv,normals))
 $(eval $(call verify_rule,pv-s,densepv-s,labels))

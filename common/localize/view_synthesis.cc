@@ -42,6 +42,8 @@ void ViewSynthesisOptions::Check() const {
   CheckOption(min_cells >= 1, "--min-cells must be >= 1");
   CheckOption(normal_window >= 3 && normal_window % 2 == 1, "--normal-window must be odd, >= 3");
   CheckOption(max_ignored >= 0 && max_ignored <= 1, "--max-ignored must be in [0, 1]");
+  CheckOption(!relative || score == VerificationScore::kDensePv,
+              "--pv-relative ranks by DensePV's cells: it needs --score densepv");
   lift.Check();
 }
 
@@ -440,6 +442,49 @@ VerificationScores ScoreRendering(const QueryView& query, const Rendering& rende
       break;
   }
   return s;
+}
+
+std::vector<double> RelativeDensePv(const std::vector<cv::Mat>& error_maps, int min_cells) {
+  const size_t n = error_maps.size();
+  std::vector<double> sum(n, 0.0);
+  std::vector<int> count(n, 0);
+  if (n == 0) return {};
+  const cv::Size size = error_maps[0].size();
+  for (const cv::Mat& m : error_maps) {
+    if (m.size() != size || (!m.empty() && m.type() != CV_32FC1))
+      throw Error("relative DensePV: the candidates' error maps differ in size or type");
+  }
+  std::vector<double> values;
+  std::vector<size_t> who;
+  for (int y = 0; y < size.height; ++y) {
+    for (int x = 0; x < size.width; ++x) {
+      values.clear();
+      who.clear();
+      for (size_t i = 0; i < n; ++i) {
+        const float d = error_maps[i].at<float>(y, x);
+        if (!std::isfinite(d)) continue;
+        values.push_back(1.0 / std::max(static_cast<double>(d), 1e-3));
+        who.push_back(i);
+      }
+      if (values.size() < 2) continue;
+      // The median (the mean of the middle two for an even count: with two candidates, each
+      // cell counts for one as much as against the other).
+      std::vector<double> v = values;
+      const size_t h = v.size() / 2;
+      std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(h), v.end());
+      double median = v[h];
+      if (v.size() % 2 == 0)
+        median = 0.5 * (median + *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(h)));
+      for (size_t k = 0; k < who.size(); ++k) {
+        sum[who[k]] += values[k] - median;
+        ++count[who[k]];
+      }
+    }
+  }
+  std::vector<double> out(n, std::numeric_limits<double>::quiet_NaN());
+  for (size_t i = 0; i < n; ++i)
+    if (count[i] >= min_cells) out[i] = sum[i] / count[i];
+  return out;
 }
 
 void ScanGraphOptions::Check() const {

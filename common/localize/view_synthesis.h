@@ -78,6 +78,9 @@ struct ViewSynthesisOptions {
   int min_cells = 20;        // fewer valid cells: the rendering is "empty"
   int normal_window = 5;     // plane-fit neighbourhood of the database normals, pixels (odd)
   double max_ignored = 0.5;  // +S: cells more ignored than this are not counted
+  // Rank the candidates of a query by RelativeDensePv instead of their own DensePV (densepv
+  // only; vloc's, not the thesis's: docs/INDOOR.md, "Relative DensePV").
+  bool relative = false;
   VerificationScore score = VerificationScore::kDensePv;
   LiftOptions lift;
 
@@ -150,6 +153,19 @@ struct VerificationScores {
 };
 VerificationScores ScoreRendering(const QueryView& query, const Rendering& rendering,
                                   const ViewSynthesisOptions& options);
+
+// Relative DensePV: DensePV compares each candidate with the query alone, so in a building whose
+// rooms repeat each other (the same walls, ceiling tiles, desks) a candidate in the next room
+// scores nearly as well as the right one: most cells agree at both poses, and the median hides
+// the few that tell the rooms apart (a whiteboard, a picture). The candidates of one query are
+// scored on the same query grid, so each cell can be compared across them: per cell, S_D of a
+// candidate minus the median S_D of the candidates valid there (S_D = 1 / ||d_q - d_r||, from
+// the error maps); a candidate's relative score is the mean of that over its cells shared with
+// at least one other candidate. Cells on which every candidate agrees add nothing; cells where
+// one candidate renders what the query shows and the others do not decide. Per error map
+// (CV_32FC1 descriptor distances, NaN = not compared; all of one size), the score, or NaN
+// with fewer than `min_cells` shared cells. Throws if the maps differ in size.
+std::vector<double> RelativeDensePv(const std::vector<cv::Mat>& error_maps, int min_cells);
 
 struct ScanGraphOptions {
   int nearest_scans = 10;         // candidate scans per image, by centre distance

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <limits>
 #include <random>
 
@@ -232,6 +234,43 @@ TEST(ViewSynthesis, IgnoredQueryPixelsAreNotCounted) {
   const VerificationScores none = ScoreRendering({rgb, {}, ignore}, r, o);
   EXPECT_EQ(none.cells, 0);
   EXPECT_TRUE(none.Empty(o));
+}
+
+// Two candidates in look-alike rooms: both match the query equally on most cells (the shared
+// walls), the right one also on the few cells of its own whiteboard, where the other renders a
+// different board. Their own DensePV (the median) cannot tell them apart; the relative score
+// can, and a third candidate that matches nowhere ranks last.
+TEST(ViewSynthesis, RelativeDensePvDecidesOnTheCellsThatDiffer) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  cv::Mat right(10, 10, CV_32FC1, cv::Scalar(0.5)), neighbour, wrong(10, 10, CV_32FC1, cv::Scalar(1.2));
+  right.copyTo(neighbour);
+  right(cv::Rect(0, 0, 3, 2)).setTo(0.2);      // its whiteboard: small descriptor distances
+  neighbour(cv::Rect(0, 0, 3, 2)).setTo(0.9);  // another board there
+  wrong(cv::Rect(5, 5, 5, 5)).setTo(nan);      // rendered less
+  std::vector<double> median_of;
+  for (const cv::Mat* m : {&right, &neighbour}) {
+    std::vector<float> v(m->begin<float>(), m->end<float>());
+    std::nth_element(v.begin(), v.begin() + 50, v.end());
+    median_of.push_back(v[50]);
+  }
+  EXPECT_EQ(median_of[0], median_of[1]);  // DensePV ties
+  const std::vector<double> r = RelativeDensePv({right, neighbour, wrong}, 20);
+  ASSERT_EQ(r.size(), 3u);
+  EXPECT_GT(r[0], r[1]);
+  EXPECT_GT(r[1], r[2]);
+  // Cells where the candidates agree count zero: two candidates sharing every cell score
+  // opposite amounts, set by the whiteboard's 6 cells alone.
+  const std::vector<double> pair = RelativeDensePv({right, neighbour}, 20);
+  EXPECT_NEAR(pair[0], -pair[1], 1e-9);
+  EXPECT_NEAR(pair[0], 6 * 0.5 * (1 / 0.2 - 1 / 0.9) / 100, 1e-6);
+  // A candidate alone shares no cell; too few shared cells give NaN; sizes must agree.
+  EXPECT_TRUE(std::isnan(RelativeDensePv({right}, 1)[0]));
+  const cv::Mat few(10, 10, CV_32FC1, cv::Scalar(nan));
+  cv::Mat some = few.clone();
+  some(cv::Rect(0, 0, 2, 2)).setTo(0.3);
+  EXPECT_TRUE(std::isnan(RelativeDensePv({right, some}, 20)[1]));
+  EXPECT_FALSE(std::isnan(RelativeDensePv({right, some}, 4)[1]));
+  EXPECT_THROW(RelativeDensePv({right, cv::Mat(5, 5, CV_32FC1, cv::Scalar(1))}, 1), Error);
 }
 
 }  // namespace

@@ -1,6 +1,8 @@
 #include "stages/verify/verify.h"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <list>
 #include <map>
 #include <memory>
@@ -36,6 +38,7 @@ struct Scored {
   Rigid3d pose;
   std::string status = "no_pose";
   VerificationScores score;
+  double relative = std::numeric_limits<double>::quiet_NaN();  // --pv-relative
   Rendering rendering;
   int scans_rendered = 0;
   double seconds = 0;
@@ -176,6 +179,7 @@ nlohmann::json CandidateRecord(const Scored& s) {
   if (s.status == "scored" || s.status == "empty_rendering") {
     j["score"] = s.score.score;
     j["densepv"] = s.score.densepv;
+    if (std::isfinite(s.relative)) j["relative"] = s.relative;
     if (s.score.normal_cells > 0 || !s.rendering.normals.empty()) {
       j["densenv"] = s.score.densenv;
       j["densepnv"] = s.score.densepnv;
@@ -245,14 +249,33 @@ nlohmann::json VerifyQuery(const VerifyContext& ctx, const std::string& query,
       s.seconds = t.Seconds();
     });
   }
+  // --pv-relative: the scored candidates ranked against each other (RelativeDensePv); one
+  // scored candidate alone, or none with enough shared cells, keeps its own DensePV.
+  const bool relative = ctx.options.synthesis.relative;
+  if (relative) {
+    std::vector<cv::Mat> maps;
+    std::vector<size_t> index;
+    for (size_t i = 0; i < cands.size(); ++i) {
+      if (cands[i].status != "scored") continue;
+      maps.push_back(cands[i].score.error_map);
+      index.push_back(i);
+    }
+    const std::vector<double> r = RelativeDensePv(maps, ctx.options.synthesis.min_cells);
+    for (size_t k = 0; k < index.size(); ++k) cands[index[k]].relative = r[k];
+  }
+  auto better = [&](const Scored& a, const Scored& b) {  // a ranks before b
+    const bool ra = std::isfinite(a.relative), rb = std::isfinite(b.relative);
+    if (relative && ra != rb) return ra;
+    if (relative && ra && rb && a.relative != b.relative) return a.relative > b.relative;
+    return a.score.score > b.score.score;
+  };
   const double score_seconds = phase.Seconds();
   int best = -1;
   nlohmann::json list = nlohmann::json::array();
   for (size_t i = 0; i < cands.size(); ++i) {
     const Scored& s = cands[i];
     list.push_back(CandidateRecord(s));
-    if (s.status == "scored" && (best < 0 || s.score.score > cands[best].score.score))
-      best = static_cast<int>(i);
+    if (s.status == "scored" && (best < 0 || better(s, cands[best]))) best = static_cast<int>(i);
   }
   result["candidates"] = list;
   std::string status;
@@ -412,6 +435,9 @@ void AddVerifyOptions(CLI::App& app, VerifyStageOptions* o) {
   app.add_option("--pv-contrast-query-only", s.contrast_in_query_only,
                  "--pv-contrast tests the query alone (true) or the query or the rendering (false)")
       ->capture_default_str();
+  app.add_flag("--pv-relative,!--no-pv-relative", s.relative,
+               "densepv: rank the candidates by their cells against the other candidates' "
+               "(RelativeDensePv) instead of each alone");
   app.add_option("--pv-contrast", s.min_contrast,
                  "cells blank in both images (mean gradient below) are not compared; 0 = all")
       ->capture_default_str();
