@@ -7,3 +7,21 @@
 include pipelines/indoor.mk
 METHODS += DensePV=$(RUN)/indoor-dense/verify-pv.txt
 METHODS += DensePV-rel=$(RUN)/indoor-dense/verify-pv-rel.txt
+# The same with the top-20 re-ranked images posed instead of the thesis's top-10 (more for the
+# verification to choose from: docs/INDOOR.md): DensePE-20 is their most-inliers pose.
+METHODS += DensePE-20=$(RUN)/indoor-dense/lr-rgbd-20.poses.txt
+METHODS += DensePV-rel-20=$(RUN)/indoor-dense/verify-pv-rel-20.txt
+$(RUN)/indoor-dense/lr-rgbd-20.jsonl $(RUN)/indoor-dense/lr-rgbd-20.poses.txt &: \
+    $(RUN)/indoor-dense/rerank.txt $(RUN)/indoor-dense/rerank.sr.txt $(VLOC_LOCAL_RECONSTRUCT) \
+    configs/local-reconstruct/rgbd-dense.toml
+	rm -rf $(RUN)/indoor-dense/lr-rgbd-20.*
+	$(VLOC_LOCAL_RECONSTRUCT) --config configs/local-reconstruct/rgbd-dense.toml \
+	  $(DATASET_FLAGS) --pairs $(RUN)/indoor-dense/rerank.txt --pose-candidates 20 \
+	  --query-features $(RUN)/dense-query.h5 --database-features $(RUN)/dense-mapping.h5 \
+	  --anchor-poses $(RUN)/indoor-dense/rerank.sr.txt -o $(RUN)/indoor-dense/lr-rgbd-20.jsonl
+$(RUN)/indoor-dense/verify-pv-rel-20.txt $(RUN)/indoor-dense/verify-pv-rel-20.details.jsonl &: \
+    $(RUN)/indoor-dense/lr-rgbd-20.jsonl $(VLOC_VERIFY) configs/verify/densepv-rel.toml
+	rm -rf $(RUN)/indoor-dense/verify-pv-rel-20.*
+	$(VLOC_VERIFY) --config configs/verify/densepv-rel.toml $(DATASET_FLAGS) --max-candidates 20 \
+	  --candidates $(RUN)/indoor-dense/lr-rgbd-20.jsonl \
+	  -o $(RUN)/indoor-dense/verify-pv-rel-20.txt

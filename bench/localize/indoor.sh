@@ -16,7 +16,8 @@ run="$out/$(basename "$dataset")-default"
 echo
 echo "== candidates: chosen (most PnP inliers) vs oracle (some usable candidate), at 10 deg"
 /usr/bin/python3 bench/localize/candidates_oracle.py "$dataset/ground_truth/query_poses.txt" \
-  SparsePE="$run/indoor-sparse/lr-rgbd.jsonl" DensePE="$run/indoor-dense/lr-rgbd.jsonl"
+  SparsePE="$run/indoor-sparse/lr-rgbd.jsonl" DensePE="$run/indoor-dense/lr-rgbd.jsonl" \
+  DensePE-20="$run/indoor-dense/lr-rgbd-20.jsonl"
 echo
 echo "== where queries are lost: a database image that sees the query among the first K"
 /usr/bin/python3 bench/localize/indoor_overlap.py "$dataset" \
