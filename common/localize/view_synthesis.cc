@@ -474,7 +474,8 @@ std::vector<double> RelativeDensePv(const std::vector<cv::Mat>& error_maps, int 
       std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(h), v.end());
       double median = v[h];
       if (v.size() % 2 == 0)
-        median = 0.5 * (median + *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(h)));
+        median = 0.5 * (median +
+                        *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(h)));
       for (size_t k = 0; k < who.size(); ++k) {
         sum[who[k]] += values[k] - median;
         ++count[who[k]];

@@ -242,7 +242,8 @@ TEST(ViewSynthesis, IgnoredQueryPixelsAreNotCounted) {
 // can, and a third candidate that matches nowhere ranks last.
 TEST(ViewSynthesis, RelativeDensePvDecidesOnTheCellsThatDiffer) {
   const float nan = std::numeric_limits<float>::quiet_NaN();
-  cv::Mat right(10, 10, CV_32FC1, cv::Scalar(0.5)), neighbour, wrong(10, 10, CV_32FC1, cv::Scalar(1.2));
+  cv::Mat right(10, 10, CV_32FC1, cv::Scalar(0.5)), neighbour,
+      wrong(10, 10, CV_32FC1, cv::Scalar(1.2));
   right.copyTo(neighbour);
   right(cv::Rect(0, 0, 3, 2)).setTo(0.2);      // its whiteboard: small descriptor distances
   neighbour(cv::Rect(0, 0, 3, 2)).setTo(0.9);  // another board there
