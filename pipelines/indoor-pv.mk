@@ -7,6 +7,13 @@
 include pipelines/indoor.mk
 METHODS += DensePV=$(RUN)/indoor-dense/verify-pv.txt
 METHODS += DensePV-rel=$(RUN)/indoor-dense/verify-pv-rel.txt
+# The SparsePE candidates verified the same way (SparsePE-PV-rel).
+METHODS += SparsePE-PV-rel=$(RUN)/indoor-sparse/verify-pv-rel.txt
+$(RUN)/indoor-sparse/verify-pv-rel.txt $(RUN)/indoor-sparse/verify-pv-rel.details.jsonl &: \
+    $(RUN)/indoor-sparse/lr-rgbd.jsonl $(VLOC_VERIFY) configs/verify/densepv-rel.toml
+	rm -rf $(RUN)/indoor-sparse/verify-pv-rel.*
+	$(VLOC_VERIFY) --config configs/verify/densepv-rel.toml $(DATASET_FLAGS) \
+	  --candidates $(RUN)/indoor-sparse/lr-rgbd.jsonl -o $(RUN)/indoor-sparse/verify-pv-rel.txt
 # The same with the top-20 re-ranked images posed instead of the thesis's top-10 (more for the
 # verification to choose from: docs/INDOOR.md): DensePE-20 is their most-inliers pose.
 METHODS += DensePE-20=$(RUN)/indoor-dense/lr-rgbd-20.poses.txt

@@ -87,25 +87,25 @@ def load_database(dataset):
     return images
 
 
-def load_points(path):
-    pts = collections.defaultdict(list)
+def vloc_rows(path):
+    """The whitespace-separated fields of each line of a vloc text artifact (no comments)."""
     with open(path) as f:
         for line in f:
-            if line.startswith("#") or not line.strip():
-                continue
-            p = line.split()
-            pts[p[0]].append([float(v) for v in p[3:6]])
+            if line.strip() and not line.startswith("#"):
+                yield line.split()
+
+
+def load_points(path):
+    pts = collections.defaultdict(list)
+    for p in vloc_rows(path):
+        pts[p[0]].append([float(v) for v in p[3:6]])
     return {k: np.array(v) for k, v in pts.items()}
 
 
 def load_pairs(path):
     pairs = collections.defaultdict(list)
-    with open(path) as f:
-        for line in f:
-            if line.startswith("#") or not line.strip():
-                continue
-            p = line.split()
-            pairs[p[0]].append(p[1])
+    for p in vloc_rows(path):
+        pairs[p[0]].append(p[1])
     return pairs
 
 
