@@ -18,6 +18,38 @@ namespace {
 const cv::Scalar kColours[] = {{178, 114, 0}, {0, 94, 213},   {115, 158, 0},  {167, 121, 204},
                                {0, 159, 230}, {233, 180, 86}, {66, 228, 240}, {0, 0, 0}};
 
+constexpr size_t kNumColours = sizeof(kColours) / sizeof(kColours[0]);
+
+// A polyline in series i's style: the colours in turn, solid for the first eight series, then
+// dashed, then dotted, so that a table of up to 24 methods gives 24 distinct curves.
+void StyledPolyline(cv::Mat& img, const std::vector<cv::Point>& pts, size_t i, int thickness) {
+  const cv::Scalar colour = kColours[i % kNumColours];
+  const size_t style = (i / kNumColours) % 3;
+  if (style == 0 || pts.size() < 2) {
+    cv::polylines(img, pts, false, colour, thickness, cv::LINE_AA);
+    return;
+  }
+  const double on = style == 1 ? 9.0 : 1.5, off = style == 1 ? 8.0 : 6.0;  // px; AA caps add ~2
+  double phase = 0;  // distance along the current on/off period
+  for (size_t k = 1; k < pts.size(); ++k) {
+    const cv::Point2d a = pts[k - 1], b = pts[k];
+    const double length = cv::norm(b - a);
+    double t = 0;
+    while (t < length) {
+      const bool drawing = phase < on;
+      const double step = std::min(length - t, (drawing ? on : on + off) - phase);
+      if (drawing && step > 0) {
+        const cv::Point2d p = a + (b - a) * (t / length), q = a + (b - a) * ((t + step) / length);
+        cv::line(img, p, q, colour, thickness, cv::LINE_AA);
+      }
+      t += step;
+      phase += step;
+      if (phase >= on + off) phase = 0;
+      if (step <= 0) break;
+    }
+  }
+}
+
 std::string TickText(double v) {
   std::ostringstream s;
   s << (std::abs(v) < 1e-12 ? 0.0 : v);
@@ -85,12 +117,10 @@ struct Frame {
     return cv::Point(left + static_cast<int>(std::lround(w * std::clamp(x / x_max, 0.0, 1.0))),
                      top + static_cast<int>(std::lround(h * (1.0 - std::clamp(y, 0.0, 1.0)))));
   }
-  static cv::Scalar Colour(size_t i) {
-    return kColours[i % (sizeof(kColours) / sizeof(kColours[0]))];
-  }
+  static cv::Scalar Colour(size_t i) { return kColours[i % kNumColours]; }
   void Legend(size_t i, size_t n, const std::string& label, int width = 230) {
     const cv::Point at(left + w - width, top + h - 20 - 22 * static_cast<int>(n - 1 - i));
-    cv::line(img, at + cv::Point(0, -5), at + cv::Point(26, -5), Colour(i), 3, cv::LINE_AA);
+    StyledPolyline(img, {at + cv::Point(0, -5), at + cv::Point(26, -5)}, i, 3);
     cv::putText(img, label, at + cv::Point(34, 0), font, 0.5, ink, 1, cv::LINE_AA);
   }
 };
@@ -112,7 +142,7 @@ cv::Mat PlotCdf(const std::vector<PlotSeries>& series, const CdfPlotOptions& o) 
       pts.push_back(f.px(v[k], frac));
     }
     pts.push_back(f.px(o.x_max, frac));
-    cv::polylines(f.img, pts, false, Frame::Colour(i), 2, cv::LINE_AA);
+    StyledPolyline(f.img, pts, i, 2);
     f.Legend(i, series.size(), series[i].label);
   }
   return f.img;
@@ -125,7 +155,7 @@ cv::Mat PlotLines(const std::vector<PlotLine>& lines, const LinePlotOptions& o) 
     std::vector<cv::Point> pts;
     for (size_t k = 0; k < lines[i].x.size(); ++k)
       pts.push_back(f.px(lines[i].x[k], lines[i].y[k]));
-    cv::polylines(f.img, pts, false, Frame::Colour(i), 2, cv::LINE_AA);
+    StyledPolyline(f.img, pts, i, 2);
     for (const cv::Point& p : pts) cv::circle(f.img, p, 4, Frame::Colour(i), -1, cv::LINE_AA);
     f.Legend(i, lines.size(), lines[i].label, 330);
   }

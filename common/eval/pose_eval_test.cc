@@ -108,6 +108,26 @@ TEST(PoseEval, ThresholdPresetsAndLists) {
   EXPECT_THROW(ParseThresholds("-1,5"), UsageError);
 }
 
+// The ninth series reuses the first colour, so it is drawn dashed: along its top, coloured
+// and blank pixels alternate.
+TEST(Plot, SeriesBeyondTheColoursAreDashed) {
+  CdfPlotOptions o;
+  o.x_max = 10;
+  std::vector<PlotSeries> series;
+  for (int i = 0; i < 8; ++i) series.push_back({"s" + std::to_string(i), {}});  // along y = 0
+  series.push_back({"ninth", {5, 5}});                                          // y = 1 after 5
+  const cv::Mat img = PlotCdf(series, o);
+  const int left = 70, right = 20, top = 20;
+  const int w = o.width - left - right;
+  int coloured = 0, total = 0;
+  for (int cx = left + w * 6 / 10; cx < left + w * 9 / 10; ++cx, ++total) {
+    const cv::Vec3b p = img.at<cv::Vec3b>(top, cx);
+    coloured += p[0] != p[1] || p[1] != p[2];
+  }
+  EXPECT_GT(coloured, total * 0.4);
+  EXPECT_LT(coloured, total * 0.85);
+}
+
 TEST(Plot, CdfCurveRisesWhereTheErrorsAre) {
   CdfPlotOptions o;
   o.x_max = 10;
