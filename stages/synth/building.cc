@@ -96,6 +96,52 @@ void AddPiece(SceneMesh* mesh, const Piece& piece, double z0, const int material
   }
 }
 
+// The walls of one office that its belongings hang on (BuildBuilding's names): the divider wall
+// at x = xb from the corridor wall (y_wall) to the outer wall (y_out), the room on the -x side;
+// the door from door_x to door_x + 1 m in the corridor wall; `sign` points from the corridor
+// into the room; side 0 or 1 of the corridor.
+struct OfficeWalls {
+  double xb, y_wall, y_out, sign, door_x, z0;
+  int side;
+};
+
+// An office's own belongings, the same at database and query time (BuildingOptions::belongings):
+// a whiteboard on the divider wall, between the corridor wall and the shelf, and a picture on
+// the corridor wall beside the door where there is room for it. Quads from their top-left
+// corner as seen from the room, along u (left to right) and down.
+void AddBelongings(const OfficeWalls& o, Random& rng, SceneMesh* database, SceneMesh* query) {
+  const float tpm = 160.0f;
+  auto persistent = [&](const cv::Mat& picture, const Vector3d& origin, const Vector3d& u,
+                        double height_m) {
+    for (SceneMesh* mesh : {database, query}) {
+      Material m;
+      m.texture = mesh->AddTexture(picture);
+      m.label = static_cast<int>(BuildingLabel::kPoster);
+      mesh->AddQuad(origin, u, {0, 0, -height_m}, mesh->AddMaterial(m), tpm);
+    }
+  };
+  // Seen from the room, left is +y on the divider wall.
+  const double mid = (o.y_wall + o.y_out) / 2;
+  const double ya = std::min(o.y_wall + o.sign * 0.4, mid - o.sign * 0.55);
+  const double yb = std::max(o.y_wall + o.sign * 0.4, mid - o.sign * 0.55);
+  const double bw = std::min(yb - ya, rng.Uniform(1.0, 1.6));
+  const double bh = rng.Uniform(0.8, 1.1);
+  const double yc = (ya + yb) / 2;
+  persistent(MakeWhiteboard(static_cast<int>(bw * tpm), static_cast<int>(bh * tpm), rng),
+             {o.xb - 0.01, yc + bw / 2, o.z0 + 0.95 + bh}, {0, -bw, 0}, bh);
+  const double x0 = o.door_x + 1.15, x1 = o.xb - 0.15;
+  if (x1 - x0 < 0.5) return;
+  const double pw = std::min(x1 - x0, rng.Uniform(0.4, 0.7));
+  const double ph = pw * rng.Uniform(0.7, 1.3);
+  const double xc = (x0 + x1) / 2;
+  const cv::Mat picture = MakePoster(static_cast<int>(pw * tpm), static_cast<int>(ph * tpm), rng);
+  const double y = o.y_wall + o.sign * 0.01;
+  if (o.side == 0)
+    persistent(picture, {xc - pw / 2, y, o.z0 + 1.3 + ph}, {pw, 0, 0}, ph);
+  else
+    persistent(picture, {xc + pw / 2, y, o.z0 + 1.3 + ph}, {-pw, 0, 0}, ph);
+}
+
 }  // namespace
 
 nlohmann::json BuildingLabelClasses() {
@@ -179,17 +225,6 @@ Building BuildBuilding(const BuildingOptions& options, uint64_t seed) {
   SceneMesh database = base, query = base;
   nlohmann::json floors_json = nlohmann::json::array();
   Random belongings(DeriveSeed(seed, 101));
-  // A picture that is in the room at both times: a quad from `origin` (its top-left corner as
-  // seen from the room) along u (left to right) and down by `height_m`.
-  auto persistent = [&](const cv::Mat& picture, const Vector3d& origin, const Vector3d& u,
-                        double height_m, float tpm) {
-    for (SceneMesh* mesh : {&database, &query}) {
-      Material m;
-      m.texture = mesh->AddTexture(picture);
-      m.label = static_cast<int>(L::kPoster);
-      mesh->AddQuad(origin, u, {0, 0, -height_m}, mesh->AddMaterial(m), tpm);
-    }
-  };
 
   for (int f = 0; f < options.floors; ++f) {
     const double z0 = f * options.floor_height_m, z1 = z0 + options.ceiling_m;
@@ -285,35 +320,8 @@ Building BuildBuilding(const BuildingOptions& options, uint64_t seed) {
             query.AddQuad(origin, u, {0, 0, -ph}, query.AddMaterial(qm), tpm);
           }
         }
-        if (options.belongings) {
-          const float tpm = 160.0f;
-          // Whiteboard on the divider wall (x = xb, room side), between the corridor wall and
-          // the shelf; seen from the room, left is +y.
-          const double mid = (y_wall + y_out) / 2;
-          const double ya = std::min(y_wall + sign * 0.4, mid - sign * 0.55);
-          const double yb = std::max(y_wall + sign * 0.4, mid - sign * 0.55);
-          const double bw = std::min(yb - ya, belongings.Uniform(1.0, 1.6));
-          const double bh = belongings.Uniform(0.8, 1.1);
-          const double yc = (ya + yb) / 2;
-          persistent(
-              MakeWhiteboard(static_cast<int>(bw * tpm), static_cast<int>(bh * tpm), belongings),
-              {xb - 0.01, yc + bw / 2, z0 + 0.95 + bh}, {0, -bw, 0}, bh, tpm);
-          // A picture on the corridor wall beside the door, where there is room for it.
-          const double x0 = door_x + 1.15, x1 = xb - 0.15;
-          if (x1 - x0 >= 0.5) {
-            const double pw = std::min(x1 - x0, belongings.Uniform(0.4, 0.7));
-            const double ph = pw * belongings.Uniform(0.7, 1.3);
-            const double xc = (x0 + x1) / 2;
-            const cv::Mat picture =
-                MakePoster(static_cast<int>(pw * tpm), static_cast<int>(ph * tpm), belongings);
-            if (side == 0)
-              persistent(picture, {xc - pw / 2, y_wall + sign * 0.01, z0 + 1.3 + ph}, {pw, 0, 0},
-                         ph, tpm);
-            else
-              persistent(picture, {xc + pw / 2, y_wall + sign * 0.01, z0 + 1.3 + ph}, {-pw, 0, 0},
-                         ph, tpm);
-          }
-        }
+        if (options.belongings)
+          AddBelongings({xb, y_wall, y_out, sign, door_x, z0, side}, belongings, &database, &query);
       }
     }
     floors_json.push_back(
