@@ -57,6 +57,10 @@ expect_contains "$ERR" "--query-normals" "normals required"
 expect_exit 2 "${VERIFY[@]}" -o "$WORK/v/x.txt" --query-labels "$WORK/data/building-tiny/query/labels" \
   --ignore-classes chairs
 expect_contains "$ERR" "transient" "known classes listed"
+# Relative DensePV ranks DensePV's cells: with another score it is a usage error.
+expect_exit 2 "${VERIFY[@]}" -o "$WORK/v/x.txt" --score densenv --pv-relative \
+  --query-normals "$WORK/data/building-tiny/query/normals"
+expect_contains "$ERR" "--score densepv" "pv-relative needs densepv"
 cp -r "$WORK/data/building-tiny/query/normals" "$WORK/normals"
 rm "$WORK/normals/query/q0003.normal.png"
 expect_exit 1 "${VERIFY[@]}" -o "$WORK/v/x.txt" --score densenv --query-normals "$WORK/normals" \
@@ -144,6 +148,15 @@ CHECKS=$((CHECKS + 1))
 PV="$WORK/out/selfquery-tiny/indoor-dense/verify-pv.details.jsonl"
 CHECKS=$((CHECKS + 1))
 head -1 "$PV" | grep -q '"vloc.verification"' || fail "DensePV: format line"
+# Relative DensePV on the easy case too, and its score recorded per candidate.
+bad=$(awk -F, '($1 == "DensePV-rel" || $1 == "DensePV-rel-20" || $1 == "SparsePE-PV-rel") &&
+               !($3 == 1 && $4 < 0.05 && $5 < 1.0)' "$SELF" | wc -l)
+n=$(awk -F, '$1 == "DensePV-rel" || $1 == "DensePV-rel-20" || $1 == "SparsePE-PV-rel"' "$SELF" | wc -l)
+CHECKS=$((CHECKS + 1))
+[[ $n == 18 && $bad == 0 ]] || fail "relative DensePV easy case: $bad of $n beyond 5 cm / 1 deg"
+CHECKS=$((CHECKS + 1))
+grep -q '"relative":' "$WORK/out/selfquery-tiny/indoor-dense/verify-pv-rel.details.jsonl" ||
+  fail "relative DensePV: no relative score recorded"
 # The rendering at a database view's exact pose reproduces it: PSNR of the really rendered
 # pixels >= 27 dB (measured 29.0-30.3 dB: every 2nd pixel of the scan as 2 px splats, i.e. a
 # half-resolution copy, against the JPEG; a wrong pose or a misregistered scan gives < 20).
