@@ -5,12 +5,16 @@
 #include <faiss/Index.h>
 #include <faiss/IndexFlat.h>
 #include <faiss/IndexIVF.h>
+#include <faiss/IndexIVFFastScan.h>
 #include <faiss/IndexPreTransform.h>
 #include <faiss/impl/FaissException.h>
 #include <faiss/impl/IDSelector.h>
 #include <faiss/impl/io.h>
 #include <faiss/index_factory.h>
 #include <faiss/index_io.h>
+#include <faiss/utils/distances.h>
+
+#include <algorithm>
 
 #include "common/util/atomic_file.h"
 #include "common/util/error.h"
@@ -22,32 +26,49 @@ void SetIvfNprobe(faiss::Index* index, int nprobe) {
   if (auto* ivf = faiss::ivflib::try_extract_index_ivf(index)) ivf->nprobe = nprobe;
 }
 
+// FAISS's exhaustive (Flat) search multiplies a batch of queries by blocks of database rows, by
+// default 1024 rows: small matrix products. 16384 rows measured 2.5x faster at 10^6 x 192 dims
+// and 300 queries (bench/retrieval/faiss_scale.sh, docs/SCALE.md); the block of distances is
+// then up to 4096 queries x 16384 x 4 bytes = 268 MB. A process-wide FAISS setting; only raised.
+constexpr int kBlasDatabaseRows = 16384;
+void WidenBlasBlocks() {
+  faiss::distance_compute_blas_database_bs =
+      std::max(faiss::distance_compute_blas_database_bs, kBlasDatabaseRows);
+}
+
 }  // namespace
 
 FaissIndex::FaissIndex(const RowMatrixXf& training, const RowMatrixXf& database,
                        const FaissOptions& options) {
+  WidenBlasBlocks();
   try {
     index_.reset(faiss::index_factory(static_cast<int>(training.cols()), options.factory.c_str(),
                                       faiss::METRIC_INNER_PRODUCT));
+  } catch (const faiss::FaissException& e) {
+    throw Error(std::string("FAISS index '") + options.factory + "': " + e.what());
+  }
+  // Search settings are plain fields: set (and refused, if unusable) before the costly build.
+  SetIvfNprobe(index_.get(), options.nprobe);
+  SetParameters(options.params);
+  try {
     if (auto* ivf = faiss::ivflib::try_extract_index_ivf(index_.get()))
       ivf->cp.seed = static_cast<int>(options.seed);
     index_->train(training.rows(), training.data());
-    SetIvfNprobe(index_.get(), options.nprobe);
-    nprobe_ = options.nprobe;
     if (database.rows() > 0) index_->add(database.rows(), database.data());
   } catch (const faiss::FaissException& e) {
     throw Error(std::string("FAISS index '") + options.factory + "': " + e.what());
   }
 }
 
-FaissIndex::FaissIndex(const std::filesystem::path& path, int nprobe) {
+FaissIndex::FaissIndex(const std::filesystem::path& path, int nprobe, const std::string& params) {
+  WidenBlasBlocks();
   try {
     index_.reset(faiss::read_index(path.string().c_str()));
   } catch (const faiss::FaissException& e) {
     throw FormatError(path.string(), std::string("not a readable FAISS index (") + e.what() + ")");
   }
   SetIvfNprobe(index_.get(), nprobe);
-  nprobe_ = nprobe;
+  SetParameters(params);
 }
 
 FaissIndex::~FaissIndex() = default;
@@ -71,23 +92,25 @@ struct SelectorParams {
   faiss::SearchParametersIVF ivf;
   faiss::SearchParameters plain;
   faiss::SearchParametersPreTransform pre;
-  const faiss::SearchParameters* Make(const faiss::Index* index, faiss::IDSelector* selector,
-                                      int nprobe) {
+  const faiss::SearchParameters* Make(const faiss::Index* index, faiss::IDSelector* selector) {
     const faiss::Index* inner = index;
     const auto* transform = dynamic_cast<const faiss::IndexPreTransform*>(index);
     if (transform) inner = transform->index;
     const faiss::SearchParameters* leaf = nullptr;
-    if (dynamic_cast<const faiss::IndexIVF*>(inner)) {
+    if (dynamic_cast<const faiss::IndexIVFFastScan*>(inner)) {
+      // FAISS 1.7 rejects search parameters for fast-scan codes.
+    } else if (const auto* inverted = dynamic_cast<const faiss::IndexIVF*>(inner)) {
       ivf.sel = selector;
-      ivf.nprobe = nprobe;
+      ivf.nprobe = inverted->nprobe;
       leaf = &ivf;
     } else if (dynamic_cast<const faiss::IndexFlat*>(inner)) {
       plain.sel = selector;
       leaf = &plain;
-    } else {
+    }
+    if (!leaf) {
       throw Error(
-          "this FAISS index type cannot restrict its search (GPS prior): use an IVF or Flat "
-          "index, or exact search");
+          "this FAISS index type cannot restrict its search (GPS prior): use an IVF index with "
+          "SQ/PQ/Flat codes (no fast-scan, no Refine), a Flat index, or exact search");
     }
     if (!transform) return leaf;
     pre.index_params = const_cast<faiss::SearchParameters*>(leaf);
@@ -111,7 +134,7 @@ std::vector<std::vector<Neighbour>> FaissIndex::Search(
       QuerySelector selector;
       selector.allowed = &allowed;
       SelectorParams params;
-      const faiss::SearchParameters* p = params.Make(index_.get(), &selector, nprobe_);
+      const faiss::SearchParameters* p = params.Make(index_.get(), &selector);
       for (int64_t q = 0; q < n; ++q) {
         selector.query = static_cast<int>(q);
         index_->search(1, queries.row(q).data(), k, scores.data() + q * k, ids.data() + q * k, p);
@@ -136,9 +159,15 @@ void FaissIndex::Write(const std::filesystem::path& path) const {
   file.Commit();
 }
 
-void FaissIndex::SetNprobe(int nprobe) {
-  SetIvfNprobe(index_.get(), nprobe);
-  nprobe_ = nprobe;
+void FaissIndex::SetNprobe(int nprobe) { SetIvfNprobe(index_.get(), nprobe); }
+
+void FaissIndex::SetParameters(const std::string& params) {
+  if (params.empty()) return;
+  try {
+    faiss::ParameterSpace().set_index_parameters(index_.get(), params.c_str());
+  } catch (const faiss::FaissException& e) {
+    throw Error("FAISS parameters '" + params + "': " + e.what());
+  }
 }
 
 int64_t FaissIndex::size() const { return index_->ntotal; }

@@ -23,6 +23,10 @@ namespace vloc {
 struct FaissOptions {
   std::string factory = "PCA256,IVF1024,PQ64";
   int nprobe = 32;
+  // Search-time settings in FAISS's ParameterSpace syntax, applied after `nprobe`:
+  // "efSearch=128" (HNSW), "k_factor_rf=8" (a Refine stage re-scores k_factor_rf * k candidates),
+  // "quantizer_efSearch=64" (an HNSW coarse quantizer), "nprobe=...". Empty: none.
+  std::string params;
   uint64_t seed = 1;
 };
 
@@ -30,7 +34,8 @@ class FaissIndex {
  public:
   // Trains on `training` (rows) and adds `database` (rows).
   FaissIndex(const RowMatrixXf& training, const RowMatrixXf& database, const FaissOptions& options);
-  explicit FaissIndex(const std::filesystem::path& path, int nprobe);
+  explicit FaissIndex(const std::filesystem::path& path, int nprobe,
+                      const std::string& params = "");
   ~FaissIndex();
   FaissIndex(FaissIndex&&) noexcept;
 
@@ -45,6 +50,8 @@ class FaissIndex {
   void Write(const std::filesystem::path& path) const;
   // Inverted-file cells visited per query (no effect on non-IVF indexes).
   void SetNprobe(int nprobe);
+  // FaissOptions::params syntax; an unknown name or one the index has no use for is an Error.
+  void SetParameters(const std::string& params);
   int64_t size() const;
   int dims() const;
   // Bytes the index holds in memory (codes, ids, coarse centroids, transforms), from a
@@ -53,7 +60,6 @@ class FaissIndex {
 
  private:
   std::unique_ptr<faiss::Index> index_;
-  int nprobe_ = 32;
 };
 
 }  // namespace vloc

@@ -183,24 +183,27 @@ TEST(FaissIndex, IvfPqFindsPlantedNeighboursAndRoundTrips) {
   EXPECT_THROW(FaissIndex(db, db, bad), Error);
 }
 
+// Rows of independent standard normal entries, each normalized.
+RowMatrixXf RandomUnitRows(int rows, int dims, Random* rng) {
+  RowMatrixXf m(rows, dims);
+  for (int i = 0; i < rows; ++i) {
+    for (int d = 0; d < dims; ++d) m(i, d) = static_cast<float>(rng->Normal());
+    m.row(i).normalize();
+  }
+  return m;
+}
+
 // The GPS prior with FAISS: the selector is applied while scanning, so every result is
 // allowed and the shortlist is the exact top k among the allowed rows (IVF,Flat with all lists
-// visited is exact), also through a PCA pre-transform; HNSW cannot restrict: one-line error.
+// visited is exact), also through a PCA pre-transform and with an HNSW coarse quantizer; HNSW,
+// fast-scan codes and a Refine stage cannot restrict in FAISS 1.7: one-line error.
 TEST(FaissIndex, FilteredSearchIsTopKAmongAllowedRows) {
   Random rng(8);
-  RowMatrixXf db(1500, 32), queries(12, 32);
-  for (int i = 0; i < db.rows(); ++i) {
-    for (int d = 0; d < 32; ++d) db(i, d) = static_cast<float>(rng.Normal());
-    db.row(i).normalize();
-  }
-  for (int q = 0; q < queries.rows(); ++q) {
-    for (int d = 0; d < 32; ++d) queries(q, d) = static_cast<float>(rng.Normal());
-    queries.row(q).normalize();
-  }
+  const RowMatrixXf db = RandomUnitRows(1500, 32, &rng), queries = RandomUnitRows(12, 32, &rng);
   // Query q may see rows i with i % 7 == q % 7 (a stand-in for "within the radius").
   const auto allowed = [](int q, int i) { return i % 7 == q % 7; };
   const auto exact = SearchTopK(db, queries, 15, allowed);
-  for (const std::string factory : {"IVF8,Flat", "PCA16,IVF8,Flat"}) {
+  for (const std::string factory : {"IVF8,Flat", "PCA16,IVF8,Flat", "IVF8_HNSW8,Flat"}) {
     FaissOptions options;
     options.factory = factory;
     options.nprobe = 8;
@@ -214,11 +217,52 @@ TEST(FaissIndex, FilteredSearchIsTopKAmongAllowedRows) {
       }
     }
   }
-  FaissOptions hnsw;
-  hnsw.factory = "HNSW8";
-  const FaissIndex graph(db, db, hnsw);
-  EXPECT_THROW(graph.Search(queries, 5, allowed), Error);
-  EXPECT_EQ(graph.Search(queries, 5).size(), 12u);
+  for (const std::string factory : {"HNSW8", "IVF8,PQ8x4fs", "IVF8,Flat,RFlat"}) {
+    FaissOptions options;
+    options.factory = factory;
+    const FaissIndex index(db, db, options);
+    EXPECT_THROW(index.Search(queries, 5, allowed), Error) << factory;
+    EXPECT_EQ(index.Search(queries, 5).size(), 12u) << factory;
+  }
+}
+
+// Search settings by name (FAISS's ParameterSpace): nprobe through the string equals the
+// option; a Refine stage re-scoring k_factor_rf * k candidates exactly recovers what coarse codes
+// lose; a name the index has no use for is a one-line error, not ignored.
+TEST(FaissIndex, SearchSettingsByName) {
+  Random rng(9);
+  const RowMatrixXf db = RandomUnitRows(3000, 32, &rng), queries = RandomUnitRows(40, 32, &rng);
+  const auto exact = SearchTopK(db, queries, 10);
+  const auto overlap = [&exact](const std::vector<std::vector<Neighbour>>& r) {
+    int same = 0;
+    for (size_t q = 0; q < r.size(); ++q) {
+      for (const Neighbour& a : r[q]) {
+        for (const Neighbour& b : exact[q]) same += a.index == b.index;
+      }
+    }
+    return same;
+  };
+  const auto options = [](const std::string& factory, const std::string& params) {
+    FaissOptions o;
+    o.factory = factory;
+    o.nprobe = 1;
+    o.params = params;
+    return o;
+  };
+  EXPECT_EQ(overlap(FaissIndex(db, db, options("IVF8,Flat", "nprobe=8")).Search(queries, 10)), 400)
+      << "all lists: exact";
+  FaissIndex index(db, db, options("IVF8,PQ16x4,RFlat", "nprobe=8"));
+  const int coarse = overlap(index.Search(queries, 10));
+  index.SetParameters("k_factor_rf=50");
+  const int refined = overlap(index.Search(queries, 10));
+  EXPECT_LT(coarse, 300);
+  EXPECT_GE(refined, 390) << "500 re-scored candidates hold the exact top 10";
+  EXPECT_THROW(index.SetParameters("no_such_setting=3"), Error);
+  EXPECT_THROW(index.SetParameters("efSearch=16"), Error) << "no HNSW in this index";
+  FaissIndex hnsw(db, db, options("HNSW16", "efSearch=8"));
+  const int narrow = overlap(hnsw.Search(queries, 10));
+  hnsw.SetParameters("efSearch=200");
+  EXPECT_GT(overlap(hnsw.Search(queries, 10)), narrow);
 }
 
 }  // namespace

@@ -84,6 +84,7 @@ void RetrieveOptions::Check() const {
               "--he-sigma and --he-sigma-min must be > 0 with min <= max");
   CheckOption(bow.density_k >= 0, "--density-k must be >= 0");
   ParsePrecision(precision);
+  CheckOption(faiss_params.empty() || !faiss.empty(), "--faiss-params needs --faiss");
   CheckOption(precision == "float32" || faiss.empty(),
               "--precision is for exact search; a FAISS index has its own encoding");
   CheckOption(gps_radius_m == 0 || !dataset.empty(),
@@ -105,6 +106,9 @@ void AddRetrieveOptions(CLI::App& app, RetrieveOptions* o) {
   app.add_option("--faiss", o->faiss,
                  "approximate search with this FAISS index factory string (empty: exact)");
   app.add_option("--nprobe", o->nprobe, "FAISS IVF lists visited per query")->capture_default_str();
+  app.add_option("--faiss-params", o->faiss_params,
+                 "further FAISS search settings, name=value,... (efSearch, k_factor_rf, "
+                 "quantizer_efSearch, ...)");
   app.add_option("--index-file", o->index_file, "cache for the trained FAISS index");
   app.add_option("--precision", o->precision,
                  "exact search: hold the database as float32 | float16 | int8")
@@ -195,7 +199,7 @@ std::vector<std::vector<Neighbour>> SearchFaiss(const RetrieveOptions& options,
   WallTimer timer;
   std::unique_ptr<FaissIndex> index;
   if (!options.index_file.empty() && fs::exists(options.index_file)) {
-    index = std::make_unique<FaissIndex>(options.index_file, options.nprobe);
+    index = std::make_unique<FaissIndex>(options.index_file, options.nprobe, options.faiss_params);
     if (index->size() != db.rows() || index->dims() != db.cols()) {
       throw Error(options.index_file.string() + ": index holds " + std::to_string(index->size()) +
                   " vectors of " + std::to_string(index->dims()) + " dims, the database " +
@@ -206,6 +210,7 @@ std::vector<std::vector<Neighbour>> SearchFaiss(const RetrieveOptions& options,
     FaissOptions faiss_options;
     faiss_options.factory = options.faiss;
     faiss_options.nprobe = options.nprobe;
+    faiss_options.params = options.faiss_params;
     index = std::make_unique<FaissIndex>(db, db, faiss_options);
     if (!options.index_file.empty()) index->Write(options.index_file);
   }

@@ -46,6 +46,8 @@ struct RetrieveOptions {
   // database descriptors; empty = exact search.
   std::string faiss;
   int nprobe = 32;  // inverted lists visited per query (FAISS IVF)
+  // Further FAISS search settings ("efSearch=128", "k_factor_rf=8"; FaissOptions::params).
+  std::string faiss_params;
   // Cache of the trained FAISS index (built if absent, reused if present).
   std::filesystem::path index_file;
   // Exact search: how the database is held in memory (float32 | float16 | int8).

@@ -145,6 +145,19 @@ expect_exit 0 "$RETRIEVE" --database "$WORK/mapping.h5" --queries "$WORK/query.h
 CHECKS=$((CHECKS + 1))
 cmp -s <(cut -d' ' -f1,2 "$WORK/faiss_all.txt") <(cut -d' ' -f1,2 "$WORK/pairs.unsharded.txt") ||
   fail "IVF,Flat visiting every list must equal exact search"
+# Further FAISS settings by name: nprobe given that way equals --nprobe; a setting the index
+# has no use for is refused with its name, not ignored; the option alone is a usage error.
+expect_exit 0 "$RETRIEVE" --database "$WORK/mapping.h5" --queries "$WORK/query.h5" -o "$WORK/faiss_params.txt" \
+  --faiss "IVF4,Flat" --nprobe 1 --faiss-params nprobe=4 --top-k 20
+CHECKS=$((CHECKS + 1))
+cmp -s <(cut -d' ' -f1,2 "$WORK/faiss_params.txt") <(cut -d' ' -f1,2 "$WORK/pairs.unsharded.txt") ||
+  fail "--faiss-params nprobe=4 must equal --nprobe 4"
+expect_exit 1 "$RETRIEVE" --database "$WORK/mapping.h5" --queries "$WORK/query.h5" -o "$WORK/x.txt" \
+  --faiss "IVF4,Flat" --faiss-params efSearch=64
+expect_contains "$ERR" "efSearch" "an unusable FAISS setting is named"
+CHECKS=$((CHECKS + 1)); [[ ! -e "$WORK/x.txt" ]] || fail "no pairs file after a refused setting"
+expect_exit 2 "$RETRIEVE" --database "$WORK/mapping.h5" --queries "$WORK/query.h5" -o "$WORK/x.txt" \
+  --faiss-params nprobe=4
 
 # BoW with Hamming embedding: a small vocabulary, inverted-file retrieval, recall above chance,
 # shards equal to the unsharded shortlist, the GPS prior, and mixed inputs refused.
