@@ -74,7 +74,18 @@ FaissIndex::FaissIndex(const std::filesystem::path& path, int nprobe, const std:
 FaissIndex::~FaissIndex() = default;
 FaissIndex::FaissIndex(FaissIndex&&) noexcept = default;
 
-void FaissIndex::Add(const RowMatrixXf& rows) { index_->add(rows.rows(), rows.data()); }
+void FaissIndex::Add(const RowMatrixXf& rows) {
+  if (rows.rows() == 0) return;
+  if (rows.cols() != dims()) {
+    throw Error("FAISS index of " + std::to_string(dims()) + " dims: cannot add vectors of " +
+                std::to_string(rows.cols()));
+  }
+  try {
+    index_->add(rows.rows(), rows.data());
+  } catch (const faiss::FaissException& e) {
+    throw Error(std::string("FAISS add: ") + e.what());
+  }
+}
 
 namespace {
 
@@ -124,6 +135,10 @@ struct SelectorParams {
 std::vector<std::vector<Neighbour>> FaissIndex::Search(
     const RowMatrixXf& queries, int k, const std::function<bool(int, int)>& allowed) const {
   const int64_t n = queries.rows();
+  if (n > 0 && queries.cols() != dims()) {
+    throw Error("FAISS index of " + std::to_string(dims()) + " dims: cannot search queries of " +
+                std::to_string(queries.cols()));
+  }
   std::vector<float> scores(static_cast<size_t>(n) * k);
   std::vector<faiss::Index::idx_t> ids(static_cast<size_t>(n) * k);
   try {

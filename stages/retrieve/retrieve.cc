@@ -85,6 +85,7 @@ void RetrieveOptions::Check() const {
   CheckOption(bow.density_k >= 0, "--density-k must be >= 0");
   ParsePrecision(precision);
   CheckOption(faiss_params.empty() || !faiss.empty(), "--faiss-params needs --faiss");
+  CheckOption(faiss_train_rows >= 1, "--faiss-train-rows must be >= 1");
   CheckOption(precision == "float32" || faiss.empty(),
               "--precision is for exact search; a FAISS index has its own encoding");
   CheckOption(gps_radius_m == 0 || !dataset.empty(),
@@ -110,6 +111,9 @@ void AddRetrieveOptions(CLI::App& app, RetrieveOptions* o) {
                  "further FAISS search settings, name=value,... (efSearch, k_factor_rf, "
                  "quantizer_efSearch, ...)");
   app.add_option("--index-file", o->index_file, "cache for the trained FAISS index");
+  app.add_option("--faiss-train-rows", o->faiss_train_rows,
+                 "FAISS: train on at most this many database descriptors (spread evenly)")
+      ->capture_default_str();
   app.add_option("--precision", o->precision,
                  "exact search: hold the database as float32 | float16 | int8")
       ->capture_default_str();
@@ -191,19 +195,28 @@ GpsPrior MakeGpsPrior(const RetrieveOptions& options, const std::vector<std::str
 
 // FAISS search (its time in `search_seconds`, the index's in the provenance): the index read from
 // --index-file when it exists (and matches the database), else built and, with --index-file,
-// written.
-std::vector<std::vector<Neighbour>> SearchFaiss(const RetrieveOptions& options,
-                                                const RowMatrixXf& db, const RowMatrixXf& queries,
-                                                const std::function<bool(int, int)>& allowed,
-                                                Provenance* provenance, double* search_seconds) {
+// written. The database is streamed from its file, never held whole (10^6 x 4096 floats are
+// 16 GB): the index is trained on at most --faiss-train-rows descriptors spread evenly over the
+// sorted names, then filled kAddChunk descriptors at a time.
+constexpr size_t kAddChunk = 20000;
+std::vector<std::vector<Neighbour>> SearchFaiss(
+    const RetrieveOptions& options, const H5File& db_file, const std::vector<std::string>& db_names,
+    const RowMatrixXf& queries, const std::function<bool(int, int)>& allowed,
+    Provenance* provenance, double* search_seconds, int64_t* index_bytes) {
   WallTimer timer;
   std::unique_ptr<FaissIndex> index;
+  const int dims = static_cast<int>(ReadGlobalDescriptor(db_file, db_names.front()).size());
+  if (queries.rows() > 0 && queries.cols() != dims) {
+    throw Error(options.queries.string() + ": query descriptors have " +
+                std::to_string(queries.cols()) + " dimensions, the database " +
+                std::to_string(dims));
+  }
   if (!options.index_file.empty() && fs::exists(options.index_file)) {
     index = std::make_unique<FaissIndex>(options.index_file, options.nprobe, options.faiss_params);
-    if (index->size() != db.rows() || index->dims() != db.cols()) {
+    if (index->size() != static_cast<int64_t>(db_names.size()) || index->dims() != dims) {
       throw Error(options.index_file.string() + ": index holds " + std::to_string(index->size()) +
                   " vectors of " + std::to_string(index->dims()) + " dims, the database " +
-                  std::to_string(db.rows()) + " of " + std::to_string(db.cols()) +
+                  std::to_string(db_names.size()) + " of " + std::to_string(dims) +
                   "; delete it to rebuild");
     }
   } else {
@@ -211,11 +224,29 @@ std::vector<std::vector<Neighbour>> SearchFaiss(const RetrieveOptions& options,
     faiss_options.factory = options.faiss;
     faiss_options.nprobe = options.nprobe;
     faiss_options.params = options.faiss_params;
-    index = std::make_unique<FaissIndex>(db, db, faiss_options);
+    const size_t n = db_names.size();
+    const size_t sample = std::min(n, static_cast<size_t>(options.faiss_train_rows));
+    std::vector<std::string> training_names;
+    for (size_t i = 0; i < sample; ++i) training_names.push_back(db_names[i * n / sample]);
+    index = std::make_unique<FaissIndex>(LoadDescriptors(db_file, training_names),
+                                         RowMatrixXf(0, dims), faiss_options);
+    for (size_t first = 0; first < n; first += kAddChunk) {
+      const std::vector<std::string> chunk(db_names.begin() + first,
+                                           db_names.begin() + std::min(n, first + kAddChunk));
+      const RowMatrixXf rows = LoadDescriptors(db_file, chunk);
+      if (rows.cols() != dims) {
+        throw FormatError(db_file.path(), "global descriptor of '" + chunk.front() + "' has " +
+                                              std::to_string(rows.cols()) + " dimensions, others " +
+                                              std::to_string(dims));
+      }
+      index->Add(rows);
+    }
     if (!options.index_file.empty()) index->Write(options.index_file);
+    provenance->SetCount("training_rows", static_cast<int64_t>(sample));
   }
   provenance->AddPhaseSeconds("index", timer.Seconds());
-  provenance->SetCount("index_bytes", index->MemoryBytes());
+  *index_bytes = index->MemoryBytes();
+  provenance->SetCount("index_bytes", *index_bytes);
   timer.Restart();
   std::vector<std::vector<Neighbour>> results = index->Search(queries, options.top_k, allowed);
   *search_seconds = timer.Seconds();
@@ -264,7 +295,7 @@ int RunRetrieve(const RetrieveOptions& options, const nlohmann::json& resolved_o
     queries = query_names.empty() ? RowMatrixXf(0, store->dims())
                                   : LoadDescriptors(query_file, query_names);
   } else {
-    db = LoadDescriptors(db_file, db_names);
+    if (options.faiss.empty()) db = LoadDescriptors(db_file, db_names);  // FAISS streams it
     queries =
         query_names.empty() ? RowMatrixXf(0, db.cols()) : LoadDescriptors(query_file, query_names);
   }
@@ -302,7 +333,8 @@ int RunRetrieve(const RetrieveOptions& options, const nlohmann::json& resolved_o
     results = SearchTopK(db, queries, options.top_k, allowed);
     search_seconds = timer.Seconds();
   } else {
-    results = SearchFaiss(options, db, queries, allowed, &provenance, &search_seconds);
+    results = SearchFaiss(options, db_file, db_names, queries, allowed, &provenance,
+                          &search_seconds, &database_bytes);
   }
   std::vector<RetrievalPair> pairs;
   int empty = 0;

@@ -48,6 +48,8 @@ struct RetrieveOptions {
   int nprobe = 32;  // inverted lists visited per query (FAISS IVF)
   // Further FAISS search settings ("efSearch=128", "k_factor_rf=8"; FaissOptions::params).
   std::string faiss_params;
+  // FAISS training sample: at most this many database descriptors, spread over the names.
+  int faiss_train_rows = 100000;
   // Cache of the trained FAISS index (built if absent, reused if present).
   std::filesystem::path index_file;
   // Exact search: how the database is held in memory (float32 | float16 | int8).

@@ -158,6 +158,16 @@ expect_contains "$ERR" "efSearch" "an unusable FAISS setting is named"
 CHECKS=$((CHECKS + 1)); [[ ! -e "$WORK/x.txt" ]] || fail "no pairs file after a refused setting"
 expect_exit 2 "$RETRIEVE" --database "$WORK/mapping.h5" --queries "$WORK/query.h5" -o "$WORK/x.txt" \
   --faiss-params nprobe=4
+# The database is streamed into the index: trained on a spread sample of 8 descriptors, IVF,Flat
+# visiting every list is still exact search; the sample size is recorded.
+expect_exit 0 "$RETRIEVE" --database "$WORK/mapping.h5" --queries "$WORK/query.h5" -o "$WORK/faiss_sample.txt" \
+  --faiss "IVF4,Flat" --nprobe 4 --top-k 20 --faiss-train-rows 8
+CHECKS=$((CHECKS + 1))
+cmp -s <(cut -d' ' -f1,2 "$WORK/faiss_sample.txt") <(cut -d' ' -f1,2 "$WORK/pairs.unsharded.txt") ||
+  fail "IVF,Flat trained on a sample must still equal exact search"
+expect_contains "$(cat "$WORK/faiss_sample.txt.prov.json")" '"training_rows": 8' "training sample recorded"
+expect_exit 2 "$RETRIEVE" --database "$WORK/mapping.h5" --queries "$WORK/query.h5" -o "$WORK/x.txt" \
+  --faiss "IVF4,Flat" --faiss-train-rows 0
 
 # BoW with Hamming embedding: a small vocabulary, inverted-file retrieval, recall above chance,
 # shards equal to the unsharded shortlist, the GPS prior, and mixed inputs refused.
