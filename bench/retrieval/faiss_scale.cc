@@ -41,6 +41,7 @@
 
 #include <faiss/utils/distances.h>
 
+#include "bench/retrieval/generated_descriptors.h"
 #include "common/retrieval/faiss_index.h"
 #include "common/retrieval/search.h"
 #include "common/util/parallel.h"
@@ -52,38 +53,7 @@ using namespace vloc;
 
 namespace {
 
-constexpr uint64_t kSeed = 20191213;
 constexpr int kTop = 100;
-
-struct Model {
-  int dims = 4096;
-  double alpha = 1.0;
-  double sigma = 0.6;
-  std::vector<float> scale;
-  void Init() {
-    scale.resize(dims);
-    for (int k = 0; k < dims; ++k) scale[k] = static_cast<float>(std::pow(k + 1.0, -alpha / 2));
-  }
-  // Rows [first, first + out.rows()) of the database.
-  void Database(int64_t first, RowMatrixXf* out) const {
-    const int threads = std::max(1u, std::thread::hardware_concurrency());
-    ParallelFor(static_cast<int>(out->rows()), threads, [&](int r) {
-      Random rng(DeriveSeed(kSeed, static_cast<uint64_t>(first + r)));
-      for (int k = 0; k < dims; ++k) (*out)(r, k) = scale[k] * static_cast<float>(rng.Normal());
-      out->row(r).normalize();
-    });
-  }
-  void Query(int64_t place, uint64_t query_seed, float* out) const {
-    Random rng(DeriveSeed(kSeed, static_cast<uint64_t>(place)));
-    Random noise(DeriveSeed(kSeed ^ 0x9e3779b97f4a7c15ull, query_seed));
-    double norm = 0;
-    for (int k = 0; k < dims; ++k) {
-      out[k] = scale[k] * static_cast<float>(rng.Normal() + sigma * noise.Normal());
-      norm += static_cast<double>(out[k]) * out[k];
-    }
-    for (int k = 0; k < dims; ++k) out[k] = static_cast<float>(out[k] / std::sqrt(norm));
-  }
-};
 
 double Since(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
@@ -137,7 +107,7 @@ void ApplySetting(const std::string& setting, FaissIndex* index) {
 
 int main(int argc, char** argv) {
   const int64_t n = argc > 1 ? std::atoll(argv[1]) : 1000000;
-  Model model;
+  GeneratedDescriptors model;
   model.dims = argc > 2 ? std::atoi(argv[2]) : 4096;
   const int m = argc > 3 ? std::atoi(argv[3]) : 300;
   if (const char* s = std::getenv("SIGMA")) model.sigma = std::atof(s);
@@ -177,13 +147,9 @@ int main(int argc, char** argv) {
       static_cast<int>(std::thread::hardware_concurrency()));
 
   // Queries: views of random database places.
-  Random pick(kSeed + 1);
   RowMatrixXf queries(m, model.dims);
-  std::vector<int> planted(m);
-  for (int q = 0; q < m; ++q) {
-    planted[q] = static_cast<int>(pick.Next() % static_cast<uint64_t>(n));
-    model.Query(planted[q], static_cast<uint64_t>(q), queries.row(q).data());
-  }
+  std::vector<int> planted;
+  model.Queries(n, &queries, &planted);
 
   // Train every index on the first TRAIN_N rows (default 10^5).
   int64_t train_n = std::min<int64_t>(n, 100000);

@@ -67,6 +67,22 @@ std::string PrecisionName(Precision precision) {
 DescriptorStore::DescriptorStore(int dims, Precision precision)
     : dims_(dims), precision_(precision) {}
 
+void DescriptorStore::Reserve(int64_t rows) {
+  const auto values = static_cast<size_t>(rows) * dims_;
+  switch (precision_) {
+    case Precision::kFloat32:
+      f32_.reserve(values);
+      break;
+    case Precision::kFloat16:
+      f16_.reserve(values);
+      break;
+    case Precision::kInt8:
+      i8_.reserve(values);
+      scales_.reserve(static_cast<size_t>(rows));
+      break;
+  }
+}
+
 void DescriptorStore::Append(const Eigen::Ref<const Eigen::VectorXf>& row) {
   if (row.size() != dims_) {
     throw Error("descriptor store: row has " + std::to_string(row.size()) + " dimensions, not " +

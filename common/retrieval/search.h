@@ -36,6 +36,9 @@ std::string PrecisionName(Precision precision);
 class DescriptorStore {
  public:
   DescriptorStore(int dims, Precision precision);
+  // Room for `rows` rows in all (a store filled row by row otherwise peaks at up to twice its
+  // size while its buffer grows).
+  void Reserve(int64_t rows);
   void Append(const Eigen::Ref<const Eigen::VectorXf>& row);
   // Rows [first, first + count) decoded to float.
   void Decode(int64_t first, int64_t count, RowMatrixXf* out) const;

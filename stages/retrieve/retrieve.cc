@@ -55,7 +55,10 @@ DescriptorStore LoadStore(const H5File& file, const std::vector<std::string>& na
                           Precision precision) {
   std::unique_ptr<DescriptorStore> store;
   ForEachDescriptor(file, names, [&](size_t i, const Eigen::VectorXf& d) {
-    if (i == 0) store = std::make_unique<DescriptorStore>(static_cast<int>(d.size()), precision);
+    if (i == 0) {
+      store = std::make_unique<DescriptorStore>(static_cast<int>(d.size()), precision);
+      store->Reserve(static_cast<int64_t>(names.size()));
+    }
     store->Append(d);
   });
   return std::move(*store);
