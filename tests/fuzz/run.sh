@@ -6,7 +6,8 @@
 # reproducer is kept in OUT_DIR/<target>/findings/, its log in OUT_DIR/<target>.log). A crash
 # whose innermost frames are in libhdf5 (HDF5 1.10 has known overflows on corrupt files), or an
 # allocation beyond the fuzzer's malloc limit made by libhdf5 itself (a corrupt file claiming a
-# gigabyte-sized object), is reported as the library's and does not fail the run.
+# gigabyte-sized object), or the RSS limit reached with at least 90% of the live heap allocated
+# by libhdf5, is reported as the library's and does not fail the run.
 set -uo pipefail
 BUILD="$1"; SECONDS_PER_TARGET="$2"; OUT="${3:-$BUILD/fuzz-out}"
 BIN="$BUILD/tests/fuzz"
@@ -37,6 +38,16 @@ for t in text_artifacts kapture features_h5 preset; do
          "$OUT/$t.log"; then
     # libhdf5 asking for the gigabytes a corrupt file's header claims (the library's, not ours).
     result="stopped by an allocation of libhdf5 beyond the malloc limit on a corrupt file (library): $(ls "$OUT/$t/findings" | head -1) (log $OUT/$t.log)"
+  elif awk '/ERROR: libFuzzer: out-of-memory \(used/ {on = 1}
+            on && /^Live Heap Allocations/ {live = 1; next}
+            live && !pct && /byte\(s\) \(/ {pct = $3; gsub(/[(%)]/, "", pct); next}
+            live && pct && /^ *#[0-9]+ / {
+              if (after) { lib = ($0 ~ /libhdf5/) && pct + 0 >= 90; exit }
+              if ($0 ~ / in (malloc|calloc|realloc|operator new)/) after = 1 } END {exit !lib}' \
+         "$OUT/$t.log"; then
+    # Over the RSS limit with (nearly) all live memory allocated by libhdf5 itself: HDF5 1.10
+    # looping over a corrupt file's structures (the library's, not ours).
+    result="stopped by libhdf5 filling the memory limit on a corrupt file (library): $(ls "$OUT/$t/findings" | head -1) (log $OUT/$t.log)"
   else
     result="FOUND $found: $(ls "$OUT/$t/findings" | head -3 | tr '\n' ' ')(log $OUT/$t.log)"; status=1; fi
   printf '%-16s %10s %8s %10s  %s\n' "$t" "${execs:-?}" "${speed:-?}" "$corpus" "$result"
