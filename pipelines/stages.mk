@@ -26,28 +26,47 @@ uniq = $(if $1,$(firstword $1) $(call uniq,$(filter-out $(firstword $1),$1)))
 EVAL_METHODS = $(strip $(call uniq,$(METHODS)))
 method_files = $(foreach m,$(EVAL_METHODS),$(lastword $(subst =, ,$(m))))
 
-$(RUN)/sift-%.h5: $(DATASET_READY) $(VLOC_EXTRACT) $(call preset,extract-sift)
-	rm -f $@
-	$(VLOC_EXTRACT) --config $(call preset,extract-sift) $(DATASET_FLAGS) --part $* \
-	  --feature sift -o $@
+# Extraction: with SHARDS > 1 each file is made as SHARDS shards over its images (make -j runs
+# them in parallel; the "extract" array of scripts/slurm/submit.sh), then merged by vloc-merge.
+#   extract_rules STEM, PREREQUISITES, EXTRACT-ARGUMENTS: $(RUN)/STEM-<part>.h5
+define extract_rules
+ifeq ($(SHARDS),1)
+$(RUN)/$(1)-%.h5: $(2)
+	rm -f $$@
+	$(VLOC_EXTRACT) $(3) $$(DATASET_FLAGS) --part $$* -o $$@
+else
+$(foreach k,$(SHARD_IDS),
+$(RUN)/$(1)-%.shard-$(k)-of-$(SHARDS).h5: $(2)
+	rm -f $$@
+	$(VLOC_EXTRACT) $(3) $$(DATASET_FLAGS) --part $$* -o $(RUN)/$(1)-$$*.h5 --shard $(k)/$(SHARDS)
+)
+$(RUN)/$(1)-%.h5: $(foreach k,$(SHARD_IDS),$(RUN)/$(1)-%.shard-$(k)-of-$(SHARDS).h5) $(VLOC_MERGE)
+	$(VLOC_MERGE) -o $$@ --shards $(SHARDS)
+endif
+endef
+
+$(eval $(call extract_rules,sift,$(DATASET_READY) $(VLOC_EXTRACT) $(call preset,extract-sift),\
+  --config $(call preset,extract-sift) --feature sift))
 
 $(RUN)/densevlad-model.h5: $(DATASET_READY) $(VLOC_TRAIN) $(call preset,train)
 	rm -f $@
 	$(VLOC_TRAIN) --config $(call preset,train) $(DATASET_FLAGS) -o $@
 
-$(RUN)/global-%.h5: $(RUN)/densevlad-model.h5 $(VLOC_EXTRACT) $(call preset,extract-densevlad)
-	rm -f $@
-	$(VLOC_EXTRACT) --config $(call preset,extract-densevlad) $(DATASET_FLAGS) --part $* \
-	  --feature densevlad --model $< -o $@
+$(eval $(call extract_rules,global,$(RUN)/densevlad-model.h5 $(VLOC_EXTRACT) \
+  $(call preset,extract-densevlad),--config $(call preset,extract-densevlad) --feature densevlad \
+  --model $(RUN)/densevlad-model.h5))
 
 $(RUN)/bow-model.h5: $(DATASET_READY) $(VLOC_TRAIN) $(call preset,train-bow)
 	rm -f $@
 	$(VLOC_TRAIN) --config $(call preset,train-bow) $(DATASET_FLAGS) -o $@
 
-$(RUN)/bow-%.h5: $(RUN)/bow-model.h5 $(VLOC_EXTRACT) $(call preset,extract-bow)
-	rm -f $@
-	$(VLOC_EXTRACT) --config $(call preset,extract-bow) $(DATASET_FLAGS) --part $* \
-	  --feature bow --model $< -o $@
+$(eval $(call extract_rules,bow,$(RUN)/bow-model.h5 $(VLOC_EXTRACT) $(call preset,extract-bow),\
+  --config $(call preset,extract-bow) --feature bow --model $(RUN)/bow-model.h5))
+
+# Learned global descriptors from the user's network (pipelines/outdoor-learned.mk).
+$(eval $(call extract_rules,learned,$(LEARNED_MODEL) $(DATASET_READY) $(VLOC_EXTRACT) \
+  $(call preset,extract-learned),--config $(call preset,extract-learned) --feature learned \
+  --model $(LEARNED_MODEL)))
 
 # Variants with a configs/retrieve/bow*.toml preset retrieve on the BoW features (a static
 # pattern rule: it takes precedence over the DenseVLAD pattern below).
@@ -57,12 +76,6 @@ $(foreach v,$(BOW_VARIANTS),$(RUN)/$(v)/shortlist.txt): $(RUN)/%/shortlist.txt: 
 	rm -f $@
 	$(VLOC_RETRIEVE) --config configs/retrieve/$*.toml --database $(RUN)/bow-mapping.h5 \
 	  --queries $(RUN)/bow-query.h5 $(DATASET_FLAGS) -o $@
-
-# Learned global descriptors from the user's network (pipelines/outdoor-learned.mk).
-$(RUN)/learned-%.h5: $(LEARNED_MODEL) $(DATASET_READY) $(VLOC_EXTRACT) $(call preset,extract-learned)
-	rm -f $@
-	$(VLOC_EXTRACT) --config $(call preset,extract-learned) $(DATASET_FLAGS) --part $* \
-	  --feature learned --model $(LEARNED_MODEL) -o $@
 
 LEARNED_VARIANTS := $(basename $(notdir $(wildcard configs/retrieve/learned*.toml)))
 $(foreach v,$(LEARNED_VARIANTS),$(RUN)/$(v)/shortlist.txt): $(RUN)/%/shortlist.txt: \
@@ -203,12 +216,27 @@ $(eval $(call rerun_stage,rerank,$(RUN)/*/rerank.*,\
   $(sort $(foreach f,$(method_files),$(dir $(f))rerank.txt))))
 $(eval $(call rerun_stage,evaluate,$(RUN)/report,$(RUN)/report/evaluation.json))
 
-# Cluster steps (scripts/slurm/submit.sh): slurm-prepare makes everything before the
-# per-query stages; then for each per-query stage S in SLURM_STAGES, an array of
-# `slurm-shard-S SHARD=K` and one `slurm-merge-S`; finally `benchmark` evaluates.
-.PHONY: slurm-prepare slurm-shard-rerank slurm-merge-rerank slurm-shard-local-reconstruct \
-  slurm-merge-local-reconstruct slurm-shard-triangulate slurm-merge-triangulate
+# Cluster steps (scripts/slurm/submit.sh, docs/CLUSTER.md), in order:
+#   slurm-shard-generate SHARD=K   a synthetic dataset's views K of SHARDS (vloc-synth --shard;
+#                                  the task that completes the set publishes the dataset)
+#   slurm-train                    the run's dataset record and the retrieval models
+#   slurm-shard-extract SHARD=K    shard K of every feature file the pipelines read
+#   slurm-merge-extract            the merged feature files
+#   slurm-retrieve                 the shortlists
+#   for each per-query stage S in SLURM_STAGES: `slurm-shard-S SHARD=K`, `slurm-merge-S`
+#   slurm-evaluate                 the report (`benchmark` also prints the table)
+# A step is done when `make -q` says its target is up to date: submit.sh skips those.
+.PHONY: slurm-shard-generate slurm-train slurm-shard-extract slurm-merge-extract slurm-retrieve \
+  slurm-prepare slurm-shard-rerank slurm-merge-rerank slurm-shard-local-reconstruct \
+  slurm-merge-local-reconstruct slurm-shard-triangulate slurm-merge-triangulate slurm-evaluate
 RERANK_VARIANTS = $(sort $(foreach f,$(method_files),$(notdir $(patsubst %/,%,$(dir $(f))))))
+# The feature files behind the variants' retrieval (bow*: BoW, learned*: learned, else
+# DenseVLAD) and the models they need, besides the local features of every variant.
+retrieval_stem = $(if $(filter bow%,$(1)),bow,$(if $(filter learned%,$(1)),learned,global))
+RETRIEVAL_STEMS = $(sort $(foreach v,$(RERANK_VARIANTS),$(call retrieval_stem,$(v))))
+EXTRACTED = $(foreach s,sift $(RETRIEVAL_STEMS),$(RUN)/$(s)-mapping.h5 $(RUN)/$(s)-query.h5)
+RETRIEVAL_MODELS = $(if $(filter global,$(RETRIEVAL_STEMS)),$(RUN)/densevlad-model.h5) \
+  $(if $(filter bow,$(RETRIEVAL_STEMS)),$(RUN)/bow-model.h5)
 # Local models behind the methods: <variant>/lr-<preset>.jsonl.
 LR_MODELS = $(sort $(foreach f,$(method_files),$(if $(findstring /lr-,$(f)),\
   $(dir $(f))$(firstword $(subst ., ,$(notdir $(f)))).jsonl)))
@@ -216,14 +244,25 @@ LR_MODELS = $(sort $(foreach f,$(method_files),$(if $(findstring /lr-,$(f)),\
 GLOBAL_MODEL_USERS = $(filter $(foreach p,$(GLOBAL_MODEL_PRESETS),%/lr-$(p).jsonl),$(LR_MODELS))
 SLURM_STAGES = rerank $(if $(GLOBAL_MODEL_USERS),triangulate) $(if $(LR_MODELS),local-reconstruct)
 shard_of = $(if $(filter 1,$(SHARDS)),$(1),$(basename $(1)).shard-$(SHARD)-of-$(SHARDS)$(suffix $(1)))
-slurm-prepare: $(foreach v,$(RERANK_VARIANTS),$(RUN)/$(v)/shortlist.txt) \
-    $(RUN)/sift-mapping.h5 $(RUN)/sift-query.h5
+# Generation in shards: only for a synthetic dataset's name (data/<scene>-<size>) not yet made.
+GENERATED_NAME = $(notdir $(DATASET))
+slurm-shard-generate: | $(VLOC_SYNTH)
+	@if [ -f $(DATASET_RECORDS) ]; then echo "$(DATASET) exists"; else \
+	  $(VLOC_SYNTH) --scene $(firstword $(subst -, ,$(GENERATED_NAME))) \
+	    --size $(lastword $(subst -, ,$(GENERATED_NAME))) --seed $(SEED) --output $(DATASET) \
+	    --shard $(SHARD)/$(SHARDS); fi
+slurm-train: $(RUN)/dataset.json $(RETRIEVAL_MODELS)
+slurm-shard-extract: $(foreach f,$(EXTRACTED),$(call shard_of,$(f)))
+slurm-merge-extract: $(EXTRACTED)
+slurm-retrieve: $(foreach v,$(RERANK_VARIANTS),$(RUN)/$(v)/shortlist.txt)
+slurm-prepare: slurm-retrieve slurm-merge-extract
 slurm-shard-rerank: $(foreach v,$(RERANK_VARIANTS),$(call shard_of,$(RUN)/$(v)/rerank.txt))
 slurm-merge-rerank: $(foreach v,$(RERANK_VARIANTS),$(RUN)/$(v)/rerank.txt)
 slurm-shard-local-reconstruct: $(foreach m,$(LR_MODELS),$(call shard_of,$(m)))
 slurm-merge-local-reconstruct: $(LR_MODELS)
 slurm-shard-triangulate: $(call shard_of,$(RUN)/global-model.h5)
 slurm-merge-triangulate: $(RUN)/global-model.h5
+slurm-evaluate: $(RUN)/report/evaluation.json
 
 # `make -f Makefile.eval -s print-RUN` prints a variable (used by the cluster scripts).
 print-%:

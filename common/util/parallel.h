@@ -3,8 +3,11 @@
 // ResolveThreads) pulling the next index; after all finish, the failure of the lowest index (if
 // any) is rethrown as Error with its message, so errors do not depend on thread timing.
 
+#include <sched.h>
+
 #include <algorithm>
 #include <atomic>
+#include <cstdlib>
 #include <exception>
 #include <string>
 #include <thread>
@@ -14,11 +17,22 @@
 
 namespace vloc {
 
-// A --threads value: itself when positive, else (0) all cores.
-inline int ResolveThreads(int requested) {
-  return requested > 0 ? requested
-                       : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+// The cores this process may use: a Slurm task's allocation (SLURM_CPUS_PER_TASK, set when the
+// job asked for --cpus-per-task), else the CPU affinity mask (cgroups, taskset), else all cores.
+inline int AvailableCores() {
+  if (const char* slurm = std::getenv("SLURM_CPUS_PER_TASK")) {
+    char* end = nullptr;
+    const long n = std::strtol(slurm, &end, 10);
+    if (end != slurm && *end == '\0' && n > 0 && n < 1 << 16) return static_cast<int>(n);
+  }
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (sched_getaffinity(0, sizeof(set), &set) == 0 && CPU_COUNT(&set) > 0) return CPU_COUNT(&set);
+  return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
 }
+
+// A --threads value: itself when positive, else (0) every available core (AvailableCores).
+inline int ResolveThreads(int requested) { return requested > 0 ? requested : AvailableCores(); }
 
 template <typename F>
 void ParallelFor(int n, int threads, F work) {

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cstdlib>
+#include <string>
 
 namespace vloc {
 namespace {
@@ -14,6 +16,29 @@ TEST(ParallelFor, RunsEveryIndexWhateverTheThreadCount) {
     for (const auto& s : seen) EXPECT_EQ(s.load(), 1) << threads << " threads";
   }
   ParallelFor(0, 2, [](int) { FAIL() << "no work for n = 0"; });
+}
+
+TEST(ResolveThreads, FollowsTheSlurmAllocationThenTheAffinityMask) {
+  EXPECT_EQ(ResolveThreads(3), 3);
+  const char* saved = std::getenv("SLURM_CPUS_PER_TASK");
+  const std::string previous = saved ? saved : "";
+  ::unsetenv("SLURM_CPUS_PER_TASK");
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  ASSERT_EQ(sched_getaffinity(0, sizeof(set), &set), 0);
+  EXPECT_EQ(ResolveThreads(0), CPU_COUNT(&set));
+  ::setenv("SLURM_CPUS_PER_TASK", "5", 1);
+  EXPECT_EQ(ResolveThreads(0), 5);
+  EXPECT_EQ(ResolveThreads(2), 2);  // an explicit --threads wins
+  for (const char* bad : {"", "0", "-2", "4x", "many"}) {
+    ::setenv("SLURM_CPUS_PER_TASK", bad, 1);
+    EXPECT_EQ(ResolveThreads(0), CPU_COUNT(&set)) << "'" << bad << "' is not an allocation";
+  }
+  if (saved) {
+    ::setenv("SLURM_CPUS_PER_TASK", previous.c_str(), 1);
+  } else {
+    ::unsetenv("SLURM_CPUS_PER_TASK");
+  }
 }
 
 TEST(ParallelFor, RethrowsTheLowestFailingIndex) {
