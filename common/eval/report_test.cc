@@ -2,9 +2,15 @@
 
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <map>
+
+#include <nlohmann/json.hpp>
+
 #include "common/eval/pose_eval.h"
 #include "common/eval/stage_costs.h"
 #include "common/util/error.h"
+#include "tests/support/temp_dir.h"
 
 namespace vloc {
 namespace {
@@ -97,6 +103,32 @@ TEST(StageCosts, LineageFollowsInputsBackFromTheEvaluatedFiles) {
   for (const StageCost& c : Lineage(rows, {"/r/sr.txt"})) tools.push_back(c.tool);
   EXPECT_EQ(tools, (std::vector<std::string>{"extract", "retrieve", "rerank"}));
   EXPECT_TRUE(Lineage(rows, {"/elsewhere.txt"}).empty());
+}
+
+TEST(StageCosts, AStageIncludesTheProcessesItRan) {
+  testing::TempDir dir;
+  const auto sidecar = [&](const std::string& name, const nlohmann::json& fields) {
+    nlohmann::json p = {{"format", "vloc.provenance"},
+                        {"version", 1},
+                        {"tool", "vloc-" + name},
+                        {"started_at", name},
+                        {"outputs", {(dir.path() / name).string()}}};
+    p.update(fields);
+    std::ofstream(dir.path() / (name + ".prov.json")) << p.dump();
+  };
+  sidecar("colmap-user", {{"wall_seconds", 10.0},
+                          {"cpu_seconds", 4.0},
+                          {"peak_rss_bytes", 100},
+                          {"children_cpu_seconds", 12.0},
+                          {"children_peak_rss_bytes", 900}});
+  sidecar("alone", {{"wall_seconds", 1.0}, {"cpu_seconds", 1.0}, {"peak_rss_bytes", 300}});
+  std::map<std::string, StageCost> by_tool;
+  for (const StageCost& c : ReadStageCosts({dir.path()})) by_tool[c.tool] = c;
+  ASSERT_EQ(by_tool.size(), 2u);
+  EXPECT_DOUBLE_EQ(by_tool["vloc-colmap-user"].cpu, 16.0);
+  EXPECT_EQ(by_tool["vloc-colmap-user"].peak_rss, 900);
+  EXPECT_DOUBLE_EQ(by_tool["vloc-alone"].cpu, 1.0);  // older sidecars: no children fields
+  EXPECT_EQ(by_tool["vloc-alone"].peak_rss, 300);
 }
 
 }  // namespace

@@ -27,8 +27,10 @@ StageCost CostFromProvenance(const nlohmann::json& p, const std::string& output)
   r.tool = p.value("tool", "?");
   r.output = output;
   r.wall = p.value("wall_seconds", 0.0);
-  r.cpu = p.value("cpu_seconds", 0.0);
-  r.peak_rss = p.value("peak_rss_bytes", int64_t{0});
+  // The stage and the processes it ran (COLMAP): their CPU time added, the larger peak.
+  r.cpu = p.value("cpu_seconds", 0.0) + std::max(0.0, p.value("children_cpu_seconds", 0.0));
+  r.peak_rss = std::max(p.value("peak_rss_bytes", int64_t{0}),
+                        p.value("children_peak_rss_bytes", int64_t{0}));
   if (p.contains("counts") && p["counts"].contains("queries"))
     r.queries = p["counts"]["queries"].get<int64_t>();
   // Per-query phase split for stages that report computed queries.

@@ -83,6 +83,8 @@ nlohmann::json Provenance::ToJson() const {
       {"wall_seconds", timer_.Seconds()},
       {"cpu_seconds", CpuSeconds()},
       {"peak_rss_bytes", PeakRssBytes()},
+      {"children_cpu_seconds", ChildrenCpuSeconds()},
+      {"children_peak_rss_bytes", ChildrenPeakRssBytes()},
   };
   if (!notes_.empty()) json["notes"] = notes_;
   return json;

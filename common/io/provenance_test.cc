@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <fstream>
 
 #include "common/util/checksum.h"
@@ -40,6 +41,19 @@ TEST(Provenance, SidecarRecordsInputsCountsTimesAndMemory) {
   EXPECT_GE(json["wall_seconds"].get<double>(), 0.0);
   EXPECT_GT(json["peak_rss_bytes"].get<int64_t>(), 1 << 20);
   EXPECT_NE(json["vloc_version"].get<std::string>().find("vloc "), std::string::npos);
+}
+
+TEST(Provenance, CountsTheChildProcessesItWaitedFor) {
+  testing::TempDir dir;
+  Provenance provenance("vloc-test", nlohmann::json::object());
+  // A child that touches a 64 MB buffer (dd reads into it), as a COLMAP run would.
+  ASSERT_EQ(std::system("dd if=/dev/zero of=/dev/null bs=64M count=1 2>/dev/null"), 0);
+  std::ofstream(dir / "out.txt") << "result";
+  provenance.AddOutput(dir / "out.txt");
+  provenance.WriteFor(dir / "out.txt");
+  const nlohmann::json json = ReadProvenance(dir / "out.txt.prov.json");
+  EXPECT_GT(json["children_peak_rss_bytes"].get<int64_t>(), 60ll << 20);
+  EXPECT_GE(json["children_cpu_seconds"].get<double>(), 0.0);
 }
 
 TEST(Provenance, MissingInputIsAnError) {

@@ -22,5 +22,9 @@ class WallTimer {
 int64_t PeakRssBytes();
 // User + system CPU time of this process so far, in seconds.
 double CpuSeconds();
+// The same of the child processes it ran and waited for (COLMAP): the largest child's peak,
+// and their CPU time summed. Without children, 0.
+int64_t ChildrenPeakRssBytes();
+double ChildrenCpuSeconds();
 
 }  // namespace vloc

@@ -14,6 +14,9 @@ the folder has no records.
 import os
 import sys
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from tables import print_table  # noqa: E402
+
 ORDER = ["generate", "train", "extract", "merge-extract", "retrieve", "shard-rerank",
          "merge-rerank", "shard-triangulate", "merge-triangulate", "shard-local-reconstruct",
          "merge-local-reconstruct", "finish"]
@@ -84,16 +87,7 @@ def main(argv):
                  hms(total_wall), hms(max(r["wall"] for r in records)),
                  f"{total_cpu / 3600:.2f}", f"{total_cpu / total_wall:.2f}" if total_wall else "-",
                  f"{max(r['rss_mb'] for r in records):.0f}"])
-    if "--markdown" in argv:
-        print("| " + " | ".join(header) + " |")
-        print("|" + "---|" * len(header))
-        for row in rows:
-            print("| " + " | ".join(row) + " |")
-    else:
-        widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
-        for row in [header] + rows:
-            print("  ".join(c.rjust(w) if i else c.ljust(w) for i, (c, w) in
-                            enumerate(zip(row, widths))))
+    print_table(header, rows, "--markdown" in argv)
     return 0
 
 
