@@ -47,14 +47,24 @@ def sidecars(run, dataset):
 def stage_rows(run, dataset):
     """{stage label: {peak, wall, cpu, shards}} of one run."""
     rows = {}
-    for rel, path in sidecars(run, dataset):
+    seen = set()  # a stage writing several outputs leaves the same sidecar beside each
+    for rel, path in sorted(sidecars(run, dataset)):
         try:
             with open(path, encoding="utf-8") as f:
                 p = json.load(f)
         except (OSError, ValueError):
             print(f"stage_memory.py: warning: {path}: unreadable, skipped", file=sys.stderr)
             continue
+        key = (p.get("started_at"), p.get("tool"), json.dumps(p.get("outputs")))
+        if key in seen:
+            continue
+        seen.add(key)
         output = rel[:-len(".prov.json")] if rel.endswith(".prov.json") else rel
+        outputs = p.get("outputs") or []
+        if rel != "synth" and outputs and isinstance(outputs[0], str):
+            first = os.path.relpath(os.path.abspath(outputs[0]), os.path.abspath(run))
+            if not first.startswith(".."):
+                output = first  # the stage's first output names it (rerank.txt, not .nn.txt)
         shards = 1
         m = SHARD.search(output)
         if m:
@@ -62,9 +72,11 @@ def stage_rows(run, dataset):
             output = SHARD.sub("", output)
         label = f"{p.get('tool', '?')} {output}"
         row = rows.setdefault(label, {"peak": 0, "wall": 0.0, "cpu": 0.0, "shards": 0})
-        row["peak"] = max(row["peak"], int(p.get("peak_rss_bytes", 0)))
+        # The stage or the largest process it ran (COLMAP), as vloc-evaluate's timing table.
+        row["peak"] = max(row["peak"], int(p.get("peak_rss_bytes", 0)),
+                          int(p.get("children_peak_rss_bytes", 0)))
         row["wall"] += float(p.get("wall_seconds", 0.0))
-        row["cpu"] += float(p.get("cpu_seconds", 0.0))
+        row["cpu"] += float(p.get("cpu_seconds", 0.0)) + float(p.get("children_cpu_seconds", 0.0))
         row["shards"] = max(row["shards"], shards)
     return rows
 
