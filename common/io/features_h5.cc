@@ -3,7 +3,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <map>
 #include <memory>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "common/io/provenance.h"
 #include "common/util/atomic_file.h"
@@ -293,17 +298,27 @@ int64_t MergeArtifactFiles(const std::vector<fs::path>& inputs, const fs::path& 
                            DuplicateItems duplicates,
                            const std::map<std::string, int64_t>& attributes) {
   if (inputs.empty()) throw Error("nothing to merge into " + output.string());
-  std::vector<H5File> files;
-  for (const fs::path& s : inputs) files.emplace_back(s, H5File::Mode::kRead);
-  const FormatId& format = DetectArtifactFormat(files[0]);
+  // Never every input open at once: an open HDF5 file costs about half a megabyte of caches,
+  // and a long extraction's partial holds a chunk per few seconds of work (hundreds of inputs).
+  const FormatId* format = nullptr;
+  std::optional<int64_t> words;  // BoW features carry their vocabulary size; inputs must agree
   std::map<std::string, size_t> owner;  // item -> input
-  for (size_t k = 0; k < files.size(); ++k) {
-    const FormatId& other = DetectArtifactFormat(files[k]);
-    if (std::string(other.name) != format.name) {
+  for (size_t k = 0; k < inputs.size(); ++k) {
+    const H5File file(inputs[k], H5File::Mode::kRead);
+    const FormatId& other = DetectArtifactFormat(file);
+    if (!format) {
+      format = &other;
+      if (file.HasRootAttribute(kBowWordsAttribute))
+        words = file.GetRootIntAttribute(kBowWordsAttribute);
+    } else if (std::string(other.name) != format->name) {
       throw FormatError(inputs[k].string(), std::string("is vloc.") + other.name + ", " +
-                                                inputs[0].string() + " is vloc." + format.name);
+                                                inputs[0].string() + " is vloc." + format->name);
+    } else if (words && (!file.HasRootAttribute(kBowWordsAttribute) ||
+                         file.GetRootIntAttribute(kBowWordsAttribute) != *words)) {
+      throw FormatError(inputs[k].string(),
+                        "made with another BoW vocabulary than " + inputs[0].string());
     }
-    for (const std::string& item : files[k].GroupsWithDataset(ItemLeafDataset(format))) {
+    for (const std::string& item : file.GroupsWithDataset(ItemLeafDataset(*format))) {
       auto [it, inserted] = owner.emplace(item, k);
       if (inserted) continue;
       if (duplicates == DuplicateItems::kDisjoint) {
@@ -334,23 +349,27 @@ int64_t MergeArtifactFiles(const std::vector<fs::path>& inputs, const fs::path& 
   AtomicFile file(output);
   {
     H5File out(file.temp_path(), H5File::Mode::kCreate);
-    out.StampFormat(format);
-    // BoW features carry their vocabulary size; every input must agree.
-    if (files[0].HasRootAttribute(kBowWordsAttribute)) {
-      const int64_t words = files[0].GetRootIntAttribute(kBowWordsAttribute);
-      for (size_t k = 1; k < files.size(); ++k) {
-        if (!files[k].HasRootAttribute(kBowWordsAttribute) ||
-            files[k].GetRootIntAttribute(kBowWordsAttribute) != words) {
-          throw FormatError(inputs[k].string(),
-                            "made with another BoW vocabulary than " + inputs[0].string());
-        }
-      }
-      out.SetRootAttribute(kBowWordsAttribute, words);
-    }
+    out.StampFormat(*format);
+    if (words) out.SetRootAttribute(kBowWordsAttribute, *words);
     for (const auto& [name, value] : attributes) out.SetRootAttribute(name, value);
-    for (const auto& [item, k] : owner) {  // sorted order
+    // Items in sorted order whatever input holds them, so the bytes do not depend on how the
+    // items were split; the inputs are opened as needed, a few at a time (chunks and shards
+    // hold sorted runs of items, so each is opened once).
+    constexpr size_t kOpenInputs = 4;
+    std::vector<std::pair<size_t, std::unique_ptr<H5File>>> open;  // most recent last
+    const auto input = [&](size_t k) -> H5File& {
+      for (size_t i = 0; i < open.size(); ++i) {
+        if (open[i].first != k) continue;
+        std::rotate(open.begin() + i, open.begin() + i + 1, open.end());
+        return *open.back().second;
+      }
+      if (open.size() == kOpenInputs) open.erase(open.begin());
+      open.emplace_back(k, std::make_unique<H5File>(inputs[k], H5File::Mode::kRead));
+      return *open.back().second;
+    };
+    for (const auto& [item, k] : owner) {
       check_space(kReserve);
-      out.CopyFrom(files[k], item);
+      out.CopyFrom(input(k), item);
     }
     out.Flush();
   }
