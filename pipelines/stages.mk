@@ -227,7 +227,7 @@ $(eval $(call rerun_stage,evaluate,$(RUN)/report,$(RUN)/report/evaluation.json))
 #   slurm-evaluate                 the report (`benchmark` also prints the table)
 # A step is done when `make -q` says its target is up to date: submit.sh skips those.
 .PHONY: slurm-shard-generate slurm-train slurm-shard-extract slurm-merge-extract slurm-retrieve \
-  slurm-prepare slurm-shard-rerank slurm-merge-rerank slurm-shard-local-reconstruct \
+  slurm-shard-rerank slurm-merge-rerank slurm-shard-local-reconstruct \
   slurm-merge-local-reconstruct slurm-shard-triangulate slurm-merge-triangulate slurm-evaluate
 RERANK_VARIANTS = $(sort $(foreach f,$(method_files),$(notdir $(patsubst %/,%,$(dir $(f))))))
 # The feature files behind the variants' retrieval (bow*: BoW, learned*: learned, else
@@ -255,7 +255,6 @@ slurm-train: $(RUN)/dataset.json $(RETRIEVAL_MODELS)
 slurm-shard-extract: $(foreach f,$(EXTRACTED),$(call shard_of,$(f)))
 slurm-merge-extract: $(EXTRACTED)
 slurm-retrieve: $(foreach v,$(RERANK_VARIANTS),$(RUN)/$(v)/shortlist.txt)
-slurm-prepare: slurm-retrieve slurm-merge-extract
 slurm-shard-rerank: $(foreach v,$(RERANK_VARIANTS),$(call shard_of,$(RUN)/$(v)/rerank.txt))
 slurm-merge-rerank: $(foreach v,$(RERANK_VARIANTS),$(RUN)/$(v)/rerank.txt)
 slurm-shard-local-reconstruct: $(foreach m,$(LR_MODELS),$(call shard_of,$(m)))
