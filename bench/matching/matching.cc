@@ -13,11 +13,15 @@
 //     included; printed separately); view synthesis is an offline cost of the database image.
 //
 //   bench_matching panoramas --dir D [--out O] [--images N] [--angles 20,40,...]
+//                            [--rotations 2,3,4] [--ratio 0.7] [--mutual] [--match-errors]
 //     D = vloc-synth --scene panoramas: each of the first N panoramas against itself rotated
 //     about a horizontal axis (the camera's forward axis, not PR's x axis) by each angle,
 //     resampled exactly (bicubic). A match is correct when the two bearings agree within 0.1
 //     deg after the rotation. SIFT vs PR with n = 2, 3, 4 (common/features/panorama.h), all at
-//     the panorama's full resolution and the same SIFT settings.
+//     the panorama's full resolution and the same SIFT settings. Matching is nearest neighbour
+//     + ratio test (the thesis's); --mutual also drops a match unless it is the reverse nearest
+//     neighbour, for every method alike; --match-errors writes each match's angular error and
+//     keypoint scales (matches.csv: where the misses are).
 //
 // Both print tables and write CSV + PNG plots (and a match picture) under --out.
 
@@ -320,7 +324,10 @@ struct PanoramaOptions {
   fs::path dir, out = "out/bench-matching/panoramas";
   int images = 4;
   std::vector<double> angles = {20, 40, 60, 80, 100, 120, 140, 160};
-  double ratio = 0.7;  // the thesis's, Sec. 2.2.2
+  std::vector<int> rotations = {2, 3, 4};  // PR's n, compared with plain SIFT
+  double ratio = 0.7;                      // the thesis's, Sec. 2.2.2
+  bool mutual = false;        // also keep a match only if it is the reverse nearest neighbour
+  bool match_errors = false;  // write every match's error and keypoint scales (matches.csv)
   double threshold_deg = 0.1;
   int max_keypoints = 8192;
   int threads = 0;  // angles in parallel (0 = all cores)
@@ -347,12 +354,22 @@ int RunPanoramas(const PanoramaOptions& o) {
   SiftOptions sift;
   sift.max_image_side = 0;  // full resolution (0.1 deg is about half a pixel at 2048 px)
   sift.max_keypoints = o.max_keypoints;
-  const std::vector<int> variants = {1, 2, 3, 4};  // 1 = plain SIFT
+  std::vector<int> variants = {1};  // 1 = plain SIFT
+  for (int n : o.rotations) {
+    if (n < 2 || n > 12) throw Error("--rotations: PR's n must be in 2..12");
+    variants.push_back(n);
+  }
   auto name = [](int n) { return n == 1 ? std::string("SIFT") : "PR n=" + std::to_string(n); };
   std::map<int, std::map<double, std::vector<PairResult>>> results;
   std::map<int, double> extract_s;
   std::ofstream csv(o.out / "panoramas.csv");
   csv << "method,image,angle_deg,matches,correct,precision\n";
+  std::ofstream match_csv;
+  std::mutex match_csv_mutex;
+  if (o.match_errors) {
+    match_csv.open(o.out / "matches.csv");
+    match_csv << "method,image,angle_deg,scale_a,scale_b,error_deg\n";
+  }
   for (const fs::path& file : files) {
     const cv::Mat image = ReadImage(file, ColorMode::kGray);
     const EquirectangularCamera camera = EquirectangularCamera::Create(image.cols, image.rows);
@@ -386,16 +403,38 @@ int RunPanoramas(const PanoramaOptions& o) {
         mo.metric = DescriptorMetric::kEuclidean;
         mo.ratio = o.ratio;
         const TargetMatcher matcher(a.descriptors, nullptr, nullptr, mo);
-        const Matches m = matcher.Match(b.descriptors);
+        Matches m = matcher.Match(b.descriptors);
+        if (o.mutual) {  // b's nearest neighbour of each a feature, no ratio test that way
+          TargetMatchOptions back = mo;
+          back.ratio = 0;
+          const Matches r =
+              TargetMatcher(b.descriptors, nullptr, nullptr, back).Match(a.descriptors);
+          for (size_t j = 0; j < m.matches0.size(); ++j)
+            if (m.matches0[j] >= 0 && r.matches0[m.matches0[j]] != static_cast<int>(j))
+              m.matches0[j] = -1;
+        }
         PairResult r;
-        auto within = [&](int i, int j, double deg) {
+        // The angle between the two bearings of a match (a's keypoint i, b's keypoint j).
+        auto error_deg = [&](int i, int j) {
           const Eigen::Vector3d da =
               camera.Bearing({a.keypoints(i, 0) + 0.5, a.keypoints(i, 1) + 0.5});
           const Eigen::Vector3d db =
               R * camera.Bearing({b.keypoints(j, 0) + 0.5, b.keypoints(j, 1) + 0.5});
-          return da.dot(db) > std::cos(deg * M_PI / 180);
+          return std::acos(std::clamp(da.dot(db), -1.0, 1.0)) * 180 / M_PI;
         };
+        auto within = [&](int i, int j, double deg) { return error_deg(i, j) < deg; };
         auto correct = [&](int i, int j) { return within(i, j, o.threshold_deg); };
+        if (o.match_errors) {
+          std::ostringstream rows;
+          for (size_t j = 0; j < m.matches0.size(); ++j) {
+            const int i = m.matches0[j];
+            if (i < 0) continue;
+            rows << name(n) << "," << file.filename().string() << "," << angle << "," << a.scales[i]
+                 << "," << b.scales[j] << "," << error_deg(i, static_cast<int>(j)) << "\n";
+          }
+          std::lock_guard<std::mutex> lock(match_csv_mutex);
+          match_csv << rows.str();
+        }
         for (size_t j = 0; j < m.matches0.size(); ++j) {
           if (m.matches0[j] < 0) continue;
           ++r.matches;
@@ -423,9 +462,10 @@ int RunPanoramas(const PanoramaOptions& o) {
     std::fprintf(stderr, "  %s done\n", file.filename().c_str());
   }
   std::printf(
-      "%zu panoramas (%s), rotated about the forward axis; ratio %.2f; correct within "
+      "%zu panoramas (%s), rotated about the forward axis; ratio %.2f%s; correct within "
       "%.2f deg; mean over the panoramas\n",
-      files.size(), files.front().filename().c_str(), o.ratio, o.threshold_deg);
+      files.size(), files.front().filename().c_str(), o.ratio, o.mutual ? ", mutual" : "",
+      o.threshold_deg);
   std::printf("%-8s", "angle");
   for (int n : variants) std::printf(" %24s", (name(n) + " prec (correct)").c_str());
   std::printf("\n");
@@ -507,7 +547,12 @@ int main(int argc, char** argv) {
   p->add_option("--out", panoramas.out, "CSV and plots")->capture_default_str();
   p->add_option("--images", panoramas.images, "panoramas used")->capture_default_str();
   p->add_option("--angles", panoramas.angles, "rotation angles, deg")->delimiter(',');
+  p->add_option("--rotations", panoramas.rotations, "PR's n, each against plain SIFT")
+      ->delimiter(',');
   p->add_option("--ratio", panoramas.ratio, "ratio test")->capture_default_str();
+  p->add_flag("--mutual", panoramas.mutual, "mutual nearest neighbours (every method)");
+  p->add_flag("--match-errors", panoramas.match_errors,
+              "write each match's angular error and keypoint scales to matches.csv");
   p->add_option("--max-keypoints", panoramas.max_keypoints, "SIFT budget per image")
       ->capture_default_str();
   p->add_option("--threads", panoramas.threads, "angles in parallel (0 = all cores)")

@@ -10,6 +10,7 @@
 #      equal number of database features, thesis Tab. 2.3)
 #   3. panoramas (2048 x 1024, full resolution): SIFT vs PR n = 2, 3, 4 against the rotation
 #      about a horizontal axis, 20..160 deg
+#   4. the same with the mutual nearest-neighbour check added for every method, PR n = 4, 6, 8
 # Generated data in OUT is reused (delete it to regenerate).
 set -euo pipefail
 OUT="${1:-out/bench-matching}"
@@ -34,3 +35,7 @@ echo
 echo "== panoramas =="
 T "panoramas" "$BENCH" panoramas --dir "$OUT/panoramas-data" --out "$OUT/panoramas" \
   --images "$PANORAMAS"
+echo
+echo "== panoramas, ratio 0.7 and mutual nearest neighbours; PR n = 4, 6, 8 =="
+T "panoramas (mutual)" "$BENCH" panoramas --dir "$OUT/panoramas-data" --out "$OUT/panoramas-mutual" \
+  --images "$PANORAMAS" --mutual --rotations 4,6,8

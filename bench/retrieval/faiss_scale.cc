@@ -36,7 +36,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include <faiss/utils/distances.h>
@@ -143,8 +142,7 @@ int main(int argc, char** argv) {
   std::printf(
       "FAISS at scale: %lld generated %d-d descriptors (power-law spectrum, alpha %.1f), "
       "%d queries (sigma %.2f), %d threads\n",
-      static_cast<long long>(n), model.dims, model.alpha, m, model.sigma,
-      static_cast<int>(std::thread::hardware_concurrency()));
+      static_cast<long long>(n), model.dims, model.alpha, m, model.sigma, AvailableCores());
 
   // Queries: views of random database places.
   RowMatrixXf queries(m, model.dims);

@@ -6,7 +6,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <thread>
 #include <vector>
 
 #include "common/retrieval/search.h"
@@ -27,7 +26,7 @@ struct GeneratedDescriptors {
   }
   // Rows [first, first + out.rows()) of the database.
   void Database(int64_t first, RowMatrixXf* out) const {
-    const int threads = std::max(1u, std::thread::hardware_concurrency());
+    const int threads = AvailableCores();
     ParallelFor(static_cast<int>(out->rows()), threads, [&](int r) {
       Random rng(DeriveSeed(kSeed, static_cast<uint64_t>(first + r)));
       for (int k = 0; k < dims; ++k) (*out)(r, k) = scale[k] * static_cast<float>(rng.Normal());
