@@ -340,6 +340,40 @@ Eigen::Matrix3d RotationAboutZ(double radians) {
   return R;
 }
 
+// Nearest neighbour + ratio test of b's features into a's (Euclidean, as every method of the
+// panorama benchmark); `mutual` also drops a match unless it is the reverse nearest neighbour.
+Matches MatchPanoramaFeatures(const LocalFeatures& a, const LocalFeatures& b, double ratio,
+                              bool mutual) {
+  TargetMatchOptions mo;
+  mo.metric = DescriptorMetric::kEuclidean;
+  mo.ratio = ratio;
+  Matches m = TargetMatcher(a.descriptors, nullptr, nullptr, mo).Match(b.descriptors);
+  if (mutual) {  // a's features into b's, no ratio test that way
+    mo.ratio = 0;
+    const Matches back = TargetMatcher(b.descriptors, nullptr, nullptr, mo).Match(a.descriptors);
+    for (size_t j = 0; j < m.matches0.size(); ++j)
+      if (m.matches0[j] >= 0 && back.matches0[m.matches0[j]] != static_cast<int>(j))
+        m.matches0[j] = -1;
+  }
+  return m;
+}
+
+// For each of b's keypoints j matched to a's keypoint i: the angle in degrees between their
+// bearings once b's is rotated by R into a's panorama (-1 where j is unmatched).
+std::vector<double> MatchErrorsDeg(const LocalFeatures& a, const LocalFeatures& b, const Matches& m,
+                                   const EquirectangularCamera& camera, const Eigen::Matrix3d& R) {
+  std::vector<double> errors(m.matches0.size(), -1);
+  for (size_t j = 0; j < m.matches0.size(); ++j) {
+    const int i = m.matches0[j];
+    if (i < 0) continue;
+    const Eigen::Vector3d da = camera.Bearing({a.keypoints(i, 0) + 0.5, a.keypoints(i, 1) + 0.5});
+    const Eigen::Vector3d db =
+        R * camera.Bearing({b.keypoints(j, 0) + 0.5, b.keypoints(j, 1) + 0.5});
+    errors[j] = std::acos(std::clamp(da.dot(db), -1.0, 1.0)) * 180 / M_PI;
+  }
+  return errors;
+}
+
 int RunPanoramas(const PanoramaOptions& o) {
   std::vector<fs::path> files;
   const fs::path pano_dir = o.dir / "sensors" / "records_data" / "pano";
@@ -399,47 +433,24 @@ int RunPanoramas(const PanoramaOptions& o) {
         const LocalFeatures& a = originals[n];
         const LocalFeatures b = ExtractPanoramaSift(rotated, sift, pr);
         tasks[k].seconds[n] = Now() - t0;
-        TargetMatchOptions mo;
-        mo.metric = DescriptorMetric::kEuclidean;
-        mo.ratio = o.ratio;
-        const TargetMatcher matcher(a.descriptors, nullptr, nullptr, mo);
-        Matches m = matcher.Match(b.descriptors);
-        if (o.mutual) {  // b's nearest neighbour of each a feature, no ratio test that way
-          TargetMatchOptions back = mo;
-          back.ratio = 0;
-          const Matches r =
-              TargetMatcher(b.descriptors, nullptr, nullptr, back).Match(a.descriptors);
-          for (size_t j = 0; j < m.matches0.size(); ++j)
-            if (m.matches0[j] >= 0 && r.matches0[m.matches0[j]] != static_cast<int>(j))
-              m.matches0[j] = -1;
-        }
+        const Matches m = MatchPanoramaFeatures(a, b, o.ratio, o.mutual);
+        const std::vector<double> errors = MatchErrorsDeg(a, b, m, camera, R);
+        auto correct = [&](int, int j) { return errors[j] < o.threshold_deg; };
         PairResult r;
-        // The angle between the two bearings of a match (a's keypoint i, b's keypoint j).
-        auto error_deg = [&](int i, int j) {
-          const Eigen::Vector3d da =
-              camera.Bearing({a.keypoints(i, 0) + 0.5, a.keypoints(i, 1) + 0.5});
-          const Eigen::Vector3d db =
-              R * camera.Bearing({b.keypoints(j, 0) + 0.5, b.keypoints(j, 1) + 0.5});
-          return std::acos(std::clamp(da.dot(db), -1.0, 1.0)) * 180 / M_PI;
-        };
-        auto within = [&](int i, int j, double deg) { return error_deg(i, j) < deg; };
-        auto correct = [&](int i, int j) { return within(i, j, o.threshold_deg); };
-        if (o.match_errors) {
-          std::ostringstream rows;
-          for (size_t j = 0; j < m.matches0.size(); ++j) {
-            const int i = m.matches0[j];
-            if (i < 0) continue;
+        std::ostringstream rows;
+        for (size_t j = 0; j < m.matches0.size(); ++j) {
+          const int i = m.matches0[j];
+          if (i < 0) continue;
+          ++r.matches;
+          if (errors[j] < o.threshold_deg) ++r.correct;
+          if (errors[j] < 3 * o.threshold_deg) ++r.correct_3x;
+          if (o.match_errors)
             rows << name(n) << "," << file.filename().string() << "," << angle << "," << a.scales[i]
-                 << "," << b.scales[j] << "," << error_deg(i, static_cast<int>(j)) << "\n";
-          }
+                 << "," << b.scales[j] << "," << errors[j] << "\n";
+        }
+        if (o.match_errors) {
           std::lock_guard<std::mutex> lock(match_csv_mutex);
           match_csv << rows.str();
-        }
-        for (size_t j = 0; j < m.matches0.size(); ++j) {
-          if (m.matches0[j] < 0) continue;
-          ++r.matches;
-          if (correct(m.matches0[j], static_cast<int>(j))) ++r.correct;
-          if (within(m.matches0[j], static_cast<int>(j), 3 * o.threshold_deg)) ++r.correct_3x;
         }
         tasks[k].results[n] = r;
         if (file == files.front() && angle == 100 && (n == 1 || n == 3)) {
