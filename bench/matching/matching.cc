@@ -374,6 +374,77 @@ std::vector<double> MatchErrorsDeg(const LocalFeatures& a, const LocalFeatures& 
   return errors;
 }
 
+std::string PanoramaMethodName(int n) {
+  return n == 1 ? std::string("SIFT") : "PR n=" + std::to_string(n);
+}
+
+using PanoramaResults = std::map<int, std::map<double, std::vector<PairResult>>>;
+
+// The table (precision and correct matches per angle, means over the panoramas), the 3x line,
+// the extraction times and the two plots.
+void ReportPanoramas(const PanoramaOptions& o, const std::vector<fs::path>& files,
+                     const std::vector<int>& variants, PanoramaResults& results,
+                     std::map<int, double>& extract_s) {
+  std::printf(
+      "%zu panoramas (%s), rotated about the forward axis; ratio %.2f%s; correct within "
+      "%.2f deg; mean over the panoramas\n",
+      files.size(), files.front().filename().c_str(), o.ratio, o.mutual ? ", mutual" : "",
+      o.threshold_deg);
+  std::printf("%-8s", "angle");
+  for (int n : variants) std::printf(" %24s", (PanoramaMethodName(n) + " prec (correct)").c_str());
+  std::printf("\n");
+  std::vector<PlotLine> prec_lines, correct_lines;
+  double max_correct = 1;
+  for (int n : variants) {
+    prec_lines.push_back({PanoramaMethodName(n), {}, {}});
+    correct_lines.push_back({PanoramaMethodName(n), {}, {}});
+  }
+  for (double angle : o.angles) {
+    std::printf("%-8.0f", angle);
+    for (size_t v = 0; v < variants.size(); ++v) {
+      double p = 0, c = 0;
+      for (const PairResult& r : results[variants[v]][angle]) p += r.precision(), c += r.correct;
+      p /= files.size(), c /= files.size();
+      std::printf(" %15.1f%% (%6.0f)", p, c);
+      prec_lines[v].x.push_back(angle);
+      prec_lines[v].y.push_back(p / 100);
+      correct_lines[v].x.push_back(angle);
+      correct_lines[v].y.push_back(c);
+      max_correct = std::max(max_correct, c);
+    }
+    std::printf("\n");
+  }
+  std::printf("precision at %.2f deg (3x: localization error vs mismatch), mean over all angles:",
+              3 * o.threshold_deg);
+  for (int n : variants) {
+    double p = 0;
+    int count = 0;
+    for (const auto& [angle, rs] : results[n])
+      for (const PairResult& r : rs) p += r.matches ? 100.0 * r.correct_3x / r.matches : 0, ++count;
+    std::printf("  %s %.1f%%", PanoramaMethodName(n).c_str(), p / std::max(1, count));
+  }
+  std::printf("\n");
+  std::printf("extraction s per panorama:");
+  for (int n : variants)
+    std::printf("  %s %.2f", PanoramaMethodName(n).c_str(),
+                extract_s[n] / (files.size() * (o.angles.size() + 1)));
+  std::printf("\n");
+  LinePlotOptions po;
+  po.x_max = o.angles.back() + 10;
+  po.x_label = "rotation about a horizontal axis [deg]";
+  po.y_label = "matching precision";
+  po.title = "Panoramas: precision against rotation (thesis Fig. 2.4a)";
+  WritePlot((o.out / "precision_vs_angle.png").string(), PlotLines(prec_lines, po));
+  for (PlotLine& l : correct_lines)
+    for (double& y : l.y) y /= max_correct * 1.1;
+  po.y_label = "correct matches / " + std::to_string(static_cast<int>(max_correct * 1.1));
+  po.title = "Panoramas: correct matches against rotation";
+  WritePlot((o.out / "correct_vs_angle.png").string(), PlotLines(correct_lines, po));
+  std::printf(
+      "wrote %s/{panoramas.csv,precision_vs_angle.png,correct_vs_angle.png,matches_*.png}\n",
+      o.out.c_str());
+}
+
 int RunPanoramas(const PanoramaOptions& o) {
   std::vector<fs::path> files;
   const fs::path pano_dir = o.dir / "sensors" / "records_data" / "pano";
@@ -393,8 +464,8 @@ int RunPanoramas(const PanoramaOptions& o) {
     if (n < 2 || n > 12) throw Error("--rotations: PR's n must be in 2..12");
     variants.push_back(n);
   }
-  auto name = [](int n) { return n == 1 ? std::string("SIFT") : "PR n=" + std::to_string(n); };
-  std::map<int, std::map<double, std::vector<PairResult>>> results;
+  const auto name = PanoramaMethodName;
+  PanoramaResults results;
   std::map<int, double> extract_s;
   std::ofstream csv(o.out / "panoramas.csv");
   csv << "method,image,angle_deg,matches,correct,precision\n";
@@ -472,64 +543,7 @@ int RunPanoramas(const PanoramaOptions& o) {
     }
     std::fprintf(stderr, "  %s done\n", file.filename().c_str());
   }
-  std::printf(
-      "%zu panoramas (%s), rotated about the forward axis; ratio %.2f%s; correct within "
-      "%.2f deg; mean over the panoramas\n",
-      files.size(), files.front().filename().c_str(), o.ratio, o.mutual ? ", mutual" : "",
-      o.threshold_deg);
-  std::printf("%-8s", "angle");
-  for (int n : variants) std::printf(" %24s", (name(n) + " prec (correct)").c_str());
-  std::printf("\n");
-  std::vector<PlotLine> prec_lines, correct_lines;
-  double max_correct = 1;
-  for (int n : variants) {
-    prec_lines.push_back({name(n), {}, {}});
-    correct_lines.push_back({name(n), {}, {}});
-  }
-  for (double angle : o.angles) {
-    std::printf("%-8.0f", angle);
-    for (size_t v = 0; v < variants.size(); ++v) {
-      double p = 0, c = 0;
-      for (const PairResult& r : results[variants[v]][angle]) p += r.precision(), c += r.correct;
-      p /= files.size(), c /= files.size();
-      std::printf(" %15.1f%% (%6.0f)", p, c);
-      prec_lines[v].x.push_back(angle);
-      prec_lines[v].y.push_back(p / 100);
-      correct_lines[v].x.push_back(angle);
-      correct_lines[v].y.push_back(c);
-      max_correct = std::max(max_correct, c);
-    }
-    std::printf("\n");
-  }
-  std::printf("precision at %.2f deg (3x: localization error vs mismatch), mean over all angles:",
-              3 * o.threshold_deg);
-  for (int n : variants) {
-    double p = 0;
-    int count = 0;
-    for (const auto& [angle, rs] : results[n])
-      for (const PairResult& r : rs) p += r.matches ? 100.0 * r.correct_3x / r.matches : 0, ++count;
-    std::printf("  %s %.1f%%", name(n).c_str(), p / std::max(1, count));
-  }
-  std::printf("\n");
-  std::printf("extraction s per panorama:");
-  for (int n : variants)
-    std::printf("  %s %.2f", name(n).c_str(),
-                extract_s[n] / (files.size() * (o.angles.size() + 1)));
-  std::printf("\n");
-  LinePlotOptions po;
-  po.x_max = o.angles.back() + 10;
-  po.x_label = "rotation about a horizontal axis [deg]";
-  po.y_label = "matching precision";
-  po.title = "Panoramas: precision against rotation (thesis Fig. 2.4a)";
-  WritePlot((o.out / "precision_vs_angle.png").string(), PlotLines(prec_lines, po));
-  for (PlotLine& l : correct_lines)
-    for (double& y : l.y) y /= max_correct * 1.1;
-  po.y_label = "correct matches / " + std::to_string(static_cast<int>(max_correct * 1.1));
-  po.title = "Panoramas: correct matches against rotation";
-  WritePlot((o.out / "correct_vs_angle.png").string(), PlotLines(correct_lines, po));
-  std::printf(
-      "wrote %s/{panoramas.csv,precision_vs_angle.png,correct_vs_angle.png,matches_*.png}\n",
-      o.out.c_str());
+  ReportPanoramas(o, files, variants, results, extract_s);
   return 0;
 }
 
