@@ -462,9 +462,10 @@ int RunPanoramas(const PanoramaOptions& o) {
   std::vector<int> variants = {1};  // 1 = plain SIFT
   for (int n : o.rotations) {
     if (n < 2 || n > 12) throw Error("--rotations: PR's n must be in 2..12");
+    if (std::find(variants.begin(), variants.end(), n) != variants.end())
+      throw Error("--rotations: n = " + std::to_string(n) + " given twice");
     variants.push_back(n);
   }
-  const auto name = PanoramaMethodName;
   PanoramaResults results;
   std::map<int, double> extract_s;
   std::ofstream csv(o.out / "panoramas.csv");
@@ -516,8 +517,8 @@ int RunPanoramas(const PanoramaOptions& o) {
           if (errors[j] < o.threshold_deg) ++r.correct;
           if (errors[j] < 3 * o.threshold_deg) ++r.correct_3x;
           if (o.match_errors)
-            rows << name(n) << "," << file.filename().string() << "," << angle << "," << a.scales[i]
-                 << "," << b.scales[j] << "," << errors[j] << "\n";
+            rows << PanoramaMethodName(n) << "," << file.filename().string() << "," << angle << ","
+                 << a.scales[i] << "," << b.scales[j] << "," << errors[j] << "\n";
         }
         if (o.match_errors) {
           std::lock_guard<std::mutex> lock(match_csv_mutex);
@@ -537,8 +538,8 @@ int RunPanoramas(const PanoramaOptions& o) {
         const PairResult& r = tasks[k].results[n];
         results[n][o.angles[k]].push_back(r);
         extract_s[n] += tasks[k].seconds[n];
-        csv << name(n) << "," << file.filename().string() << "," << o.angles[k] << "," << r.matches
-            << "," << r.correct << "," << r.precision() << "\n";
+        csv << PanoramaMethodName(n) << "," << file.filename().string() << "," << o.angles[k] << ","
+            << r.matches << "," << r.correct << "," << r.precision() << "\n";
       }
     }
     std::fprintf(stderr, "  %s done\n", file.filename().c_str());
