@@ -1,2 +1,2 @@
 add_executable(bench_matching matching.cc)
-target_link_libraries(bench_matching PRIVATE vloc_matching vloc_features vloc_eval vloc_image)
+target_link_libraries(bench_matching PRIVATE vloc_matching vloc_features vloc_eval vloc_image vloc_io vloc_geometry)

@@ -23,7 +23,14 @@
 //     neighbour, for every method alike; --match-errors writes each match's angular error and
 //     keypoint scales (matches.csv: where the misses are).
 //
-// Both print tables and write CSV + PNG plots (and a match picture) under --out.
+//   bench_matching pairs --dir D [--out O] [--rotations 2,3,4] [--ratio 0.7] [--mutual]
+//                        [--threshold-px 2]
+//     D = vloc-synth --scene panoramas: each pair of pairs.txt (2-10 m apart, any relative
+//     rotation) matched as above, then its relative pose from the essential matrix on bearings
+//     (common/geometry/relative_pose.h, what vloc-rerank verifies panoramas with), against the
+//     exact relative pose of the trajectories: rotation error and translation direction error.
+//
+// All print tables and write CSV (+ PNG plots and a match picture for panoramas) under --out.
 
 #include <algorithm>
 #include <chrono>
@@ -43,10 +50,14 @@
 
 #include "common/camera/equirectangular.h"
 #include "common/eval/plot.h"
+#include "common/eval/pose_eval.h"
 #include "common/features/chunklets.h"
 #include "common/features/panorama.h"
 #include "common/features/sift.h"
+#include "common/geometry/relative_pose.h"
 #include "common/image/image_io.h"
+#include "common/io/kapture.h"
+#include "common/io/text_artifacts.h"
 #include "common/matching/mahalanobis.h"
 #include "common/util/atomic_file.h"
 #include "common/util/error.h"
@@ -548,6 +559,122 @@ int RunPanoramas(const PanoramaOptions& o) {
   return 0;
 }
 
+struct PairsOptions {
+  fs::path dir, out = "out/bench-matching/pairs";
+  std::vector<int> rotations = {2, 3, 4};
+  double ratio = 0.7;
+  bool mutual = false;
+  double threshold_px = 2.0;  // essential matrix inlier threshold, panorama pixels
+  int max_keypoints = 8192;
+  int threads = 0;  // pairs in parallel (0 = all cores)
+};
+
+struct PosePairResult {
+  std::string status;
+  int matches = 0, inliers = 0;
+  double rotation_deg = 180, translation_deg = 180;  // 180 where no pose
+  double verify_s = 0;
+};
+
+int RunPanoramaPairs(const PairsOptions& o) {
+  const Kapture k = ReadKapture(o.dir);
+  const std::vector<RetrievalPair> pairs = ReadPairs(o.dir / "pairs.txt");
+  if (pairs.empty()) throw Error((o.dir / "pairs.txt").string() + ": no pairs");
+  auto pose_of = [&](const std::string& image) {
+    const KaptureRecord* r = k.FindImage(image);
+    if (r == nullptr) throw Error(image + ": not in " + o.dir.string());
+    const auto pose = k.SensorFromWorld(r->timestamp, r->device_id);
+    if (!pose) throw Error(image + ": no pose in the trajectories");
+    return *pose;
+  };
+  std::vector<int> variants = {1};
+  for (int n : o.rotations) {
+    if (n < 2 || n > 12) throw Error("--rotations: PR's n must be in 2..12");
+    if (std::find(variants.begin(), variants.end(), n) != variants.end())
+      throw Error("--rotations: n = " + std::to_string(n) + " given twice");
+    variants.push_back(n);
+  }
+  SiftOptions sift;
+  sift.max_image_side = 0;
+  sift.max_keypoints = o.max_keypoints;
+  std::vector<std::map<int, PosePairResult>> results(pairs.size());
+  ParallelFor(static_cast<int>(pairs.size()), ResolveThreads(o.threads), [&](int p) {
+    const fs::path root = o.dir / "sensors" / "records_data";
+    const cv::Mat image_a = ReadImage(root / pairs[p].query, ColorMode::kGray);
+    const cv::Mat image_b = ReadImage(root / pairs[p].database, ColorMode::kGray);
+    const EquirectangularCamera camera = EquirectangularCamera::Create(image_a.cols, image_a.rows);
+    const Rigid3d truth = pose_of(pairs[p].database) * pose_of(pairs[p].query).Inverse();
+    for (int n : variants) {
+      PanoramaRectificationOptions pr;
+      pr.rotations = n;
+      const LocalFeatures a = ExtractPanoramaSift(image_a, sift, pr);
+      const LocalFeatures b = ExtractPanoramaSift(image_b, sift, pr);
+      const Matches m = MatchPanoramaFeatures(a, b, o.ratio, o.mutual);  // b's into a's
+      std::vector<Eigen::Vector3d> fa, fb;
+      for (size_t j = 0; j < m.matches0.size(); ++j) {
+        const int i = m.matches0[j];
+        if (i < 0) continue;
+        fa.push_back(camera.Bearing({a.keypoints(i, 0) + 0.5, a.keypoints(i, 1) + 0.5}));
+        fb.push_back(camera.Bearing({b.keypoints(j, 0) + 0.5, b.keypoints(j, 1) + 0.5}));
+      }
+      PosePairResult& r = results[p][n];
+      r.matches = static_cast<int>(fa.size());
+      EssentialOptions eo;
+      eo.max_error_rad = o.threshold_px * camera.RadiansPerPixel();
+      const double t0 = Now();
+      const EssentialResult e = EstimateEssentialFromBearings(fa, fb, eo);
+      r.status = e.status;
+      if (e.status == "ok") {
+        const Rigid3d& pose = e.cam1_from_cam0;
+        r.verify_s = Now() - t0;
+        r.inliers = e.num_inliers;
+        r.rotation_deg = pose.rotation.angularDistance(truth.rotation) * 180 / M_PI;
+        const double c = pose.translation.normalized().dot(truth.translation.normalized());
+        r.translation_deg = std::acos(std::clamp(c, -1.0, 1.0)) * 180 / M_PI;
+      } else {
+        r.verify_s = Now() - t0;
+      }
+    }
+  });
+  fs::create_directories(o.out);
+  std::ostringstream csv;
+  csv << "method,image_a,image_b,baseline_m,status,matches,inliers,rotation_deg,translation_deg,"
+         "verify_s\n";
+  std::printf("%zu panorama pairs of %s; ratio %.2f%s; essential on bearings at %.1f px\n",
+              pairs.size(), o.dir.c_str(), o.ratio, o.mutual ? ", mutual" : "", o.threshold_px);
+  std::printf("%-10s %6s %8s %8s %9s %9s %8s %8s %9s\n", "method", "posed", "matches", "inliers",
+              "rot med", "dir med", "<1/5 deg", "<5/10", "verify ms");
+  for (int n : variants) {
+    std::vector<double> matches, inliers, rot, dir, ms;
+    int posed = 0, good1 = 0, good5 = 0;
+    for (size_t p = 0; p < pairs.size(); ++p) {
+      const PosePairResult& r = results[p].at(n);
+      csv << PanoramaMethodName(n) << "," << pairs[p].query << "," << pairs[p].database << ","
+          << pairs[p].score << "," << r.status << "," << r.matches << "," << r.inliers << ","
+          << r.rotation_deg << "," << r.translation_deg << "," << r.verify_s << "\n";
+      posed += r.status == "ok";
+      good1 += r.rotation_deg < 1 && r.translation_deg < 5;
+      good5 += r.rotation_deg < 5 && r.translation_deg < 10;
+      matches.push_back(r.matches);
+      inliers.push_back(r.inliers);
+      rot.push_back(r.rotation_deg);
+      dir.push_back(r.translation_deg);
+      ms.push_back(1e3 * r.verify_s);
+    }
+    const double total = static_cast<double>(pairs.size());
+    std::printf("%-10s %6d %8.0f %8.0f %9.3f %9.2f %7.0f%% %7.0f%% %9.1f\n",
+                PanoramaMethodName(n).c_str(), posed, Quantile(matches, 0.5),
+                Quantile(inliers, 0.5), Quantile(rot, 0.5), Quantile(dir, 0.5), 100 * good1 / total,
+                100 * good5 / total, Quantile(ms, 0.5));
+  }
+  std::printf(
+      "(medians over the pairs; rot: rotation error, dir: translation direction error; "
+      "<1/5 deg: pairs within 1 deg and 5 deg)\n");
+  WriteTextFileAtomic(o.out / "pairs.csv", [&](std::ostream& f) { f << csv.str(); });
+  std::printf("wrote %s/pairs.csv\n", o.out.c_str());
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -583,8 +710,22 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   p->add_option("--threads", panoramas.threads, "angles in parallel (0 = all cores)")
       ->capture_default_str();
+  PairsOptions pairs;
+  CLI::App* q = app.add_subcommand("pairs", "relative pose of vloc-synth panorama pairs");
+  q->add_option("--dir", pairs.dir, "vloc-synth --scene panoramas output")->required();
+  q->add_option("--out", pairs.out, "CSV")->capture_default_str();
+  q->add_option("--rotations", pairs.rotations, "PR's n, each against plain SIFT")->delimiter(',');
+  q->add_option("--ratio", pairs.ratio, "ratio test")->capture_default_str();
+  q->add_flag("--mutual", pairs.mutual, "mutual nearest neighbours (every method)");
+  q->add_option("--threshold-px", pairs.threshold_px, "essential matrix threshold, pixels")
+      ->capture_default_str();
+  q->add_option("--max-keypoints", pairs.max_keypoints, "SIFT budget per image")
+      ->capture_default_str();
+  q->add_option("--threads", pairs.threads, "pairs in parallel (0 = all cores)")
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   try {
+    if (q->parsed()) return RunPanoramaPairs(pairs);
     return s->parsed() ? RunSlants(slants) : RunPanoramas(panoramas);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "bench_matching: %s\n", e.what());

@@ -11,6 +11,8 @@
 #   3. panoramas (2048 x 1024, full resolution): SIFT vs PR n = 2, 3, 4 against the rotation
 #      about a horizontal axis, 20..160 deg
 #   4. the same with the mutual nearest-neighbour check added for every method, PR n = 4, 6, 8
+#   5. relative pose of 20 panorama pairs 2-10 m apart (1024 x 512, any rotation): SIFT vs PR
+#      n = 2, 3, 4, the essential matrix on bearings (what vloc-rerank verifies panoramas with)
 # Generated data in OUT is reused (delete it to regenerate).
 set -euo pipefail
 OUT="${1:-out/bench-matching}"
@@ -22,6 +24,9 @@ source "$(dirname "$0")/../lib.sh"
 mkdir -p "$OUT"
 [[ -f "$OUT/slants-data/README.md" ]] ||
   "$SYNTH" --scene slants --size small -o "$OUT/slants-data" --log-level warning
+[[ -f "$OUT/panorama-pairs-data/README.md" ]] ||
+  T "render 20 panorama pairs (1024 x 512)" "$SYNTH" --scene panoramas --size small \
+    -o "$OUT/panorama-pairs-data" --log-level warning
 [[ -f "$OUT/panoramas-data/README.md" ]] ||
   T "render $PANORAMAS panorama pairs" "$SYNTH" --scene panoramas --size large \
     --panorama-pairs "$PANORAMAS" -o "$OUT/panoramas-data" --log-level warning
@@ -39,3 +44,6 @@ echo
 echo "== panoramas, ratio 0.7 and mutual nearest neighbours; PR n = 4, 6, 8 =="
 T "panoramas (mutual)" "$BENCH" panoramas --dir "$OUT/panoramas-data" --out "$OUT/panoramas-mutual" \
   --images "$PANORAMAS" --mutual --rotations 4,6,8
+echo
+echo "== panorama pairs: relative pose from the essential matrix on bearings =="
+T "panorama pairs" "$BENCH" pairs --dir "$OUT/panorama-pairs-data" --out "$OUT/panorama-pairs"

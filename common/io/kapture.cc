@@ -472,6 +472,23 @@ std::map<std::string, const Camera*> Kapture::CamerasByImage() const {
   return out;
 }
 
+std::map<std::string, const EquirectangularCamera*> Kapture::SphericalCamerasByImage() const {
+  std::map<std::string, const EquirectangularCamera*> out;
+  for (const KaptureRecord& r : records_camera) {
+    auto s = sensors.find(r.device_id);
+    if (s != sensors.end() && s->second.spherical) out[r.path] = &*s->second.spherical;
+  }
+  return out;
+}
+
+void Kapture::RefusePanoramas() const {
+  const auto spherical = SphericalCamerasByImage();
+  if (spherical.empty()) return;
+  throw Error("this stage does not take panoramas (COLMAP 3.8 has no spherical camera model): " +
+              std::to_string(spherical.size()) + " images such as " + spherical.begin()->first +
+              " are equirectangular");
+}
+
 std::string Kapture::RigOf(const std::string& sensor_id) const {
   for (const auto& [rig, sensors] : rigs) {
     if (sensors.count(sensor_id)) return rig;

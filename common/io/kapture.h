@@ -89,6 +89,11 @@ struct Kapture {
   // Image path -> its sensor's camera, or nullptr where the model is unsupported; built once
   // per lookup table (pointers into `sensors`, valid while the Kapture lives).
   std::map<std::string, const Camera*> CamerasByImage() const;
+  // Image path -> its sensor's spherical camera, for the images of spherical sensors only.
+  std::map<std::string, const EquirectangularCamera*> SphericalCamerasByImage() const;
+  // Throws Error naming the first panorama where any image is spherical (for the stages built
+  // on perspective models: COLMAP 3.8 has no spherical camera).
+  void RefusePanoramas() const;
   // Rig id containing the sensor, or empty.
   std::string RigOf(const std::string& sensor_id) const;
   // The depth record taken with an image: same timestamp, and the depth sensor is the

@@ -218,6 +218,59 @@ TEST(Verify, EssentialMatrixWithKnownCameras) {
   EXPECT_THROW(VerifyMatches(k0, k1, m, nullptr, &cam1, options), Error);
 }
 
+// Panoramas (thesis Sec. 2.2): the essential matrix on bearings, points in every direction;
+// a perspective image against a panorama too; the pixel models are refused.
+TEST(Verify, EssentialBetweenPanoramasUsesBearings) {
+  std::mt19937 rng(11);
+  const EquirectangularCamera pano = EquirectangularCamera::Create(1024, 512);
+  const Camera pinhole = Camera::CreatePinhole(640, 480, 500, 500, 320, 240);
+  const Eigen::Matrix3d r =
+      Eigen::AngleAxisd(1.9, Eigen::Vector3d(1, 0.2, 0.3).normalized()).toRotationMatrix();
+  const Eigen::Vector3d t(2.5, 0.3, -1.0);
+  std::normal_distribution<double> g(0, 1);
+  std::uniform_real_distribution<double> distance(3, 25);
+  for (const bool mixed : {false, true}) {
+    KeypointMatrix k0(0, 2), k1(0, 2);
+    Matches m;
+    while (k0.rows() < 200) {
+      const Eigen::Vector3d x =
+          Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized() * distance(rng);
+      Eigen::Vector2d a;
+      if (mixed) {
+        const auto p = pinhole.Project(x);
+        if (!p || !pinhole.IsInside(*p)) continue;
+        a = *p;
+      } else {
+        a = pano.Pixel(x);
+      }
+      const Eigen::Vector2d b = pano.Pixel(r * x + t);
+      k0.conservativeResize(k0.rows() + 1, 2);
+      k1.conservativeResize(k1.rows() + 1, 2);
+      k0.row(k0.rows() - 1) = (a - Eigen::Vector2d(0.5, 0.5)).cast<float>().transpose();
+      k1.row(k1.rows() - 1) = (b - Eigen::Vector2d(0.5, 0.5)).cast<float>().transpose();
+      m.matches0.push_back(static_cast<int>(k0.rows() - 1));
+    }
+    for (int i = 0; i < 30; ++i) std::swap(m.matches0[i], m.matches0[199 - i]);  // 60 wrong
+    VerifyOptions options;
+    options.model = GeometryModel::kEssential;
+    options.threshold_px = 1.0;
+    const ImageCamera camera0 = mixed ? ImageCamera(&pinhole) : ImageCamera(&pano);
+    const VerifyResult res = VerifyMatches(k0, k1, m, camera0, &pano, options);
+    ASSERT_EQ(res.status, "ok") << mixed;
+    // The wrong matches may fall near an epipolar plane by chance; the right ones all hold.
+    for (int i = 30; i < 170; ++i) EXPECT_EQ(res.inliers.matches0[i], i) << mixed;
+    EXPECT_GE(res.num_inliers, 140);
+    EXPECT_LE(res.num_inliers, 146);
+    options.model = GeometryModel::kFundamental;
+    EXPECT_THROW(VerifyMatches(k0, k1, m, camera0, &pano, options), Error);
+    options.model = GeometryModel::kEssential;
+    EXPECT_THROW(VerifyMatches(k0, k1, m, nullptr, &pano, options), Error);
+    Matches seven;
+    seven.matches0 = {40, 41, 42, 43, 44, 45, 46};
+    EXPECT_EQ(VerifyMatches(k0, k1, seven, camera0, &pano, options).status, "too_few_matches");
+  }
+}
+
 TEST(Verify, DegenerateAndTooFewMatchesAreRecordedOutcomes) {
   KeypointMatrix same(20, 2);
   same.setConstant(100);  // every keypoint at one position

@@ -4,6 +4,7 @@
 
 #include <opencv2/calib3d.hpp>
 
+#include "common/geometry/relative_pose.h"
 #include "common/util/error.h"
 
 namespace vloc {
@@ -59,48 +60,67 @@ int MinimalSample(GeometryModel model) {
   return 8;
 }
 
-}  // namespace
+constexpr int kBearingSample = 8;  // the eight-point solver of relative_pose.h
 
-void VerifyOptions::Check() const {
-  EstimatorParams(estimator);
-  CheckOption(threshold_px > 0, "--threshold-px must be > 0");
-  CheckOption(confidence > 0 && confidence < 1, "--confidence must be in (0, 1)");
-  CheckOption(max_iterations >= 1, "--max-iterations must be >= 1");
+Eigen::Vector3d BearingOf(const ImageCamera& camera, const Eigen::Vector2d& hloc_pixel) {
+  const Eigen::Vector2d p = ColmapFromHlocPixel(hloc_pixel);
+  return camera.spherical != nullptr ? camera.spherical->Bearing(p)
+                                     : camera.perspective->Unproject(p);
 }
 
-VerifyResult VerifyMatches(const KeypointMatrix& keypoints0, const KeypointMatrix& keypoints1,
-                           const Matches& matches, const Camera* camera0, const Camera* camera1,
-                           const VerifyOptions& options) {
-  VerifyResult result;
-  result.inliers.matches0.assign(matches.matches0.size(), -1);
-  if (!matches.matching_scores0.empty())
-    result.inliers.matching_scores0.assign(matches.matches0.size(), 0.0f);
-  std::vector<int> index0;
-  std::vector<cv::Point2d> p0, p1;
-  const bool essential = options.model == GeometryModel::kEssential;
-  if (essential && (camera0 == nullptr || camera1 == nullptr)) {
-    throw Error("the essential matrix needs both cameras' intrinsics");
+double RadiansPerPixel(const ImageCamera& camera) {
+  return camera.spherical != nullptr ? camera.spherical->RadiansPerPixel()
+                                     : 1.0 / camera.perspective->MeanFocal();
+}
+
+// The essential matrix on bearings (either image spherical). False with `result` set where
+// no model was found.
+bool VerifyOnBearings(const std::vector<Eigen::Vector2d>& pixels0,
+                      const std::vector<Eigen::Vector2d>& pixels1, const ImageCamera& camera0,
+                      const ImageCamera& camera1, const VerifyOptions& options,
+                      std::vector<char>* inlier, VerifyResult* result) {
+  std::vector<Eigen::Vector3d> b0, b1;
+  for (size_t k = 0; k < pixels0.size(); ++k) {
+    b0.push_back(BearingOf(camera0, pixels0[k]));
+    b1.push_back(BearingOf(camera1, pixels1[k]));
   }
-  for (size_t i = 0; i < matches.matches0.size(); ++i) {
-    const int j = matches.matches0[i];
-    if (j < 0) continue;
-    if (static_cast<Eigen::Index>(i) >= keypoints0.rows() || j >= keypoints1.rows()) {
-      throw Error("match " + std::to_string(i) + " -> " + std::to_string(j) +
-                  " refers to a keypoint that does not exist");
+  EssentialOptions eo;
+  eo.max_error_rad =
+      options.threshold_px * 0.5 * (RadiansPerPixel(camera0) + RadiansPerPixel(camera1));
+  eo.confidence = options.confidence;
+  eo.max_iterations = options.max_iterations;
+  eo.seed = 20191;
+  try {
+    const EssentialResult e = EstimateEssentialFromBearings(b0, b1, eo);
+    if (e.status != "ok") {
+      result->status = "no_model";
+      return false;
     }
-    Eigen::Vector2d a = keypoints0.row(i).cast<double>().transpose();
-    Eigen::Vector2d b = keypoints1.row(j).cast<double>().transpose();
+    *inlier = e.inliers;
+  } catch (const Error& e) {  // a threshold beyond pi/2 from a huge --threshold-px
+    result->status = "estimator_error";
+    result->message = e.what();
+    return false;
+  }
+  return true;
+}
+
+// OpenCV's USAC (perspective images). False with `result` set where no model was found.
+bool VerifyWithOpenCv(const std::vector<Eigen::Vector2d>& pixels0,
+                      const std::vector<Eigen::Vector2d>& pixels1, const Camera* camera0,
+                      const Camera* camera1, const VerifyOptions& options,
+                      std::vector<char>* inlier, VerifyResult* result) {
+  const bool essential = options.model == GeometryModel::kEssential;
+  std::vector<cv::Point2d> p0, p1;
+  for (size_t k = 0; k < pixels0.size(); ++k) {
+    Eigen::Vector2d a = pixels0[k], b = pixels1[k];
     if (essential) {
       a = camera0->CamFromImg(ColmapFromHlocPixel(a));
       b = camera1->CamFromImg(ColmapFromHlocPixel(b));
     }
-    index0.push_back(static_cast<int>(i));
     p0.emplace_back(a.x(), a.y());
     p1.emplace_back(b.x(), b.y());
   }
-  result.num_matches = static_cast<int>(index0.size());
-  if (result.num_matches < MinimalSample(options.model)) return result;
-
   cv::UsacParams params = EstimatorParams(options.estimator);
   params.confidence = options.confidence;
   params.maxIterations = options.max_iterations;
@@ -125,17 +145,72 @@ VerifyResult VerifyMatches(const KeypointMatrix& keypoints0, const KeypointMatri
       }
     }
   } catch (const cv::Exception& e) {
-    result.status = "estimator_error";
-    result.message = e.err;
-    return result;
+    result->status = "estimator_error";
+    result->message = e.err;
+    return false;
   }
   if (model.empty() || mask.empty()) {
-    result.status = "no_model";
+    result->status = "no_model";
+    return false;
+  }
+  for (size_t k = 0; k < pixels0.size(); ++k) (*inlier)[k] = mask.at<uchar>(static_cast<int>(k));
+  return true;
+}
+
+}  // namespace
+
+void VerifyOptions::Check() const {
+  EstimatorParams(estimator);
+  CheckOption(threshold_px > 0, "--threshold-px must be > 0");
+  CheckOption(confidence > 0 && confidence < 1, "--confidence must be in (0, 1)");
+  CheckOption(max_iterations >= 1, "--max-iterations must be >= 1");
+}
+
+VerifyResult VerifyMatches(const KeypointMatrix& keypoints0, const KeypointMatrix& keypoints1,
+                           const Matches& matches, ImageCamera camera0, ImageCamera camera1,
+                           const VerifyOptions& options) {
+  VerifyResult result;
+  result.inliers.matches0.assign(matches.matches0.size(), -1);
+  if (!matches.matching_scores0.empty())
+    result.inliers.matching_scores0.assign(matches.matches0.size(), 0.0f);
+  const bool essential = options.model == GeometryModel::kEssential;
+  const bool spherical = camera0.spherical != nullptr || camera1.spherical != nullptr;
+  if (spherical && !essential) {
+    throw Error("the " + GeometryModelName(options.model) +
+                " model does not hold between panoramas' pixels: verify panoramas with "
+                "--geometry essential");
+  }
+  if (essential && (!camera0.known() || !camera1.known())) {
+    throw Error("the essential matrix needs both cameras' intrinsics");
+  }
+  std::vector<int> index0;
+  std::vector<Eigen::Vector2d> pixels0, pixels1;
+  for (size_t i = 0; i < matches.matches0.size(); ++i) {
+    const int j = matches.matches0[i];
+    if (j < 0) continue;
+    if (static_cast<Eigen::Index>(i) >= keypoints0.rows() || j >= keypoints1.rows()) {
+      throw Error("match " + std::to_string(i) + " -> " + std::to_string(j) +
+                  " refers to a keypoint that does not exist");
+    }
+    index0.push_back(static_cast<int>(i));
+    pixels0.push_back(keypoints0.row(i).cast<double>().transpose());
+    pixels1.push_back(keypoints1.row(j).cast<double>().transpose());
+  }
+  result.num_matches = static_cast<int>(index0.size());
+  if (result.num_matches < (spherical ? kBearingSample : MinimalSample(options.model)))
+    return result;
+
+  std::vector<char> inlier(index0.size(), 0);
+  if (spherical) {
+    if (!VerifyOnBearings(pixels0, pixels1, camera0, camera1, options, &inlier, &result))
+      return result;
+  } else if (!VerifyWithOpenCv(pixels0, pixels1, camera0.perspective, camera1.perspective, options,
+                               &inlier, &result)) {
     return result;
   }
   result.status = "ok";
   for (size_t k = 0; k < index0.size(); ++k) {
-    if (mask.at<uchar>(static_cast<int>(k)) == 0) continue;
+    if (!inlier[k]) continue;
     const int i = index0[k];
     result.inliers.matches0[i] = matches.matches0[i];
     if (!matches.matching_scores0.empty())
@@ -146,8 +221,8 @@ VerifyResult VerifyMatches(const KeypointMatrix& keypoints0, const KeypointMatri
 }
 
 VerifyResult MatchAndVerify(const QueryMatcher& matcher, const LocalFeatures& features0,
-                            const LocalFeatures& features1, const Camera* camera0,
-                            const Camera* camera1, const VerifyOptions& options) {
+                            const LocalFeatures& features1, ImageCamera camera0,
+                            ImageCamera camera1, const VerifyOptions& options) {
   return VerifyMatches(features0.keypoints, features1.keypoints,
                        matcher.Match(features1.descriptors), camera0, camera1, options);
 }

@@ -162,6 +162,7 @@ int RunGlobalLocalize(const LocalReconstructOptions& options, const nlohmann::js
   const int threads = ResolveThreads(options.threads);
   const KaptureDataset dataset = ReadKaptureDataset(options.dataset, options.parts);
   if (!dataset.query) throw Error(options.dataset.string() + ": dataset has no query part");
+  dataset.query->RefusePanoramas();
   const H5File query_file = OpenFeatureFile(options.query_features, kLocalFeaturesFormat);
   std::unique_ptr<H5File> matches_file;
   if (options.model_match.matching == ModelMatching::kImageMatches)

@@ -482,6 +482,8 @@ int RunLocalReconstruct(LocalReconstructOptions options, const nlohmann::json& r
   c.sfm = SfmOptionsOf(options);
   c.dataset = ReadKaptureDataset(options.dataset, options.parts);
   if (!c.dataset.query) throw Error(options.dataset.string() + ": dataset has no query part");
+  c.dataset.mapping.RefusePanoramas();
+  c.dataset.query->RefusePanoramas();
   c.query_file =
       std::make_unique<H5File>(OpenFeatureFile(options.query_features, kLocalFeaturesFormat));
   c.db_file =

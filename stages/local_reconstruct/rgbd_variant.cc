@@ -168,6 +168,8 @@ int RunRgbdLocalize(const LocalReconstructOptions& options, const nlohmann::json
   const int threads = ResolveThreads(options.threads);
   const KaptureDataset dataset = ReadKaptureDataset(options.dataset, options.parts);
   if (!dataset.query) throw Error(options.dataset.string() + ": dataset has no query part");
+  dataset.mapping.RefusePanoramas();
+  dataset.query->RefusePanoramas();
   const H5File query_file = OpenFeatureFile(options.query_features, kLocalFeaturesFormat);
   const H5File db_file = OpenFeatureFile(options.database_features, kLocalFeaturesFormat);
   std::map<std::string, std::vector<std::string>> shortlists;

@@ -32,10 +32,19 @@ fs::path Beside(const fs::path& output, const std::string& suffix) {
   return output.parent_path() / (output.stem().string() + suffix);
 }
 
-const Camera* Lookup(const std::map<std::string, const Camera*>& cameras, const std::string& name) {
-  auto it = cameras.find(name);
-  return it == cameras.end() ? nullptr : it->second;
-}
+// An image's camera: perspective, spherical (a panorama) or unknown.
+struct CameraTables {
+  std::map<std::string, const Camera*> perspective;
+  std::map<std::string, const EquirectangularCamera*> spherical;
+
+  explicit CameraTables(const Kapture& k)
+      : perspective(k.CamerasByImage()), spherical(k.SphericalCamerasByImage()) {}
+  ImageCamera Lookup(const std::string& name) const {
+    if (auto it = spherical.find(name); it != spherical.end()) return it->second;
+    auto it = perspective.find(name);
+    return it == perspective.end() ? nullptr : it->second;
+  }
+};
 
 // Everything the per-query work reads, loaded once.
 // Mahalanobis matchers of database images, kept across queries: neighbouring queries share
@@ -81,8 +90,8 @@ struct RerankContext {
   const H5File& query_file;
   const H5File& db_file;
   const std::map<std::string, std::vector<RetrievalPair>>& shortlists;
-  const std::map<std::string, const Camera*>& query_cameras;
-  const std::map<std::string, const Camera*>& db_cameras;
+  const CameraTables& query_cameras;
+  const CameraTables& db_cameras;
   int threads;
   const Eigen::MatrixXd* common_covariance;  // --rca, or null
   TargetMatcherCache* matchers;
@@ -92,11 +101,11 @@ struct RerankContext {
 // the query-indexed matcher (euclidean), or a Mahalanobis matcher built on the database
 // image's chunklets (thesis Sec. 2.3.4).
 VerifyResult MatchCandidate(const RerankContext& ctx, const QueryMatcher& matcher,
-                            const LocalFeatures& query, const Camera* query_camera,
+                            const LocalFeatures& query, ImageCamera query_camera,
                             const std::string& image) {
   const RerankOptions& options = ctx.options;
   const LocalFeatures db = ReadLocalFeatures(ctx.db_file, image);
-  const Camera* db_camera = Lookup(ctx.db_cameras, image);
+  const ImageCamera db_camera = ctx.db_cameras.Lookup(image);
   if (options.descriptor_metric == DescriptorMetric::kEuclidean)
     return MatchAndVerify(matcher, query, db, query_camera, db_camera, options.verify);
   const bool has_variation = HasDescriptorVariation(ctx.db_file, image);
@@ -140,7 +149,7 @@ nlohmann::json RerankQuery(const RerankContext& ctx, const std::string& query,
       candidates.push_back(std::move(c));
     }
   }
-  const Camera* query_camera = Lookup(ctx.query_cameras, query);
+  const ImageCamera query_camera = ctx.query_cameras.Lookup(query);
   const QueryMatcher matcher(query_features.descriptors, options.match);
   try {
     ParallelFor(static_cast<int>(candidates.size()), ctx.threads, [&](int i) {
@@ -345,8 +354,16 @@ int RunRerank(RerankOptions options, const nlohmann::json& resolved_options) {
       shortlists[p.query].push_back(std::move(p));
     }
   }
-  const auto query_cameras = dataset.query->CamerasByImage();
-  const auto db_cameras = dataset.mapping.CamerasByImage();
+  const CameraTables query_cameras(*dataset.query);
+  const CameraTables db_cameras(dataset.mapping);
+  if ((!query_cameras.spherical.empty() || !db_cameras.spherical.empty()) &&
+      options.verify.model != GeometryModel::kEssential) {
+    throw UsageError(std::to_string(query_cameras.spherical.size()) + " query and " +
+                     std::to_string(db_cameras.spherical.size()) +
+                     " database images are panoramas, between which the " +
+                     GeometryModelName(options.verify.model) +
+                     " model does not hold: verify them with --geometry essential");
+  }
   provenance.AddPhaseSeconds("load", load_timer.Seconds());
 
   const fs::path details_path = ShardedPath(options.details.string(), options.shard);

@@ -159,6 +159,7 @@ int RunTriangulate(const TriangulateOptions& options, const nlohmann::json& reso
   if (const int stale = RemoveStaleWorkspaces(root, "gm"))
     VLOC_LOG(Info) << "removed " << stale << " workspaces left by killed runs";
   const KaptureDataset dataset = ReadKaptureDataset(options.dataset, options.parts);
+  dataset.mapping.RefusePanoramas();
   const H5File features = OpenFeatureFile(options.features, kLocalFeaturesFormat);
 
   int no_pose = 0, no_features = 0;
