@@ -385,6 +385,18 @@ std::vector<double> MatchErrorsDeg(const LocalFeatures& a, const LocalFeatures& 
   return errors;
 }
 
+// The methods compared: 1 (plain SIFT), then PR with each n of --rotations.
+std::vector<int> PanoramaVariants(const std::vector<int>& rotations) {
+  std::vector<int> variants = {1};
+  for (int n : rotations) {
+    if (n < 2 || n > 12) throw Error("--rotations: PR's n must be in 2..12");
+    if (std::find(variants.begin(), variants.end(), n) != variants.end())
+      throw Error("--rotations: n = " + std::to_string(n) + " given twice");
+    variants.push_back(n);
+  }
+  return variants;
+}
+
 std::string PanoramaMethodName(int n) {
   return n == 1 ? std::string("SIFT") : "PR n=" + std::to_string(n);
 }
@@ -470,13 +482,7 @@ int RunPanoramas(const PanoramaOptions& o) {
   SiftOptions sift;
   sift.max_image_side = 0;  // full resolution (0.1 deg is about half a pixel at 2048 px)
   sift.max_keypoints = o.max_keypoints;
-  std::vector<int> variants = {1};  // 1 = plain SIFT
-  for (int n : o.rotations) {
-    if (n < 2 || n > 12) throw Error("--rotations: PR's n must be in 2..12");
-    if (std::find(variants.begin(), variants.end(), n) != variants.end())
-      throw Error("--rotations: n = " + std::to_string(n) + " given twice");
-    variants.push_back(n);
-  }
+  const std::vector<int> variants = PanoramaVariants(o.rotations);
   PanoramaResults results;
   std::map<int, double> extract_s;
   std::ofstream csv(o.out / "panoramas.csv");
@@ -587,13 +593,7 @@ int RunPanoramaPairs(const PairsOptions& o) {
     if (!pose) throw Error(image + ": no pose in the trajectories");
     return *pose;
   };
-  std::vector<int> variants = {1};
-  for (int n : o.rotations) {
-    if (n < 2 || n > 12) throw Error("--rotations: PR's n must be in 2..12");
-    if (std::find(variants.begin(), variants.end(), n) != variants.end())
-      throw Error("--rotations: n = " + std::to_string(n) + " given twice");
-    variants.push_back(n);
-  }
+  const std::vector<int> variants = PanoramaVariants(o.rotations);
   SiftOptions sift;
   sift.max_image_side = 0;
   sift.max_keypoints = o.max_keypoints;
