@@ -234,7 +234,47 @@ Matches TargetMatcher::Match(const DescriptorMatrix& query) const {
     out.matches0[j] = best_i;
     out.matching_scores0[j] = static_cast<float>(1 / (1 + std::sqrt(best)));
   }
+  if (options_.mutual) KeepMutual(raw, searched, &out);
   return out;
+}
+
+void TargetMatcher::KeepMutual(const DescriptorRows& raw, const DescriptorRows& searched,
+                               Matches* out) const {
+  const int m = static_cast<int>(raw.rows());
+  std::vector<int> targets;  // the matched target features, each once
+  std::vector<char> seen(num_target(), 0);
+  for (const int i : out->matches0)
+    if (i >= 0 && !seen[i]) seen[i] = 1, targets.push_back(i);
+  if (targets.empty()) return;
+  const bool per_feature = options_.metric == DescriptorMetric::kPerFeature;
+  const bool all = per_feature && options_.exact;
+  const int k = all ? m : per_feature ? std::min(options_.candidates, m) : 1;
+  std::vector<int> idx;
+  std::vector<float> dist;
+  if (!all) {
+    // Brute force: only the matched target features are looked up, among the query's
+    // descriptors (as QueryMatcher's mutual check does).
+    DescriptorRows subset(static_cast<Eigen::Index>(targets.size()), searched_.cols());
+    for (size_t t = 0; t < targets.size(); ++t)
+      subset.row(static_cast<Eigen::Index>(t)) = searched_.row(targets[t]);
+    BruteForceKnn(searched, subset, k, &idx, &dist);
+  }
+  std::vector<int> nearest(num_target(), -1);  // each matched target's nearest query
+  for (size_t t = 0; t < targets.size(); ++t) {
+    const int i = targets[t];
+    double best = std::numeric_limits<double>::infinity();
+    for (int c = 0; c < k; ++c) {
+      const int j = all ? c : idx[t * k + c];
+      if (j < 0) continue;
+      const double d =
+          per_feature ? Distance2(raw.row(j).data(), searched.row(j).data(), i) : dist[t * k + c];
+      if (d < best) best = d, nearest[i] = j;
+    }
+  }
+  for (int j = 0; j < m; ++j) {
+    const int i = out->matches0[j];
+    if (i >= 0 && nearest[i] != j) out->matches0[j] = -1, out->matching_scores0[j] = 0;
+  }
 }
 
 }  // namespace vloc

@@ -54,6 +54,11 @@ struct TargetMatchOptions {
   int candidates = 16;             // per-feature: FLANN proposals re-scored per query feature
   int checks = 64;                 // FLANN leaves visited per lookup
   bool exact = false;              // brute force instead of FLANN
+  // Keep a match only if the query descriptor is also its target feature's nearest query
+  // descriptor under that feature's own D_M (hloc's NN-mutual). Per-feature: the target
+  // feature's `candidates` nearest queries in the common-whitened space, re-scored with its
+  // Sigma_i, as the forward search proposes and re-scores (`exact`: all queries).
+  bool mutual = false;
 
   void Check() const;
 };
@@ -97,6 +102,9 @@ class TargetMatcher {
     int first = 0, rank = 0;  // columns of z_ / weights_
   };
   double Distance2(const float* x, const float* x_whitened, int i) const;
+  // Drops the matches of `out` that are not mutual (options_.mutual); `raw` and `searched`
+  // are the query's rows as Match computed them.
+  void KeepMutual(const DescriptorRows& raw, const DescriptorRows& searched, Matches* out) const;
 
   TargetMatchOptions options_;
   DescriptorRows target_;      // N x D, raw

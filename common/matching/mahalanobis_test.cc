@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 
@@ -181,6 +182,72 @@ TEST(Mahalanobis, BeatsEuclideanWhenQueriesMoveAlongTheVariation) {
     return c;
   };
   EXPECT_GT(correct(DescriptorMetric::kPerFeature), correct(DescriptorMetric::kEuclidean) + 5);
+}
+
+// The reverse nearest neighbour under explicit inverse covariances: for each query's forward
+// match i, the query nearest to target i under i's own metric must be that query.
+std::vector<int> MutualBruteForce(const DescriptorMatrix& target, const DescriptorMatrix& query,
+                                  const std::vector<Eigen::MatrixXd>& inverses,
+                                  std::vector<int> forward) {
+  for (int j = 0; j < query.cols(); ++j) {
+    const int i = forward[j];
+    if (i < 0) continue;
+    double best = 1e300;
+    int best_j = -1;
+    for (int k = 0; k < query.cols(); ++k) {
+      const Eigen::VectorXd dx = (query.col(k) - target.col(i)).cast<double>();
+      const double dist = dx.dot(inverses[i] * dx);
+      if (dist < best) best = dist, best_j = k;
+    }
+    if (best_j != j) forward[j] = -1;
+  }
+  return forward;
+}
+
+TEST(Mahalanobis, MutualKeepsTheReverseNearestNeighbourUnderEachFeaturesMetric) {
+  const Target t = MakeTarget(40, 8, 2);
+  const int n = static_cast<int>(t.means.cols());
+  // Every target's query, then noisier second queries of the first 20: one of each pair at
+  // most can be its target's mutual match.
+  const DescriptorMatrix first = Queries(t, 3), second = Queries(t, 13);
+  DescriptorMatrix q(first.rows(), n + 20);
+  q << first, second.leftCols(20);
+  TargetMatchOptions o;
+  o.metric = DescriptorMetric::kPerFeature;
+  o.prior_weight = 0;
+  o.exact = true;
+  o.ratio = 0;  // no ratio test: the mutual check alone decides
+  const double floor = o.eigenvalue_floor * t.means.colwise().squaredNorm().mean();
+  std::vector<Eigen::MatrixXd> inverses;
+  for (const Eigen::MatrixXd& s : t.sigma) inverses.push_back(Floored(s, floor).inverse());
+  const std::vector<int> forward =
+      TargetMatcher(t.means, &t.variation, nullptr, o).Match(q).matches0;
+  const std::vector<int> expected = MutualBruteForce(t.means, q, inverses, forward);
+  const int dropped = static_cast<int>(std::count(expected.begin(), expected.end(), -1));
+  EXPECT_GE(dropped, 20);  // a pair's two queries cannot both be mutual
+  o.mutual = true;
+  const Matches m = TargetMatcher(t.means, &t.variation, nullptr, o).Match(q);
+  EXPECT_EQ(m.matches0, expected);
+  for (int j = 0; j < q.cols(); ++j) EXPECT_EQ(m.matching_scores0[j] > 0, m.matches0[j] >= 0);
+  // The proposals (every query here) re-scored with Sigma_i give the same.
+  o.exact = false;
+  o.candidates = static_cast<int>(q.cols());
+  EXPECT_EQ(TargetMatcher(t.means, &t.variation, nullptr, o).Match(q).matches0, expected);
+  // Common and Euclidean: the reverse nearest neighbour in the one whitened space.
+  CommonCovariance own(8);
+  own.Add(t.variation);
+  const Eigen::MatrixXd C = own.Covariance();
+  for (const DescriptorMetric metric : {DescriptorMetric::kCommon, DescriptorMetric::kEuclidean}) {
+    o.metric = metric;
+    o.mutual = false;
+    const Eigen::MatrixXd inverse = metric == DescriptorMetric::kCommon
+                                        ? Eigen::MatrixXd(Floored(C, floor).inverse())
+                                        : Eigen::MatrixXd(Eigen::MatrixXd::Identity(8, 8));
+    const std::vector<int> plain = TargetMatcher(t.means, nullptr, &C, o).Match(q).matches0;
+    o.mutual = true;
+    EXPECT_EQ(TargetMatcher(t.means, nullptr, &C, o).Match(q).matches0,
+              MutualBruteForce(t.means, q, std::vector<Eigen::MatrixXd>(n, inverse), plain));
+  }
 }
 
 TEST(Mahalanobis, BadInput) {

@@ -121,6 +121,7 @@ VerifyResult MatchCandidate(const RerankContext& ctx, const QueryMatcher& matche
     mo.metric = options.descriptor_metric;
     mo.ratio = options.match.ratio;
     mo.exact = options.match.exact;
+    mo.mutual = options.match.mutual;
     return std::make_shared<const TargetMatcher>(
         db.descriptors, has_variation ? &variation : nullptr, ctx.common_covariance, mo);
   });
@@ -263,6 +264,9 @@ void RerankOptions::Check() const {
   CheckOption(matcher_cache >= 1, "--matcher-cache must be >= 1");
   CheckOption(rca.empty() || descriptor_metric != DescriptorMetric::kEuclidean,
               "--rca is for --descriptor-metric common or per-feature");
+  CheckOption(match.max_distance == 0 || descriptor_metric == DescriptorMetric::kEuclidean,
+              "--max-distance caps Euclidean distances; it does not apply to "
+              "--descriptor-metric common or per-feature");
 }
 
 void RerankOptions::Resolve() {

@@ -226,14 +226,34 @@ void CheckMahalanobisRerank(const Chain& c) {
                      c.out("chunklet-mapping.h5"), "-o", c.out("rca.h5")}),
             0);
   EXPECT_EQ(ReadRcaModel(c.out("rca.h5")).covariance.rows(), 128);
-  for (const std::string metric : {"per-feature", "common"}) {
-    const std::string out = c.out("rerank-" + metric + ".txt");
-    ASSERT_EQ(RunWith(AddRerankOptions, RunRerank,
-                      {"--config", Preset("rerank", "tiny"), "--dataset", c.dataset, "--pairs",
-                       c.out("shortlist.txt"), "--query-features", c.out("sift-q240.h5"),
-                       "--database-features", c.out("chunklet-mapping.h5"), "--descriptor-metric",
-                       metric, "--rca", c.out("rca.h5"), "-o", out}),
-              0);
+  // The tentative matches of every candidate, summed (the details' "matches").
+  auto tentative = [&](const std::string& run) {
+    int total = 0;
+    for (const nlohmann::json& q :
+         ReadJsonLines(c.out(run + ".details.jsonl"), kQueryDetailsFormat))
+      for (const nlohmann::json& cand : q.at("candidates")) total += cand.at("matches").get<int>();
+    return total;
+  };
+  for (const std::string metric : {"per-feature", "common", "per-feature-mutual"}) {
+    const bool mutual = metric == "per-feature-mutual";
+    std::vector<std::string> args = {"--config",
+                                     Preset("rerank", "tiny"),
+                                     "--dataset",
+                                     c.dataset,
+                                     "--pairs",
+                                     c.out("shortlist.txt"),
+                                     "--query-features",
+                                     c.out("sift-q240.h5"),
+                                     "--database-features",
+                                     c.out("chunklet-mapping.h5"),
+                                     "--descriptor-metric",
+                                     mutual ? "per-feature" : metric,
+                                     "--rca",
+                                     c.out("rca.h5"),
+                                     "-o",
+                                     c.out("rerank-" + metric + ".txt")};
+    if (mutual) args.push_back("--mutual");
+    ASSERT_EQ(RunWith(AddRerankOptions, RunRerank, args), 0);
     int verified = 0;
     const auto details =
         ReadJsonLines(c.out("rerank-" + metric + ".details.jsonl"), kQueryDetailsFormat);
@@ -241,12 +261,21 @@ void CheckMahalanobisRerank(const Chain& c) {
     EXPECT_EQ(details.size(), 3u);
     EXPECT_GT(verified, 0) << metric;
   }
+  // --mutual reaches the Mahalanobis matcher: it only removes tentative matches.
+  EXPECT_LT(tentative("rerank-per-feature-mutual"), tentative("rerank-per-feature"));
+  EXPECT_GT(tentative("rerank-per-feature-mutual"), 0);
   EXPECT_THROW(RunWith(AddRerankOptions, RunRerank,
                        {"--config", Preset("rerank", "tiny"), "--dataset", c.dataset, "--pairs",
                         c.out("shortlist.txt"), "--query-features", c.out("sift-q240.h5"),
                         "--database-features", c.out("sift-mapping.h5"), "--descriptor-metric",
                         "per-feature", "-o", c.out("rerank-plain.txt")}),
                Error);
+  EXPECT_THROW(RunWith(AddRerankOptions, RunRerank,
+                       {"--config", Preset("rerank", "tiny"), "--dataset", c.dataset, "--pairs",
+                        c.out("shortlist.txt"), "--query-features", c.out("sift-q240.h5"),
+                        "--database-features", c.out("chunklet-mapping.h5"), "--descriptor-metric",
+                        "common", "--max-distance", "0.5", "-o", c.out("rerank-capped.txt")}),
+               UsageError);
 }
 
 void CheckConvert(const Chain& c) {
