@@ -181,7 +181,8 @@ void AppendTracks(const ModelPoints& other, std::map<std::string, int>* index, M
 
 void ModelPoints::Append(const ModelPoints& other) { *this = Concatenate({this, &other}); }
 
-ModelPoints ModelPoints::Concatenate(const std::vector<const ModelPoints*>& parts) {
+ModelPoints ModelPoints::Concatenate(const std::vector<const ModelPoints*>& parts,
+                                     const std::function<void(size_t)>& copied) {
   ModelPoints all;
   all.track_offsets = {0};
   Eigen::Index dim = -1;  // of the parts with points (an empty tile may say 0)
@@ -197,10 +198,13 @@ ModelPoints ModelPoints::Concatenate(const std::vector<const ModelPoints*>& part
   // for every tile.
   all.descriptors.resize(std::max<Eigen::Index>(dim, 0), all.size());
   Eigen::Index column = 0;
-  for (const ModelPoints* p : parts) {
-    if (p->size() == 0) continue;
-    all.descriptors.middleCols(column, p->size()) = p->descriptors;
-    column += p->size();
+  for (size_t k = 0; k < parts.size(); ++k) {
+    const ModelPoints* p = parts[k];
+    if (p->size() > 0) {
+      all.descriptors.middleCols(column, p->size()) = p->descriptors;
+      column += p->size();
+    }
+    if (copied) copied(k);
   }
   return all;
 }
@@ -404,7 +408,13 @@ ModelPoints ReadGlobalModel(const fs::path& path, std::vector<ModelTileInfo>* ti
   }
   std::vector<const ModelPoints*> pointers;
   for (const ModelPoints& p : parts) pointers.push_back(&p);
-  return ModelPoints::Concatenate(pointers);
+  // Each tile's descriptors are released once copied, their pages handed back (most tiles are
+  // heap blocks of under 32 MB, which free() would keep), while the model's pages are touched
+  // as they are filled: the process holds the model once plus one tile, not twice.
+  return ModelPoints::Concatenate(pointers, [&](size_t k) {
+    parts[k].descriptors = DescriptorMatrix();
+    ReturnFreedMemory();
+  });
 }
 
 const NameTable<ModelMatching>& ModelMatchingNames() {
@@ -413,7 +423,16 @@ const NameTable<ModelMatching>& ModelMatchingNames() {
   return table;
 }
 
-ModelMatcher::ModelMatcher(const ModelPoints& model, bool build_full_index) : model_(model) {
+ModelMatcher::ModelMatcher(const ModelPoints& model, bool build_full_index)
+    : ModelMatcher(model, build_full_index ? ToRows(model.descriptors) : DescriptorRows()) {}
+
+ModelMatcher::ModelMatcher(const ModelPoints& model, DescriptorRows rows)
+    : model_(model),
+      dim_(rows.rows() > 0 ? rows.cols() : model.descriptors.rows()),
+      rows_(std::move(rows)) {
+  if (rows_.rows() > 0 && rows_.rows() != model.size())
+    throw Error("ModelMatcher: " + std::to_string(rows_.rows()) + " descriptor rows for " +
+                std::to_string(model.size()) + " points");
   for (int i = 0; i < model.size(); ++i) {
     for (int32_t o = model.track_offsets[i]; o < model.track_offsets[i + 1]; ++o) {
       observations_of_image_[model.images[model.track_images[o]]].emplace_back(
@@ -422,11 +441,8 @@ ModelMatcher::ModelMatcher(const ModelPoints& model, bool build_full_index) : mo
   }
   for (auto& [image, observations] : observations_of_image_)
     std::sort(observations.begin(), observations.end());
-  if (build_full_index) {
-    rows_ = ToRows(model.descriptors);
-    // (A model of one point is searched exactly.)
-    if (model.size() >= 2) index_ = std::make_unique<KnnIndex>(rows_, KnnIndex::Params());
-  }
+  // (A model of one point is searched exactly.)
+  if (rows_.rows() >= 2) index_ = std::make_unique<KnnIndex>(rows_, KnnIndex::Params());
 }
 
 ModelMatcher::~ModelMatcher() = default;
@@ -435,9 +451,9 @@ ModelMatches ModelMatcher::Match(const LocalFeatures& query, const std::vector<s
                                  const ModelMatchOptions& options) const {
   ModelMatches out;
   if (query.size() == 0 || model_.size() == 0) return out;
-  if (query.descriptors.rows() != model_.descriptors.rows())
+  if (query.descriptors.rows() != dim_)
     throw Error("descriptor dimensions differ: query " + std::to_string(query.descriptors.rows()) +
-                ", model " + std::to_string(model_.descriptors.rows()));
+                ", model " + std::to_string(dim_));
   const DescriptorRows queries = ToRows(query.descriptors);
   std::vector<int> idx;
   std::vector<float> dist;
@@ -460,8 +476,12 @@ ModelMatches ModelMatcher::Match(const LocalFeatures& query, const std::vector<s
     out.candidate_points = static_cast<int>(subset.size());
     if (subset.empty()) return out;
     DescriptorRows rows(static_cast<Eigen::Index>(subset.size()), queries.cols());
-    for (size_t k = 0; k < subset.size(); ++k)
-      rows.row(static_cast<Eigen::Index>(k)) = model_.descriptors.col(subset[k]).transpose();
+    for (size_t k = 0; k < subset.size(); ++k) {
+      if (rows_.rows() > 0)  // model_.descriptors may be released (constructor)
+        rows.row(static_cast<Eigen::Index>(k)) = rows_.row(subset[k]);
+      else
+        rows.row(static_cast<Eigen::Index>(k)) = model_.descriptors.col(subset[k]).transpose();
+    }
     // Exact search (one matrix product) below kExactBelow points: building a k-means tree per
     // query costs more, and FLANN builds run one at a time (knn.cc).
     if (rows.rows() < kExactBelow) {

@@ -29,6 +29,7 @@
 //                   are absolute_pose.h's, as for the indoor candidates and the p3p registrar.
 
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -93,8 +94,11 @@ struct ModelPoints {
   // Appends `other`'s points, its image indices remapped into this->images.
   void Append(const ModelPoints& other);
   // All parts' points in order (descriptors copied once); throws Error if the parts with points
-  // disagree on the descriptor dimension.
-  static ModelPoints Concatenate(const std::vector<const ModelPoints*>& parts);
+  // disagree on the descriptor dimension. `copied(k)`, when given, is called once part k's
+  // descriptors are copied, so that an owner can release them: the model is then held once,
+  // not twice, while it is assembled.
+  static ModelPoints Concatenate(const std::vector<const ModelPoints*>& parts,
+                                 const std::function<void(size_t)>& copied = nullptr);
 };
 
 // One tile's outcome: "ok", or "colmap_error" / "no_pairs" with a message (no points).
@@ -167,8 +171,13 @@ struct ModelMatches {
 class ModelMatcher {
  public:
   // `build_full_index`: the index over all points (3D-direct); without it only Match with
-  // `images` works.
+  // `images` works. With it the matcher searches its own copy of the descriptors (N x D rows,
+  // the layout FLANN needs) and never reads model.descriptors again: the caller may release
+  // them (3D-direct then holds the descriptors once).
   ModelMatcher(const ModelPoints& model, bool build_full_index);
+  // The index over all points, from `rows` = ToRows(model.descriptors), which the caller may
+  // have released first (3D-direct: the descriptors are then never held twice).
+  ModelMatcher(const ModelPoints& model, DescriptorRows rows);
   ~ModelMatcher();
   ModelMatcher(const ModelMatcher&) = delete;
   ModelMatcher& operator=(const ModelMatcher&) = delete;
@@ -184,7 +193,8 @@ class ModelMatcher {
 
  private:
   const ModelPoints& model_;
-  DescriptorRows rows_;  // N x D, for the full search
+  Eigen::Index dim_ = 0;  // the descriptors' dimension
+  DescriptorRows rows_;   // N x D, for the full search (build_full_index)
   std::unique_ptr<KnnIndex> index_;
   // Per image: (keypoint, point) of its observations, sorted by keypoint.
   std::map<std::string, std::vector<std::pair<int, int>>> observations_of_image_;

@@ -2,6 +2,10 @@
 
 #include <sys/resource.h>
 
+#ifdef __GLIBC__  // (defined by the system headers above)
+#include <malloc.h>
+#endif
+
 namespace vloc {
 
 namespace {
@@ -25,5 +29,11 @@ int64_t PeakRssBytes() { return PeakRss(RUSAGE_SELF); }
 double CpuSeconds() { return Cpu(RUSAGE_SELF); }
 int64_t ChildrenPeakRssBytes() { return PeakRss(RUSAGE_CHILDREN); }
 double ChildrenCpuSeconds() { return Cpu(RUSAGE_CHILDREN); }
+
+void ReturnFreedMemory() {
+#ifdef __GLIBC__
+  malloc_trim(0);
+#endif
+}
 
 }  // namespace vloc

@@ -27,4 +27,9 @@ double CpuSeconds();
 int64_t ChildrenPeakRssBytes();
 double ChildrenCpuSeconds();
 
+// Hands the pages of freed heap blocks back to the system (glibc's malloc_trim; a no-op
+// elsewhere). free() keeps blocks below 32 MB in the heap, so a process that frees many of
+// them while it allocates a large block keeps both resident.
+void ReturnFreedMemory();
+
 }  // namespace vloc

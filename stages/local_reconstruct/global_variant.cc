@@ -172,7 +172,7 @@ int RunGlobalLocalize(const LocalReconstructOptions& options, const nlohmann::js
   const auto query_cameras = dataset.query->CamerasByImage();
   WallTimer load;
   std::vector<ModelTileInfo> tiles;
-  const ModelPoints model = ReadGlobalModel(options.model, &tiles);
+  ModelPoints model = ReadGlobalModel(options.model, &tiles);
   int failed_tiles = 0;
   for (const ModelTileInfo& t : tiles) {
     if (t.status == "ok") continue;
@@ -184,7 +184,16 @@ int RunGlobalLocalize(const LocalReconstructOptions& options, const nlohmann::js
     throw Error(options.model.string() + ": the model has no points (" +
                 std::to_string(tiles.size()) + " tiles); rebuild it with vloc-triangulate");
   CheckModelFitsInputs(options, dataset, model);
-  const ModelMatcher matcher(model, options.model_match.top_k == 0);
+  // 3D-direct searches every point in N x D rows (FLANN's layout); the model's D x N copy is
+  // released before the index is built, so the descriptors are never held twice for long.
+  DescriptorRows rows;
+  if (options.model_match.top_k == 0) {
+    rows = ToRows(model.descriptors);
+    model.descriptors = DescriptorMatrix();
+    ReturnFreedMemory();
+  }
+  const ModelMatcher matcher = options.model_match.top_k == 0 ? ModelMatcher(model, std::move(rows))
+                                                              : ModelMatcher(model, false);
   const double load_seconds = load.Seconds();
   VLOC_LOG(Info) << "global model: " << model.size() << " points of " << model.images.size()
                  << " images, " << tiles.size() << " tiles, indexed in " << load_seconds << " s";
