@@ -234,8 +234,8 @@ void CheckMahalanobisRerank(const Chain& c) {
       for (const nlohmann::json& cand : q.at("candidates")) total += cand.at("matches").get<int>();
     return total;
   };
-  for (const std::string metric : {"per-feature", "common", "per-feature-mutual"}) {
-    const bool mutual = metric == "per-feature-mutual";
+  // vloc-rerank of the tiny shortlist into `database`, then the run's own flags.
+  auto rerank = [&](const std::string& database, std::vector<std::string> flags) {
     std::vector<std::string> args = {"--config",
                                      Preset("rerank", "tiny"),
                                      "--dataset",
@@ -245,15 +245,20 @@ void CheckMahalanobisRerank(const Chain& c) {
                                      "--query-features",
                                      c.out("sift-q240.h5"),
                                      "--database-features",
-                                     c.out("chunklet-mapping.h5"),
-                                     "--descriptor-metric",
-                                     mutual ? "per-feature" : metric,
-                                     "--rca",
-                                     c.out("rca.h5"),
-                                     "-o",
-                                     c.out("rerank-" + metric + ".txt")};
-    if (mutual) args.push_back("--mutual");
-    ASSERT_EQ(RunWith(AddRerankOptions, RunRerank, args), 0);
+                                     c.out(database)};
+    args.insert(args.end(), flags.begin(), flags.end());
+    return RunWith(AddRerankOptions, RunRerank, args);
+  };
+  for (const std::string metric : {"per-feature", "common", "per-feature-mutual"}) {
+    const bool mutual = metric == "per-feature-mutual";
+    std::vector<std::string> flags = {"--descriptor-metric",
+                                      mutual ? "per-feature" : metric,
+                                      "--rca",
+                                      c.out("rca.h5"),
+                                      "-o",
+                                      c.out("rerank-" + metric + ".txt")};
+    if (mutual) flags.push_back("--mutual");
+    ASSERT_EQ(rerank("chunklet-mapping.h5", flags), 0);
     int verified = 0;
     const auto details =
         ReadJsonLines(c.out("rerank-" + metric + ".details.jsonl"), kQueryDetailsFormat);
@@ -264,17 +269,11 @@ void CheckMahalanobisRerank(const Chain& c) {
   // --mutual reaches the Mahalanobis matcher: it only removes tentative matches.
   EXPECT_LT(tentative("rerank-per-feature-mutual"), tentative("rerank-per-feature"));
   EXPECT_GT(tentative("rerank-per-feature-mutual"), 0);
-  EXPECT_THROW(RunWith(AddRerankOptions, RunRerank,
-                       {"--config", Preset("rerank", "tiny"), "--dataset", c.dataset, "--pairs",
-                        c.out("shortlist.txt"), "--query-features", c.out("sift-q240.h5"),
-                        "--database-features", c.out("sift-mapping.h5"), "--descriptor-metric",
-                        "per-feature", "-o", c.out("rerank-plain.txt")}),
+  EXPECT_THROW(rerank("sift-mapping.h5",
+                      {"--descriptor-metric", "per-feature", "-o", c.out("rerank-plain.txt")}),
                Error);
-  EXPECT_THROW(RunWith(AddRerankOptions, RunRerank,
-                       {"--config", Preset("rerank", "tiny"), "--dataset", c.dataset, "--pairs",
-                        c.out("shortlist.txt"), "--query-features", c.out("sift-q240.h5"),
-                        "--database-features", c.out("chunklet-mapping.h5"), "--descriptor-metric",
-                        "common", "--max-distance", "0.5", "-o", c.out("rerank-capped.txt")}),
+  EXPECT_THROW(rerank("chunklet-mapping.h5", {"--descriptor-metric", "common", "--max-distance",
+                                              "0.5", "-o", c.out("rerank-capped.txt")}),
                UsageError);
 }
 
