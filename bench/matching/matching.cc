@@ -21,7 +21,8 @@
 //     the panorama's full resolution and the same SIFT settings. Matching is nearest neighbour
 //     + ratio test (the thesis's); --mutual also drops a match unless it is the reverse nearest
 //     neighbour, for every method alike; --match-errors writes each match's angular error and
-//     keypoint scales (matches.csv: where the misses are).
+//     keypoint scales and its signed residual in pixels (matches.csv: where the misses are;
+//     bench/matching/match_errors.py sums it up).
 //
 //   bench_matching pairs --dir D [--out O] [--rotations 2,3,4] [--ratio 0.7] [--mutual]
 //                        [--threshold-px 2]
@@ -491,7 +492,7 @@ int RunPanoramas(const PanoramaOptions& o) {
   std::mutex match_csv_mutex;
   if (o.match_errors) {
     match_csv.open(o.out / "matches.csv");
-    match_csv << "method,image,angle_deg,scale_a,scale_b,error_deg\n";
+    match_csv << "method,image,angle_deg,scale_a,scale_b,error_deg,dx_px,dy_px\n";
   }
   for (const fs::path& file : files) {
     const cv::Mat image = ReadImage(file, ColorMode::kGray);
@@ -533,9 +534,17 @@ int RunPanoramas(const PanoramaOptions& o) {
           ++r.matches;
           if (errors[j] < o.threshold_deg) ++r.correct;
           if (errors[j] < 3 * o.threshold_deg) ++r.correct_3x;
-          if (o.match_errors)
+          if (o.match_errors) {
+            // The signed residual in a's pixels: b's keypoint carried into a by R, minus a's.
+            const Eigen::Vector2d pa(a.keypoints(i, 0) + 0.5, a.keypoints(i, 1) + 0.5);
+            const Eigen::Vector2d pb = camera.Pixel(
+                R * camera.Bearing({b.keypoints(j, 0) + 0.5, b.keypoints(j, 1) + 0.5}));
+            Eigen::Vector2d d = pb - pa;
+            d.x() -= std::round(d.x() / image.cols) * image.cols;  // across the seam
             rows << PanoramaMethodName(n) << "," << file.filename().string() << "," << angle << ","
-                 << a.scales[i] << "," << b.scales[j] << "," << errors[j] << "\n";
+                 << a.scales[i] << "," << b.scales[j] << "," << errors[j] << "," << d.x() << ","
+                 << d.y() << "\n";
+          }
         }
         if (o.match_errors) {
           std::lock_guard<std::mutex> lock(match_csv_mutex);
