@@ -426,7 +426,8 @@ const NameTable<ModelMatching>& ModelMatchingNames() {
 ModelMatcher::ModelMatcher(const ModelPoints& model, bool build_full_index)
     : ModelMatcher(model, build_full_index ? ToRows(model.descriptors) : DescriptorRows()) {}
 
-ModelMatcher::ModelMatcher(const ModelPoints& model, DescriptorRows rows)
+ModelMatcher::ModelMatcher(const ModelPoints& model, DescriptorRows rows,
+                           const std::filesystem::path& index_path)
     : model_(model),
       dim_(rows.rows() > 0 ? rows.cols() : model.descriptors.rows()),
       rows_(std::move(rows)) {
@@ -442,7 +443,26 @@ ModelMatcher::ModelMatcher(const ModelPoints& model, DescriptorRows rows)
   for (auto& [image, observations] : observations_of_image_)
     std::sort(observations.begin(), observations.end());
   // (A model of one point is searched exactly.)
-  if (rows_.rows() >= 2) index_ = std::make_unique<KnnIndex>(rows_, KnnIndex::Params());
+  if (rows_.rows() < 2) return;
+  std::string why;
+  if (!index_path.empty()) {
+    index_ = KnnIndex::Load(rows_, KnnIndex::Params(), index_path, &why);
+    if (index_) {
+      index_status_ = "loaded";
+      return;
+    }
+    VLOC_LOG(Info) << "building the index over " << rows_.rows() << " points (" << why << ")";
+  }
+  index_ = std::make_unique<KnnIndex>(rows_, KnnIndex::Params());
+  index_status_ = "built";
+  if (index_path.empty()) return;
+  try {
+    index_->Save(index_path);
+    index_status_ = "built, saved";
+  } catch (const std::exception& e) {
+    index_status_ = std::string("built, not saved: ") + e.what();
+    VLOC_LOG(Warning) << "the index is not saved for the next run: " << e.what();
+  }
 }
 
 ModelMatcher::~ModelMatcher() = default;

@@ -176,8 +176,12 @@ class ModelMatcher {
   // them (3D-direct then holds the descriptors once).
   ModelMatcher(const ModelPoints& model, bool build_full_index);
   // The index over all points, from `rows` = ToRows(model.descriptors), which the caller may
-  // have released first (3D-direct: the descriptors are then never held twice).
-  ModelMatcher(const ModelPoints& model, DescriptorRows rows);
+  // have released first (3D-direct: the descriptors are then never held twice). With
+  // `index_path`, the index saved there is loaded when it was built over these rows (KnnIndex::
+  // Load); otherwise it is built and saved there for the next run (a failed save is logged,
+  // not fatal). index_status() says which.
+  ModelMatcher(const ModelPoints& model, DescriptorRows rows,
+               const std::filesystem::path& index_path = {});
   ~ModelMatcher();
   ModelMatcher(const ModelMatcher&) = delete;
   ModelMatcher& operator=(const ModelMatcher&) = delete;
@@ -190,12 +194,16 @@ class ModelMatcher {
   // query's keypoints into that image's) to the points their database keypoints observe; a
   // query keypoint keeps the point it reaches first.
   ModelMatches Lift(const std::vector<std::pair<std::string, Matches>>& image_matches) const;
+  // How the full index came to be: "none" (no full index), "built", "loaded", "built, saved"
+  // or "built, not saved: <why>".
+  const std::string& index_status() const { return index_status_; }
 
  private:
   const ModelPoints& model_;
   Eigen::Index dim_ = 0;  // the descriptors' dimension
   DescriptorRows rows_;   // N x D, for the full search (build_full_index)
   std::unique_ptr<KnnIndex> index_;
+  std::string index_status_ = "none";
   // Per image: (keypoint, point) of its observations, sorted by keypoint.
   std::map<std::string, std::vector<std::pair<int, int>>> observations_of_image_;
 };

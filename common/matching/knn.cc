@@ -5,8 +5,17 @@
 #include "common/matching/knn.h"
 
 #include <algorithm>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
 #include <limits>
 #include <mutex>
+
+#include <nlohmann/json.hpp>
+
+#include "common/util/atomic_file.h"
+#include "common/util/checksum.h"
+#include "common/util/error.h"
 
 namespace vloc {
 
@@ -41,13 +50,50 @@ void BruteForceKnn(const DescriptorRows& reference, const DescriptorRows& querie
 }
 
 struct KnnIndex::Impl {
-  std::unique_ptr<flann::Index<flann::L2<float>>> flann;
+  std::unique_ptr<flann::NNIndex<flann::L2<float>>> flann;
 };
 
+namespace {
+
+using FlannIndex = flann::NNIndex<flann::L2<float>>;
+
+constexpr char kKnnIndexMagic[8] = {'V', 'L', 'O', 'C', 'K', 'N', 'N', '\n'};
+constexpr char kKnnIndexFormat[] = "vloc.knn_index";
+constexpr int kKnnIndexVersion = 1;
+
+flann::Matrix<float> FlannView(const DescriptorRows& reference) {
+  return flann::Matrix<float>(const_cast<float*>(reference.data()), reference.rows(),
+                              reference.cols());
+}
+
+// An index of the kind `params` asks for over `reference`, not yet built.
+std::unique_ptr<FlannIndex> MakeFlannIndex(const DescriptorRows& reference,
+                                           const KnnIndex::Params& params) {
+  if (params.kdtree)
+    return std::make_unique<flann::KDTreeIndex<flann::L2<float>>>(
+        FlannView(reference), flann::KDTreeIndexParams(params.trees));
+  return std::make_unique<flann::KMeansIndex<flann::L2<float>>>(
+      FlannView(reference),
+      flann::KMeansIndexParams(params.branching, 11, flann::FLANN_CENTERS_KMEANSPP));
+}
+
+// What a saved index must agree on with the data and parameters it is loaded for.
+nlohmann::json KnnIndexHeader(const DescriptorRows& reference, const KnnIndex::Params& params) {
+  return {
+      {"format", kKnnIndexFormat},
+      {"version", kKnnIndexVersion},
+      {"rows", reference.rows()},
+      {"cols", reference.cols()},
+      {"reference_checksum", MemoryChecksum(reference.data(), sizeof(float) * reference.size())},
+      {"index", params.kdtree ? "kdtree" : "kmeans"},
+      {"trees", params.kdtree ? params.trees : 0},
+      {"branching", params.kdtree ? 0 : params.branching}};
+}
+
+}  // namespace
+
 KnnIndex::KnnIndex(const DescriptorRows& reference, const Params& params)
-    : impl_(std::make_unique<Impl>()) {
-  flann::Matrix<float> data(const_cast<float*>(reference.data()), reference.rows(),
-                            reference.cols());
+    : reference_(reference), params_(params), impl_(std::make_unique<Impl>()) {
   // The k-means tree draws its centres from std::rand(): seeded here, the index depends on
   // its data alone, not on what the process did before (shards). std::rand() is one
   // process-wide sequence: seed and build under a lock, so that indices built on several
@@ -55,14 +101,128 @@ KnnIndex::KnnIndex(const DescriptorRows& reference, const Params& params)
   static std::mutex rand_mutex;
   std::lock_guard<std::mutex> lock(rand_mutex);
   flann::seed_random(1);
-  if (params.kdtree) {
-    impl_->flann = std::make_unique<flann::Index<flann::L2<float>>>(
-        data, flann::KDTreeIndexParams(params.trees));
-  } else {
-    impl_->flann = std::make_unique<flann::Index<flann::L2<float>>>(
-        data, flann::KMeansIndexParams(params.branching, 11, flann::FLANN_CENTERS_KMEANSPP));
-  }
+  impl_->flann = MakeFlannIndex(reference, params);
   impl_->flann->buildIndex();
+}
+
+KnnIndex::KnnIndex(const DescriptorRows& reference, const Params& params,
+                   std::unique_ptr<Impl> impl)
+    : reference_(reference), params_(params), impl_(std::move(impl)) {}
+
+void KnnIndex::Save(const fs::path& path) const {
+  // FLANN serializes to a FILE*; its stream goes to a temporary of its own first, so that the
+  // header can carry its checksum.
+  AtomicFile trees(path.string() + ".trees");
+  {
+    FILE* f = std::fopen(trees.temp_path().c_str(), "wb");
+    if (!f) throw Error(path.string() + ": cannot write the index (" + std::strerror(errno) + ")");
+    try {
+      impl_->flann->saveIndex(f);
+    } catch (const std::exception& e) {
+      std::fclose(f);
+      throw Error(path.string() + ": FLANN could not save the index: " + e.what());
+    }
+    const bool failed = std::ferror(f) != 0;
+    if (std::fclose(f) != 0 || failed)
+      throw Error(path.string() + ": writing the index failed (disk full?)");
+  }
+  nlohmann::json header = KnnIndexHeader(reference_, params_);
+  header["trees_bytes"] = fs::file_size(trees.temp_path());
+  header["trees_checksum"] = FileChecksum(trees.temp_path());
+  const std::string text = header.dump();
+  AtomicFile out(path);
+  {
+    std::ofstream o(out.temp_path(), std::ios::binary);
+    const uint64_t length = text.size();
+    o.write(kKnnIndexMagic, sizeof(kKnnIndexMagic));
+    o.write(reinterpret_cast<const char*>(&length), sizeof(length));
+    o.write(text.data(), static_cast<std::streamsize>(text.size()));
+    std::ifstream in(trees.temp_path(), std::ios::binary);
+    o << in.rdbuf();
+    o.flush();
+    if (!o || !in) throw Error(path.string() + ": writing the index failed (disk full?)");
+  }
+  out.Commit();  // the trees' temporary is removed with `trees`, never committed
+}
+
+std::unique_ptr<KnnIndex> KnnIndex::Load(const DescriptorRows& reference, const Params& params,
+                                         const fs::path& path, std::string* why) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) {
+    *why = "no index at " + path.string();
+    return nullptr;
+  }
+  nlohmann::json header;
+  uint64_t trees_offset = 0;
+  {
+    std::ifstream in(path, std::ios::binary);
+    char magic[sizeof(kKnnIndexMagic)] = {};
+    uint64_t length = 0;
+    in.read(magic, sizeof(magic));
+    in.read(reinterpret_cast<char*>(&length), sizeof(length));
+    if (!in || std::memcmp(magic, kKnnIndexMagic, sizeof(magic)) != 0 || length > (1u << 20)) {
+      *why = path.string() + " is not a vloc index";
+      return nullptr;
+    }
+    std::string text(length, '\0');
+    in.read(text.data(), static_cast<std::streamsize>(length));
+    header = nlohmann::json::parse(text, nullptr, false);
+    if (!in || header.is_discarded() || !header.is_object()) {
+      *why = path.string() + ": damaged header";
+      return nullptr;
+    }
+    trees_offset = sizeof(kKnnIndexMagic) + sizeof(length) + length;
+  }
+  if (header.value("format", "") != kKnnIndexFormat ||
+      header.value("version", 0) != kKnnIndexVersion) {
+    *why = path.string() + ": format " + header.value("format", std::string("?")) + " version " +
+           std::to_string(header.value("version", 0)) + ", expected " + kKnnIndexFormat +
+           " version " + std::to_string(kKnnIndexVersion);
+    return nullptr;
+  }
+  const nlohmann::json expected = KnnIndexHeader(reference, params);
+  for (const auto& [key, value] : expected.items()) {
+    if (!header.contains(key) || header[key] != value) {
+      *why = path.string() + " was built " +
+             (key == "reference_checksum" || key == "rows" || key == "cols"
+                  ? std::string("over other data")
+                  : "with other parameters") +
+             " (" + key + ": " + (header.contains(key) ? header[key].dump() : "none") +
+             ", expected " + value.dump() + ")";
+      return nullptr;
+    }
+  }
+  const uint64_t bytes = fs::file_size(path, ec);
+  if (ec || bytes < trees_offset ||
+      bytes - trees_offset != header.value("trees_bytes", uint64_t{0}) ||
+      FileChecksumFrom(path, trees_offset) != header.value("trees_checksum", "")) {
+    *why = path.string() + ": the trees are damaged (size or checksum differ)";
+    return nullptr;
+  }
+  auto impl = std::make_unique<Impl>();
+  impl->flann = MakeFlannIndex(reference, params);
+  FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) {
+    *why = path.string() + ": cannot open (" + std::strerror(errno) + ")";
+    return nullptr;
+  }
+  try {
+    if (std::fseek(f, static_cast<long>(trees_offset), SEEK_SET) != 0)
+      throw Error("cannot seek to the trees");
+    impl->flann->loadIndex(f);
+  } catch (const std::exception& e) {
+    std::fclose(f);
+    *why = path.string() + ": FLANN could not load the index: " + e.what();
+    return nullptr;
+  }
+  std::fclose(f);
+  if (impl->flann->size() != static_cast<size_t>(reference.rows()) ||
+      impl->flann->veclen() != static_cast<size_t>(reference.cols())) {
+    *why = path.string() + ": the loaded index has " + std::to_string(impl->flann->size()) +
+           " rows of " + std::to_string(impl->flann->veclen());
+    return nullptr;
+  }
+  return std::unique_ptr<KnnIndex>(new KnnIndex(reference, params, std::move(impl)));
 }
 
 KnnIndex::~KnnIndex() = default;

@@ -2,7 +2,9 @@
 // k-nearest-neighbour search over descriptor rows, shared by the matchers: brute force, and
 // libflann's hierarchical k-means tree seeded so that an index depends on its data alone.
 
+#include <filesystem>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -34,8 +36,23 @@ class KnnIndex {
   void Search(const DescriptorRows& queries, int k, int checks, std::vector<int>* idx,
               std::vector<float>* dist) const;
 
+  // Saved indices: building a k-means tree over millions of descriptors takes minutes, loading
+  // one seconds. The file is a header (format vloc.knn_index, version, the reference's rows,
+  // columns and checksum, the parameters, the checksum of what follows), then FLANN's own
+  // serialization of the trees. Save writes it atomically (a temporary, renamed); throws Error.
+  void Save(const std::filesystem::path& path) const;
+  // The index saved at `path`, over `reference` (the same rows it was built over) and built
+  // with `params`; nullptr, with the reason in *why, when there is no such file or it does not
+  // fit: another format or version, other data or parameters, or damaged bytes (checked
+  // before FLANN reads them).
+  static std::unique_ptr<KnnIndex> Load(const DescriptorRows& reference, const Params& params,
+                                        const std::filesystem::path& path, std::string* why);
+
  private:
   struct Impl;
+  KnnIndex(const DescriptorRows& reference, const Params& params, std::unique_ptr<Impl> impl);
+  const DescriptorRows& reference_;
+  Params params_;
   std::unique_ptr<Impl> impl_;
 };
 

@@ -21,9 +21,13 @@ std::string Encode(XXH128_hash_t hash) {
 
 }  // namespace
 
-std::string FileChecksum(const std::filesystem::path& path) {
+std::string FileChecksum(const std::filesystem::path& path) { return FileChecksumFrom(path, 0); }
+
+std::string FileChecksumFrom(const std::filesystem::path& path, uint64_t offset) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error(path.string() + ": cannot open to checksum");
+  in.seekg(static_cast<std::streamoff>(offset));
+  if (!in) throw Error(path.string() + ": shorter than " + std::to_string(offset) + " bytes");
   std::unique_ptr<XXH3_state_t, decltype(&XXH3_freeState)> state(XXH3_createState(),
                                                                  &XXH3_freeState);
   XXH3_128bits_reset(state.get());
@@ -39,6 +43,10 @@ std::string FileChecksum(const std::filesystem::path& path) {
 
 std::string BytesChecksum(const std::string& bytes) {
   return Encode(XXH3_128bits(bytes.data(), bytes.size()));
+}
+
+std::string MemoryChecksum(const void* data, size_t size) {
+  return Encode(XXH3_128bits(data, size));
 }
 
 }  // namespace vloc

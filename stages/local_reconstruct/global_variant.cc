@@ -192,11 +192,18 @@ int RunGlobalLocalize(const LocalReconstructOptions& options, const nlohmann::js
     model.descriptors = DescriptorMatrix();
     ReturnFreedMemory();
   }
-  const ModelMatcher matcher = options.model_match.top_k == 0 ? ModelMatcher(model, std::move(rows))
-                                                              : ModelMatcher(model, false);
+  const fs::path index_path = options.model_index == "none" ? fs::path()
+                              : options.model_index.empty()
+                                  ? fs::path(options.model.string() + ".flann")
+                                  : fs::path(options.model_index);
+  const ModelMatcher matcher = options.model_match.top_k == 0
+                                   ? ModelMatcher(model, std::move(rows), index_path)
+                                   : ModelMatcher(model, false);
   const double load_seconds = load.Seconds();
   VLOC_LOG(Info) << "global model: " << model.size() << " points of " << model.images.size()
-                 << " images, " << tiles.size() << " tiles, indexed in " << load_seconds << " s";
+                 << " images, " << tiles.size() << " tiles, index " << matcher.index_status()
+                 << ", in " << load_seconds << " s";
+  provenance.SetNote("model_index", matcher.index_status());
 
   std::vector<std::string> all = ListLocalFeatureImages(query_file);
   std::sort(all.begin(), all.end());

@@ -357,6 +357,9 @@ void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
   app.add_option("--model-checks", o->model_match.checks,
                  "global: FLANN leaves visited per query descriptor")
       ->capture_default_str();
+  app.add_option("--model-index", o->model_index,
+                 "global, every point: the saved search index, loaded when it fits the model, "
+                 "else built and saved there (default <model>.flann; none: never saved)");
   app.add_option("--poses", o->poses, "rgbd: best poses (default <output stem>.poses.txt)");
   app.add_option("--match-pictures", o->match_pictures,
                  "rgbd: folder for a picture of the chosen candidate's matches per query");

@@ -86,6 +86,9 @@ struct LocalReconstructOptions {
   // global: the model of vloc-triangulate and how the query is matched to it (PnP: rgbd.pnp).
   std::filesystem::path model;
   ModelMatchOptions model_match;
+  // global, every point (3D-direct): where the search index over the model is kept; empty =
+  // "<model>.flann" beside it, "none" = built each run, never saved.
+  std::string model_index;
   // rgbd: a folder for one match picture per localized query (MatchPicture of the chosen
   // candidate; vloc-evaluate shows those of its examples). Empty: none.
   std::filesystem::path match_pictures;

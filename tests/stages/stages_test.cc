@@ -660,6 +660,23 @@ void CheckGlobalModel(const Chain& c) {
     EXPECT_EQ(Names(ReadPoses(c.out(preset + ".txt"))), c.queries);
   }
 
+  // 3D-direct saved its index beside the model; a second run loads it and localizes alike.
+  auto index_note = [&](const std::string& output) {
+    return ReadProvenance(ProvenancePath(c.out(output))).at("notes").at("model_index");
+  };
+  EXPECT_EQ(index_note("lr-3d-direct.jsonl"), "built, saved");
+  EXPECT_TRUE(fs::exists(c.out("global-model.h5.flann")));
+  ASSERT_EQ(LocalReconstruct(c, "3d-direct", "lr-3d-direct-again.jsonl",
+                             {"--model", c.out("global-model.h5")}),
+            0);
+  EXPECT_EQ(index_note("lr-3d-direct-again.jsonl"), "loaded");
+  auto without_timings = [&](const std::string& output) {
+    std::vector<nlohmann::json> records = ReadJsonLines(c.out(output), kLocalModelsFormat);
+    for (nlohmann::json& r : records) r.erase("seconds");
+    return records;
+  };
+  EXPECT_EQ(without_timings("lr-3d-direct.jsonl"), without_timings("lr-3d-direct-again.jsonl"));
+
   // The report's stage table: the model's build with its size, beside the per-query stages.
   ASSERT_EQ(RunWith(AddEvaluateOptions, RunEvaluate,
                     {"--config", Preset("evaluate", "tiny"), "--dataset", c.dataset, "--method",
