@@ -182,7 +182,8 @@ void AppendTracks(const ModelPoints& other, std::map<std::string, int>* index, M
 void ModelPoints::Append(const ModelPoints& other) { *this = Concatenate({this, &other}); }
 
 ModelPoints ModelPoints::Concatenate(const std::vector<const ModelPoints*>& parts,
-                                     const std::function<void(size_t)>& copied) {
+                                     const std::function<void(size_t)>& copied,
+                                     DescriptorRows* rows) {
   ModelPoints all;
   all.track_offsets = {0};
   Eigen::Index dim = -1;  // of the parts with points (an empty tile may say 0)
@@ -196,12 +197,18 @@ ModelPoints ModelPoints::Concatenate(const std::vector<const ModelPoints*>& part
   for (const ModelPoints* p : parts) AppendTracks(*p, &index, &all);
   // The descriptors are allocated once: appending tile by tile would copy the growing matrix
   // for every tile.
-  all.descriptors.resize(std::max<Eigen::Index>(dim, 0), all.size());
+  if (rows)
+    rows->resize(all.size(), std::max<Eigen::Index>(dim, 0));
+  else
+    all.descriptors.resize(std::max<Eigen::Index>(dim, 0), all.size());
   Eigen::Index column = 0;
   for (size_t k = 0; k < parts.size(); ++k) {
     const ModelPoints* p = parts[k];
     if (p->size() > 0) {
-      all.descriptors.middleCols(column, p->size()) = p->descriptors;
+      if (rows)
+        rows->middleRows(column, p->size()) = p->descriptors.transpose();
+      else
+        all.descriptors.middleCols(column, p->size()) = p->descriptors;
       column += p->size();
     }
     if (copied) copied(k);
@@ -372,7 +379,8 @@ void WriteModelTile(H5File& file, const std::string& tile, const ModelTileResult
   file.WriteInt32(tile + "/counts", {3}, counts.data());
 }
 
-ModelPoints ReadGlobalModel(const fs::path& path, std::vector<ModelTileInfo>* tiles) {
+ModelPoints ReadGlobalModel(const fs::path& path, std::vector<ModelTileInfo>* tiles,
+                            DescriptorRows* rows) {
   const H5File file = OpenFeatureFile(path, kGlobalModelFormat);
   if (!file.HasRootAttribute("vloc_format"))
     throw FormatError(path.string(), "not a vloc global model (vloc-triangulate writes one)");
@@ -411,10 +419,13 @@ ModelPoints ReadGlobalModel(const fs::path& path, std::vector<ModelTileInfo>* ti
   // Each tile's descriptors are released once copied, their pages handed back (most tiles are
   // heap blocks of under 32 MB, which free() would keep), while the model's pages are touched
   // as they are filled: the process holds the model once plus one tile, not twice.
-  return ModelPoints::Concatenate(pointers, [&](size_t k) {
-    parts[k].descriptors = DescriptorMatrix();
-    ReturnFreedMemory();
-  });
+  return ModelPoints::Concatenate(
+      pointers,
+      [&](size_t k) {
+        parts[k].descriptors = DescriptorMatrix();
+        ReturnFreedMemory();
+      },
+      rows);
 }
 
 const NameTable<ModelMatching>& ModelMatchingNames() {

@@ -97,8 +97,11 @@ struct ModelPoints {
   // disagree on the descriptor dimension. `copied(k)`, when given, is called once part k's
   // descriptors are copied, so that an owner can release them: the model is then held once,
   // not twice, while it is assembled.
+  // With `rows`, the descriptors go there as N x D rows (the layout FLANN searches) and the
+  // model's own descriptors stay empty (0 x 0): 3D-direct then never holds them twice.
   static ModelPoints Concatenate(const std::vector<const ModelPoints*>& parts,
-                                 const std::function<void(size_t)>& copied = nullptr);
+                                 const std::function<void(size_t)>& copied = nullptr,
+                                 DescriptorRows* rows = nullptr);
 };
 
 // One tile's outcome: "ok", or "colmap_error" / "no_pairs" with a message (no points).
@@ -141,8 +144,10 @@ struct ModelTileInfo {
 };
 // Every tile's points concatenated; `tiles` (optional) gets each tile's status. Validated:
 // FormatError naming the file and the tile otherwise.
+// With `rows`, the descriptors are read into it as N x D rows instead (Concatenate).
 ModelPoints ReadGlobalModel(const std::filesystem::path& path,
-                            std::vector<ModelTileInfo>* tiles = nullptr);
+                            std::vector<ModelTileInfo>* tiles = nullptr,
+                            DescriptorRows* rows = nullptr);
 
 // How the query's 2D-3D matches are found:
 //   descriptors    its descriptors matched to the points' (FLANN, Lowe's ratio): over every

@@ -300,3 +300,41 @@ TEST(GlobalModel, FailedTilesAreRecordedAndCorruptModelsRefused) {
 
 }  // namespace
 }  // namespace vloc
+
+namespace vloc {
+namespace {
+
+// Two tiles concatenated with their descriptors as N x D rows (3D-direct's read): the same
+// points and the same descriptors as the D x N concatenation, the model's own left empty.
+TEST(GlobalModel, ConcatenatingIntoRowsGivesTheSameDescriptors) {
+  auto part = [](int n, const std::string& image, float base) {
+    ModelPoints p;
+    p.images = {image};
+    p.track_offsets = {0};
+    p.descriptors.resize(4, n);
+    for (int i = 0; i < n; ++i) {
+      p.xyz.emplace_back(i, base, 0);
+      p.error.push_back(0.5f);
+      p.track_images.push_back(0);
+      p.track_keypoints.push_back(i);
+      p.track_offsets.push_back(i + 1);
+      for (int d = 0; d < 4; ++d) p.descriptors(d, i) = base + 10 * i + d;
+    }
+    return p;
+  };
+  const ModelPoints a = part(3, "db/a.jpg", 1), empty, b = part(5, "db/b.jpg", 2);
+  const ModelPoints columns = ModelPoints::Concatenate({&a, &empty, &b});
+  DescriptorRows rows;
+  const ModelPoints model = ModelPoints::Concatenate({&a, &empty, &b}, nullptr, &rows);
+  EXPECT_EQ(model.size(), 8);
+  EXPECT_EQ(model.xyz, columns.xyz);
+  EXPECT_EQ(model.track_images, columns.track_images);
+  EXPECT_EQ(model.descriptors.size(), 0);
+  ASSERT_EQ(rows.rows(), 8);
+  ASSERT_EQ(rows.cols(), 4);
+  EXPECT_EQ(rows, ToRows(columns.descriptors));
+  EXPECT_EQ(rows(4, 2), 2 + 10 * 1 + 2);  // b's second point
+}
+
+}  // namespace
+}  // namespace vloc

@@ -19,7 +19,6 @@
 #include "common/util/logging.h"
 #include "common/util/parallel.h"
 #include "common/util/progress.h"
-#include "common/util/resources.h"
 #include "stages/local_reconstruct/local_reconstruct.h"
 
 namespace vloc {
@@ -172,7 +171,11 @@ int RunGlobalLocalize(const LocalReconstructOptions& options, const nlohmann::js
   const auto query_cameras = dataset.query->CamerasByImage();
   WallTimer load;
   std::vector<ModelTileInfo> tiles;
-  ModelPoints model = ReadGlobalModel(options.model, &tiles);
+  // 3D-direct searches every point in N x D rows (FLANN's layout): the tiles' descriptors are
+  // read straight into them, so they are never held twice (the model's own stay empty).
+  DescriptorRows rows;
+  ModelPoints model =
+      ReadGlobalModel(options.model, &tiles, options.model_match.top_k == 0 ? &rows : nullptr);
   int failed_tiles = 0;
   for (const ModelTileInfo& t : tiles) {
     if (t.status == "ok") continue;
@@ -184,14 +187,6 @@ int RunGlobalLocalize(const LocalReconstructOptions& options, const nlohmann::js
     throw Error(options.model.string() + ": the model has no points (" +
                 std::to_string(tiles.size()) + " tiles); rebuild it with vloc-triangulate");
   CheckModelFitsInputs(options, dataset, model);
-  // 3D-direct searches every point in N x D rows (FLANN's layout); the model's D x N copy is
-  // released before the index is built, so the descriptors are never held twice for long.
-  DescriptorRows rows;
-  if (options.model_match.top_k == 0) {
-    rows = ToRows(model.descriptors);
-    model.descriptors = DescriptorMatrix();
-    ReturnFreedMemory();
-  }
   const fs::path index_path = options.model_index == "none" ? fs::path()
                               : options.model_index.empty()
                                   ? fs::path(options.model.string() + ".flann")
