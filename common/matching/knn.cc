@@ -147,6 +147,21 @@ void KnnIndex::Save(const fs::path& path) const {
 
 std::unique_ptr<KnnIndex> KnnIndex::Load(const DescriptorRows& reference, const Params& params,
                                          const fs::path& path, std::string* why) {
+  // A header of the wrong shape (a value of another type) or a file that cannot be read is a
+  // reason to rebuild, like any other misfit.
+  try {
+    return LoadChecked(reference, params, path, why);
+  } catch (const nlohmann::json::exception& e) {
+    *why = path.string() + ": damaged header (" + e.what() + ")";
+  } catch (const Error& e) {
+    *why = e.what();
+  }
+  return nullptr;
+}
+
+std::unique_ptr<KnnIndex> KnnIndex::LoadChecked(const DescriptorRows& reference,
+                                                const Params& params, const fs::path& path,
+                                                std::string* why) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) {
     *why = "no index at " + path.string();

@@ -51,6 +51,9 @@ class KnnIndex {
  private:
   struct Impl;
   KnnIndex(const DescriptorRows& reference, const Params& params, std::unique_ptr<Impl> impl);
+  static std::unique_ptr<KnnIndex> LoadChecked(const DescriptorRows& reference,
+                                               const Params& params,
+                                               const std::filesystem::path& path, std::string* why);
   const DescriptorRows& reference_;
   Params params_;
   std::unique_ptr<Impl> impl_;

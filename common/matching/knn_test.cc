@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -97,6 +98,15 @@ TEST_F(SavedKnnIndex, LoadsWhatWasSavedAndRefusesWhatDoesNotFit) {
   write("VLOCKNN\n" + std::string(8, '\xff'));
   EXPECT_FALSE(KnnIndex::Load(reference, params, path, &why));
   EXPECT_NE(why.find("not a vloc index"), std::string::npos) << why;
+
+  // A header whose values have other types.
+  {
+    const std::string header = R"({"format": 1, "version": "one"})";
+    const uint64_t length = header.size();
+    write("VLOCKNN\n" + std::string(reinterpret_cast<const char*>(&length), 8) + header);
+  }
+  EXPECT_FALSE(KnnIndex::Load(reference, params, path, &why));
+  EXPECT_NE(why.find("damaged header"), std::string::npos) << why;
 
   // Saved again over the damaged file: loadable.
   built.Save(path);
