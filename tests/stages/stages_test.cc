@@ -660,23 +660,6 @@ void CheckGlobalModel(const Chain& c) {
     EXPECT_EQ(Names(ReadPoses(c.out(preset + ".txt"))), c.queries);
   }
 
-  // 3D-direct saved its index beside the model; a second run loads it and localizes alike.
-  auto index_note = [&](const std::string& output) {
-    return ReadProvenance(ProvenancePath(c.out(output))).at("notes").at("model_index");
-  };
-  EXPECT_EQ(index_note("lr-3d-direct.jsonl"), "built, saved");
-  EXPECT_TRUE(fs::exists(c.out("global-model.h5.flann")));
-  ASSERT_EQ(LocalReconstruct(c, "3d-direct", "lr-3d-direct-again.jsonl",
-                             {"--model", c.out("global-model.h5")}),
-            0);
-  EXPECT_EQ(index_note("lr-3d-direct-again.jsonl"), "loaded");
-  auto without_timings = [&](const std::string& output) {
-    std::vector<nlohmann::json> records = ReadJsonLines(c.out(output), kLocalModelsFormat);
-    for (nlohmann::json& r : records) r.erase("seconds");
-    return records;
-  };
-  EXPECT_EQ(without_timings("lr-3d-direct.jsonl"), without_timings("lr-3d-direct-again.jsonl"));
-
   // The report's stage table: the model's build with its size, beside the per-query stages.
   ASSERT_EQ(RunWith(AddEvaluateOptions, RunEvaluate,
                     {"--config", Preset("evaluate", "tiny"), "--dataset", c.dataset, "--method",
@@ -890,6 +873,26 @@ void CheckKaptureDepth(const Chain& c) {
 // extract (sift, densevlad), train, retrieve, rerank, convert, local-reconstruct (sfm-init),
 // geo-register, export, evaluate and merge on a micro city: 3 queries (ones that the tiny
 // city's SR-SfM init. registers) and the database views within 20 m of them.
+// After CheckGlobalModel: 3D-direct saved its index beside the model; a second run loads it
+// and localizes alike.
+void CheckSavedModelIndex(const Chain& c) {
+  auto index_note = [&](const std::string& output) {
+    return ReadProvenance(ProvenancePath(c.out(output))).at("notes").at("model_index");
+  };
+  EXPECT_EQ(index_note("lr-3d-direct.jsonl"), "built, saved");
+  EXPECT_TRUE(fs::exists(c.out("global-model.h5.flann")));
+  ASSERT_EQ(LocalReconstruct(c, "3d-direct", "lr-3d-direct-again.jsonl",
+                             {"--model", c.out("global-model.h5")}),
+            0);
+  EXPECT_EQ(index_note("lr-3d-direct-again.jsonl"), "loaded");
+  auto without_timings = [&](const std::string& output) {
+    std::vector<nlohmann::json> records = ReadJsonLines(c.out(output), kLocalModelsFormat);
+    for (nlohmann::json& r : records) r.erase("seconds");
+    return records;
+  };
+  EXPECT_EQ(without_timings("lr-3d-direct.jsonl"), without_timings("lr-3d-direct-again.jsonl"));
+}
+
 TEST(Stages, OutdoorChain) {
   const Chain c(
       MicroDataset("city", {"query/q0003.jpg", "query/q0011.jpg", "query/q0014.jpg"}, 20));
@@ -906,6 +909,7 @@ TEST(Stages, OutdoorChain) {
   ASSERT_NO_FATAL_FAILURE(CheckNoisyDatabasePoses(c));
   ASSERT_NO_FATAL_FAILURE(CheckAccelerometerGravity(c));
   ASSERT_NO_FATAL_FAILURE(CheckGlobalModel(c));
+  ASSERT_NO_FATAL_FAILURE(CheckSavedModelIndex(c));
   ASSERT_NO_FATAL_FAILURE(CheckExportAndEvaluate(c));
 }
 
