@@ -371,17 +371,26 @@ Matches MatchPanoramaFeatures(const LocalFeatures& a, const LocalFeatures& b, do
 }
 
 // For each of b's keypoints j matched to a's keypoint i: the angle in degrees between their
-// bearings once b's is rotated by R into a's panorama (-1 where j is unmatched).
+// bearings once b's is rotated by R into a's panorama (-1 where j is unmatched), and, with
+// `residuals_px`, the signed residual in a's pixels (b's keypoint carried into a, minus a's).
 std::vector<double> MatchErrorsDeg(const LocalFeatures& a, const LocalFeatures& b, const Matches& m,
-                                   const EquirectangularCamera& camera, const Eigen::Matrix3d& R) {
+                                   const EquirectangularCamera& camera, const Eigen::Matrix3d& R,
+                                   std::vector<Eigen::Vector2d>* residuals_px = nullptr) {
   std::vector<double> errors(m.matches0.size(), -1);
+  if (residuals_px) residuals_px->assign(m.matches0.size(), Eigen::Vector2d::Zero());
   for (size_t j = 0; j < m.matches0.size(); ++j) {
     const int i = m.matches0[j];
     if (i < 0) continue;
-    const Eigen::Vector3d da = camera.Bearing({a.keypoints(i, 0) + 0.5, a.keypoints(i, 1) + 0.5});
+    const Eigen::Vector2d pa(a.keypoints(i, 0) + 0.5, a.keypoints(i, 1) + 0.5);
+    const Eigen::Vector3d da = camera.Bearing(pa);
     const Eigen::Vector3d db =
         R * camera.Bearing({b.keypoints(j, 0) + 0.5, b.keypoints(j, 1) + 0.5});
     errors[j] = std::acos(std::clamp(da.dot(db), -1.0, 1.0)) * 180 / M_PI;
+    if (residuals_px) {
+      Eigen::Vector2d d = camera.Pixel(db) - pa;
+      d.x() -= std::round(d.x() / camera.width) * camera.width;  // across the seam
+      (*residuals_px)[j] = d;
+    }
   }
   return errors;
 }
@@ -524,7 +533,9 @@ int RunPanoramas(const PanoramaOptions& o) {
         const LocalFeatures b = ExtractPanoramaSift(rotated, sift, pr);
         tasks[k].seconds[n] = Now() - t0;
         const Matches m = MatchPanoramaFeatures(a, b, o.ratio, o.mutual);
-        const std::vector<double> errors = MatchErrorsDeg(a, b, m, camera, R);
+        std::vector<Eigen::Vector2d> residuals;
+        const std::vector<double> errors =
+            MatchErrorsDeg(a, b, m, camera, R, o.match_errors ? &residuals : nullptr);
         auto correct = [&](int, int j) { return errors[j] < o.threshold_deg; };
         PairResult r;
         std::ostringstream rows;
@@ -534,17 +545,10 @@ int RunPanoramas(const PanoramaOptions& o) {
           ++r.matches;
           if (errors[j] < o.threshold_deg) ++r.correct;
           if (errors[j] < 3 * o.threshold_deg) ++r.correct_3x;
-          if (o.match_errors) {
-            // The signed residual in a's pixels: b's keypoint carried into a by R, minus a's.
-            const Eigen::Vector2d pa(a.keypoints(i, 0) + 0.5, a.keypoints(i, 1) + 0.5);
-            const Eigen::Vector2d pb = camera.Pixel(
-                R * camera.Bearing({b.keypoints(j, 0) + 0.5, b.keypoints(j, 1) + 0.5}));
-            Eigen::Vector2d d = pb - pa;
-            d.x() -= std::round(d.x() / image.cols) * image.cols;  // across the seam
+          if (o.match_errors)
             rows << PanoramaMethodName(n) << "," << file.filename().string() << "," << angle << ","
-                 << a.scales[i] << "," << b.scales[j] << "," << errors[j] << "," << d.x() << ","
-                 << d.y() << "\n";
-          }
+                 << a.scales[i] << "," << b.scales[j] << "," << errors[j] << "," << residuals[j].x()
+                 << "," << residuals[j].y() << "\n";
         }
         if (o.match_errors) {
           std::lock_guard<std::mutex> lock(match_csv_mutex);
