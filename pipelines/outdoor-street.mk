@@ -9,6 +9,11 @@
 #   SR-SfM-init-gps       SR-SfM init. that adjusts the GPS-noisy database poses with the points,
 #                         each held at its geotag by a prior (sfm-init-gps.toml), the same
 #                         fallback
+#   SR-SfM-init-gps-vs    the same, and where no query registers, again against database
+#                         features of affine-simulated views (thesis Sec. 2.3: chunklet-sift,
+#                         sfm-init-gps-vs.toml): queries looking across the street at facades
+#                         the database photos see at grazing angles
 METHODS += SR-SfM-forward=$(RUN)/densevlad/lr-sfm-forward.4dof-gps.txt \
   SR-SfM-init-fallback=$(RUN)/densevlad/lr-sfm-init-fallback.4dof-gps.txt \
-  SR-SfM-init-gps=$(RUN)/densevlad/lr-sfm-init-gps.4dof-gps.txt
+  SR-SfM-init-gps=$(RUN)/densevlad/lr-sfm-init-gps.4dof-gps.txt \
+  SR-SfM-init-gps-vs=$(RUN)/densevlad/lr-sfm-init-gps-vs.4dof-gps.txt

@@ -7,6 +7,8 @@
 #   bow-mapping.h5, bow-query.h5       vloc-extract --feature bow    configs/extract-bow/
 #   learned-mapping.h5, learned-query.h5  vloc-extract --feature learned (LEARNED_MODEL)
 #                                      configs/extract-learned/
+#   chunklet-mapping.h5                vloc-extract --feature chunklet-sift (for the presets of
+#                                      LR_VS_PRESETS)  configs/extract-chunklet-sift/
 #   <variant>/shortlist.txt            vloc-retrieve                 configs/retrieve/<variant>.toml
 #                                      (variants bow*: on the BoW features, learned*: on the
 #                                      learned descriptors, else DenseVLAD)
@@ -68,6 +70,13 @@ $(eval $(call extract_rules,learned,$(LEARNED_MODEL) $(DATASET_READY) $(VLOC_EXT
   $(call preset,extract-learned),--config $(call preset,extract-learned) --feature learned \
   --model $(LEARNED_MODEL)))
 
+# Database features of affine-simulated views (thesis Sec. 2.3) for the local-reconstruction
+# presets that retry with them (LR_VS_PRESETS below); the chunklets alone, without the
+# descriptor variation of Mahalanobis matching.
+$(eval $(call extract_rules,chunklet,$(DATASET_READY) $(VLOC_EXTRACT) \
+  $(call preset,extract-chunklet-sift),--config $(call preset,extract-chunklet-sift) \
+  --feature chunklet-sift --no-chunklet-variation))
+
 # Variants with a configs/retrieve/bow*.toml preset retrieve on the BoW features (a static
 # pattern rule: it takes precedence over the DenseVLAD pattern below).
 BOW_VARIANTS := $(basename $(notdir $(wildcard configs/retrieve/bow*.toml)))
@@ -116,7 +125,7 @@ endif
 
 # Local reconstruction around each query (per query: SHARDS), one rule set per preset in
 # configs/local-reconstruct/ (sfm, sfm-init, sfm-init-trans, sfm-init-colmap, sfm-forward,
-# sfm-init-fallback, sfm-init-gps, 3d-direct, 3d-retrieval, 3d-retrieval-desc), then geo-registration with a
+# sfm-init-fallback, sfm-init-gps, sfm-init-gps-vs, 3d-direct, 3d-retrieval, 3d-retrieval-desc), then geo-registration with a
 # preset of configs/geo-register/ (5dof, 7dof, colmap, 4dof, 4dof-gps):
 #   <variant>/lr-<lr preset>.jsonl              local models
 #   <variant>/lr-<lr preset>.<geo preset>.txt   poses (fallback: the SR pose)
@@ -124,18 +133,24 @@ endif
 # localize against the global model of the database instead of reconstructing:
 #   global-model.h5                    vloc-triangulate              configs/triangulate/
 GLOBAL_MODEL_PRESETS := 3d-direct 3d-retrieval 3d-retrieval-desc
+# Presets that retry a query registered by none of the SIFT features with the view-synthesis
+# features (chunklet-mapping.h5, --view-synthesis-features).
+LR_VS_PRESETS := sfm-init-gps-vs
 LR_PRESETS := sfm sfm-init sfm-init-trans sfm-init-colmap sfm-forward sfm-init-fallback sfm-init-gps \
-  $(GLOBAL_MODEL_PRESETS)
+  $(LR_VS_PRESETS) $(GLOBAL_MODEL_PRESETS)
 GEO_PRESETS := 5dof 7dof colmap 4dof 4dof-gps
 uses_model = $(filter $(1),$(GLOBAL_MODEL_PRESETS))
+uses_vs = $(filter $(1),$(LR_VS_PRESETS))
 LR_INPUTS = $(RUN)/%/rerank.txt $(RUN)/sift-mapping.h5 $(RUN)/sift-query.h5 \
   $(VLOC_LOCAL_RECONSTRUCT) configs/local-reconstruct/$(1).toml \
-  $(if $(call uses_model,$(1)),$(RUN)/global-model.h5)
+  $(if $(call uses_model,$(1)),$(RUN)/global-model.h5) \
+  $(if $(call uses_vs,$(1)),$(RUN)/chunklet-mapping.h5)
 lr_command = $(VLOC_LOCAL_RECONSTRUCT) --config configs/local-reconstruct/$(2).toml \
   $(DATASET_FLAGS) --pairs $(RUN)/$(1)/rerank.txt --query-features $(RUN)/sift-query.h5 \
   --database-features $(RUN)/sift-mapping.h5 --matches $(RUN)/$(1)/rerank.matches.h5 \
   --anchor-poses $(RUN)/$(1)/rerank.sr.txt -o $(RUN)/$(1)/lr-$(2).jsonl \
-  $(if $(call uses_model,$(2)),--model $(RUN)/global-model.h5)
+  $(if $(call uses_model,$(2)),--model $(RUN)/global-model.h5) \
+  $(if $(call uses_vs,$(2)),--view-synthesis-features $(RUN)/chunklet-mapping.h5)
 
 # With SHARDS > 1, the model's tiles (configs/triangulate: tile-size-m) are split over the
 # shards (a Slurm array: the "triangulate" step of scripts/slurm/submit.sh), then merged.
@@ -234,7 +249,8 @@ RERANK_VARIANTS = $(sort $(foreach f,$(method_files),$(notdir $(patsubst %/,%,$(
 # DenseVLAD) and the models they need, besides the local features of every variant.
 retrieval_stem = $(if $(filter bow%,$(1)),bow,$(if $(filter learned%,$(1)),learned,global))
 RETRIEVAL_STEMS = $(sort $(foreach v,$(RERANK_VARIANTS),$(call retrieval_stem,$(v))))
-EXTRACTED = $(foreach s,sift $(RETRIEVAL_STEMS),$(RUN)/$(s)-mapping.h5 $(RUN)/$(s)-query.h5)
+EXTRACTED = $(foreach s,sift $(RETRIEVAL_STEMS),$(RUN)/$(s)-mapping.h5 $(RUN)/$(s)-query.h5) \
+  $(if $(filter $(foreach p,$(LR_VS_PRESETS),%/lr-$(p).jsonl),$(LR_MODELS)),$(RUN)/chunklet-mapping.h5)
 RETRIEVAL_MODELS = $(if $(filter global,$(RETRIEVAL_STEMS)),$(RUN)/densevlad-model.h5) \
   $(if $(filter bow,$(RETRIEVAL_STEMS)),$(RUN)/bow-model.h5)
 # Local models behind the methods: <variant>/lr-<preset>.jsonl.

@@ -19,4 +19,6 @@ echo
   SR-SfM-init="$r/lr-sfm-init.5dof.txt" SR-SfM-forward="$r/lr-sfm-forward.4dof-gps.txt" \
   SR-SfM-init-fallback="$r/lr-sfm-init-fallback.4dof-gps.txt" \
   SR-SfM-init-gps="$r/lr-sfm-init-gps.4dof-gps.txt" \
-  "$r/lr-sfm-forward.jsonl" "$r/lr-sfm-init-fallback.jsonl" "$r/lr-sfm-init-gps.jsonl"
+  SR-SfM-init-gps-vs="$r/lr-sfm-init-gps-vs.4dof-gps.txt" \
+  "$r/lr-sfm-forward.jsonl" "$r/lr-sfm-init-fallback.jsonl" "$r/lr-sfm-init-gps.jsonl" \
+  "$r/lr-sfm-init-gps-vs.jsonl"

@@ -179,9 +179,11 @@ bool HasDescriptorVariation(const H5File& file, const std::string& image) {
 
 DescriptorVariation ReadDescriptorVariation(const H5File& file, const std::string& image) {
   if (!HasDescriptorVariation(file, image)) {
-    throw FormatError(file.path(), "image '" + image +
-                                       "' has no descriptor variation (chunklet_sizes): "
-                                       "extract it with --feature chunklet-sift");
+    throw FormatError(
+        file.path(),
+        "image '" + image +
+            "' has no descriptor variation (chunklet_sizes): "
+            "extract it with --feature chunklet-sift (without --no-chunklet-variation)");
   }
   const LocalFeatures f = ReadLocalFeatures(file, image);
   DescriptorVariation v;

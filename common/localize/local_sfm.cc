@@ -322,7 +322,8 @@ LocalSfmResult ReconstructLocalProblem(const LocalProblem& problem,
       options.workspace_root.empty() ? fs::temp_directory_path() : options.workspace_root;
   const std::string& query = problem.images.at(0);
   result.query = query;
-  const ScopedWorkspace workspace(root, "lr", query, options.keep_workspace);
+  const ScopedWorkspace workspace(root, "lr", query + options.workspace_tag,
+                                  options.keep_workspace);
   const fs::path& ws = workspace.path();
   result.workspace = ws;
   fs::create_directories(ws / "images");

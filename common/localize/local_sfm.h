@@ -158,6 +158,9 @@ struct LocalSfmOptions {
   std::filesystem::path colmap = "colmap";
   std::filesystem::path workspace_root;  // default: the system temporary folder
   bool keep_workspace = false;
+  // Appended to the workspace's name, so that two attempts at one query (vloc-local-reconstruct
+  // --view-synthesis-features) keep separate workspaces.
+  std::string workspace_tag;
   int min_pnp_inliers = 12;  // the p3p registrar's acceptance
   // sfm-init: point_triangulator keeps points seen by two images only (COLMAP drops them by
   // default: Mapper.tri_ignore_two_view_tracks), which thin local models need.

@@ -141,7 +141,7 @@ class Describer {
       return static_cast<int64_t>(r.bow.words.size());
     }
     WriteLocalFeatures(file, image, r.local);
-    if (options_.feature == FeatureKind::kChunkletSift)
+    if (options_.feature == FeatureKind::kChunkletSift && options_.chunklet_variation)
       WriteDescriptorVariation(file, image, r.variation);
     return r.local.size();
   }
@@ -261,6 +261,9 @@ void AddExtractOptions(CLI::App& app, ExtractOptions* o) {
   app.add_option("--max-chunklets", o->chunklets.max_chunklets,
                  "chunklet-sift: keep the largest N chunklets (0 = all)")
       ->capture_default_str();
+  app.add_flag("!--no-chunklet-variation", o->chunklet_variation,
+               "chunklet-sift: the chunklets' keypoints and mean descriptors only, without the "
+               "descriptor variation Mahalanobis matching needs (about half the size)");
   app.add_option("--dense-stride-px", o->dense_stride_px, "dense-sift: grid step, px")
       ->capture_default_str();
   app.add_option("--dense-layer", o->dense_layer, "dense-net: the feature map's layer name");

@@ -21,7 +21,8 @@
 //   --feature chunklet-sift  view synthesis + chunklets (thesis Sec. 2.3.2-2.3.3,
 //                        common/features/chunklets.h): one keypoint per chunklet with its
 //                        mean descriptor, plus the chunklet's descriptor variation for
-//                        Mahalanobis matching (features_h5.h) -> vloc.local_features
+//                        Mahalanobis matching (features_h5.h; --no-chunklet-variation: the
+//                        chunklets alone, for Euclidean matching) -> vloc.local_features
 //
 // Reads:  <dataset>/<part>/sensors/records_camera.txt and the images; the model.
 // Writes: --output (HDF5, hloc layout for local and global features), with
@@ -85,6 +86,9 @@ struct ExtractOptions {
   PanoramaRectificationOptions panorama;   // pr-sift
   AffineSimulationOptions view_synthesis;  // chunklet-sift
   ChunkletOptions chunklets;               // chunklet-sift
+  // chunklet-sift: write each chunklet's descriptor variation (what Mahalanobis matching needs;
+  // about as much again as the features themselves).
+  bool chunklet_variation = true;
   // dense-sift: grid step and region width, pixels of the image.
   int dense_stride_px = 16;
   int dense_width_px = 48;

@@ -29,6 +29,7 @@ struct Context {
   const LocalReconstructOptions* options;
   KaptureDataset dataset;
   std::unique_ptr<H5File> query_file, db_file, matches_file;
+  std::unique_ptr<H5File> view_synthesis_file;  // --view-synthesis-features, if given
   std::map<std::string, std::vector<std::string>> shortlists;
   std::map<std::string, Rigid3d> anchors;
   std::map<std::string, DatabaseImage> database;
@@ -104,8 +105,11 @@ std::pair<std::string, std::string> RecordRegistration(const LocalSfmResult& res
 }
 
 // One query's local model (vloc.local_models record, docs/FORMATS.md): selection, matching and
-// reconstruction by common/localize/local_sfm.h, then the query's registration.
-nlohmann::json ReconstructOne(const Context& ctx, const std::string& query) {
+// reconstruction by common/localize/local_sfm.h, then the query's registration. The database
+// features come from `db_file`; rerank's verified matches are reused where `matches_file` is
+// given (they must index `db_file`'s keypoints).
+nlohmann::json ReconstructOne(const Context& ctx, const std::string& query, const H5File& db_file,
+                              const H5File* matches_file, const LocalSfmOptions& sfm) {
   const LocalReconstructOptions& options = *ctx.options;
   const bool sfm_init = options.variant == LocalReconstructVariant::kSfmInit;
   WallTimer total;
@@ -149,8 +153,7 @@ nlohmann::json ReconstructOne(const Context& ctx, const std::string& query) {
   WallTimer phase;
   std::vector<LocalFeatures> features(images.size());
   features[0] = ReadLocalFeatures(*ctx.query_file, query);
-  for (size_t i = 1; i < images.size(); ++i)
-    features[i] = ReadLocalFeatures(*ctx.db_file, images[i]);
+  for (size_t i = 1; i < images.size(); ++i) features[i] = ReadLocalFeatures(db_file, images[i]);
   seconds["import"] = phase.Seconds();
 
   // 2b. Matching: query-database pairs (reused from vloc-rerank when it verified them), then
@@ -160,8 +163,18 @@ nlohmann::json ReconstructOne(const Context& ctx, const std::string& query) {
   std::vector<std::optional<Matches>> verified(images.size() - 1);
   for (size_t i = 1; i < images.size(); ++i) {
     cameras.push_back(ctx.database.at(images[i]).camera);
-    if (ctx.matches_file && HasMatches(*ctx.matches_file, query, images[i]))
-      verified[i - 1] = ReadMatches(*ctx.matches_file, query, images[i]);
+    if (!matches_file || !HasMatches(*matches_file, query, images[i])) continue;
+    verified[i - 1] = ReadMatches(*matches_file, query, images[i]);
+    // Matches index the keypoints they were made from: others (another extraction) would
+    // import arbitrary correspondences.
+    const std::vector<int32_t>& m = verified[i - 1]->matches0;
+    if (static_cast<int>(m.size()) != features[0].size() ||
+        std::any_of(m.begin(), m.end(), [&](int32_t k) { return k >= features[i].size(); }))
+      throw FormatError(matches_file->path(),
+                        "the matches of " + query + " and " + images[i] +
+                            " do not fit their features (" + std::to_string(m.size()) + " for " +
+                            std::to_string(features[0].size()) +
+                            " query keypoints): made from other features files?");
   }
   LocalMatchOptions matching;
   matching.match = options.match;
@@ -191,7 +204,7 @@ nlohmann::json ReconstructOne(const Context& ctx, const std::string& query) {
     problem.files.push_back((i == 0 ? query_root : db_root) / images[i]);
     problem.poses.push_back(i == 0 ? std::nullopt : ctx.database.at(images[i]).pose);
   }
-  const LocalSfmResult result = ReconstructLocalProblem(problem, ctx.sfm);
+  const LocalSfmResult result = ReconstructLocalProblem(problem, sfm);
   if (!result.mapper_attempts.empty()) {
     nlohmann::json attempts = nlohmann::json::array();
     for (const MapperAttempt& a : result.mapper_attempts)
@@ -237,6 +250,36 @@ nlohmann::json ReconstructOne(const Context& ctx, const std::string& query) {
   return finish(status, message);
 }
 
+// The statuses that other database features can change: the selection, the anchor and the
+// camera do not depend on them.
+bool FeaturesCanChange(const std::string& status) {
+  return status == "not_registered" || status == "no_query_matches" ||
+         status == "reconstruction_failed" || status == "colmap_error";
+}
+
+// ReconstructOne with --database-features; where that registers no query and
+// --view-synthesis-features is given, again with those (a retry's record replaces the first
+// where it registers the query). Either way the record's "view_synthesis" holds the retry's
+// status, the first attempt's and the retry's seconds.
+nlohmann::json ReconstructWithRetry(const Context& ctx, const std::string& query) {
+  nlohmann::json rec = ReconstructOne(ctx, query, *ctx.db_file, ctx.matches_file.get(), ctx.sfm);
+  const std::string first = rec.at("status").get<std::string>();
+  if (!ctx.view_synthesis_file || !FeaturesCanChange(first)) return rec;
+  LocalSfmOptions sfm = ctx.sfm;
+  sfm.workspace_tag = "-vs";
+  nlohmann::json retry = ReconstructOne(ctx, query, *ctx.view_synthesis_file, nullptr, sfm);
+  const nlohmann::json note = {{"first_status", first},
+                               {"status", retry.at("status")},
+                               {"first_seconds", rec.at("seconds").at("total")},
+                               {"seconds", retry.at("seconds").at("total")}};
+  nlohmann::json& kept = retry.at("status") == "registered" ? retry : rec;
+  kept["view_synthesis"] = note;
+  // The record's seconds are the query's: both attempts.
+  kept["seconds"]["total"] =
+      note.at("first_seconds").get<double>() + note.at("seconds").get<double>();
+  return kept;
+}
+
 }  // namespace
 
 const NameTable<LocalReconstructVariant>& LocalReconstructVariants() {
@@ -254,6 +297,9 @@ void LocalReconstructOptions::Check() const {
               "--dataset, --pairs, --query-features, --database-features, --anchor-poses and "
               "--output are required");
   if (variant == LocalReconstructVariant::kRgbd) rgbd.Check();
+  CheckOption(view_synthesis_features.empty() || variant == LocalReconstructVariant::kSfm ||
+                  variant == LocalReconstructVariant::kSfmInit,
+              "--view-synthesis-features goes with --variant sfm or sfm-init");
   CheckOption((variant == LocalReconstructVariant::kGlobal) == !model.empty(),
               "--model (vloc-triangulate's global model) goes with --variant global, and only "
               "with it");
@@ -338,6 +384,10 @@ void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
   app.add_option("--database-features", o->database_features, "database local features")
       ->required();
   app.add_option("--matches", o->matches, "verified query matches (vloc-rerank)");
+  app.add_option("--view-synthesis-features", o->view_synthesis_features,
+                 "sfm, sfm-init: database features of affine-simulated views (chunklet-sift): "
+                 "where a query registers with none of --database-features, its local problem "
+                 "is rebuilt with these");
   app.add_option("--anchor-poses", o->anchor_poses, "SR or NN poses: where to look")->required();
   app.add_option("--output,-o", o->output, "local models (JSON lines)")->required();
   AddNamedOption(app, "--variant", &o->variant, LocalReconstructVariants(),
@@ -493,6 +543,9 @@ int RunLocalReconstruct(LocalReconstructOptions options, const nlohmann::json& r
       std::make_unique<H5File>(OpenFeatureFile(options.database_features, kLocalFeaturesFormat));
   if (!options.matches.empty())
     c.matches_file = std::make_unique<H5File>(OpenFeatureFile(options.matches, kMatchesFormat));
+  if (!options.view_synthesis_features.empty())
+    c.view_synthesis_file = std::make_unique<H5File>(
+        OpenFeatureFile(options.view_synthesis_features, kLocalFeaturesFormat));
   for (const RetrievalPair& p : ReadPairs(options.pairs))
     c.shortlists[p.query].push_back(p.database);
   for (const NamedPose& p : ReadPoses(options.anchor_poses)) c.anchors[p.name] = p.cam_from_world;
@@ -517,8 +570,13 @@ int RunLocalReconstruct(LocalReconstructOptions options, const nlohmann::json& r
   Progress progress("local-reconstruct", todo.size());
   std::map<std::string, int> status_counts;
   std::map<std::string, double> phase_totals;
+  int view_synthesis_retries = 0, view_synthesis_registered = 0;
   for (const std::string& q : todo) {
-    const nlohmann::json rec = ReconstructOne(c, q);
+    const nlohmann::json rec = ReconstructWithRetry(c, q);
+    if (rec.contains("view_synthesis")) {
+      ++view_synthesis_retries;
+      if (rec.at("status") == "registered") ++view_synthesis_registered;
+    }
     status_counts[rec.at("status").get<std::string>()]++;
     for (const auto& [phase, s] : rec.at("seconds").items()) phase_totals[phase] += s.get<double>();
     out.Append(rec);
@@ -537,6 +595,11 @@ int RunLocalReconstruct(LocalReconstructOptions options, const nlohmann::json& r
   provenance.SetCount("queries", static_cast<int64_t>(queries.size()));
   provenance.SetCount("computed", static_cast<int64_t>(todo.size()));
   for (const auto& [status, n] : status_counts) provenance.SetCount("queries_" + status, n);
+  if (c.view_synthesis_file) {
+    provenance.AddInput(options.view_synthesis_features);
+    provenance.SetCount("view_synthesis_retries", view_synthesis_retries);
+    provenance.SetCount("view_synthesis_registered", view_synthesis_registered);
+  }
   for (const auto& [phase, s] : phase_totals) provenance.AddPhaseSeconds(phase, s);
   provenance.WriteFor(output);
   VLOC_LOG(Info) << queries.size() << " queries: " << status_counts["registered"] << " registered; "

@@ -39,9 +39,14 @@
 //  4. record the local model: the query's pose if registered (with its observations and
 //     reprojection error), the registered database cameras, and the time of each phase
 //     (import, matching, reconstruction). Workspaces are temporary (--keep-workspace).
+//  5. (sfm, sfm-init, with --view-synthesis-features) a query that 2-4 did not register is
+//     matched and reconstructed again with database features of affine-simulated views
+//     (vloc-extract --feature chunklet-sift; thesis Sec. 2.3), which match under the strong
+//     viewpoint changes of queries looking across a street the database photos look along.
 //
 // Reads:  --dataset, --pairs (vloc-rerank's re-ranked shortlist), --query-features,
-//         --database-features, --matches (vloc-rerank), --anchor-poses (SR or NN poses).
+//         --database-features, --matches (vloc-rerank), --anchor-poses (SR or NN poses),
+//         --view-synthesis-features (optional).
 // Writes: --output local models (vloc.local_models JSON lines; docs/FORMATS.md), per shard,
 //         with provenance. vloc-geo-register turns them into poses, with the fallback.
 // Resumable: queries already in the output (or its .partial) are skipped.
@@ -76,6 +81,11 @@ struct LocalReconstructOptions {
   std::filesystem::path query_features;
   std::filesystem::path database_features;
   std::filesystem::path matches;  // verified query-database matches (vloc-rerank)
+  // sfm, sfm-init: database features of affine-simulated views (vloc-extract --feature
+  // chunklet-sift; thesis Sec. 2.3). Where the local problem registers no query with
+  // --database-features, it is matched and reconstructed again with these (rerank's matches,
+  // which index the other features, not reused); the record says so ("view_synthesis").
+  std::filesystem::path view_synthesis_features;
   std::filesystem::path anchor_poses;
   std::filesystem::path output;
   LocalReconstructVariant variant = LocalReconstructVariant::kSfmInit;

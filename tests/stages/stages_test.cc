@@ -221,6 +221,23 @@ void CheckMahalanobisRerank(const Chain& c) {
       EXPECT_EQ(ReadDescriptorVariation(f, n).size(), features.size());
     }
   }
+  // Without the variation (the street pipeline's chunklets, Euclidean matching): ordinary
+  // local features, refused by the Mahalanobis reader. A few images, the tiny preset.
+  ASSERT_EQ(Extract(with({"--config", Preset("extract-chunklet-sift", "tiny"), "--dataset",
+                          c.dataset, "--no-chunklet-variation", "--shard", "0/60", "-o",
+                          c.out("chunklets-plain.h5")})),
+            0);
+  {
+    const H5File f =
+        OpenFeatureFile(c.out("chunklets-plain.shard-0-of-60.h5"), kLocalFeaturesFormat);
+    const std::vector<std::string> names = ListLocalFeatureImages(f);
+    ASSERT_GE(names.size(), 1u);
+    for (const std::string& n : names) {
+      EXPECT_GT(ReadLocalFeatures(f, n).size(), 0) << n;
+      EXPECT_FALSE(HasDescriptorVariation(f, n)) << n;
+      EXPECT_THROW(ReadDescriptorVariation(f, n), FormatError) << n;
+    }
+  }
   ASSERT_EQ(RunWith(AddTrainOptions, RunTrain,
                     {"--dataset", c.dataset, "--type", "rca", "--features",
                      c.out("chunklet-mapping.h5"), "-o", c.out("rca.h5")}),
@@ -493,6 +510,74 @@ void CheckP3pRegistrarAndGeoRegistration(const Chain& c) {
     if (preset == "colmap") EXPECT_GE(accurate, 1) << "model_aligner: " << from_models;
     if (preset == "5dof") EXPECT_GE(from_models, 1) << "5dof registered no model";
   }
+}
+
+// --view-synthesis-features: a query that registers with none of --database-features is
+// reconstructed again with the other features. Here the first features are starved (20
+// keypoints per database image, so no query registers) and the retry gets the full SIFT file
+// (the mechanism does not depend on the features being chunklets). Matches made from other
+// features are refused.
+void CheckViewSynthesisRetry(const Chain& c) {
+  {
+    const H5File full = OpenFeatureFile(c.out("sift-mapping.h5"), kLocalFeaturesFormat);
+    H5File starved =
+        OpenFeatureFile(c.out("starved-mapping.h5"), kLocalFeaturesFormat, H5File::Mode::kCreate);
+    for (const std::string& name : ListLocalFeatureImages(full)) {
+      LocalFeatures f = ReadLocalFeatures(full, name);
+      const int k = std::min(20, f.size());
+      f.keypoints = f.keypoints.topRows(k).eval();
+      f.descriptors = f.descriptors.leftCols(k).eval();
+      if (f.scores.size()) f.scores = f.scores.head(k).eval();
+      if (f.scales.size()) f.scales = f.scales.head(k).eval();
+      if (f.orientations.size()) f.orientations = f.orientations.head(k).eval();
+      WriteLocalFeatures(starved, name, f);
+    }
+  }
+  std::vector<std::string> args = {"--config",
+                                   Preset("local-reconstruct", "sfm-init-gps-vs"),
+                                   "--dataset",
+                                   c.dataset,
+                                   "--pairs",
+                                   c.out("rerank.txt"),
+                                   "--query-features",
+                                   c.out("sift-query.h5"),
+                                   "--database-features",
+                                   c.out("starved-mapping.h5"),
+                                   "--anchor-poses",
+                                   c.out("rerank.sr.txt"),
+                                   "--workspace-root",
+                                   c.dir.path().string(),
+                                   "-o",
+                                   c.out("lr-starved.jsonl")};
+  ASSERT_EQ(RunWith(AddLocalReconstructOptions, RunLocalReconstruct, args), 0);
+  for (const nlohmann::json& m : ReadJsonLines(c.out("lr-starved.jsonl"), kLocalModelsFormat))
+    EXPECT_NE(m.at("status"), "registered") << m.dump();
+  args.back() = c.out("lr-retried.jsonl");  // -o comes last; options go in front of it
+  args.insert(args.begin(), {"--view-synthesis-features", c.out("sift-mapping.h5")});
+  ASSERT_EQ(RunWith(AddLocalReconstructOptions, RunLocalReconstruct, args), 0);
+  int registered = 0;
+  for (const nlohmann::json& m : ReadJsonLines(c.out("lr-retried.jsonl"), kLocalModelsFormat)) {
+    if (m.at("status") == "too_few_images") continue;
+    ASSERT_TRUE(m.contains("view_synthesis")) << m.dump();
+    const nlohmann::json& retry = m.at("view_synthesis");
+    EXPECT_NE(retry.at("first_status"), "registered");
+    EXPECT_EQ(m.at("status"),
+              retry.at("status") == "registered" ? "registered" : retry.at("first_status"));
+    EXPECT_NEAR(m.at("seconds").at("total").get<double>(),
+                retry.at("first_seconds").get<double>() + retry.at("seconds").get<double>(), 1e-6);
+    registered += m.at("status") == "registered";
+  }
+  EXPECT_GE(registered, 1);
+  const nlohmann::json prov = ReadProvenance(ProvenancePath(c.out("lr-retried.jsonl")));
+  EXPECT_EQ(prov.at("counts").at("view_synthesis_registered").get<int>(), registered);
+
+  // Bad input: rerank's matches index the full features, not the starved ones; the retry
+  // option belongs to the SfM variants.
+  args.back() = c.out("lr-mismatched.jsonl");
+  args.insert(args.begin(), {"--matches", c.out("rerank.matches.h5")});
+  EXPECT_THROW(RunWith(AddLocalReconstructOptions, RunLocalReconstruct, args), FormatError);
+  args.insert(args.begin(), {"--variant", "rgbd"});
+  EXPECT_THROW(RunWith(AddLocalReconstructOptions, RunLocalReconstruct, args), UsageError);
 }
 
 // SfM init. on GPS-noisy database poses: the poses fixed against adjusted (sfm-init-gps).
@@ -906,6 +991,7 @@ TEST(Stages, OutdoorChain) {
   ASSERT_NO_FATAL_FAILURE(CheckConvert(c));
   ASSERT_NO_FATAL_FAILURE(CheckLocalReconstructAndGeoRegister(c));
   ASSERT_NO_FATAL_FAILURE(CheckP3pRegistrarAndGeoRegistration(c));
+  ASSERT_NO_FATAL_FAILURE(CheckViewSynthesisRetry(c));
   ASSERT_NO_FATAL_FAILURE(CheckNoisyDatabasePoses(c));
   ASSERT_NO_FATAL_FAILURE(CheckAccelerometerGravity(c));
   ASSERT_NO_FATAL_FAILURE(CheckGlobalModel(c));
