@@ -5,7 +5,8 @@
 # table, then the street targets (street_summary.py): the share of queries localized through a
 # local model, their median 2D error against the database GPS noise, and how many local models
 # have the right shape.
-#   bash bench/localize/street.sh [OUT=out]        (about 25 minutes on 2 cores)
+#   bash bench/localize/street.sh [OUT=out]        (about 40 minutes on 2 cores; 1.9 GB of
+#   chunklets for SR-SfM-init-gps-vs)
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
 out="${1:-out}"
