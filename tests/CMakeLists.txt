@@ -19,7 +19,7 @@ vloc_cli_test(cli.slurm cli/slurm_cli_test.sh)
 set_tests_properties(cli.slurm PROPERTIES SKIP_RETURN_CODE 77)
 
 # In-process tests of every Run<Stage> on micro datasets (tests/support/micro_dataset.h).
-vloc_test(vloc_stages_test SOURCES stages/stages_test.cc
+vloc_test(vloc_stages_test SOURCES stages/stages_test.cc stages/local_reconstruct_checks.cc
   DEPS vloc_stage_extract vloc_stage_train vloc_stage_retrieve vloc_stage_rerank
        vloc_stage_local_reconstruct vloc_stage_geo_register vloc_stage_evaluate
        vloc_stage_verify vloc_stage_merge vloc_stage_export vloc_stage_convert vloc_stage_synth
