@@ -28,9 +28,13 @@
 namespace vloc::stage_tests {
 namespace {
 
-// vloc-local-reconstruct with a preset on the chain's re-ranked shortlist and matches.
+// vloc-local-reconstruct with a preset on the chain's re-ranked shortlist and (unless
+// `with_matches` is false) its verified matches; the database features are the chain's file
+// `database_features`.
 int LocalReconstruct(const Chain& c, const std::string& preset, const std::string& output,
-                     const std::vector<std::string>& extra, const std::string& dataset = "") {
+                     const std::vector<std::string>& extra, const std::string& dataset = "",
+                     const std::string& database_features = "sift-mapping.h5",
+                     bool with_matches = true) {
   std::vector<std::string> args = {"--config",
                                    Preset("local-reconstruct", preset),
                                    "--dataset",
@@ -40,15 +44,14 @@ int LocalReconstruct(const Chain& c, const std::string& preset, const std::strin
                                    "--query-features",
                                    c.out("sift-query.h5"),
                                    "--database-features",
-                                   c.out("sift-mapping.h5"),
-                                   "--matches",
-                                   c.out("rerank.matches.h5"),
+                                   c.out(database_features),
                                    "--anchor-poses",
                                    c.out("rerank.sr.txt"),
                                    "--workspace-root",
                                    c.dir.path().string(),
                                    "-o",
                                    c.out(output)};
+  if (with_matches) args.insert(args.end(), {"--matches", c.out("rerank.matches.h5")});
   args.insert(args.end(), extra.begin(), extra.end());
   return RunWith(AddLocalReconstructOptions, RunLocalReconstruct, args);
 }
@@ -200,28 +203,17 @@ void CheckViewSynthesisRetry(const Chain& c) {
       WriteLocalFeatures(starved, name, f);
     }
   }
-  std::vector<std::string> args = {"--config",
-                                   Preset("local-reconstruct", "sfm-init-gps-vs"),
-                                   "--dataset",
-                                   c.dataset,
-                                   "--pairs",
-                                   c.out("rerank.txt"),
-                                   "--query-features",
-                                   c.out("sift-query.h5"),
-                                   "--database-features",
-                                   c.out("starved-mapping.h5"),
-                                   "--anchor-poses",
-                                   c.out("rerank.sr.txt"),
-                                   "--workspace-root",
-                                   c.dir.path().string(),
-                                   "-o",
-                                   c.out("lr-starved.jsonl")};
-  ASSERT_EQ(RunWith(AddLocalReconstructOptions, RunLocalReconstruct, args), 0);
+  auto starved = [&](const std::string& output, const std::vector<std::string>& extra,
+                     bool with_matches = false) {
+    return LocalReconstruct(c, "sfm-init-gps-vs", output, extra, "", "starved-mapping.h5",
+                            with_matches);
+  };
+  ASSERT_EQ(starved("lr-starved.jsonl", {}), 0);
   for (const nlohmann::json& m : ReadJsonLines(c.out("lr-starved.jsonl"), kLocalModelsFormat))
     EXPECT_NE(m.at("status"), "registered") << m.dump();
-  args.back() = c.out("lr-retried.jsonl");  // -o comes last; options go in front of it
-  args.insert(args.begin(), {"--view-synthesis-features", c.out("sift-mapping.h5")});
-  ASSERT_EQ(RunWith(AddLocalReconstructOptions, RunLocalReconstruct, args), 0);
+  const std::vector<std::string> with_retry = {"--view-synthesis-features",
+                                               c.out("sift-mapping.h5")};
+  ASSERT_EQ(starved("lr-retried.jsonl", with_retry), 0);
   int registered = 0;
   for (const nlohmann::json& m : ReadJsonLines(c.out("lr-retried.jsonl"), kLocalModelsFormat)) {
     if (m.at("status") == "too_few_images") continue;
@@ -240,11 +232,10 @@ void CheckViewSynthesisRetry(const Chain& c) {
 
   // Bad input: rerank's matches index the full features, not the starved ones; the retry
   // option belongs to the SfM variants.
-  args.back() = c.out("lr-mismatched.jsonl");
-  args.insert(args.begin(), {"--matches", c.out("rerank.matches.h5")});
-  EXPECT_THROW(RunWith(AddLocalReconstructOptions, RunLocalReconstruct, args), FormatError);
-  args.insert(args.begin(), {"--variant", "rgbd"});
-  EXPECT_THROW(RunWith(AddLocalReconstructOptions, RunLocalReconstruct, args), UsageError);
+  EXPECT_THROW(starved("lr-mismatched.jsonl", with_retry, true), FormatError);
+  std::vector<std::string> rgbd = with_retry;
+  rgbd.insert(rgbd.end(), {"--variant", "rgbd"});
+  EXPECT_THROW(starved("lr-mismatched.jsonl", rgbd, true), UsageError);
 }
 
 // SfM init. on GPS-noisy database poses: the poses fixed against adjusted (sfm-init-gps).
