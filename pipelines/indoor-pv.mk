@@ -3,17 +3,28 @@
 # indoor-dense for the DensePE row beside it: PIPELINES="indoor-sparse indoor-dense indoor-pv".
 # The variants of Sec. 4.4 are indoor-pnv (normals), indoor-semantic (+S) and indoor-graph
 # (the scan graph). DensePV-rel ranks the same renderings against each other
-# (configs/verify/densepv-rel.toml, docs/INDOOR.md).
+# (configs/verify/densepv-rel.toml), DensePV-q75 scores them by the upper quartile of their
+# cells (configs/verify/densepv-q75.toml; both vloc's, docs/INDOOR.md).
 include pipelines/indoor.mk
 METHODS += DensePV=$(RUN)/indoor-dense/verify-pv.txt
 METHODS += DensePV-rel=$(RUN)/indoor-dense/verify-pv-rel.txt
-# The SparsePE candidates verified the same way (SparsePE-PV-rel).
+# DensePV scored by the upper quartile of its cells instead of the median
+# (configs/verify/densepv-q75.toml, docs/INDOOR.md).
+METHODS += DensePV-q75=$(RUN)/indoor-dense/verify-pv-q75.txt
+$(eval $(call verify_rule,pv-q75,densepv-q75,))
+# The SparsePE candidates verified the same ways (SparsePE-PV, SparsePE-PV-rel).
+METHODS += SparsePE-PV=$(RUN)/indoor-sparse/verify-pv.txt
 METHODS += SparsePE-PV-rel=$(RUN)/indoor-sparse/verify-pv-rel.txt
-$(RUN)/indoor-sparse/verify-pv-rel.txt $(RUN)/indoor-sparse/verify-pv-rel.details.jsonl &: \
-    $(RUN)/indoor-sparse/lr-rgbd.jsonl $(VLOC_VERIFY) configs/verify/densepv-rel.toml
-	rm -rf $(RUN)/indoor-sparse/verify-pv-rel.*
-	$(VLOC_VERIFY) --config configs/verify/densepv-rel.toml $(DATASET_FLAGS) \
-	  --candidates $(RUN)/indoor-sparse/lr-rgbd.jsonl -o $(RUN)/indoor-sparse/verify-pv-rel.txt
+# sparse_verify_rule(V, preset): the SparsePE candidates verified by configs/verify/<preset>.
+define sparse_verify_rule
+$(RUN)/indoor-sparse/verify-$(1).txt $(RUN)/indoor-sparse/verify-$(1).details.jsonl &: \
+    $(RUN)/indoor-sparse/lr-rgbd.jsonl $(VLOC_VERIFY) configs/verify/$(2).toml
+	rm -rf $(RUN)/indoor-sparse/verify-$(1).*
+	$(VLOC_VERIFY) --config configs/verify/$(2).toml $(DATASET_FLAGS) \
+	  --candidates $(RUN)/indoor-sparse/lr-rgbd.jsonl -o $(RUN)/indoor-sparse/verify-$(1).txt
+endef
+$(eval $(call sparse_verify_rule,pv,densepv))
+$(eval $(call sparse_verify_rule,pv-rel,densepv-rel))
 # The same with the top-20 re-ranked images posed instead of the thesis's top-10 (more for the
 # verification to choose from: docs/INDOOR.md): DensePE-20 is their most-inliers pose.
 METHODS += DensePE-20=$(RUN)/indoor-dense/lr-rgbd-20.poses.txt

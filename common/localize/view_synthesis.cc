@@ -40,6 +40,7 @@ void ViewSynthesisOptions::Check() const {
               "--pv-stride-px must be >= 1 and --pv-width-px a multiple of 8");
   CheckOption(min_coverage >= 0 && min_coverage <= 1, "--min-coverage must be in [0, 1]");
   CheckOption(min_cells >= 1, "--min-cells must be >= 1");
+  CheckOption(quantile >= 0 && quantile <= 1, "--pv-quantile must be in [0, 1]");
   CheckOption(normal_window >= 3 && normal_window % 2 == 1, "--normal-window must be odd, >= 3");
   CheckOption(max_ignored >= 0 && max_ignored <= 1, "--max-ignored must be in [0, 1]");
   CheckOption(!relative || score == VerificationScore::kDensePv,
@@ -309,10 +310,13 @@ cv::Mat NonZeroMask(const cv::Mat& normals) {
   return mask;
 }
 
-double Median(std::vector<double> values) {
+// The q-quantile (the value at rank floor(q * (n - 1) + 0.5)); q = 0.5 is the median.
+double QuantileOf(std::vector<double> values, double q) {
   if (values.empty()) return 0;
-  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
-  return values[values.size() / 2];
+  const size_t k = std::min(values.size() - 1,
+                            static_cast<size_t>(q * static_cast<double>(values.size() - 1) + 0.5));
+  std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(k), values.end());
+  return values[k];
 }
 
 }  // namespace
@@ -426,10 +430,10 @@ VerificationScores ScoreRendering(const QueryView& query, const Rendering& rende
   s.cells = static_cast<int>(pv.size());
   s.normal_cells = static_cast<int>(nv.size());
   if (s.cells >= options.min_cells) {
-    s.densepv = Median(pv);
-    s.densepnv = Median(pnv);
+    s.densepv = QuantileOf(pv, options.quantile);
+    s.densepnv = QuantileOf(pnv, options.quantile);
   }
-  if (s.normal_cells >= options.min_cells) s.densenv = Median(nv);
+  if (s.normal_cells >= options.min_cells) s.densenv = QuantileOf(nv, options.quantile);
   switch (options.score) {
     case VerificationScore::kDensePv:
       s.score = s.densepv;

@@ -81,6 +81,8 @@ struct ViewSynthesisOptions {
   // Rank the candidates of a query by RelativeDensePv instead of their own DensePV (densepv
   // only; vloc's, not the thesis's: docs/INDOOR.md, "Relative DensePV").
   bool relative = false;
+  // The cells' similarities are summed up by this quantile (0.5: the thesis's median).
+  double quantile = 0.5;
   VerificationScore score = VerificationScore::kDensePv;
   LiftOptions lift;
 

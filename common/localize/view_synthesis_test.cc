@@ -95,6 +95,27 @@ TEST(ViewSynthesis, DensePvPrefersTheTruePose) {
   EXPECT_TRUE(none.Empty(o));
 }
 
+TEST(ViewSynthesis, DensePvQuantileOrdersTheScores) {
+  // The same rendering scored by the median (the default), a lower and an upper quantile of
+  // its cells' similarities: the scores are ordered as the quantiles are.
+  const Camera camera = Camera::CreatePinhole(160, 120, 150, 150, 80, 60);
+  const cv::Mat rgb = Texture(160, 120);
+  const ColouredPoints points = PlanePoints(camera, 3.0, rgb);
+  const Rigid3d off(Eigen::Quaterniond(Eigen::AngleAxisd(0.01, Eigen::Vector3d::UnitY())),
+                    Eigen::Vector3d(0.05, 0, 0));
+  ViewSynthesisOptions o;
+  const Rendering r = RenderPoints(points, camera, off, o);
+  const double median = ScoreRendering({rgb, {}, {}}, r, o).score;
+  o.quantile = 0.25;
+  const double low = ScoreRendering({rgb, {}, {}}, r, o).score;
+  o.quantile = 0.75;
+  const double high = ScoreRendering({rgb, {}, {}}, r, o).score;
+  EXPECT_LT(low, median);
+  EXPECT_LT(median, high);
+  o.quantile = 1.5;
+  EXPECT_THROW(o.Check(), UsageError);
+}
+
 // A wall at z = 3 m and a floor at y = 1 m (camera frame, y down) seen from the origin: every
 // pixel's point, its colour from `rgb` and its exact normal (facing the camera); the exact
 // normal map of the view.

@@ -435,6 +435,10 @@ void AddVerifyOptions(CLI::App& app, VerifyStageOptions* o) {
   app.add_option("--pv-contrast-query-only", s.contrast_in_query_only,
                  "--pv-contrast tests the query alone (true) or the query or the rendering (false)")
       ->capture_default_str();
+  app.add_option("--pv-quantile", s.quantile,
+                 "the quantile of the cells' similarities that scores a candidate (0.5: the "
+                 "thesis's median)")
+      ->capture_default_str();
   app.add_flag("--pv-relative,!--no-pv-relative", s.relative,
                "densepv: rank the candidates by their cells against the other candidates' "
                "(RelativeDensePv) instead of each alone");
