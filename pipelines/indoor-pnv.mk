@@ -5,3 +5,6 @@
 # similarity (DensePNV). Presets configs/verify/densenv.toml, densepnv.toml.
 include pipelines/indoor.mk
 METHODS += DenseNV=$(RUN)/indoor-dense/verify-nv.txt DensePNV=$(RUN)/indoor-dense/verify-pnv.txt
+# DensePNV scored by the upper quartile of its cells (vloc's: configs/verify/densepnv-q75.toml).
+METHODS += DensePNV-q75=$(RUN)/indoor-dense/verify-pnv-q75.txt
+$(eval $(call verify_rule,pnv-q75,densepnv-q75,normals))
