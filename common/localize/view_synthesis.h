@@ -28,7 +28,8 @@
 //      DenseNV  (Eq. 4.6): the median of S_N = n_query . n_render (Eq. 4.5), each the mean
 //               normal of the cell's region, over the cells with normals on both sides;
 //      DensePNV (Eqs. 4.7-4.8): the median of w S_D with w = (1 + max(0, S_N)) / 2, over the
-//               DensePV cells (w = 1/2 where a normal is missing).
+//               DensePV cells (w = 1/2 where a normal is missing);
+//    each median the `quantile` of the values where that is not 0.5 (vloc's option).
 //    "+S" (Sec. 4.4.2): cells whose region is more than `max_ignored` covered by ignored query
 //    pixels (people, transient objects) are not counted in any score.
 //    A candidate with fewer than `min_cells` DensePV cells (DenseNV: normal cells) scores 0
