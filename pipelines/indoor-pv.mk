@@ -15,16 +15,8 @@ $(eval $(call verify_rule,pv-q75,densepv-q75,))
 # The SparsePE candidates verified the same ways (SparsePE-PV, SparsePE-PV-rel).
 METHODS += SparsePE-PV=$(RUN)/indoor-sparse/verify-pv.txt
 METHODS += SparsePE-PV-rel=$(RUN)/indoor-sparse/verify-pv-rel.txt
-# sparse_verify_rule(V, preset): the SparsePE candidates verified by configs/verify/<preset>.
-define sparse_verify_rule
-$(RUN)/indoor-sparse/verify-$(1).txt $(RUN)/indoor-sparse/verify-$(1).details.jsonl &: \
-    $(RUN)/indoor-sparse/lr-rgbd.jsonl $(VLOC_VERIFY) configs/verify/$(2).toml
-	rm -rf $(RUN)/indoor-sparse/verify-$(1).*
-	$(VLOC_VERIFY) --config configs/verify/$(2).toml $(DATASET_FLAGS) \
-	  --candidates $(RUN)/indoor-sparse/lr-rgbd.jsonl -o $(RUN)/indoor-sparse/verify-$(1).txt
-endef
-$(eval $(call sparse_verify_rule,pv,densepv))
-$(eval $(call sparse_verify_rule,pv-rel,densepv-rel))
+$(eval $(call verify_rule,pv,densepv,,sparse))
+$(eval $(call verify_rule,pv-rel,densepv-rel,,sparse))
 # The same with the top-20 re-ranked images posed instead of the thesis's top-10 (more for the
 # verification to choose from: docs/INDOOR.md): DensePE-20 is their most-inliers pose.
 METHODS += DensePE-20=$(RUN)/indoor-dense/lr-rgbd-20.poses.txt

@@ -40,7 +40,7 @@ endef
 # Pose verification of the DensePE candidates (thesis Sec. 4.3.4, 4.4), one variant V per
 # preset configs/verify/<preset>.toml (pipelines/indoor-pv.mk, indoor-pnv.mk,
 # indoor-semantic.mk, indoor-graph.mk):
-#   indoor-dense/verify-V.txt (+ .details.jsonl, .pictures/)   vloc-verify
+#   indoor-<p>/verify-V.txt (+ .details.jsonl, dense: .pictures/)   vloc-verify
 #   scan-graph.json                     vloc-verify --build-scan-graph (Sec. 4.4.1), once
 # The query normal and label maps are read from QUERY_NORMALS and QUERY_LABELS (vloc-synth
 # writes them for its building; docs/FORMATS.md, "Normal and label maps").
@@ -48,15 +48,18 @@ QUERY_NORMALS ?= $(DATASET)/query/normals
 QUERY_LABELS ?= $(DATASET)/query/labels
 $(RUN)/scan-graph.json: $(DATASET_READY) $(VLOC_VERIFY)
 	$(VLOC_VERIFY) $(DATASET_FLAGS) --build-scan-graph $@
-# verify_rule(V, preset, inputs): inputs among "normals labels graph".
+# verify_rule(V, preset, inputs[, p]): the candidates of indoor-<p> (default dense) verified
+# into indoor-<p>/verify-V.*; inputs among "normals labels graph". Pictures for the dense
+# candidates only.
 define verify_rule
-$(RUN)/indoor-dense/verify-$(1).txt $(RUN)/indoor-dense/verify-$(1).details.jsonl &: \
-    $(RUN)/indoor-dense/lr-rgbd.jsonl $(VLOC_VERIFY) configs/verify/$(2).toml \
+$(RUN)/indoor-$(or $(4),dense)/verify-$(1).txt $(RUN)/indoor-$(or $(4),dense)/verify-$(1).details.jsonl &: \
+    $(RUN)/indoor-$(or $(4),dense)/lr-rgbd.jsonl $(VLOC_VERIFY) configs/verify/$(2).toml \
     $(if $(findstring graph,$(3)),$(RUN)/scan-graph.json)
-	rm -rf $(RUN)/indoor-dense/verify-$(1).*
+	rm -rf $(RUN)/indoor-$(or $(4),dense)/verify-$(1).*
 	$(VLOC_VERIFY) --config configs/verify/$(2).toml $(DATASET_FLAGS) \
-	  --candidates $(RUN)/indoor-dense/lr-rgbd.jsonl -o $(RUN)/indoor-dense/verify-$(1).txt \
-	  --pictures $(RUN)/indoor-dense/verify-$(1).pictures \
+	  --candidates $(RUN)/indoor-$(or $(4),dense)/lr-rgbd.jsonl \
+	  -o $(RUN)/indoor-$(or $(4),dense)/verify-$(1).txt \
+	  $(if $(filter-out dense,$(or $(4),dense)),,--pictures $(RUN)/indoor-dense/verify-$(1).pictures) \
 	  $(if $(findstring normals,$(3)),--query-normals $(QUERY_NORMALS)) \
 	  $(if $(findstring labels,$(3)),--query-labels $(QUERY_LABELS)) \
 	  $(if $(findstring graph,$(3)),--scan-graph $(RUN)/scan-graph.json)

@@ -310,7 +310,9 @@ cv::Mat NonZeroMask(const cv::Mat& normals) {
   return mask;
 }
 
-// The q-quantile (the value at rank floor(q * (n - 1) + 0.5)); q = 0.5 is the median.
+// The q-quantile as an order statistic (the value at rank floor(q * (n - 1) + 0.5)): q = 0.5 is
+// the upper median the scores always used. Not eval's Quantile, which interpolates (and which
+// this layer does not depend on).
 double QuantileOf(std::vector<double> values, double q) {
   if (values.empty()) return 0;
   const size_t k = std::min(values.size() - 1,
