@@ -4,7 +4,8 @@
 # without the scan graph) on the small synthetic building through Makefile.eval (generated if
 # absent), then the per-query time of each stage, the candidate oracle (best of the top-10)
 # beside the chosen pose, the share of queries whose shortlists hold an image that sees them
-# (retrieval top-100 against the re-ranked top-10), and per verification variant its cost and rendered coverage.
+# (retrieval top-100 against the re-ranked top-10), per verification variant its cost and
+# rendered coverage, and how precise the sparse and dense correspondences are at the true pose.
 #   bash bench/localize/indoor.sh [DATASET=data/building-small] [OUT=out]
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
@@ -60,3 +61,21 @@ for details in sorted(glob.glob(d + "/verify-*.details.jsonl")):
     print("%-16s %8.2f %12.3f %8.1f%% %9.2f %8d" % (variant, prov["wall_seconds"] / max(1, len(records)),
           per_cand, 100 * cover, scans, prov["peak_rss_bytes"] / 2**20))
 PY
+echo
+echo "== correspondence precision: PnP inliers of the candidates at the query's place, projected"
+echo "   at the true query pose (the pipelines' shortlists and presets, rerun with --correspondences)"
+corr="$run/correspondences"
+for p in sparse dense; do
+  f=$([[ $p == sparse ]] && echo sift || echo dense)
+  if [[ ! -f "$corr/$p.jsonl" ]]; then
+    rm -rf "$corr/$p" "$corr/$p.jsonl"*
+    build/stages/local_reconstruct/vloc-local-reconstruct --config configs/local-reconstruct/rgbd-$p.toml \
+      --dataset "$dataset" --pairs "$run/indoor-$p/rerank.txt" --query-features "$run/$f-query.h5" \
+      --database-features "$run/$f-mapping.h5" --anchor-poses "$run/indoor-$p/rerank.sr.txt" \
+      -o "$corr/$p.jsonl" --correspondences "$corr/$p" --log-level warning
+  fi
+done
+abs() { [[ $1 == /* ]] && echo "$1" || echo "$root/$1"; }
+c="$(abs "$corr")"
+(cd bench/localize && /usr/bin/python3 correspondence_error.py "$(abs "$dataset")" \
+  SparsePE="$c/sparse,$c/sparse.jsonl" DensePE="$c/dense,$c/dense.jsonl")

@@ -1,8 +1,11 @@
 #include "common/localize/rgbd_localize.h"
 
+#include <cstdio>
+
 #include <opencv2/imgproc.hpp>
 
 #include "common/io/text_artifacts.h"
+#include "common/util/atomic_file.h"
 #include "common/util/error.h"
 #include "common/util/resources.h"
 
@@ -85,6 +88,7 @@ PoseCandidate EstimateCandidatePose(const MatchView& query, const Camera& query_
     points3d.push_back(*world);
     c.query_points.push_back(q);
     c.database_points.push_back(d);
+    c.world_points.push_back(*world);
   }
   c.lifted = static_cast<int>(points2d.size());
   c.matching_seconds = timer.Seconds();
@@ -118,11 +122,40 @@ int BestCandidate(const std::vector<PoseCandidate>& candidates) {
   return best;
 }
 
-std::string MatchPictureName(const std::string& query) {
+namespace {
+
+std::string FlatName(const std::string& query, const std::string& extension) {
   std::string name = query;
   for (char& c : name)
     if (c == '/' || c == '\\') c = '_';
-  return name.substr(0, name.find_last_of('.')) + ".jpg";
+  return name.substr(0, name.find_last_of('.')) + extension;
+}
+
+}  // namespace
+
+std::string MatchPictureName(const std::string& query) { return FlatName(query, ".jpg"); }
+
+std::string CorrespondencesName(const std::string& query) { return FlatName(query, ".txt"); }
+
+void WriteCorrespondences(const std::filesystem::path& path, const std::string& query,
+                          const std::vector<PoseCandidate>& candidates) {
+  WriteTextFileAtomic(path, [&](std::ostream& out) {
+    out << "# vloc format: vloc.correspondences 1\n"
+        << "# query: " << query << "\n"
+        << "# database_image, query_x, query_y, database_x, database_y, world_x, world_y, "
+           "world_z, inlier\n";
+    char line[256];
+    for (const PoseCandidate& c : candidates) {
+      for (size_t i = 0; i < c.world_points.size(); ++i) {
+        const bool inlier = i < c.inlier_mask.size() && c.inlier_mask[i];
+        std::snprintf(line, sizeof(line), ", %.3f, %.3f, %.3f, %.3f, %.6f, %.6f, %.6f, %d\n",
+                      c.query_points[i].x(), c.query_points[i].y(), c.database_points[i].x(),
+                      c.database_points[i].y(), c.world_points[i].x(), c.world_points[i].y(),
+                      c.world_points[i].z(), inlier ? 1 : 0);
+        out << c.image << line;
+      }
+    }
+  });
 }
 
 cv::Mat MatchPicture(const cv::Mat& query_rgb, const cv::Mat& database_rgb,

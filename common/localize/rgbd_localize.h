@@ -15,6 +15,7 @@
 //           level is the features given (vloc-extract --feature dense-sift), the fine level is
 //           computed from the images.
 
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -72,8 +73,10 @@ struct PoseCandidate {
   Rigid3d cam_from_world;
   double matching_seconds = 0, pnp_seconds = 0;
   // Correspondences kept for pictures and verification: query keypoint, database keypoint
-  // (hloc pixels), and whether PnP counted it as an inlier.
+  // (hloc pixels), the database keypoint lifted to the world, and whether PnP counted it as an
+  // inlier.
   std::vector<Eigen::Vector2d> query_points, database_points;
+  std::vector<Eigen::Vector3d> world_points;
   std::vector<char> inlier_mask;
 
   bool usable() const { return status == "ok"; }
@@ -97,5 +100,15 @@ cv::Mat MatchPicture(const cv::Mat& query_rgb, const cv::Mat& database_rgb,
                      const PoseCandidate& candidate);
 // The file name of a query's match picture: the image key with '/' replaced by '_', .jpg.
 std::string MatchPictureName(const std::string& query);
+
+// Every candidate's lifted correspondences of one query as a text artifact (vloc.correspondences
+// 1, docs/FORMATS.md): the query's name in the header, then comma-separated lines of the database
+// image, the query and database keypoints (hloc pixels), the world point and 1 / 0 for a PnP
+// inlier. For measuring a matcher against exact ground truth
+// (bench/localize/correspondence_error.py). Written atomically.
+void WriteCorrespondences(const std::filesystem::path& path, const std::string& query,
+                          const std::vector<PoseCandidate>& candidates);
+// Its file name: the image key with '/' replaced by '_', .txt.
+std::string CorrespondencesName(const std::string& query);
 
 }  // namespace vloc

@@ -413,6 +413,9 @@ void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
   app.add_option("--poses", o->poses, "rgbd: best poses (default <output stem>.poses.txt)");
   app.add_option("--match-pictures", o->match_pictures,
                  "rgbd: folder for a picture of the chosen candidate's matches per query");
+  app.add_option("--correspondences", o->correspondences,
+                 "rgbd: folder for every candidate's lifted correspondences, a text file per "
+                 "query (bench/localize/correspondence_error.py)");
   AddNamedOption(app, "--matcher", &o->rgbd.matcher, RgbdMatcherNames(),
                  "rgbd: local features with mutual NN, or coarse-to-fine dense RootSIFT");
   app.add_option("--pose-candidates", o->rgbd.candidates,

@@ -102,6 +102,9 @@ struct LocalReconstructOptions {
   // rgbd: a folder for one match picture per localized query (MatchPicture of the chosen
   // candidate; vloc-evaluate shows those of its examples). Empty: none.
   std::filesystem::path match_pictures;
+  // rgbd: a folder for every candidate's lifted correspondences, one file per query
+  // (WriteCorrespondences, vloc.correspondences). Empty: none.
+  std::filesystem::path correspondences;
   // rgbd dense: a user's network gives both levels instead of dense RootSIFT
   // (common/localize/dense_network.h): the model file, its coarse and fine output layers, and
   // its input preprocessing (default: the image at its own size).

@@ -126,6 +126,10 @@ nlohmann::json LocalizeQuery(const RgbdContext& ctx, const std::string& query) {
   rec["candidates"] = list;
   const int best = BestCandidate(candidates);
   std::string status;
+  if (!candidates.empty() && !options.correspondences.empty()) {
+    fs::create_directories(options.correspondences);
+    WriteCorrespondences(options.correspondences / CorrespondencesName(query), query, candidates);
+  }
   if (best >= 0 && !options.match_pictures.empty()) {
     fs::create_directories(options.match_pictures);
     WriteImage(options.match_pictures / MatchPictureName(query),

@@ -104,12 +104,40 @@ for p in sparse dense; do
     fail "$p easy case: not every query localized by its candidates"
 done
 
+# --correspondences: every candidate's lifted correspondences, one file per query, whose inlier
+# flags agree with the candidates' inlier counts; against the exact poses of the easy case the
+# inliers of the query's own database image lie on their true projections.
+S="$WORK/out/selfquery-tiny"
+expect_exit 0 "$LR" --config "$SRC/configs/local-reconstruct/rgbd-sparse.toml" \
+  --dataset "$WORK/data/selfquery" --pairs "$S/indoor-sparse/rerank.txt" \
+  --query-features "$S/sift-query.h5" --database-features "$S/sift-mapping.h5" \
+  --anchor-poses "$S/indoor-sparse/rerank.sr.txt" -o "$WORK/corr/lr.jsonl" \
+  --correspondences "$WORK/corr/c"
+CHECKS=$((CHECKS + 1))
+[[ $(ls "$WORK/corr/c" | wc -l) == 6 ]] || fail "correspondences: 6 files"
+/usr/bin/python3 - "$WORK/corr/lr.jsonl" "$WORK/corr/c" <<'PY' || fail "correspondences: inlier flags"
+import json, os, sys
+records = [json.loads(l) for l in open(sys.argv[1])][1:]
+for r in records:
+    name = r["name"].replace("/", "_").rsplit(".", 1)[0] + ".txt"
+    lines = [l for l in open(os.path.join(sys.argv[2], name)) if not l.startswith("#")]
+    for c in r["candidates"]:
+        flags = [l.split(",")[-1].strip() for l in lines if l.split(",")[0] == c["image"]]
+        assert len(flags) == c["lifted"], (r["name"], c["image"], len(flags), c["lifted"])
+        assert flags.count("1") == c["inliers"], (r["name"], c["image"])
+PY
+CHECKS=$((CHECKS + 1))
+(cd "$SRC/bench/localize" && /usr/bin/python3 correspondence_error.py "$WORK/data/selfquery" \
+  SparsePE="$WORK/corr/c,$WORK/corr/lr.jsonl") > "$WORK/corr/table.txt" ||
+  fail "correspondence_error.py failed"
+awk '$1 == "SparsePE" && $2 >= 6 && $4 < 0.5 && $7 < 0.05 {ok = 1} END {exit !ok}' \
+  "$WORK/corr/table.txt" || fail "correspondences: easy case not exact: $(cat "$WORK/corr/table.txt")"
+
 # DensePE with a user's network (a tiny two-output ONNX model the test builds): coarse level
 # extracted, fine level computed by local-reconstruct; the easy case is localized exactly.
 EXTRACT="$BIN/extract/vloc-extract"
 RERANK="$BIN/rerank/vloc-rerank"
 /usr/bin/python3 "$SRC/tests/support/make_tiny_dense_onnx.py" "$WORK/dense.onnx"
-S="$WORK/out/selfquery-tiny"
 for part in mapping query; do
   expect_exit 0 "$EXTRACT" --dataset "$WORK/data/selfquery" --part $part --feature dense-net \
     --model "$WORK/dense.onnx" --dense-layer coarse -o "$WORK/net/$part.h5"
