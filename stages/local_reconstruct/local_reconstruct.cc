@@ -300,6 +300,9 @@ void LocalReconstructOptions::Check() const {
   CheckOption(view_synthesis_features.empty() || variant == LocalReconstructVariant::kSfm ||
                   variant == LocalReconstructVariant::kSfmInit,
               "--view-synthesis-features goes with --variant sfm or sfm-init");
+  CheckOption((match_pictures.empty() && correspondences.empty()) ||
+                  variant == LocalReconstructVariant::kRgbd,
+              "--match-pictures and --correspondences need --variant rgbd");
   CheckOption((variant == LocalReconstructVariant::kGlobal) == !model.empty(),
               "--model (vloc-triangulate's global model) goes with --variant global, and only "
               "with it");

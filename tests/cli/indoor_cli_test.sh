@@ -253,4 +253,6 @@ expect_exit 2 "$LR" "${ARGS[@]}" --dataset "$WORK/data/selfquery" -o "$WORK/x.js
   --matcher fancy
 expect_exit 2 "$LR" "${ARGS[@]}" --dataset "$WORK/data/selfquery" -o "$WORK/x.jsonl" \
   --pnp-solver p4p
+expect_exit 2 "$LR" "${ARGS[@]}" --dataset "$WORK/data/selfquery" -o "$WORK/x.jsonl" \
+  --variant sfm --correspondences "$WORK/x-corr"
 finish
