@@ -48,16 +48,16 @@ QUERY_NORMALS ?= $(DATASET)/query/normals
 QUERY_LABELS ?= $(DATASET)/query/labels
 $(RUN)/scan-graph.json: $(DATASET_READY) $(VLOC_VERIFY)
 	$(VLOC_VERIFY) $(DATASET_FLAGS) --build-scan-graph $@
-# verify_rule(V, preset, inputs[, p]): the candidates of indoor-<p> (default dense) verified
-# into indoor-<p>/verify-V.*; inputs among "normals labels graph". Pictures for the dense
-# candidates only.
+# verify_rule(V, preset, inputs[, p[, c]]): the candidates indoor-<p>/<c>.jsonl (default
+# indoor-dense/lr-rgbd.jsonl) verified into indoor-<p>/verify-V.*; inputs among "normals labels
+# graph". Pictures for the dense candidates only.
 define verify_rule
 $(RUN)/indoor-$(or $(4),dense)/verify-$(1).txt $(RUN)/indoor-$(or $(4),dense)/verify-$(1).details.jsonl &: \
-    $(RUN)/indoor-$(or $(4),dense)/lr-rgbd.jsonl $(VLOC_VERIFY) configs/verify/$(2).toml \
+    $(RUN)/indoor-$(or $(4),dense)/$(or $(5),lr-rgbd).jsonl $(VLOC_VERIFY) configs/verify/$(2).toml \
     $(if $(findstring graph,$(3)),$(RUN)/scan-graph.json)
 	rm -rf $(RUN)/indoor-$(or $(4),dense)/verify-$(1).*
 	$(VLOC_VERIFY) --config configs/verify/$(2).toml $(DATASET_FLAGS) \
-	  --candidates $(RUN)/indoor-$(or $(4),dense)/lr-rgbd.jsonl \
+	  --candidates $(RUN)/indoor-$(or $(4),dense)/$(or $(5),lr-rgbd).jsonl \
 	  -o $(RUN)/indoor-$(or $(4),dense)/verify-$(1).txt \
 	  $(if $(filter-out dense,$(or $(4),dense)),,--pictures $(RUN)/indoor-dense/verify-$(1).pictures) \
 	  $(if $(findstring normals,$(3)),--query-normals $(QUERY_NORMALS)) \

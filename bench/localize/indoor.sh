@@ -12,13 +12,13 @@ root="$(cd "$(dirname "$0")/../.." && pwd)"
 dataset="${1:-data/building-small}"
 out="${2:-out}"
 cd "$root"
-make -f Makefile.eval DATASET="$dataset" OUT="$out" PIPELINES="indoor-sparse indoor-dense indoor-pv indoor-pnv indoor-semantic indoor-graph"
+make -f Makefile.eval DATASET="$dataset" OUT="$out" PIPELINES="indoor-sparse indoor-dense indoor-pv indoor-pnv indoor-semantic indoor-graph indoor-warp"
 run="$out/$(basename "$dataset")-default"
 echo
 echo "== candidates: chosen (most PnP inliers) vs oracle (some usable candidate), at 10 deg"
 /usr/bin/python3 bench/localize/candidates_oracle.py "$dataset/ground_truth/query_poses.txt" \
   SparsePE="$run/indoor-sparse/lr-rgbd.jsonl" DensePE="$run/indoor-dense/lr-rgbd.jsonl" \
-  DensePE-20="$run/indoor-dense/lr-rgbd-20.jsonl"
+  DensePE-20="$run/indoor-dense/lr-rgbd-20.jsonl" DensePE-warp="$run/indoor-dense/lr-rgbd-warp.jsonl"
 echo
 echo "== where queries are lost: a database image that sees the query among the first K"
 /usr/bin/python3 bench/localize/indoor_overlap.py "$dataset" \
@@ -26,18 +26,18 @@ echo "== where queries are lost: a database image that sees the query among the 
   rerank-dense="$run/indoor-dense/rerank.txt"
 echo
 echo "== online seconds per query (wall, 2 threads): rerank + rgbd pose estimation"
-for p in sparse dense; do
-  /usr/bin/python3 - "$run/indoor-$p" "$p" <<'PY'
+for p in sparse dense dense-warp; do
+  /usr/bin/python3 - "$run/indoor-${p%-warp}" "$p" <<'PY'
 import json, sys
 d, p = sys.argv[1], sys.argv[2]
 def prov(f):
     with open(f) as fh:
         return json.load(fh)
 r = prov(d + "/rerank.txt.prov.json")
-l = prov(d + "/lr-rgbd.jsonl.prov.json")
+l = prov(d + ("/lr-rgbd-warp.jsonl.prov.json" if p.endswith("-warp") else "/lr-rgbd.jsonl.prov.json"))
 n = l["counts"]["queries"]
 rw, lw = r["wall_seconds"] / n, l["wall_seconds"] / n
-print("%-7s rerank %.3f s + pose %.3f s = %.3f s per query; peak %d MB / %d MB"
+print("%-10s rerank %.3f s + pose %.3f s = %.3f s per query; peak %d MB / %d MB"
       % (p, rw, lw, rw + lw, r["peak_rss_bytes"] / 2**20, l["peak_rss_bytes"] / 2**20))
 PY
 done

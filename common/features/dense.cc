@@ -69,62 +69,83 @@ void DenseSiftOptions::Check() const {
               "dense SIFT max image side must be 0 or >= 32");
 }
 
-namespace {
-
-// The descriptors of every region width over the grid of the (resized) image, with the grid
-// points (pixel indices of the extraction image) that passed the contrast threshold.
-DescriptorMatrix ComputeDense(const cv::Mat& gray, const DenseSiftOptions& options,
-                              std::vector<Eigen::Vector2i>* positions) {
+DenseSiftField::DenseSiftField(const cv::Mat& gray, int region_width_px)
+    : bin_(region_width_px / 4), rows_(gray.rows), cols_(gray.cols) {
   if (gray.type() != CV_8UC1 || gray.empty())
     throw Error("dense SIFT needs a non-empty 8-bit grey image");
-  const double factor = DownscaleFactor(gray.cols, gray.rows, options.max_image_side);
-  cv::Mat resized = gray;
-  if (factor < 1.0) cv::resize(gray, resized, cv::Size(), factor, factor, cv::INTER_AREA);
+  CheckOption(region_width_px >= 8 && region_width_px % 8 == 0,
+              "dense SIFT region widths must be multiples of 8 px (even bin sizes)");
   cv::Mat image;
-  resized.convertTo(image, CV_32F, 1.0 / 255);
-  std::vector<float> values;  // descriptors, 128 floats each
-  for (int width : options.region_widths_px) {
-    const int bin = width / 4;
-    const std::vector<cv::Mat> planes = BinnedOrientationPlanes(image, bin);
-    float window[4];
+  gray.convertTo(image, CV_32F, 1.0 / 255);
+  planes_ = BinnedOrientationPlanes(image, bin_);
+  for (int i = 0; i < 4; ++i) {
+    const double offset = (i - 1.5) / 2.0;  // bin centre in units of the window sigma (2 bins)
+    window_[i] = static_cast<float>(std::exp(-0.5 * offset * offset));
+  }
+}
+
+bool DenseSiftField::Inside(int x, int y) const {
+  const int margin = 2 * bin_;
+  return x >= margin && y >= margin && x + margin <= cols_ && y + margin <= rows_;
+}
+
+bool DenseSiftField::Describe(int x, int y, double contrast_threshold, float* out) const {
+  if (!DescribeSift(x, y, contrast_threshold, out)) return false;
+  double l1 = 0;  // RootSIFT (RootSiftInPlace): L1, square root
+  for (int k = 0; k < 128; ++k) l1 += out[k];
+  for (int k = 0; k < 128; ++k) out[k] = static_cast<float>(std::sqrt(out[k] / l1));
+  return true;
+}
+
+bool DenseSiftField::DescribeSift(int x, int y, double contrast_threshold, float* d) const {
+  if (!Inside(x, y)) return false;
+  double sum = 0;
+  for (int j = 0; j < 4; ++j) {
+    const int by = std::min(rows_ - 1, y + (2 * j - 3) * bin_ / 2);
     for (int i = 0; i < 4; ++i) {
-      const double offset = (i - 1.5) / 2.0;  // bin centre in units of the window sigma (2 bins)
-      window[i] = static_cast<float>(std::exp(-0.5 * offset * offset));
-    }
-    const int margin = 2 * bin;
-    for (int y = margin; y + margin <= image.rows; y += options.stride_px) {
-      for (int x = margin; x + margin <= image.cols; x += options.stride_px) {
-        float d[128];
-        double sum = 0;
-        for (int j = 0; j < 4; ++j) {
-          const int by = std::min(image.rows - 1, y + (2 * j - 3) * bin / 2);
-          for (int i = 0; i < 4; ++i) {
-            const int bx = std::min(image.cols - 1, x + (2 * i - 3) * bin / 2);
-            const float w = window[i] * window[j];
-            for (int k = 0; k < kOrientations; ++k) {
-              const float v = w * planes[k].at<float>(by, bx);
-              d[(j * 4 + i) * kOrientations + k] = v;
-              sum += v;
-            }
-          }
-        }
-        // Mean gradient magnitude over the region (each bin holds ~bin^2 pixels' energy).
-        if (sum / (16.0 * bin * bin) < options.contrast_threshold || !(sum > 0)) continue;
-        // SIFT normalization: L2, clamp 0.2, L2.
-        double norm = 0;
-        for (float v : d) norm += v * v;
-        norm = std::sqrt(norm);
-        double norm2 = 0;
-        for (float& v : d) {
-          v = std::min(0.2f, static_cast<float>(v / norm));
-          norm2 += v * v;
-        }
-        norm2 = std::sqrt(norm2);
-        for (float v : d) values.push_back(static_cast<float>(v / norm2));
-        if (positions) positions->emplace_back(x, y);
+      const int bx = std::min(cols_ - 1, x + (2 * i - 3) * bin_ / 2);
+      const float w = window_[i] * window_[j];
+      for (int k = 0; k < kOrientations; ++k) {
+        const float v = w * planes_[k].at<float>(by, bx);
+        d[(j * 4 + i) * kOrientations + k] = v;
+        sum += v;
       }
     }
   }
+  // Mean gradient magnitude over the region (each bin holds ~bin^2 pixels' energy).
+  if (sum / (16.0 * bin_ * bin_) < contrast_threshold || !(sum > 0)) return false;
+  // SIFT normalization: L2, clamp 0.2, L2.
+  double norm = 0;
+  for (int k = 0; k < 128; ++k) norm += d[k] * d[k];
+  norm = std::sqrt(norm);
+  double norm2 = 0;
+  for (int k = 0; k < 128; ++k) {
+    d[k] = std::min(0.2f, static_cast<float>(d[k] / norm));
+    norm2 += d[k] * d[k];
+  }
+  norm2 = std::sqrt(norm2);
+  for (int k = 0; k < 128; ++k) d[k] = static_cast<float>(d[k] / norm2);
+  return true;
+}
+
+namespace {
+
+// The SIFT-normalized descriptors of a field's grid (step `stride`, starting half a region in)
+// that pass the contrast threshold, appended with their grid points.
+void DescribeGrid(const DenseSiftField& field, int stride, double contrast_threshold,
+                  std::vector<float>* values, std::vector<Eigen::Vector2i>* positions) {
+  const int margin = field.region_width_px() / 2;
+  float d[128];
+  for (int y = margin; y + margin <= field.rows(); y += stride) {
+    for (int x = margin; x + margin <= field.cols(); x += stride) {
+      if (!field.DescribeSift(x, y, contrast_threshold, d)) continue;
+      values->insert(values->end(), d, d + 128);
+      if (positions) positions->emplace_back(x, y);
+    }
+  }
+}
+
+DescriptorMatrix RootSiftMatrix(const std::vector<float>& values) {
   const Eigen::Index n = static_cast<Eigen::Index>(values.size() / 128);
   DescriptorMatrix out =
       Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor>>(
@@ -133,33 +154,50 @@ DescriptorMatrix ComputeDense(const cv::Mat& gray, const DenseSiftOptions& optio
   return out;
 }
 
+// The descriptors of every region width over the grid of the (resized) image.
+DescriptorMatrix ComputeDense(const cv::Mat& gray, const DenseSiftOptions& options) {
+  if (gray.type() != CV_8UC1 || gray.empty())
+    throw Error("dense SIFT needs a non-empty 8-bit grey image");
+  const double factor = DownscaleFactor(gray.cols, gray.rows, options.max_image_side);
+  cv::Mat resized = gray;
+  if (factor < 1.0) cv::resize(gray, resized, cv::Size(), factor, factor, cv::INTER_AREA);
+  std::vector<float> values;  // descriptors, 128 floats each
+  for (int width : options.region_widths_px)
+    DescribeGrid(DenseSiftField(resized, width), options.stride_px, options.contrast_threshold,
+                 &values, nullptr);
+  return RootSiftMatrix(values);
+}
+
 }  // namespace
 
 DescriptorMatrix DenseRootSift(const cv::Mat& gray, const DenseSiftOptions& options) {
-  return ComputeDense(gray, options, nullptr);
+  return ComputeDense(gray, options);
 }
 
 LocalFeatures DenseRootSiftFeatures(const cv::Mat& gray, int stride_px, int region_width_px,
                                     double contrast_threshold) {
-  DenseSiftOptions options;
-  options.contrast_threshold = contrast_threshold;
-  options.stride_px = stride_px;
-  options.region_widths_px = {region_width_px};
-  options.max_image_side = 0;
-  options.Check();
+  return DenseRootSiftFeatures(DenseSiftField(gray, region_width_px), stride_px,
+                               contrast_threshold);
+}
+
+LocalFeatures DenseRootSiftFeatures(const DenseSiftField& field, int stride_px,
+                                    double contrast_threshold) {
+  CheckOption(stride_px >= 1, "dense SIFT stride must be >= 1 px");
+  std::vector<float> values;
   std::vector<Eigen::Vector2i> positions;
+  DescribeGrid(field, stride_px, contrast_threshold, &values, &positions);
   LocalFeatures f;
-  f.descriptors = ComputeDense(gray, options, &positions);
-  f.keypoints.resize(static_cast<Eigen::Index>(positions.size()), 2);
-  f.scales.resize(static_cast<Eigen::Index>(positions.size()));
-  f.scores = Eigen::VectorXf::Ones(static_cast<Eigen::Index>(positions.size()));
-  for (size_t i = 0; i < positions.size(); ++i) {
-    f.keypoints(static_cast<Eigen::Index>(i), 0) = static_cast<float>(positions[i].x());
-    f.keypoints(static_cast<Eigen::Index>(i), 1) = static_cast<float>(positions[i].y());
-    f.scales(static_cast<Eigen::Index>(i)) = static_cast<float>(region_width_px) / 4;
+  f.descriptors = RootSiftMatrix(values);
+  const Eigen::Index n = static_cast<Eigen::Index>(positions.size());
+  f.keypoints.resize(n, 2);
+  f.scales = Eigen::VectorXf::Constant(n, static_cast<float>(field.region_width_px()) / 4);
+  f.scores = Eigen::VectorXf::Ones(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    f.keypoints(i, 0) = static_cast<float>(positions[static_cast<size_t>(i)].x());
+    f.keypoints(i, 1) = static_cast<float>(positions[static_cast<size_t>(i)].y());
   }
-  f.image_width = gray.cols;
-  f.image_height = gray.rows;
+  f.image_width = field.cols();
+  f.image_height = field.rows();
   return f;
 }
 

@@ -34,6 +34,30 @@ struct DenseSiftOptions {
   void Check() const;
 };
 
+// Dense RootSIFT of one region width at any pixel of an image: the orientation planes computed
+// once, a descriptor sampled from them at any pixel (x, y) (hloc pixels) whose region lies inside
+// the image. At the grid points of DenseRootSift / DenseRootSiftFeatures it is their descriptor
+// (they are computed with it); at every pixel it searches a warped database image for a query
+// cell's best position (rgbd_localize.h, refinement by warping).
+class DenseSiftField {
+ public:
+  DenseSiftField(const cv::Mat& gray, int region_width_px);  // 8-bit grey, own resolution
+  // False if the region leaves the image or its mean gradient is below `contrast_threshold`.
+  bool Describe(int x, int y, double contrast_threshold, float* out) const;
+  // The same before RootSIFT (SIFT-normalized), as DenseRootSift stores it before rooting.
+  bool DescribeSift(int x, int y, double contrast_threshold, float* out) const;
+  bool Inside(int x, int y) const;
+  int region_width_px() const { return 4 * bin_; }
+  int rows() const { return rows_; }
+  int cols() const { return cols_; }
+
+ private:
+  std::vector<cv::Mat> planes_;
+  int bin_;
+  float window_[4];
+  int rows_, cols_;
+};
+
 // D x M RootSIFT descriptors (D = 128), for all region widths, row-major over the grid.
 DescriptorMatrix DenseRootSift(const cv::Mat& gray, const DenseSiftOptions& options);
 
@@ -45,6 +69,9 @@ DescriptorMatrix DenseRootSift(const cv::Mat& gray, const DenseSiftOptions& opti
 // The grid starts at x = y = region_width / 2. Used for dense matching indoors (thesis
 // Sec. 4.3.3, common/localize/dense_match.h).
 LocalFeatures DenseRootSiftFeatures(const cv::Mat& gray, int stride_px, int region_width_px,
+                                    double contrast_threshold = 5e-5);
+// The same from a field already computed (its region width).
+LocalFeatures DenseRootSiftFeatures(const DenseSiftField& field, int stride_px,
                                     double contrast_threshold = 5e-5);
 
 }  // namespace vloc

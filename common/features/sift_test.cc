@@ -156,6 +156,26 @@ TEST(DenseSift, ShiftedImageGivesShiftedDescriptors) {
   }
 }
 
+TEST(DenseSift, FieldDescribesTheGridAndEveryPixel) {
+  // The field gives the grid's descriptors at the grid points, unit RootSIFT anywhere inside,
+  // and nothing where the region leaves the image.
+  const cv::Mat image = Texture(160, 120, 6);
+  const DenseSiftField field(image, 16);
+  const LocalFeatures grid = DenseRootSiftFeatures(image, 4, 16);
+  ASSERT_GT(grid.size(), 100);
+  float d[128];
+  for (Eigen::Index i = 0; i < grid.size(); i += 37) {
+    ASSERT_TRUE(field.Describe(static_cast<int>(grid.keypoints(i, 0)),
+                               static_cast<int>(grid.keypoints(i, 1)), 5e-5, d));
+    const Eigen::VectorXf at = Eigen::Map<const Eigen::VectorXf>(d, 128);
+    EXPECT_LT((at - Eigen::VectorXf(grid.descriptors.col(i))).norm(), 1e-5) << i;
+  }
+  ASSERT_TRUE(field.Describe(41, 37, 5e-5, d));
+  EXPECT_NEAR(Eigen::Map<const Eigen::VectorXf>(d, 128).squaredNorm(), 1.0f, 1e-4);
+  EXPECT_FALSE(field.Describe(7, 60, 5e-5, d));    // x < 8: the region leaves the image
+  EXPECT_FALSE(field.Describe(80, 113, 5e-5, d));  // y + 8 > 120
+}
+
 TEST(DenseSift, EdgeEnergyIsInTheGradientOrientation) {
   cv::Mat edge(64, 64, CV_8UC1, cv::Scalar(40));
   edge(cv::Rect(32, 0, 32, 64)).setTo(220);  // vertical step: gradient along +x

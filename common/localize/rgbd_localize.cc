@@ -1,9 +1,13 @@
 #include "common/localize/rgbd_localize.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <limits>
 
 #include <opencv2/imgproc.hpp>
 
+#include "common/features/dense.h"
 #include "common/io/text_artifacts.h"
 #include "common/util/atomic_file.h"
 #include "common/util/error.h"
@@ -26,6 +30,9 @@ void RgbdLocalizeOptions::Check() const {
   dense.Check();
   lift.Check();
   pnp.Check();
+  CheckOption(warp_rounds >= 0 && warp_rounds <= 5, "--dense-warp-rounds must be in 0..5");
+  CheckOption(warp_radius_px >= 2 && warp_radius_px <= 16,
+              "--dense-warp-radius-px must be in 2..16");
 }
 
 nlohmann::json PoseCandidate::ToJson() const {
@@ -36,7 +43,12 @@ nlohmann::json PoseCandidate::ToJson() const {
                       {"lifted", lifted},
                       {"inliers", inliers},
                       {"seconds", {{"matching", matching_seconds}, {"pnp", pnp_seconds}}}};
+  if (warp_seconds > 0) j["seconds"]["warp"] = warp_seconds;
   if (coarse_matches > 0) j["coarse_matches"] = coarse_matches;
+  if (warp_rounds > 0)
+    j["warp"] = {{"rounds", warp_rounds},
+                 {"inliers", warp_inliers},
+                 {"correspondences", static_cast<int>(world_points.size())}};
   if (!message.empty()) j["message"] = message;
   if (status == "ok" || status == "weak") {
     j["cam_from_world"] = PoseToJson(cam_from_world);
@@ -44,6 +56,124 @@ nlohmann::json PoseCandidate::ToJson() const {
   }
   return j;
 }
+
+namespace {
+
+// The database image seen from the query camera at `query_from_world`: each pixel with depth
+// lifted to the world and splatted into the query image as a square of its projected size
+// (nearest surface wins), carrying its grey value and world point. `holes` is 255 where no
+// pixel landed.
+struct WarpedView {
+  cv::Mat gray;   // CV_8UC1
+  cv::Mat world;  // CV_32FC3
+  cv::Mat holes;  // CV_8UC1
+};
+
+WarpedView WarpIntoQuery(const RgbdImage& db, const cv::Mat& db_gray, const Camera& query_camera,
+                         const Rigid3d& query_from_world, const LiftOptions& lift) {
+  WarpedView w;
+  const int width = query_camera.width, height = query_camera.height;
+  w.gray = cv::Mat(height, width, CV_8UC1, cv::Scalar(0));
+  w.world = cv::Mat(height, width, CV_32FC3, cv::Scalar(0, 0, 0));
+  w.holes = cv::Mat(height, width, CV_8UC1, cv::Scalar(255));
+  cv::Mat zbuf(height, width, CV_32FC1, cv::Scalar(std::numeric_limits<float>::infinity()));
+  const Rigid3d world_from_db = db.cam_from_world.Inverse();
+  const double focal_ratio = query_camera.MeanFocal() / db.camera.MeanFocal();
+  for (int y = 0; y < db.depth.rows; ++y) {
+    const float* depth = db.depth.ptr<float>(y);
+    for (int x = 0; x < db.depth.cols; ++x) {
+      const float d = depth[x];
+      if (!std::isfinite(d) || d <= lift.min_depth_m ||
+          (lift.max_depth_m > 0 && d > lift.max_depth_m))
+        continue;
+      const Eigen::Vector3d world =
+          world_from_db * (db.camera.Unproject(Eigen::Vector2d(x + 0.5, y + 0.5)) * d);
+      const Eigen::Vector3d in_query = query_from_world * world;
+      if (in_query.z() <= 0) continue;
+      const auto pixel = query_camera.Project(in_query);
+      if (!pixel) continue;
+      const double side = std::max(1.0, focal_ratio * d / in_query.z());
+      const int x0 = static_cast<int>(std::floor(pixel->x() - 0.5 * side)),
+                y0 = static_cast<int>(std::floor(pixel->y() - 0.5 * side));
+      const int n = static_cast<int>(std::ceil(side));
+      const float z = static_cast<float>(in_query.z());
+      for (int v = std::max(0, y0); v < std::min(height, y0 + n); ++v) {
+        for (int u = std::max(0, x0); u < std::min(width, x0 + n); ++u) {
+          float& best = zbuf.at<float>(v, u);
+          if (z >= best) continue;
+          best = z;
+          w.gray.at<uchar>(v, u) = db_gray.at<uchar>(y, x);
+          w.world.at<cv::Vec3f>(v, u) =
+              cv::Vec3f(static_cast<float>(world.x()), static_cast<float>(world.y()),
+                        static_cast<float>(world.z()));
+          w.holes.at<uchar>(v, u) = 0;
+        }
+      }
+    }
+  }
+  return w;
+}
+
+// One round of refinement by warping (vloc's): the database image is warped into the query at
+// the candidate's pose, so that both are seen at the same scale and perspective; each query
+// fine cell is searched within +-radius px in the warp for the position of its most similar
+// dense RootSIFT (interior maxima only, regions without holes, a parabola to sub-pixel), and
+// the world point rendered there is its 3D correspondence. Fills points2d (query, hloc pixels)
+// and points3d.
+void WarpCorrespondences(const LocalFeatures& query_fine, const WarpedView& warp, int fine_width,
+                         int radius, double min_contrast, std::vector<Eigen::Vector2d>* points2d,
+                         std::vector<Eigen::Vector3d>* points3d) {
+  const DenseSiftField field(warp.gray, fine_width);
+  cv::Mat holes_integral;
+  cv::integral(warp.holes / 255, holes_integral, CV_32S);
+  const int half = fine_width / 2;
+  auto hole_free = [&](int x, int y) {
+    const int x0 = x - half, y0 = y - half, x1 = x + half, y1 = y + half;
+    if (x0 < 0 || y0 < 0 || x1 > warp.gray.cols || y1 > warp.gray.rows) return false;
+    return holes_integral.at<int>(y1, x1) - holes_integral.at<int>(y0, x1) -
+               holes_integral.at<int>(y1, x0) + holes_integral.at<int>(y0, x0) ==
+           0;
+  };
+  const int side = 2 * radius + 1;
+  std::vector<float> sim(static_cast<size_t>(side * side));
+  float d[128];
+  constexpr float kNone = -2;
+  for (Eigen::Index q = 0; q < query_fine.size(); ++q) {
+    const int xq = static_cast<int>(std::lround(query_fine.keypoints(q, 0))),
+              yq = static_cast<int>(std::lround(query_fine.keypoints(q, 1)));
+    const Eigen::VectorXf target = query_fine.descriptors.col(q);
+    for (int dy = -radius; dy <= radius; ++dy) {
+      for (int dx = -radius; dx <= radius; ++dx) {
+        float& s = sim[static_cast<size_t>((dy + radius) * side + dx + radius)];
+        s = kNone;
+        if (hole_free(xq + dx, yq + dy) && field.Describe(xq + dx, yq + dy, min_contrast, d))
+          s = Eigen::Map<const Eigen::VectorXf>(d, 128).dot(target);
+      }
+    }
+    auto at = [&](int dx, int dy) {
+      return sim[static_cast<size_t>((dy + radius) * side + dx + radius)];
+    };
+    int bx = 0, by = 0;
+    for (int dy = -radius; dy <= radius; ++dy)
+      for (int dx = -radius; dx <= radius; ++dx)
+        if (at(dx, dy) > at(bx, by)) bx = dx, by = dy;
+    if (at(bx, by) == kNone || std::abs(bx) == radius || std::abs(by) == radius) continue;
+    auto vertex = [](float minus, float centre, float plus) {
+      if (minus == kNone || plus == kNone) return 0.0;
+      const double curvature = minus - 2.0 * centre + plus;
+      return curvature < 0 ? std::clamp(0.5 * (minus - plus) / curvature, -0.5, 0.5) : 0.0;
+    };
+    const double ox = vertex(at(bx - 1, by), at(bx, by), at(bx + 1, by));
+    const double oy = vertex(at(bx, by - 1), at(bx, by), at(bx, by + 1));
+    const cv::Vec3f world = warp.world.at<cv::Vec3f>(yq + by, xq + bx);
+    // The query cell at (xq, yq) sees the warp at (xq + bx + ox, ...): the world point of the
+    // warp's pixel (xq + bx, yq + by) is seen at (xq - ox, yq - oy).
+    points2d->emplace_back(xq - ox, yq - oy);
+    points3d->emplace_back(world[0], world[1], world[2]);
+  }
+}
+
+}  // namespace
 
 PoseCandidate EstimateCandidatePose(const MatchView& query, const Camera& query_camera,
                                     const MatchView& database, const RgbdLoad& load,
@@ -104,6 +234,35 @@ PoseCandidate EstimateCandidatePose(const MatchView& query, const Camera& query_
   }
   c.cam_from_world = pose.cam_from_world;
   c.mean_error_px = pose.mean_error_px;
+  if (options.matcher == RgbdMatcher::kDense && !database.gray.empty() &&
+      pose.num_inliers >= options.min_inliers) {
+    const WallTimer warp_timer;
+    for (int round = 0; round < options.warp_rounds; ++round) {
+      const WarpedView warp =
+          WarpIntoQuery(rgbd, database.gray, query_camera, c.cam_from_world, options.lift);
+      std::vector<Eigen::Vector2d> warp2d;
+      std::vector<Eigen::Vector3d> warp3d;
+      WarpCorrespondences(query.fine, warp, options.dense.fine_width_px, options.warp_radius_px,
+                          options.dense.min_contrast, &warp2d, &warp3d);
+      std::vector<Eigen::Vector2d> normalized;
+      for (const Eigen::Vector2d& p : warp2d)
+        normalized.push_back(query_camera.CamFromImg(ColmapFromHlocPixel(p)));
+      const AbsolutePoseResult refined =
+          EstimateAbsolutePose(normalized, warp3d, query_camera.MeanFocal(), options.pnp);
+      if (refined.status != "ok" || refined.num_inliers < options.min_inliers) break;
+      c.cam_from_world = refined.cam_from_world;
+      c.mean_error_px = refined.mean_error_px;
+      c.warp_inliers = refined.num_inliers;
+      c.warp_rounds = round + 1;
+      if (round + 1 == options.warp_rounds) {  // the last round's correspondences are kept
+        c.query_points = warp2d;
+        c.world_points = warp3d;
+        c.database_points.assign(warp2d.size(), Eigen::Vector2d(-1, -1));
+        c.inlier_mask = refined.inliers;
+      }
+    }
+    c.warp_seconds = warp_timer.Seconds();
+  }
   c.status = pose.num_inliers >= options.min_inliers ? "ok" : "weak";
   if (c.status == "weak")
     c.message = std::to_string(pose.num_inliers) + " PnP inliers (< --min-pnp-inliers)";

@@ -14,6 +14,15 @@
 //   dense   coarse-to-fine mutual nearest neighbours on dense grids (dense_match.h): the coarse
 //           level is the features given (vloc-extract --feature dense-sift), the fine level is
 //           computed from the images.
+//
+// Refinement by warping (vloc's, `warp_rounds`; docs/INDOOR.md): dense fine matches pair two
+// 4 px grid points of images at different scales, so they are 2 px from the truth at the median
+// (SIFT's: 0.45 px). A candidate's pose is refined by warping the database image through its
+// depth into the query camera at that pose — the view synthesis of thesis Sec. 4.3.4, used for
+// matching as Sec. 2.3 synthesizes views to match under viewpoint change — so that query and
+// warp share scale and perspective; each query fine cell is searched at every pixel within
+// +-warp_radius_px of its position in the warp, and the world point rendered at the best one
+// is its correspondence for a new P3P-LO-RANSAC.
 
 #include <filesystem>
 #include <string>
@@ -42,6 +51,10 @@ struct RgbdLocalizeOptions {
   int min_inliers = 12;     // a candidate pose with fewer PnP inliers is "weak": not chosen
   MatchOptions match;       // sparse matcher (mutual NN, no ratio test: set by the stage)
   DenseMatchOptions dense;  // dense matcher
+  // Dense RootSIFT: rounds of refinement by warping (RefineByWarping; 0 = off), each searching
+  // +-warp_radius_px around every query cell.
+  int warp_rounds = 0;
+  int warp_radius_px = 4;
   LiftOptions lift;
   AbsolutePoseOptions pnp;
 
@@ -53,6 +66,7 @@ struct RgbdLocalizeOptions {
 struct MatchView {
   LocalFeatures features;
   LocalFeatures fine;  // dense only
+  cv::Mat gray;        // dense RootSIFT with warp refinement, database side: the image
 };
 
 // The outcome for one database image, as recorded in the pose-candidates artifact:
@@ -71,13 +85,19 @@ struct PoseCandidate {
   int inliers = 0;
   double mean_error_px = 0;
   Rigid3d cam_from_world;
-  double matching_seconds = 0, pnp_seconds = 0;
+  double matching_seconds = 0, pnp_seconds = 0, warp_seconds = 0;
   // Correspondences kept for pictures and verification: query keypoint, database keypoint
   // (hloc pixels), the database keypoint lifted to the world, and whether PnP counted it as an
   // inlier.
   std::vector<Eigen::Vector2d> query_points, database_points;
   std::vector<Eigen::Vector3d> world_points;
   std::vector<char> inlier_mask;
+  // Refinement by warping (RgbdLocalizeOptions::warp_rounds): the rounds that gave a pose, and
+  // the last one's inliers among its correspondences. `inliers` stays the first pass's (what
+  // the candidates are ranked by), `cam_from_world` and `mean_error_px` are the last round's,
+  // and the correspondences kept are the last round's (no database points: -1, -1).
+  int warp_rounds = 0;
+  int warp_inliers = 0;
 
   bool usable() const { return status == "ok"; }
   nlohmann::json ToJson() const;  // without the correspondences

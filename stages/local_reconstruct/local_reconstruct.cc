@@ -475,6 +475,13 @@ void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
                  "rgbd dense: fine search window half-size around a coarse match (0 = the coarse "
                  "stride)")
       ->capture_default_str();
+  app.add_option("--dense-warp-rounds", o->rgbd.warp_rounds,
+                 "rgbd dense RootSIFT: rounds of pose refinement with the database image warped "
+                 "into the query at the candidate's pose (0 = off)")
+      ->capture_default_str();
+  app.add_option("--dense-warp-radius-px", o->rgbd.warp_radius_px,
+                 "rgbd dense RootSIFT: search radius around each query cell in the warp, px")
+      ->capture_default_str();
   app.add_option("--dense-model", o->dense_model,
                  "rgbd dense: a network (ONNX, ...) whose two feature maps replace dense RootSIFT");
   app.add_option("--dense-layers", o->dense_layers, "rgbd dense: COARSE,FINE output layer names")

@@ -33,16 +33,19 @@ namespace fs = std::filesystem;
 
 // The dense levels of an image: with a network both levels from it, else the coarse level as
 // read (`view->features`) and the fine dense RootSIFT computed here.
-void DenseLevels(const fs::path& image, const DenseMatchOptions& dense, DenseNetworkPool* network,
-                 MatchView* view) {
+void DenseLevels(const fs::path& image, const RgbdLocalizeOptions& rgbd, DenseNetworkPool* network,
+                 bool database, MatchView* view) {
+  const DenseMatchOptions& dense = rgbd.dense;
   if (network) {
     std::vector<LocalFeatures> levels = network->Describe(ReadImage(image, ColorMode::kRgb));
     view->features = std::move(levels.at(0));
     view->fine = std::move(levels.at(1));
     return;
   }
-  view->fine = DenseRootSiftFeatures(ReadImage(image, ColorMode::kGray), dense.fine_stride_px,
-                                     dense.fine_width_px, dense.min_contrast);
+  cv::Mat gray = ReadImage(image, ColorMode::kGray);
+  view->fine =
+      DenseRootSiftFeatures(gray, dense.fine_stride_px, dense.fine_width_px, dense.min_contrast);
+  if (database && rgbd.warp_rounds > 0) view->gray = std::move(gray);
 }
 
 // Everything the per-query work reads, loaded once.
@@ -94,7 +97,7 @@ nlohmann::json LocalizeQuery(const RgbdContext& ctx, const std::string& query) {
     std::vector<MatchView> db_views(images.size());
     for (size_t i = 0; i < images.size(); ++i)  // HDF5 reads stay on this thread
       db_views[i].features = ReadLocalFeatures(db_file, images[i]);
-    if (dense) DenseLevels(query_images / query, rgbd.dense, network, &query_view);
+    if (dense) DenseLevels(query_images / query, rgbd, network, false, &query_view);
     // A network's fine matches are searched within one coarse cell unless told otherwise.
     if (network && rgbd.dense.fine_radius_px == 0 && query_view.features.size() > 0)
       rgbd_options.dense.fine_radius_px = query_view.features.scales(0);
@@ -105,21 +108,23 @@ nlohmann::json LocalizeQuery(const RgbdContext& ctx, const std::string& query) {
       const RgbdLoad load =
           LoadRgbdImage(dataset.mapping, dataset.MappingRoot(), images[i], rgbd.lift);
       if (dense && load.image)
-        DenseLevels(db_images / images[i], rgbd.dense, network, &db_views[i]);
+        DenseLevels(db_images / images[i], rgbd, network, true, &db_views[i]);
       load_seconds[i] = t.Seconds();
       candidates[i] = EstimateCandidatePose(query_view, *camera->second, db_views[i], load,
                                             images[i], i, rgbd_options);
     });
-    double matching = 0, pnp = 0, load = 0;
+    double matching = 0, pnp = 0, warp = 0, load = 0;
     for (size_t i = 0; i < candidates.size(); ++i) {
       matching += candidates[i].matching_seconds;
       pnp += candidates[i].pnp_seconds;
+      warp += candidates[i].warp_seconds;
       load += load_seconds[i];
     }
     // Thread-seconds summed over the candidates (the wall time is in "total").
     seconds["depth_and_fine_features"] = load;
     seconds["matching"] = matching;
     seconds["pnp"] = pnp;
+    if (rgbd.warp_rounds > 0) seconds["warp"] = warp;
   }
   nlohmann::json list = nlohmann::json::array();
   for (const PoseCandidate& c : candidates) list.push_back(c.ToJson());

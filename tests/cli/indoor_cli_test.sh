@@ -133,6 +133,25 @@ CHECKS=$((CHECKS + 1))
 awk '$1 == "SparsePE" && $2 >= 6 && $4 < 0.5 && $7 < 0.05 {ok = 1} END {exit !ok}' \
   "$WORK/corr/table.txt" || fail "correspondences: easy case not exact: $(cat "$WORK/corr/table.txt")"
 
+# DensePE refined by warping (rgbd-dense-warp.toml): the easy case stays exact, and every chosen
+# candidate records its warp rounds.
+expect_exit 0 "$LR" --config "$SRC/configs/local-reconstruct/rgbd-dense-warp.toml" \
+  --dataset "$WORK/data/selfquery" --pairs "$S/indoor-dense/rerank.txt" \
+  --query-features "$S/dense-query.h5" --database-features "$S/dense-mapping.h5" \
+  --anchor-poses "$S/indoor-dense/rerank.sr.txt" -o "$WORK/warp/lr.jsonl"
+expect_exit 0 "$BIN/evaluate/vloc-evaluate" --dataset "$WORK/data/selfquery" --thresholds indoor \
+  --method Warp="$WORK/warp/lr.poses.txt" -o "$WORK/warp/report"
+CHECKS=$((CHECKS + 1))
+awk -F, '$1 == "Warp" && $3 == 1 && $4 < 0.05 && $5 < 1.0' "$WORK/warp/report/errors.csv" |
+  wc -l | grep -qx 6 || fail "warp: easy case beyond 5 cm / 1 deg: $(cat "$WORK/warp/report/table.txt")"
+/usr/bin/python3 - "$WORK/warp/lr.jsonl" <<'PY' || fail "warp: rounds not recorded"
+import json, sys
+records = list(map(json.loads, open(sys.argv[1])))[1:]
+chosen = [r["candidates"][r["best"]] for r in records if "best" in r]
+assert len(chosen) == 6, len(chosen)
+assert all(c["warp"]["rounds"] >= 1 and c["warp"]["inliers"] >= 12 for c in chosen), chosen
+PY
+
 # DensePE with a user's network (a tiny two-output ONNX model the test builds): coarse level
 # extracted, fine level computed by local-reconstruct; the easy case is localized exactly.
 EXTRACT="$BIN/extract/vloc-extract"
