@@ -243,7 +243,8 @@ PoseCandidate EstimateCandidatePose(const MatchView& query, const Camera& query_
       std::vector<Eigen::Vector2d> warp2d;
       std::vector<Eigen::Vector3d> warp3d;
       // Later rounds start from a pose within a pixel or two: half the search radius.
-      const int radius = round == 0 ? options.warp_radius_px : std::max(2, options.warp_radius_px / 2);
+      const int radius =
+          round == 0 ? options.warp_radius_px : std::max(2, options.warp_radius_px / 2);
       WarpCorrespondences(query.fine, warp, options.dense.fine_width_px, radius,
                           options.dense.min_contrast, &warp2d, &warp3d);
       std::vector<Eigen::Vector2d> normalized;

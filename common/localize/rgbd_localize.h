@@ -21,8 +21,8 @@
 // depth into the query camera at that pose — the view synthesis of thesis Sec. 4.3.4, used for
 // matching as Sec. 2.3 synthesizes views to match under viewpoint change — so that query and
 // warp share scale and perspective; each query fine cell is searched at every pixel within
-// +-warp_radius_px of its position in the warp, and the world point rendered at the best one
-// is its correspondence for a new P3P-LO-RANSAC.
+// +-warp_radius_px of its position in the warp (half that, at least 2, in later rounds), and
+// the world point rendered at the best one is its correspondence for a new P3P-LO-RANSAC.
 
 #include <filesystem>
 #include <string>
@@ -51,8 +51,8 @@ struct RgbdLocalizeOptions {
   int min_inliers = 12;     // a candidate pose with fewer PnP inliers is "weak": not chosen
   MatchOptions match;       // sparse matcher (mutual NN, no ratio test: set by the stage)
   DenseMatchOptions dense;  // dense matcher
-  // Dense RootSIFT: rounds of refinement by warping (RefineByWarping; 0 = off), each searching
-  // +-warp_radius_px around every query cell.
+  // Dense RootSIFT: rounds of refinement by warping (0 = off), the first searching
+  // +-warp_radius_px around every query cell, later ones half that (at least 2).
   int warp_rounds = 0;
   int warp_radius_px = 4;
   LiftOptions lift;

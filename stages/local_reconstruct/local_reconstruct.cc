@@ -480,7 +480,8 @@ void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
                  "into the query at the candidate's pose (0 = off)")
       ->capture_default_str();
   app.add_option("--dense-warp-radius-px", o->rgbd.warp_radius_px,
-                 "rgbd dense RootSIFT: search radius around each query cell in the warp, px")
+                 "rgbd dense RootSIFT: search radius around each query cell in the warp, px "
+                 "(later rounds: half, at least 2)")
       ->capture_default_str();
   app.add_option("--dense-model", o->dense_model,
                  "rgbd dense: a network (ONNX, ...) whose two feature maps replace dense RootSIFT");
