@@ -59,6 +59,8 @@ nlohmann::json PoseCandidate::ToJson() const {
 
 namespace {
 
+constexpr double kWarpThresholdPx = 1.5;  // PnP inlier threshold of the warp rounds
+
 // The database image seen from the query camera at `query_from_world`: each pixel with depth
 // lifted to the world and splatted into the query image as a square of its projected size
 // (nearest surface wins), carrying its grey value and world point. `holes` is 255 where no
@@ -92,13 +94,16 @@ WarpedView WarpIntoQuery(const RgbdImage& db, const cv::Mat& db_gray, const Came
       if (in_query.z() <= 0) continue;
       const auto pixel = query_camera.Project(in_query);
       if (!pixel) continue;
-      const double side = std::max(1.0, focal_ratio * d / in_query.z());
-      const int x0 = static_cast<int>(std::floor(pixel->x() - 0.5 * side)),
-                y0 = static_cast<int>(std::floor(pixel->y() - 0.5 * side));
-      const int n = static_cast<int>(std::ceil(side));
+      // The query pixels whose centres (COLMAP: u + 0.5) lie within half the projected pixel
+      // size of the projection, a quarter pixel more so that neighbours leave no cracks.
+      const double half = 0.5 * std::max(1.0, focal_ratio * d / in_query.z()) + 0.25;
+      const int u0 = static_cast<int>(std::ceil(pixel->x() - 0.5 - half)),
+                u1 = static_cast<int>(std::floor(pixel->x() - 0.5 + half)),
+                v0 = static_cast<int>(std::ceil(pixel->y() - 0.5 - half)),
+                v1 = static_cast<int>(std::floor(pixel->y() - 0.5 + half));
       const float z = static_cast<float>(in_query.z());
-      for (int v = std::max(0, y0); v < std::min(height, y0 + n); ++v) {
-        for (int u = std::max(0, x0); u < std::min(width, x0 + n); ++u) {
+      for (int v = std::max(0, v0); v <= std::min(height - 1, v1); ++v) {
+        for (int u = std::max(0, u0); u <= std::min(width - 1, u1); ++u) {
           float& best = zbuf.at<float>(v, u);
           if (z >= best) continue;
           best = z;
@@ -250,8 +255,13 @@ PoseCandidate EstimateCandidatePose(const MatchView& query, const Camera& query_
       std::vector<Eigen::Vector2d> normalized;
       for (const Eigen::Vector2d& p : warp2d)
         normalized.push_back(query_camera.CamFromImg(ColmapFromHlocPixel(p)));
+      // Every correspondence lies within the search radius of the current pose's projection, so
+      // the first pass's threshold would count them all: wrong ones (flat texture, where the
+      // most similar pixel is anywhere in the window) are told apart at a pixel and a half.
+      AbsolutePoseOptions pnp = options.pnp;
+      pnp.max_error_px = std::min(pnp.max_error_px, kWarpThresholdPx);
       const AbsolutePoseResult refined =
-          EstimateAbsolutePose(normalized, warp3d, query_camera.MeanFocal(), options.pnp);
+          EstimateAbsolutePose(normalized, warp3d, query_camera.MeanFocal(), pnp);
       if (refined.status != "ok" || refined.num_inliers < options.min_inliers) break;
       c.cam_from_world = refined.cam_from_world;
       c.mean_error_px = refined.mean_error_px;

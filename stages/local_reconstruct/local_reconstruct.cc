@@ -336,6 +336,8 @@ void LocalReconstructOptions::Check() const {
                               rgbd.matcher == RgbdMatcher::kDense && dense_layers.size() == 2),
       "--dense-model needs --variant rgbd --matcher dense and --dense-layers COARSE,FINE");
   if (!dense_model.empty()) dense_network.Check();
+  CheckOption(rgbd.warp_rounds == 0 || (rgbd.matcher == RgbdMatcher::kDense && dense_model.empty()),
+              "--dense-warp-rounds needs --matcher dense with dense RootSIFT (not --dense-model)");
   CheckOption(top_n >= 1 && max_images >= 2, "--top-n must be >= 1 and --max-images >= 2");
   CheckOption(radius_m > 0, "--radius-m must be > 0");
   CheckOption(max_view_angle_deg >= 0 && max_view_angle_deg <= 180,

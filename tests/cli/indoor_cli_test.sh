@@ -274,4 +274,8 @@ expect_exit 2 "$LR" "${ARGS[@]}" --dataset "$WORK/data/selfquery" -o "$WORK/x.js
   --pnp-solver p4p
 expect_exit 2 "$LR" "${ARGS[@]}" --dataset "$WORK/data/selfquery" -o "$WORK/x.jsonl" \
   --variant sfm --correspondences "$WORK/x-corr"
+expect_exit 2 "$LR" "${ARGS[@]}" --dataset "$WORK/data/selfquery" -o "$WORK/x.jsonl" \
+  --dense-warp-rounds 2
+expect_exit 2 "$LR" "${NET_ARGS[@]}" -o "$WORK/x.jsonl" --dense-model "$WORK/dense.onnx" \
+  --dense-layers coarse,fine --dense-warp-rounds 2
 finish
