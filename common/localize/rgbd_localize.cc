@@ -48,7 +48,7 @@ nlohmann::json PoseCandidate::ToJson() const {
   if (warp_rounds > 0)
     j["warp"] = {{"rounds", warp_rounds},
                  {"inliers", warp_inliers},
-                 {"correspondences", static_cast<int>(world_points.size())}};
+                 {"correspondences", warp_correspondences}};
   if (!message.empty()) j["message"] = message;
   if (status == "ok" || status == "weak") {
     j["cam_from_world"] = PoseToJson(cam_from_world);
@@ -267,12 +267,7 @@ PoseCandidate EstimateCandidatePose(const MatchView& query, const Camera& query_
       c.mean_error_px = refined.mean_error_px;
       c.warp_inliers = refined.num_inliers;
       c.warp_rounds = round + 1;
-      if (round + 1 == options.warp_rounds) {  // the last round's correspondences are kept
-        c.query_points = warp2d;
-        c.world_points = warp3d;
-        c.database_points.assign(warp2d.size(), Eigen::Vector2d(-1, -1));
-        c.inlier_mask = refined.inliers;
-      }
+      c.warp_correspondences = static_cast<int>(warp3d.size());
     }
     c.warp_seconds = warp_timer.Seconds();
   }

@@ -94,10 +94,10 @@ struct PoseCandidate {
   std::vector<char> inlier_mask;
   // Refinement by warping (RgbdLocalizeOptions::warp_rounds): the rounds that gave a pose, and
   // the last one's inliers among its correspondences. `inliers` stays the first pass's (what
-  // the candidates are ranked by), `cam_from_world` and `mean_error_px` are the last round's,
-  // and the correspondences kept are the last round's (no database points: -1, -1).
+  // the candidates are ranked by), and so do the correspondences kept above (pictures,
+  // WriteCorrespondences); `cam_from_world` and `mean_error_px` are the last round's.
   int warp_rounds = 0;
-  int warp_inliers = 0;
+  int warp_inliers = 0, warp_correspondences = 0;
 
   bool usable() const { return status == "ok"; }
   nlohmann::json ToJson() const;  // without the correspondences
