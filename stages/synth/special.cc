@@ -49,8 +49,11 @@ Eigen::Matrix3d PlaneHomography(const Eigen::Matrix3d& K_a, const Eigen::Matrix3
 }
 
 nlohmann::json WritePanoramas(const fs::path& root, const std::string& size, uint64_t seed,
-                              int num_pairs_asked) {
-  const int width = size == "tiny" ? 512 : size == "small" ? 1024 : 2048;
+                              int num_pairs_asked, int width_asked) {
+  const int width = width_asked > 0        ? width_asked
+                    : size == "tiny"  ? 512
+                    : size == "small" ? 1024
+                                      : 2048;
   const int num_pairs = num_pairs_asked > 0 ? num_pairs_asked
                         : size == "tiny"    ? 6
                         : size == "small"   ? 20

@@ -19,9 +19,10 @@
 namespace vloc::synth {
 
 // Both return counts for the README and provenance.
-// `num_pairs` = 0: the size's number of pairs (6, 20, 50).
+// `num_pairs` = 0: the size's number of pairs (6, 20, 50); `width` = 0: the size's width
+// (512, 1024, 2048 px; the height is half). The poses do not depend on the width.
 nlohmann::json WritePanoramas(const std::filesystem::path& root, const std::string& size,
-                              uint64_t seed, int num_pairs = 0);
+                              uint64_t seed, int num_pairs = 0, int width = 0);
 nlohmann::json WriteSlants(const std::filesystem::path& root, const std::string& size,
                            uint64_t seed);
 

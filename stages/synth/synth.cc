@@ -397,6 +397,10 @@ void SynthOptions::Check() const {
               "unknown --size '" + size + "' (use tiny, small or large)");
   CheckOption(panorama_pairs >= 0 && (panorama_pairs == 0 || scene == "panoramas"),
               "--panorama-pairs must be >= 0 and applies to --scene panoramas");
+  CheckOption(panorama_width == 0 || (scene == "panoramas" && panorama_width >= 64 &&
+                                      panorama_width <= 8192 && panorama_width % 2 == 0),
+              "--panorama-width must be an even number of pixels in [64, 8192] and applies to "
+              "--scene panoramas");
   CheckOption(!output.empty(), "--output is required");
   CheckOption(std::isfinite(db_gps_sigma_m) && db_gps_sigma_m >= 0 && db_gps_sigma_m <= 1000 &&
                   std::isfinite(db_heading_sigma_deg) && db_heading_sigma_deg >= 0 &&
@@ -432,6 +436,10 @@ void AddSynthOptions(CLI::App& app, SynthOptions* o) {
                  "depth maps as 16-bit PNG (mm) or kapture's raw float32 (m)");
   app.add_option("--panorama-pairs", o->panorama_pairs,
                  "panoramas: pairs rendered (0 = the size's: 6, 20, 50)")
+      ->capture_default_str();
+  app.add_option("--panorama-width", o->panorama_width,
+                 "panoramas: width in pixels, height half of it (0 = the size's: 512, 1024, "
+                 "2048; the thesis's are 2896)")
       ->capture_default_str();
   app.add_option("--gps-sigma-m", o->gps_sigma_m,
                  "query GPS prior sigma (or disc radius), metres (negative: none)")
@@ -537,7 +545,8 @@ int RunSpecial(const SynthOptions& options, Provenance& provenance) {
   fs::create_directories(partial);
   const nlohmann::json counts =
       options.scene == "panoramas"
-          ? WritePanoramas(partial, options.size, options.seed, options.panorama_pairs)
+          ? WritePanoramas(partial, options.size, options.seed, options.panorama_pairs,
+                           options.panorama_width)
           : WriteSlants(partial, options.size, options.seed);
   WriteJsonArtifact(partial / "synth.json", kSynthFormat, GenerationParameters(options));
   WriteTextFileAtomic(partial / "README.md", [&](std::ostream& out) {

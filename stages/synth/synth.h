@@ -52,6 +52,7 @@ struct SynthOptions {
   DepthFormat depth_format = DepthFormat::kPng;
   // panoramas: pairs rendered (0 = the size's: 6, 20, 50).
   int panorama_pairs = 0;
+  int panorama_width = 0;  // 0 = the size's (512, 1024, 2048)
   // Standard deviation of the queries' GPS prior, metres (negative: no prior); with
   // gps_prior_disc the radius of a prior uniform in a disc (thesis Sec. 3.5.2: 50 m).
   double gps_sigma_m = 50.0;

@@ -83,4 +83,19 @@ expect_lines "$ERR" 1 "local-reconstruct: one error line"
 expect_exit 1 "$BIN/triangulate/vloc-triangulate" --dataset "$D" --features "$WORK/mapping.h5" \
   -o "$WORK/model.h5"
 expect_contains "$ERR" "does not take panoramas" "triangulate refuses"
+# --panorama-width renders the same panoramas (same poses) at another resolution; it is
+# refused odd, out of range, or for another scene.
+W="$WORK/panoramas-640"
+expect_exit 0 "$SYNTH" --scene panoramas --size tiny --panorama-pairs 1 --panorama-width 640 -o "$W"
+expect_contains "$(cat "$W/sensors/sensors.txt")" "EQUIRECTANGULAR, 640, 320" "640 x 320 sensor"
+CHECKS=$((CHECKS + 1))
+size=$(iinfo "$W/sensors/records_data/pano/pair00_a.jpg" | awk -F' : ' '{ split($2, a, ","); print a[1] }' | tr -s ' ')
+[[ "$size" == " 640 x 320" ]] || fail "640-px panorama is '$size'"
+CHECKS=$((CHECKS + 1))
+[[ "$(grep pair00_ "$W/sensors/trajectories.txt")" == "$(grep pair00_ "$P/sensors/trajectories.txt")" ]] ||
+  fail "the width changed the poses"
+for bad in "panoramas --panorama-width 641" "panoramas --panorama-width 32" "slants --panorama-width 640"; do
+  expect_exit 2 "$SYNTH" --scene $bad -o "$WORK/bad-width"
+  expect_contains "$ERR" "--panorama-width must be an even number of pixels" "$bad refused"
+done
 finish
