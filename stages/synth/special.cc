@@ -50,7 +50,7 @@ Eigen::Matrix3d PlaneHomography(const Eigen::Matrix3d& K_a, const Eigen::Matrix3
 
 nlohmann::json WritePanoramas(const fs::path& root, const std::string& size, uint64_t seed,
                               int num_pairs_asked, int width_asked) {
-  const int width = width_asked > 0        ? width_asked
+  const int width = width_asked > 0   ? width_asked
                     : size == "tiny"  ? 512
                     : size == "small" ? 1024
                                       : 2048;
