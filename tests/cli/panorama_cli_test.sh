@@ -88,6 +88,8 @@ expect_contains "$ERR" "does not take panoramas" "triangulate refuses"
 W="$WORK/panoramas-640"
 expect_exit 0 "$SYNTH" --scene panoramas --size tiny --panorama-pairs 1 --panorama-width 640 -o "$W"
 expect_contains "$(cat "$W/sensors/sensors.txt")" "EQUIRECTANGULAR, 640, 320" "640 x 320 sensor"
+expect_contains "$(cat "$W/README.md")" "--panorama-pairs 1 --panorama-width 640" "README's command"
+expect_contains "$(cat "$W/synth.json")" '"panorama_width": 640' "synth.json's width"
 CHECKS=$((CHECKS + 1))
 size=$(iinfo "$W/sensors/records_data/pano/pair00_a.jpg" | awk -F' : ' '{ split($2, a, ","); print a[1] }' | tr -s ' ')
 [[ "$size" == " 640 x 320" ]] || fail "640-px panorama is '$size'"
