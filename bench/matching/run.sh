@@ -10,6 +10,7 @@
 #      equal number of database features, thesis Tab. 2.3)
 #   3. panoramas (2048 x 1024, full resolution): SIFT vs PR n = 2, 3, 4 against the rotation
 #      about a horizontal axis, 20..160 deg
+#      (at the thesis's 2896 x 1448, eight panoramas, halves apart: thesis_resolution.sh)
 #   4. the same with the mutual nearest-neighbour check added for every method, PR n = 4, 6, 8
 #   5. relative pose of 20 panorama pairs 2-10 m apart (1024 x 512, any rotation): SIFT vs PR
 #      n = 2, 3, 4, the essential matrix on bearings (what vloc-rerank verifies panoramas with)
