@@ -28,7 +28,12 @@ def main():
         index[r["image"]] = int(m.group(1))
     groups = []
     for spec in sys.argv[2:] or ["%d-%d" % (min(index.values()), max(index.values()))]:
-        first, last = (int(v) for v in spec.split("-"))
+        m = re.fullmatch(r"(\d+)-(\d+)", spec)
+        if not m or int(m.group(1)) > int(m.group(2)):
+            sys.exit("panorama_groups.py: group %r: expected FIRST-LAST, e.g. 4-7" % spec)
+        first, last = int(m.group(1)), int(m.group(2))
+        if not any(first <= i <= last for i in index.values()):
+            sys.exit("panorama_groups.py: group %s: no panorama of %s in it" % (spec, sys.argv[1]))
         groups.append((spec, first, last))
     methods = list(dict.fromkeys(r["method"] for r in rows))
     angles = sorted({int(r["angle_deg"]) for r in rows})
@@ -56,4 +61,8 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except (OSError, KeyError, ValueError) as e:
+        sys.exit("panorama_groups.py: %s is not a bench_matching panoramas CSV: %s: %s" %
+                 (sys.argv[1], type(e).__name__, e))
