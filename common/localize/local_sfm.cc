@@ -5,6 +5,9 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <limits>
+#include <map>
+#include <set>
 
 #include "common/util/error.h"
 #include "common/util/parallel.h"
@@ -95,8 +98,99 @@ const NameTable<QueryRegistrar>& QueryRegistrarNames() {
   return table;
 }
 
+void GuidedMatchOptions::Check() const {
+  if (!(radius_px >= 0 && radius_px <= 200))
+    throw UsageError("--guided-matching-px must be in [0, 200] (0 = off)");
+  if (min_inliers < 4) throw UsageError("--guided-min-inliers must be >= 4 (P3P's minimum)");
+  if (!(ratio > 0 && ratio <= 1)) throw UsageError("--guided-ratio must be in (0, 1]");
+  if (rounds < 1 || rounds > 10) throw UsageError("--guided-rounds must be in [1, 10]");
+}
+
+std::vector<std::pair<int, int64_t>> GuidedCorrespondences(const LocalProblem& problem,
+                                                           const ColmapModel& model,
+                                                           const Rigid3d& cam_from_world,
+                                                           const GuidedMatchOptions& options) {
+  const LocalFeatures& query = problem.features->at(0);
+  const Camera& camera = *problem.cameras.at(0);
+  // Each point's track as (features, keypoint): the model's database images, found by name.
+  std::map<std::string, size_t> index;
+  for (size_t i = 1; i < problem.images.size(); ++i) index[problem.images[i]] = i;
+  std::map<int64_t, std::vector<std::pair<const LocalFeatures*, int>>> tracks;
+  for (const auto& [id, image] : model.images) {
+    auto found = index.find(image.name);
+    if (found == index.end()) continue;
+    const LocalFeatures& features = problem.features->at(found->second);
+    if (features.descriptors.rows() != query.descriptors.rows()) continue;
+    for (size_t k = 0; k < image.point3d_ids.size(); ++k) {
+      const int64_t point = image.point3d_ids[k];
+      if (point >= 0 && static_cast<int>(k) < features.size() && model.points.count(point))
+        tracks[point].emplace_back(&features, static_cast<int>(k));
+    }
+  }
+  // The query's keypoints binned in cells of the radius, at least kMinCellPx: a window touches
+  // at most 3 x 3 cells, which are also where the ratio test's rivals are taken from.
+  constexpr double kMinCellPx = 24;
+  const double r = options.radius_px, cell = std::max(r, kMinCellPx);
+  const int columns = std::max(1, static_cast<int>(std::ceil(camera.width / cell)) + 1);
+  const int rows = std::max(1, static_cast<int>(std::ceil(camera.height / cell)) + 1);
+  std::vector<std::vector<int>> cells(static_cast<size_t>(columns) * rows);
+  auto cell_of = [&](double x, double y) {
+    const int cx = std::clamp(static_cast<int>(x / cell), 0, columns - 1);
+    const int cy = std::clamp(static_cast<int>(y / cell), 0, rows - 1);
+    return std::make_pair(cx, cy);
+  };
+  std::vector<Eigen::Vector2d> pixels(query.size());
+  for (int k = 0; k < query.size(); ++k) {
+    pixels[k] = ColmapFromHlocPixel(query.keypoints.row(k).cast<double>());
+    const auto [cx, cy] = cell_of(pixels[k].x(), pixels[k].y());
+    cells[static_cast<size_t>(cy) * columns + cx].push_back(k);
+  }
+  const float ratio2 = static_cast<float>(options.ratio * options.ratio);
+  // Per query keypoint: the nearest point that chose it, by descriptor distance.
+  std::map<int, std::pair<float, int64_t>> chosen;
+  for (const auto& [point, track] : tracks) {
+    const std::optional<Eigen::Vector2d> projected =
+        camera.Project(cam_from_world * model.points.at(point).xyz);
+    if (!projected || !camera.IsInside(*projected)) continue;
+    const auto [cx, cy] = cell_of(projected->x(), projected->y());
+    // The nearest keypoint within the radius, against the nearest other keypoint of the 3 x 3
+    // cells around (a square of 72 px or more): a keypoint alone in its window still has
+    // rivals, and one without any is not taken.
+    std::vector<std::pair<int, float>> near;
+    for (int y = std::max(0, cy - 1); y <= std::min(rows - 1, cy + 1); ++y) {
+      for (int x = std::max(0, cx - 1); x <= std::min(columns - 1, cx + 1); ++x) {
+        for (const int k : cells[static_cast<size_t>(y) * columns + x]) {
+          float distance = std::numeric_limits<float>::infinity();
+          for (const auto& [features, j] : track)
+            distance = std::min(
+                distance, (query.descriptors.col(k) - features->descriptors.col(j)).squaredNorm());
+          near.emplace_back(k, distance);
+        }
+      }
+    }
+    float best = std::numeric_limits<float>::infinity();
+    int best_k = -1;
+    for (const auto& [k, distance] : near) {
+      if ((pixels[k] - *projected).squaredNorm() <= r * r && distance < best) {
+        best = distance;
+        best_k = k;
+      }
+    }
+    float second = std::numeric_limits<float>::infinity();
+    for (const auto& [k, distance] : near)
+      if (k != best_k) second = std::min(second, distance);
+    if (best_k < 0 || std::isinf(second) || !(best < ratio2 * second)) continue;
+    auto [it, inserted] = chosen.try_emplace(best_k, best, point);
+    if (!inserted && best < it->second.first) it->second = {best, point};
+  }
+  std::vector<std::pair<int, int64_t>> out;
+  for (const auto& [k, choice] : chosen) out.emplace_back(k, choice.second);
+  return out;
+}
+
 bool RegisterQueryByPnp(const LocalProblem& problem, const AbsolutePoseOptions& options,
-                        int min_inliers, ColmapModel* triangulated, QueryPnp* attempt) {
+                        int min_inliers, ColmapModel* triangulated, QueryPnp* attempt,
+                        const GuidedMatchOptions& guided) {
   WallTimer timer;
   const LocalFeatures& query = problem.features->at(0);
   const Camera& camera = *problem.cameras.at(0);
@@ -115,15 +209,48 @@ bool RegisterQueryByPnp(const LocalProblem& problem, const AbsolutePoseOptions& 
   }
   std::sort(links.begin(), links.end());
   links.erase(std::unique(links.begin(), links.end()), links.end());
-  std::vector<Eigen::Vector2d> points2d;
-  std::vector<Eigen::Vector3d> points3d;
-  for (const auto& [k, id] : links) {
-    const Eigen::Vector2d pixel = query.keypoints.row(k).cast<double>();
-    points2d.push_back(camera.CamFromImg(ColmapFromHlocPixel(pixel)));
-    points3d.push_back(triangulated->points.at(id).xyz);
-  }
+  auto estimate = [&] {
+    std::vector<Eigen::Vector2d> points2d;
+    std::vector<Eigen::Vector3d> points3d;
+    for (const auto& [k, id] : links) {
+      const Eigen::Vector2d pixel = query.keypoints.row(k).cast<double>();
+      points2d.push_back(camera.CamFromImg(ColmapFromHlocPixel(pixel)));
+      points3d.push_back(triangulated->points.at(id).xyz);
+    }
+    return EstimateAbsolutePose(points2d, points3d, camera.MeanFocal(), options);
+  };
   attempt->correspondences = static_cast<int>(links.size());
-  attempt->pose = EstimateAbsolutePose(points2d, points3d, camera.MeanFocal(), options);
+  attempt->pose = estimate();
+  // Guided matching from a pose that has some support but too little.
+  for (int round = 0; guided.radius_px > 0 && round < guided.rounds; ++round) {
+    const AbsolutePoseResult& pose = attempt->pose;
+    if (pose.status != "ok" || pose.num_inliers >= min_inliers ||
+        pose.num_inliers < guided.min_inliers)
+      break;
+    GuidedRound record;
+    record.inliers_before = pose.num_inliers;
+    const std::vector<std::pair<int, int64_t>> found =
+        GuidedCorrespondences(problem, *triangulated, pose.cam_from_world, guided);
+    record.matches = static_cast<int>(found.size());
+    // New on both sides: a keypoint or a point already linked keeps its links, so that no
+    // feature or point is counted twice among the inliers.
+    std::set<int> keypoints;
+    std::set<int64_t> points;
+    for (const auto& [k, id] : links) {
+      keypoints.insert(k);
+      points.insert(id);
+    }
+    for (const auto& [k, id] : found) {
+      if (keypoints.count(k) || points.count(id)) continue;
+      links.emplace_back(k, id);
+      ++record.added;
+    }
+    std::sort(links.begin(), links.end());
+    if (record.added > 0) attempt->pose = estimate();
+    record.inliers = attempt->pose.num_inliers;
+    attempt->guided.push_back(record);
+    if (record.added == 0 || record.inliers <= record.inliers_before) break;
+  }
   attempt->seconds = timer.Seconds();
   if (attempt->pose.status != "ok" || attempt->pose.num_inliers < min_inliers) return false;
 
@@ -384,7 +511,7 @@ LocalSfmResult ReconstructLocalProblem(const LocalProblem& problem,
     if (result.registered_by.empty() && options.registrar != QueryRegistrar::kColmap) {
       result.pnp.emplace();
       if (RegisterQueryByPnp(problem, options.pnp, options.min_pnp_inliers, &triangulated,
-                             &*result.pnp)) {
+                             &*result.pnp, options.guided)) {
         result.registered_by = "p3p";
         result.model = std::move(triangulated);
       } else if (!result.model) {

@@ -152,6 +152,27 @@ struct MapperAttempt {
   double seconds = 0;
 };
 
+// The p3p registrar's pose-guided matching (the second half of active search: Sattler, Leibe,
+// Kobbelt, "Efficient & effective prioritized matching for large-scale image-based
+// localization", PAMI 2017, Sec. 4; COLMAP's guided matching does the same between two views).
+// Where P3P's best pose has min_inliers or more 2D-3D inliers but fewer than the registrar
+// accepts, every triangulated point in front of the query at that pose is projected into it
+// and matched by descriptor (the nearest of its track's descriptors) to the query keypoints
+// within radius_px of the projection, kept where it passes the ratio test against the nearest
+// other keypoint of the neighbourhood (3 x 3 cells of max(radius, 24 px); none there: not
+// kept; one point per keypoint: the nearest); then P3P-LO-RANSAC
+// again on the verified correspondences and the guided ones, up to `rounds` times, each from
+// the last pose. What it finds: query features whose pairwise match failed the ratio test
+// among repeated structure, or fell on a database photo whose pair was not verified, although
+// the point is seen. The acceptance stays min_pnp_inliers.
+struct GuidedMatchOptions {
+  double radius_px = 0;  // 0 = off
+  int min_inliers = 6;   // of the pose guided from
+  double ratio = 0.8;    // within the window
+  int rounds = 2;
+  void Check() const;  // throws UsageError
+};
+
 struct LocalSfmOptions {
   LocalSfmEngine engine = LocalSfmEngine::kSfmInit;
   GeometryModel geometry = GeometryModel::kFundamental;  // written as the pairs' two-view config
@@ -168,6 +189,7 @@ struct LocalSfmOptions {
   int colmap_threads = 1;                                    // -1 = all cores
   QueryRegistrar registrar = QueryRegistrar::kColmap;        // sfm-init only
   AbsolutePoseOptions pnp;                                   // the p3p registrar's
+  GuidedMatchOptions guided;                                 // the p3p registrar's
   std::vector<MapperInit> mapper_attempts = {MapperInit()};  // sfm: tried in order
   // More of COLMAP's Mapper.* options ("abs_pose_min_num_inliers" -> "15"), passed to mapper,
   // point_triangulator and image_registrator after vloc's own (so they override them).
@@ -205,10 +227,20 @@ void ImportColmapWorkspace(const LocalProblem& problem, GeometryModel geometry, 
 // thread count, then options.mapper_options.
 std::vector<std::string> ColmapMapperFlags(const LocalSfmOptions& options);
 
+// One round of guided matching: the correspondences it added (not among those before) and
+// P3P's inliers on all of them afterwards.
+struct GuidedRound {
+  int inliers_before = 0;
+  int matches = 0;  // guided (query keypoint, point) pairs found in the windows
+  int added = 0;    // of them, new correspondences
+  int inliers = 0;  // after P3P-LO-RANSAC on the union
+};
+
 // The p3p registrar's attempt on one query.
 struct QueryPnp {
   int correspondences = 0;  // (query keypoint, triangulated point) pairs through the matches
-  AbsolutePoseResult pose;
+  AbsolutePoseResult pose;  // the last estimate (after guided matching, where it ran)
+  std::vector<GuidedRound> guided;
   double seconds = 0;
 };
 
@@ -217,8 +249,18 @@ struct QueryPnp {
 // matched to several points gives each. Then P3P-LO-RANSAC; when it gives a pose with
 // `min_inliers` or more, the query joins `triangulated` (its keypoints, inliers linked to their
 // points) and true is returned.
+// With guided.radius_px > 0, guided matching as GuidedMatchOptions says.
 bool RegisterQueryByPnp(const LocalProblem& problem, const AbsolutePoseOptions& options,
-                        int min_inliers, ColmapModel* triangulated, QueryPnp* attempt);
+                        int min_inliers, ColmapModel* triangulated, QueryPnp* attempt,
+                        const GuidedMatchOptions& guided = {});
+
+// The guided correspondences (query keypoint, point id) of `model`'s points at `cam_from_world`
+// (GuidedMatchOptions); `problem` gives the query (image 0) and the database features of the
+// model's images, found by name.
+std::vector<std::pair<int, int64_t>> GuidedCorrespondences(const LocalProblem& problem,
+                                                           const ColmapModel& model,
+                                                           const Rigid3d& cam_from_world,
+                                                           const GuidedMatchOptions& options);
 
 // The outcome of the reconstruction:
 //   ok                     COLMAP ran; `model` is the model containing the query, if any

@@ -242,6 +242,117 @@ TEST(LocalSfm, SfmInitRegistersTheQueryWithColmapOrP3p) {
   EXPECT_EQ(result.model->FindImage("query.jpg"), nullptr);
 }
 
+// The model COLMAP would triangulate from the scene's database cameras, built directly: every
+// scene point seen by a database camera, its keypoints linked to it (point id = scene index).
+ColmapModel SceneModel(const Scene& s, const LocalProblem& problem, int query) {
+  ColmapModel model;
+  model.cameras[1] = s.camera;
+  int id = 1;
+  for (int c = 0; c < static_cast<int>(s.poses.size()); ++c) {
+    if (c == query) continue;
+    ColmapImage image;
+    image.image_id = id++;
+    image.camera_id = 1;
+    image.name = "db/" + std::to_string(c) + ".jpg";
+    EXPECT_NE(std::find(problem.images.begin(), problem.images.end(), image.name),
+              problem.images.end());
+    image.cam_from_world = s.poses[c];
+    for (int k = 0; k < s.features[c].size(); ++k) {
+      image.points2d.push_back(ColmapFromHlocPixel(s.features[c].keypoints.row(k).cast<double>()));
+      const int point = s.point_of_keypoint[c][k];
+      image.point3d_ids.push_back(point);
+      model.points[point].xyz = s.points[point];
+    }
+    model.images[image.image_id] = image;
+  }
+  return model;
+}
+
+// Pose-guided matching (GuidedMatchOptions): a query verified with one database photo on only
+// 8 keypoints (the registrar asks for 12) is not registered without it; with it, the points
+// projected at P3P's 8-inlier pose find their query keypoints by descriptor, and the query
+// registers at the true pose. A keypoint with a twin of the same descriptor 2 px away fails
+// the window's ratio test; from a pose 2 m off, the windows hold the wrong keypoints and
+// almost nothing passes; a pose with fewer inliers than guided.min_inliers is not guided from.
+TEST(LocalSfm, GuidedMatchingRegistersAQueryWithTooFewVerifiedMatches) {
+  const Scene s = MakeScene(6);
+  const int query = 3;
+  SceneLocalProblem local(s, query);
+  const ColmapModel model = SceneModel(s, local.problem, query);
+  auto verified_on = [&](int keypoints) {
+    LocalPair pair;
+    pair.a = 0;
+    pair.b = 1;  // db/0.jpg
+    const std::vector<int32_t> all = TrueMatches(s, query, 0);
+    pair.inliers.matches0.assign(all.size(), -1);
+    int kept = 0;
+    for (size_t k = 0; k < all.size() && kept < keypoints; k += 3) {
+      if (all[k] < 0) continue;
+      pair.inliers.matches0[k] = all[k];
+      ++kept;
+    }
+    local.pairs = {pair};
+  };
+  verified_on(8);
+  AbsolutePoseOptions pnp;
+  GuidedMatchOptions guided;
+  ColmapModel without = model, with = model;
+  QueryPnp attempt;
+  EXPECT_FALSE(RegisterQueryByPnp(local.problem, pnp, 12, &without, &attempt));
+  EXPECT_EQ(attempt.correspondences, 8);
+  EXPECT_EQ(attempt.pose.num_inliers, 8);
+  EXPECT_TRUE(attempt.guided.empty());
+  EXPECT_EQ(without.FindImage("query.jpg"), nullptr);
+
+  guided.radius_px = 8;
+  attempt = {};
+  ASSERT_TRUE(RegisterQueryByPnp(local.problem, pnp, 12, &with, &attempt, guided));
+  ASSERT_FALSE(attempt.guided.empty());
+  EXPECT_EQ(attempt.guided[0].inliers_before, 8);
+  // Every other scene point the query sees and some database photo sees.
+  EXPECT_GT(attempt.guided[0].added, 100);
+  EXPECT_EQ(attempt.guided.back().inliers, attempt.pose.num_inliers);
+  const ColmapImage* q = with.FindImage("query.jpg");
+  ASSERT_NE(q, nullptr);
+  EXPECT_LT(PositionError(s.poses[query], q->cam_from_world), 1e-3);
+  EXPECT_LT(RotationErrorDeg(s.poses[query], q->cam_from_world), 0.01);
+  int observations = 0;
+  with.MeanReprojectionError(*q, &observations);
+  EXPECT_EQ(observations, attempt.pose.num_inliers) << "each keypoint and point once";
+
+  // The window's ratio test: keypoint 0 of the query gets a twin 2 px away.
+  std::vector<LocalFeatures>& features = local.features;
+  LocalFeatures& f = features[0];
+  const int n = f.size();
+  f.keypoints.conservativeResize(n + 1, 2);
+  f.keypoints.row(n) = f.keypoints.row(0) + Eigen::RowVector2f(2, 0);
+  f.descriptors.conservativeResize(128, n + 1);
+  f.descriptors.col(n) = f.descriptors.col(0);
+  auto found = GuidedCorrespondences(local.problem, model, s.poses[query], guided);
+  const int twin_point = s.point_of_keypoint[query][0];
+  EXPECT_GT(found.size(), 150u);
+  for (const auto& [k, point] : found) {
+    EXPECT_NE(k, 0);
+    EXPECT_NE(k, n);
+    EXPECT_NE(point, twin_point);
+    if (k < n) EXPECT_EQ(point, s.point_of_keypoint[query][k]);
+  }
+  Rigid3d off = s.poses[query];
+  off.translation += Eigen::Vector3d(2, 0, 0);
+  EXPECT_LT(GuidedCorrespondences(local.problem, model, off, guided).size(), 5u);
+
+  verified_on(5);
+  guided.min_inliers = 6;
+  attempt = {};
+  ColmapModel few = model;
+  EXPECT_FALSE(RegisterQueryByPnp(local.problem, pnp, 12, &few, &attempt, guided));
+  EXPECT_TRUE(attempt.guided.empty());
+  EXPECT_THROW(GuidedMatchOptions{-1}.Check(), UsageError);
+  GuidedMatchOptions bad;
+  bad.min_inliers = 3;
+  EXPECT_THROW(bad.Check(), UsageError);
+}
+
 // The mapper's attempts: one that finds no initial pair (a wrapper refusing COLMAP's default
 // 16 deg the way COLMAP 3.8 does), then a relaxed one that reconstructs; each attempt recorded.
 // sfm-init's mapper fallback: where the known poses register nothing (a point_triangulator

@@ -51,6 +51,7 @@ LocalSfmOptions SfmOptionsOf(const LocalReconstructOptions& options) {
   sfm.pnp = options.rgbd.pnp;
   sfm.min_pnp_inliers = options.min_observations;
   sfm.two_view_tracks = options.two_view_tracks;
+  sfm.guided = options.guided;
   sfm.mapper_fallback = options.mapper_fallback;
   sfm.database_pose_sigma_m = options.database_pose_sigma_m;
   sfm.database_pose_sigma_deg = options.database_pose_sigma_deg;
@@ -226,6 +227,15 @@ nlohmann::json ReconstructOne(const Context& ctx, const std::string& query, cons
                   {"correspondences", pnp.correspondences},
                   {"inliers", pnp.pose.num_inliers},
                   {"iterations", pnp.pose.iterations}};
+    if (!pnp.guided.empty()) {
+      nlohmann::json rounds = nlohmann::json::array();
+      for (const GuidedRound& g : pnp.guided)
+        rounds.push_back({{"inliers_before", g.inliers_before},
+                          {"matches", g.matches},
+                          {"added", g.added},
+                          {"inliers", g.inliers}});
+      rec["pnp"]["guided"] = rounds;
+    }
     seconds["pnp"] = pnp.seconds;  // part of the reconstruction's
   }
   if (sfm_init) rec["points_triangulated"] = result.points_triangulated;
@@ -319,6 +329,11 @@ void LocalReconstructOptions::Check() const {
   CheckOption(registrar == QueryRegistrar::kColmap || variant == LocalReconstructVariant::kSfmInit,
               "--registrar p3p or colmap-then-p3p needs --variant sfm-init");
   if (registrar != QueryRegistrar::kColmap) rgbd.pnp.Check();
+  guided.Check();
+  CheckOption(guided.radius_px == 0 || (variant == LocalReconstructVariant::kSfmInit &&
+                                        registrar != QueryRegistrar::kColmap),
+              "--guided-matching-px needs --variant sfm-init and --registrar p3p or "
+              "colmap-then-p3p (it guides vloc's P3P registrar)");
   CheckOption(!mapper_init.empty(), "--mapper-init needs at least one ANGLE/INLIERS/FORWARD");
   for (const std::string& text : mapper_init) ParseMapperInit(text);
   for (const std::string& text : mapper_options) ParseMapperOption(text);
@@ -358,6 +373,20 @@ void AddSfmOptions(CLI::App& app, LocalReconstructOptions* o) {
   app.add_flag("--two-view-tracks,!--no-two-view-tracks", o->two_view_tracks,
                "sfm-init: triangulate points seen by two database images too (COLMAP drops "
                "them by default)");
+  app.add_option("--guided-matching-px", o->guided.radius_px,
+                 "sfm-init, p3p registrar: where P3P's pose has too few inliers, match the "
+                 "model's points projected at it to the query keypoints within this radius, "
+                 "then P3P again (0 = off)")
+      ->capture_default_str();
+  app.add_option("--guided-min-inliers", o->guided.min_inliers,
+                 "guided matching: inliers the pose it starts from needs")
+      ->capture_default_str();
+  app.add_option("--guided-ratio", o->guided.ratio,
+                 "guided matching: ratio test between the two nearest keypoints of a window")
+      ->capture_default_str();
+  app.add_option("--guided-rounds", o->guided.rounds,
+                 "guided matching: rounds at most, each from the last pose")
+      ->capture_default_str();
   app.add_option("--mapper-init", o->mapper_init,
                  "sfm: the mapper's initial-pair settings per attempt, ANGLE/INLIERS/FORWARD "
                  "(init_min_tri_angle, init_min_num_inliers, init_max_forward_motion); the next "

@@ -125,6 +125,9 @@ struct LocalReconstructOptions {
   int min_observations = 12;      // query registrations with fewer 2D-3D inliers are rejected
   QueryRegistrar registrar = QueryRegistrar::kColmap;  // sfm-init: who registers the query
   bool two_view_tracks = false;  // sfm-init: triangulate points seen by two images too
+  // sfm-init, p3p registrar: pose-guided matching where P3P's pose has too few inliers
+  // (common/localize/local_sfm.h, GuidedMatchOptions; radius 0 = off).
+  GuidedMatchOptions guided;
   // sfm (and sfm-init's fallback): the mapper's initial-pair settings, "ANGLE/INLIERS/FORWARD"
   // per attempt (common/localize/local_sfm.h, MapperInit); COLMAP's defaults first.
   std::vector<std::string> mapper_init = {"16/100/0.95"};

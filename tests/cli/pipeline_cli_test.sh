@@ -75,6 +75,11 @@ expect_exit 2 "$LR" "${LR_ARGS[@]}" --variant sfm-init --model "$WORK/junk-model
 expect_exit 2 "$LR" "${LR_ARGS[@]}" --variant sfm --database-pose-sigma-m 3 -o "$WORK/lr/p.jsonl"
 expect_contains "$ERR" "--database-pose-sigma-m needs" "pose priors without sfm-init refused"
 expect_exit 2 "$LR" "${LR_ARGS[@]}" --variant sfm-init --registrar p3p --database-pose-sigma-m -1 -o "$WORK/lr/p.jsonl"
+# Guided matching guides vloc's P3P registrar: refused with COLMAP's, and out of range.
+expect_exit 2 "$LR" "${LR_ARGS[@]}" --variant sfm-init --registrar colmap --guided-matching-px 8 -o "$WORK/lr/p.jsonl"
+expect_contains "$ERR" "--guided-matching-px needs" "guided matching without the p3p registrar refused"
+expect_exit 2 "$LR" "${LR_ARGS[@]}" --variant sfm-init --registrar p3p --guided-matching-px 8 --guided-min-inliers 3 -o "$WORK/lr/p.jsonl"
+expect_lines "$ERR" 1 "guided matching below P3P's minimum: one line"
 printf '#!/bin/sh\n[ "$1" = help ] && exit 0\necho "F1213 something broke" >&2; exit 3\n' >"$WORK/fakecolmap"
 chmod +x "$WORK/fakecolmap"
 expect_exit 1 "$LR" "${LR_ARGS[@]}" -o "$WORK/lr/y.jsonl" --colmap "$WORK/fakecolmap" --shard 0/6
