@@ -104,6 +104,8 @@ void GuidedMatchOptions::Check() const {
   if (min_inliers < 4) throw UsageError("--guided-min-inliers must be >= 4 (P3P's minimum)");
   if (!(ratio > 0 && ratio <= 1)) throw UsageError("--guided-ratio must be in (0, 1]");
   if (rounds < 1 || rounds > 10) throw UsageError("--guided-rounds must be in [1, 10]");
+  if (!(max_angle_rad > 0 && max_angle_rad <= M_PI / 2))
+    throw UsageError("--guided-max-angle must be in (0, pi/2] radians");
 }
 
 std::vector<std::pair<int, int64_t>> GuidedCorrespondences(const LocalProblem& problem,
@@ -127,16 +129,14 @@ std::vector<std::pair<int, int64_t>> GuidedCorrespondences(const LocalProblem& p
         tracks[point].emplace_back(&features, static_cast<int>(k));
     }
   }
-  // The query's keypoints binned in cells of the radius, at least kMinCellPx: a window touches
-  // at most 3 x 3 cells, which are also where the ratio test's rivals are taken from.
-  constexpr double kMinCellPx = 24;
-  const double r = options.radius_px, cell = std::max(r, kMinCellPx);
-  const int columns = std::max(1, static_cast<int>(std::ceil(camera.width / cell)) + 1);
-  const int rows = std::max(1, static_cast<int>(std::ceil(camera.height / cell)) + 1);
+  // The query's keypoints binned in cells of the radius: a window touches at most 3 x 3 cells.
+  const double r = options.radius_px;
+  const int columns = std::max(1, static_cast<int>(std::ceil(camera.width / r)) + 1);
+  const int rows = std::max(1, static_cast<int>(std::ceil(camera.height / r)) + 1);
   std::vector<std::vector<int>> cells(static_cast<size_t>(columns) * rows);
   auto cell_of = [&](double x, double y) {
-    const int cx = std::clamp(static_cast<int>(x / cell), 0, columns - 1);
-    const int cy = std::clamp(static_cast<int>(y / cell), 0, rows - 1);
+    const int cx = std::clamp(static_cast<int>(x / r), 0, columns - 1);
+    const int cy = std::clamp(static_cast<int>(y / r), 0, rows - 1);
     return std::make_pair(cx, cy);
   };
   std::vector<Eigen::Vector2d> pixels(query.size());
@@ -145,7 +145,15 @@ std::vector<std::pair<int, int64_t>> GuidedCorrespondences(const LocalProblem& p
     const auto [cx, cy] = cell_of(pixels[k].x(), pixels[k].y());
     cells[static_cast<size_t>(cy) * columns + cx].push_back(k);
   }
+  // Distances between unit descriptors (chunklet means are shorter than 1: normalized here):
+  // squared, 2 - 2 cos(angle).
+  auto unit_distance2 = [](const auto& a, const auto& b) {
+    const float na = a.norm(), nb = b.norm();
+    if (!(na > 0 && nb > 0)) return std::numeric_limits<float>::infinity();
+    return 2.f - 2.f * a.dot(b) / (na * nb);
+  };
   const float ratio2 = static_cast<float>(options.ratio * options.ratio);
+  const float max_distance2 = static_cast<float>(2 - 2 * std::cos(options.max_angle_rad));
   // Per query keypoint: the nearest point that chose it, by descriptor distance.
   std::map<int, std::pair<float, int64_t>> chosen;
   for (const auto& [point, track] : tracks) {
@@ -153,33 +161,29 @@ std::vector<std::pair<int, int64_t>> GuidedCorrespondences(const LocalProblem& p
         camera.Project(cam_from_world * model.points.at(point).xyz);
     if (!projected || !camera.IsInside(*projected)) continue;
     const auto [cx, cy] = cell_of(projected->x(), projected->y());
-    // The nearest keypoint within the radius, against the nearest other keypoint of the 3 x 3
-    // cells around (a square of 72 px or more): a keypoint alone in its window still has
-    // rivals, and one without any is not taken.
-    std::vector<std::pair<int, float>> near;
+    // The two nearest keypoints (by descriptor) within the radius.
+    float best = std::numeric_limits<float>::infinity(), second = best;
+    int best_k = -1;
     for (int y = std::max(0, cy - 1); y <= std::min(rows - 1, cy + 1); ++y) {
       for (int x = std::max(0, cx - 1); x <= std::min(columns - 1, cx + 1); ++x) {
         for (const int k : cells[static_cast<size_t>(y) * columns + x]) {
+          if ((pixels[k] - *projected).squaredNorm() > r * r) continue;
           float distance = std::numeric_limits<float>::infinity();
           for (const auto& [features, j] : track)
-            distance = std::min(
-                distance, (query.descriptors.col(k) - features->descriptors.col(j)).squaredNorm());
-          near.emplace_back(k, distance);
+            distance = std::min(distance, unit_distance2(query.descriptors.col(k),
+                                                         features->descriptors.col(j)));
+          if (distance < best) {
+            second = best;
+            best = distance;
+            best_k = k;
+          } else if (distance < second) {
+            second = distance;
+          }
         }
       }
     }
-    float best = std::numeric_limits<float>::infinity();
-    int best_k = -1;
-    for (const auto& [k, distance] : near) {
-      if ((pixels[k] - *projected).squaredNorm() <= r * r && distance < best) {
-        best = distance;
-        best_k = k;
-      }
-    }
-    float second = std::numeric_limits<float>::infinity();
-    for (const auto& [k, distance] : near)
-      if (k != best_k) second = std::min(second, distance);
-    if (best_k < 0 || std::isinf(second) || !(best < ratio2 * second)) continue;
+    if (best_k < 0 || !(best <= max_distance2) || !(best < ratio2 * second || std::isinf(second)))
+      continue;
     auto [it, inserted] = chosen.try_emplace(best_k, best, point);
     if (!inserted && best < it->second.first) it->second = {best, point};
   }
@@ -221,6 +225,7 @@ bool RegisterQueryByPnp(const LocalProblem& problem, const AbsolutePoseOptions& 
   };
   attempt->correspondences = static_cast<int>(links.size());
   attempt->pose = estimate();
+  const std::set<std::pair<int, int64_t>> verified(links.begin(), links.end());
   // Guided matching from a pose that has some support but too little.
   for (int round = 0; guided.radius_px > 0 && round < guided.rounds; ++round) {
     const AbsolutePoseResult& pose = attempt->pose;
@@ -248,6 +253,8 @@ bool RegisterQueryByPnp(const LocalProblem& problem, const AbsolutePoseOptions& 
     std::sort(links.begin(), links.end());
     if (record.added > 0) attempt->pose = estimate();
     record.inliers = attempt->pose.num_inliers;
+    for (size_t c = 0; c < links.size() && c < attempt->pose.inliers.size(); ++c)
+      if (attempt->pose.inliers[c] && verified.count(links[c])) ++record.verified_inliers;
     attempt->guided.push_back(record);
     if (record.added == 0 || record.inliers <= record.inliers_before) break;
   }

@@ -158,9 +158,11 @@ struct MapperAttempt {
 // Where P3P's best pose has min_inliers or more 2D-3D inliers but fewer than the registrar
 // accepts, every triangulated point in front of the query at that pose is projected into it
 // and matched by descriptor (the nearest of its track's descriptors) to the query keypoints
-// within radius_px of the projection, kept where it passes the ratio test against the nearest
-// other keypoint of the neighbourhood (3 x 3 cells of max(radius, 24 px); none there: not
-// kept; one point per keypoint: the nearest); then P3P-LO-RANSAC
+// within radius_px of the projection, kept where the descriptors are within max_angle_rad and
+// pass the ratio test against the second nearest keypoint of that window (a keypoint alone in
+// it passes; one point per keypoint: the nearest) — COLMAP's guided matching criteria (its
+// SiftMatching.max_distance 0.7 and max_ratio 0.8, among the candidates the geometry
+// allows); then P3P-LO-RANSAC
 // again on the verified correspondences and the guided ones, up to `rounds` times, each from
 // the last pose. What it finds: query features whose pairwise match failed the ratio test
 // among repeated structure, or fell on a database photo whose pair was not verified, although
@@ -169,6 +171,7 @@ struct GuidedMatchOptions {
   double radius_px = 0;  // 0 = off
   int min_inliers = 6;   // of the pose guided from
   double ratio = 0.8;    // within the window
+  double max_angle_rad = 0.7;  // between unit descriptors
   int rounds = 2;
   void Check() const;  // throws UsageError
 };
@@ -234,6 +237,7 @@ struct GuidedRound {
   int matches = 0;  // guided (query keypoint, point) pairs found in the windows
   int added = 0;    // of them, new correspondences
   int inliers = 0;  // after P3P-LO-RANSAC on the union
+  int verified_inliers = 0;  // of them, correspondences from the verified matches
 };
 
 // The p3p registrar's attempt on one query.

@@ -272,12 +272,19 @@ ColmapModel SceneModel(const Scene& s, const LocalProblem& problem, int query) {
 // 8 keypoints (the registrar asks for 12) is not registered without it; with it, the points
 // projected at P3P's 8-inlier pose find their query keypoints by descriptor, and the query
 // registers at the true pose. A keypoint with a twin of the same descriptor 2 px away fails
-// the window's ratio test; from a pose 2 m off, the windows hold the wrong keypoints and
-// almost nothing passes; a pose with fewer inliers than guided.min_inliers is not guided from.
+// the window's ratio test; from a pose 2 m off, the windows hold the wrong keypoints, whose
+// descriptors are too far; a pose with fewer inliers than guided.min_inliers is not guided
+// from.
 TEST(LocalSfm, GuidedMatchingRegistersAQueryWithTooFewVerifiedMatches) {
   const Scene s = MakeScene(6);
   const int query = 3;
   SceneLocalProblem local(s, query);
+  // Descriptors as sparse as SIFT's (random pairs about 65 deg apart; the scene's uniform ones
+  // are 41 deg apart, at COLMAP's 0.7 rad limit): each component cubed, renormalized.
+  for (LocalFeatures& f : local.features) {
+    f.descriptors = f.descriptors.array().cube();
+    f.descriptors.colwise().normalize();
+  }
   const ColmapModel model = SceneModel(s, local.problem, query);
   auto verified_on = [&](int keypoints) {
     LocalPair pair;
@@ -340,6 +347,10 @@ TEST(LocalSfm, GuidedMatchingRegistersAQueryWithTooFewVerifiedMatches) {
   Rigid3d off = s.poses[query];
   off.translation += Eigen::Vector3d(2, 0, 0);
   EXPECT_LT(GuidedCorrespondences(local.problem, model, off, guided).size(), 5u);
+  GuidedMatchOptions any_angle = guided;
+  any_angle.max_angle_rad = M_PI / 2;
+  EXPECT_GT(GuidedCorrespondences(local.problem, model, off, any_angle).size(), 20u)
+      << "the descriptor angle is what refuses them";
 
   verified_on(5);
   guided.min_inliers = 6;
@@ -350,6 +361,9 @@ TEST(LocalSfm, GuidedMatchingRegistersAQueryWithTooFewVerifiedMatches) {
   EXPECT_THROW(GuidedMatchOptions{-1}.Check(), UsageError);
   GuidedMatchOptions bad;
   bad.min_inliers = 3;
+  EXPECT_THROW(bad.Check(), UsageError);
+  bad = {};
+  bad.max_angle_rad = 2;
   EXPECT_THROW(bad.Check(), UsageError);
 }
 

@@ -233,7 +233,8 @@ nlohmann::json ReconstructOne(const Context& ctx, const std::string& query, cons
         rounds.push_back({{"inliers_before", g.inliers_before},
                           {"matches", g.matches},
                           {"added", g.added},
-                          {"inliers", g.inliers}});
+                          {"inliers", g.inliers},
+                          {"verified_inliers", g.verified_inliers}});
       rec["pnp"]["guided"] = rounds;
     }
     seconds["pnp"] = pnp.seconds;  // part of the reconstruction's
@@ -383,6 +384,9 @@ void AddSfmOptions(CLI::App& app, LocalReconstructOptions* o) {
       ->capture_default_str();
   app.add_option("--guided-ratio", o->guided.ratio,
                  "guided matching: ratio test between the two nearest keypoints of a window")
+      ->capture_default_str();
+  app.add_option("--guided-max-angle", o->guided.max_angle_rad,
+                 "guided matching: largest angle between the descriptors matched, radians")
       ->capture_default_str();
   app.add_option("--guided-rounds", o->guided.rounds,
                  "guided matching: rounds at most, each from the last pose")
