@@ -170,8 +170,8 @@ std::vector<std::pair<int, int64_t>> GuidedCorrespondences(const LocalProblem& p
           if ((pixels[k] - *projected).squaredNorm() > r * r) continue;
           float distance = std::numeric_limits<float>::infinity();
           for (const auto& [features, j] : track)
-            distance = std::min(distance, unit_distance2(query.descriptors.col(k),
-                                                         features->descriptors.col(j)));
+            distance = std::min(
+                distance, unit_distance2(query.descriptors.col(k), features->descriptors.col(j)));
           if (distance < best) {
             second = best;
             best = distance;

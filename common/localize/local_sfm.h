@@ -168,9 +168,9 @@ struct MapperAttempt {
 // among repeated structure, or fell on a database photo whose pair was not verified, although
 // the point is seen. The acceptance stays min_pnp_inliers.
 struct GuidedMatchOptions {
-  double radius_px = 0;  // 0 = off
-  int min_inliers = 6;   // of the pose guided from
-  double ratio = 0.8;    // within the window
+  double radius_px = 0;        // 0 = off
+  int min_inliers = 6;         // of the pose guided from
+  double ratio = 0.8;          // within the window
   double max_angle_rad = 0.7;  // between unit descriptors
   int rounds = 2;
   void Check() const;  // throws UsageError
@@ -234,9 +234,9 @@ std::vector<std::string> ColmapMapperFlags(const LocalSfmOptions& options);
 // P3P's inliers on all of them afterwards.
 struct GuidedRound {
   int inliers_before = 0;
-  int matches = 0;  // guided (query keypoint, point) pairs found in the windows
-  int added = 0;    // of them, new correspondences
-  int inliers = 0;  // after P3P-LO-RANSAC on the union
+  int matches = 0;           // guided (query keypoint, point) pairs found in the windows
+  int added = 0;             // of them, new correspondences
+  int inliers = 0;           // after P3P-LO-RANSAC on the union
   int verified_inliers = 0;  // of them, correspondences from the verified matches
 };
 
