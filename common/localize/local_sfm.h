@@ -162,11 +162,11 @@ struct MapperAttempt {
 // pass the ratio test against the second nearest keypoint of that window (a keypoint alone in
 // it passes; one point per keypoint: the nearest) — COLMAP's guided matching criteria (its
 // SiftMatching.max_distance 0.7 and max_ratio 0.8, among the candidates the geometry
-// allows); then P3P-LO-RANSAC
-// again on the verified correspondences and the guided ones, up to `rounds` times, each from
-// the last pose. What it finds: query features whose pairwise match failed the ratio test
-// among repeated structure, or fell on a database photo whose pair was not verified, although
-// the point is seen. The acceptance stays min_pnp_inliers.
+// allows); then P3P-LO-RANSAC again on the verified correspondences and the guided ones, up
+// to `rounds` times, each from the last pose. What it finds: query features whose pairwise
+// match failed the ratio test among repeated structure, or fell on a database photo whose
+// pair was not verified, although the point is seen. The acceptance stays min_pnp_inliers.
+// Measured on street captures: docs/OUTDOOR.md, "Pose-guided matching".
 struct GuidedMatchOptions {
   double radius_px = 0;        // 0 = off
   int min_inliers = 6;         // of the pose guided from
