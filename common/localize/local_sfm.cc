@@ -99,8 +99,8 @@ const NameTable<QueryRegistrar>& QueryRegistrarNames() {
 }
 
 void GuidedMatchOptions::Check() const {
-  if (!(radius_px >= 0 && radius_px <= 200))
-    throw UsageError("--guided-matching-px must be in [0, 200] (0 = off)");
+  if (!(radius_px == 0 || (radius_px >= 1 && radius_px <= 200)))
+    throw UsageError("--guided-matching-px must be 0 (off) or in [1, 200] px");
   if (min_inliers < 4) throw UsageError("--guided-min-inliers must be >= 4 (P3P's minimum)");
   if (!(ratio > 0 && ratio <= 1)) throw UsageError("--guided-ratio must be in (0, 1]");
   if (rounds < 1 || rounds > 10) throw UsageError("--guided-rounds must be in [1, 10]");

@@ -359,6 +359,7 @@ TEST(LocalSfm, GuidedMatchingRegistersAQueryWithTooFewVerifiedMatches) {
   EXPECT_FALSE(RegisterQueryByPnp(local.problem, pnp, 12, &few, &attempt, guided));
   EXPECT_TRUE(attempt.guided.empty());
   EXPECT_THROW(GuidedMatchOptions{-1}.Check(), UsageError);
+  EXPECT_THROW(GuidedMatchOptions{0.1}.Check(), UsageError) << "a grid of 0.1 px cells";
   GuidedMatchOptions bad;
   bad.min_inliers = 3;
   EXPECT_THROW(bad.Check(), UsageError);
