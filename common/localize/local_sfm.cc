@@ -108,88 +108,121 @@ void GuidedMatchOptions::Check() const {
     throw UsageError("--guided-max-angle must be in (0, pi/2] radians");
 }
 
+namespace {
+
+// What guided matching looks up, the same in every round: each point's track as (features,
+// keypoint) from the model's database images (found by name), and the query's keypoints binned
+// in cells of the radius, so that a window touches at most 3 x 3 cells.
+class GuidedMatchIndex {
+ public:
+  GuidedMatchIndex(const LocalProblem& problem, const ColmapModel& model, double radius_px)
+      : query_(problem.features->at(0)), camera_(*problem.cameras.at(0)), r_(radius_px) {
+    std::map<std::string, size_t> index;
+    for (size_t i = 1; i < problem.images.size(); ++i) index[problem.images[i]] = i;
+    for (const auto& [id, image] : model.images) {
+      auto found = index.find(image.name);
+      if (found == index.end()) continue;
+      const LocalFeatures& features = problem.features->at(found->second);
+      if (features.descriptors.rows() != query_.descriptors.rows()) continue;
+      for (size_t k = 0; k < image.point3d_ids.size(); ++k) {
+        const int64_t point = image.point3d_ids[k];
+        if (point < 0 || static_cast<int>(k) >= features.size()) continue;
+        if (auto p = model.points.find(point); p != model.points.end())
+          tracks_[point].push_back({&features, static_cast<int>(k), &p->second.xyz});
+      }
+    }
+    columns_ = std::max(1, static_cast<int>(std::ceil(camera_.width / r_)) + 1);
+    rows_ = std::max(1, static_cast<int>(std::ceil(camera_.height / r_)) + 1);
+    cells_.resize(static_cast<size_t>(columns_) * rows_);
+    pixels_.resize(query_.size());
+    for (int k = 0; k < query_.size(); ++k) {
+      pixels_[k] = ColmapFromHlocPixel(query_.keypoints.row(k).cast<double>());
+      const auto [cx, cy] = CellOf(pixels_[k]);
+      cells_[static_cast<size_t>(cy) * columns_ + cx].push_back(k);
+    }
+  }
+
+  std::vector<std::pair<int, int64_t>> Match(const Rigid3d& cam_from_world,
+                                             const GuidedMatchOptions& options) const {
+    const float ratio2 = static_cast<float>(options.ratio * options.ratio);
+    const float max_distance2 = static_cast<float>(2 - 2 * std::cos(options.max_angle_rad));
+    // Per query keypoint: the nearest point that chose it, by descriptor distance.
+    std::map<int, std::pair<float, int64_t>> chosen;
+    for (const auto& [point, track] : tracks_) {
+      const std::optional<Eigen::Vector2d> projected =
+          camera_.Project(cam_from_world * *track.front().xyz);
+      if (!projected || !camera_.IsInside(*projected)) continue;
+      const auto [cx, cy] = CellOf(*projected);
+      // The two nearest keypoints (by descriptor) within the radius.
+      float best = std::numeric_limits<float>::infinity(), second = best;
+      int best_k = -1;
+      for (int y = std::max(0, cy - 1); y <= std::min(rows_ - 1, cy + 1); ++y) {
+        for (int x = std::max(0, cx - 1); x <= std::min(columns_ - 1, cx + 1); ++x) {
+          for (const int k : cells_[static_cast<size_t>(y) * columns_ + x]) {
+            if ((pixels_[k] - *projected).squaredNorm() > r_ * r_) continue;
+            float distance = std::numeric_limits<float>::infinity();
+            for (const Observation& o : track)
+              distance = std::min(distance, UnitDistance2(query_.descriptors.col(k),
+                                                          o.features->descriptors.col(o.keypoint)));
+            if (distance < best) {
+              second = best;
+              best = distance;
+              best_k = k;
+            } else if (distance < second) {
+              second = distance;
+            }
+          }
+        }
+      }
+      if (best_k < 0 || !(best <= max_distance2) || !(best < ratio2 * second || std::isinf(second)))
+        continue;
+      auto [it, inserted] = chosen.try_emplace(best_k, best, point);
+      if (!inserted && best < it->second.first) it->second = {best, point};
+    }
+    std::vector<std::pair<int, int64_t>> out;
+    for (const auto& [k, choice] : chosen) out.emplace_back(k, choice.second);
+    return out;
+  }
+
+ private:
+  struct Observation {
+    const LocalFeatures* features;
+    int keypoint;
+    const Eigen::Vector3d* xyz;  // the point's
+  };
+
+  // (Clamped before the cast: keypoints far outside the image fall into the border cells.)
+  std::pair<int, int> CellOf(const Eigen::Vector2d& pixel) const {
+    const double cx = std::clamp(pixel.x() / r_, 0.0, static_cast<double>(columns_ - 1));
+    const double cy = std::clamp(pixel.y() / r_, 0.0, static_cast<double>(rows_ - 1));
+    return {static_cast<int>(cx), static_cast<int>(cy)};
+  }
+
+  // Squared distance between unit descriptors, 2 - 2 cos(angle) (chunklet means are shorter
+  // than 1: normalized here).
+  template <typename A, typename B>
+  static float UnitDistance2(const A& a, const B& b) {
+    const float na = a.norm(), nb = b.norm();
+    if (!(na > 0 && nb > 0)) return std::numeric_limits<float>::infinity();
+    return 2.f - 2.f * a.dot(b) / (na * nb);
+  }
+
+  const LocalFeatures& query_;
+  const Camera& camera_;
+  double r_;
+  std::map<int64_t, std::vector<Observation>> tracks_;
+  int columns_ = 1, rows_ = 1;
+  std::vector<std::vector<int>> cells_;
+  std::vector<Eigen::Vector2d> pixels_;
+};
+
+}  // namespace
+
 std::vector<std::pair<int, int64_t>> GuidedCorrespondences(const LocalProblem& problem,
                                                            const ColmapModel& model,
                                                            const Rigid3d& cam_from_world,
                                                            const GuidedMatchOptions& options) {
-  const LocalFeatures& query = problem.features->at(0);
-  const Camera& camera = *problem.cameras.at(0);
-  // Each point's track as (features, keypoint): the model's database images, found by name.
-  std::map<std::string, size_t> index;
-  for (size_t i = 1; i < problem.images.size(); ++i) index[problem.images[i]] = i;
-  std::map<int64_t, std::vector<std::pair<const LocalFeatures*, int>>> tracks;
-  for (const auto& [id, image] : model.images) {
-    auto found = index.find(image.name);
-    if (found == index.end()) continue;
-    const LocalFeatures& features = problem.features->at(found->second);
-    if (features.descriptors.rows() != query.descriptors.rows()) continue;
-    for (size_t k = 0; k < image.point3d_ids.size(); ++k) {
-      const int64_t point = image.point3d_ids[k];
-      if (point >= 0 && static_cast<int>(k) < features.size() && model.points.count(point))
-        tracks[point].emplace_back(&features, static_cast<int>(k));
-    }
-  }
-  // The query's keypoints binned in cells of the radius: a window touches at most 3 x 3 cells.
-  const double r = options.radius_px;
-  const int columns = std::max(1, static_cast<int>(std::ceil(camera.width / r)) + 1);
-  const int rows = std::max(1, static_cast<int>(std::ceil(camera.height / r)) + 1);
-  std::vector<std::vector<int>> cells(static_cast<size_t>(columns) * rows);
-  auto cell_of = [&](double x, double y) {
-    const int cx = std::clamp(static_cast<int>(x / r), 0, columns - 1);
-    const int cy = std::clamp(static_cast<int>(y / r), 0, rows - 1);
-    return std::make_pair(cx, cy);
-  };
-  std::vector<Eigen::Vector2d> pixels(query.size());
-  for (int k = 0; k < query.size(); ++k) {
-    pixels[k] = ColmapFromHlocPixel(query.keypoints.row(k).cast<double>());
-    const auto [cx, cy] = cell_of(pixels[k].x(), pixels[k].y());
-    cells[static_cast<size_t>(cy) * columns + cx].push_back(k);
-  }
-  // Distances between unit descriptors (chunklet means are shorter than 1: normalized here):
-  // squared, 2 - 2 cos(angle).
-  auto unit_distance2 = [](const auto& a, const auto& b) {
-    const float na = a.norm(), nb = b.norm();
-    if (!(na > 0 && nb > 0)) return std::numeric_limits<float>::infinity();
-    return 2.f - 2.f * a.dot(b) / (na * nb);
-  };
-  const float ratio2 = static_cast<float>(options.ratio * options.ratio);
-  const float max_distance2 = static_cast<float>(2 - 2 * std::cos(options.max_angle_rad));
-  // Per query keypoint: the nearest point that chose it, by descriptor distance.
-  std::map<int, std::pair<float, int64_t>> chosen;
-  for (const auto& [point, track] : tracks) {
-    const std::optional<Eigen::Vector2d> projected =
-        camera.Project(cam_from_world * model.points.at(point).xyz);
-    if (!projected || !camera.IsInside(*projected)) continue;
-    const auto [cx, cy] = cell_of(projected->x(), projected->y());
-    // The two nearest keypoints (by descriptor) within the radius.
-    float best = std::numeric_limits<float>::infinity(), second = best;
-    int best_k = -1;
-    for (int y = std::max(0, cy - 1); y <= std::min(rows - 1, cy + 1); ++y) {
-      for (int x = std::max(0, cx - 1); x <= std::min(columns - 1, cx + 1); ++x) {
-        for (const int k : cells[static_cast<size_t>(y) * columns + x]) {
-          if ((pixels[k] - *projected).squaredNorm() > r * r) continue;
-          float distance = std::numeric_limits<float>::infinity();
-          for (const auto& [features, j] : track)
-            distance = std::min(
-                distance, unit_distance2(query.descriptors.col(k), features->descriptors.col(j)));
-          if (distance < best) {
-            second = best;
-            best = distance;
-            best_k = k;
-          } else if (distance < second) {
-            second = distance;
-          }
-        }
-      }
-    }
-    if (best_k < 0 || !(best <= max_distance2) || !(best < ratio2 * second || std::isinf(second)))
-      continue;
-    auto [it, inserted] = chosen.try_emplace(best_k, best, point);
-    if (!inserted && best < it->second.first) it->second = {best, point};
-  }
-  std::vector<std::pair<int, int64_t>> out;
-  for (const auto& [k, choice] : chosen) out.emplace_back(k, choice.second);
-  return out;
+  return GuidedMatchIndex(problem, model, options.radius_px).Match(cam_from_world, options);
 }
 
 bool RegisterQueryByPnp(const LocalProblem& problem, const AbsolutePoseOptions& options,
@@ -226,6 +259,7 @@ bool RegisterQueryByPnp(const LocalProblem& problem, const AbsolutePoseOptions& 
   attempt->correspondences = static_cast<int>(links.size());
   attempt->pose = estimate();
   const std::set<std::pair<int, int64_t>> verified(links.begin(), links.end());
+  std::optional<GuidedMatchIndex> index;  // built once, where a round runs
   // Guided matching from a pose that has some support but too little.
   for (int round = 0; guided.radius_px > 0 && round < guided.rounds; ++round) {
     const AbsolutePoseResult& pose = attempt->pose;
@@ -234,8 +268,8 @@ bool RegisterQueryByPnp(const LocalProblem& problem, const AbsolutePoseOptions& 
       break;
     GuidedRound record;
     record.inliers_before = pose.num_inliers;
-    const std::vector<std::pair<int, int64_t>> found =
-        GuidedCorrespondences(problem, *triangulated, pose.cam_from_world, guided);
+    if (!index) index.emplace(problem, *triangulated, guided.radius_px);
+    const std::vector<std::pair<int, int64_t>> found = index->Match(pose.cam_from_world, guided);
     record.matches = static_cast<int>(found.size());
     // New on both sides: a keypoint or a point already linked keeps its links, so that no
     // feature or point is counted twice among the inliers.
