@@ -301,5 +301,33 @@ TEST(FeaturesH5, DamagedFeatureFilesAreRefused) {
   EXPECT_THROW(ReadLocalFeatures(f, "nodesc.jpg"), FormatError);
 }
 
+TEST(H5File, ListingStopsAtPathsDeeperThanAnyArtifactHolds) {
+  // A corrupt file can make the link walk descend without end; the listing gives up past 4096
+  // characters of path (found by the features_h5 fuzz target as an out-of-memory).
+  testing::TempDir dir;
+  const std::string level(200, 'g');
+  const int32_t zero = 0;
+  {
+    H5File f(dir / "deep.h5", H5File::Mode::kCreate);
+    f.WriteInt32("a/matches0", {1}, &zero);
+    std::string deep;
+    for (int i = 0; i < 24; ++i) deep += level + "/";
+    f.WriteInt32(deep + "matches0", {1}, &zero);
+  }
+  const H5File f(dir / "deep.h5", H5File::Mode::kRead);
+  try {
+    f.GroupsWithDataset("matches0");
+    FAIL() << "a 4.8k-character path was listed";
+  } catch (const FormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("deeper"), std::string::npos) << e.what();
+  }
+  {
+    H5File g(dir / "ok.h5", H5File::Mode::kCreate);
+    g.WriteInt32(level + "/" + level + "/matches0", {1}, &zero);
+  }
+  const H5File g(dir / "ok.h5", H5File::Mode::kRead);
+  EXPECT_EQ(g.GroupsWithDataset("matches0").size(), 1u);
+}
+
 }  // namespace
 }  // namespace vloc

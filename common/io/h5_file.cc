@@ -119,10 +119,22 @@ std::vector<T> Read(hid_t file, const std::string& file_path, const std::string&
 struct VisitState {
   std::string dataset_name;
   std::vector<std::string> groups;
+  // A corrupt file can make H5Lvisit walk without end (objects it takes for new ones at every
+  // level); an honest file holds at most one link per few bytes and no path deeper than a
+  // few levels. Beyond these bounds the walk stops and the file is reported corrupt.
+  uint64_t max_links = 0;
+  uint64_t links = 0;
+  bool too_many = false;
 };
+
+constexpr size_t kMaxLinkPathChars = 4096;
 
 herr_t VisitLink(hid_t, const char* name, const H5L_info_t*, void* data) {
   auto* state = static_cast<VisitState*>(data);
+  if (++state->links > state->max_links || std::strlen(name) > kMaxLinkPathChars) {
+    state->too_many = true;
+    return -1;  // stops the walk
+  }
   const std::string path(name);
   const size_t slash = path.rfind('/');
   const std::string leaf = slash == std::string::npos ? path : path.substr(slash + 1);
@@ -326,7 +338,13 @@ int64_t H5File::GetRootIntAttribute(const std::string& name) const {
 std::vector<std::string> H5File::GroupsWithDataset(const std::string& dataset_name) const {
   std::lock_guard<std::recursive_mutex> lock(H5Mutex());
   VisitState state{dataset_name, {}};
+  hsize_t file_bytes = 0;  // the file's logical size, written or not yet flushed
+  H5Fget_filesize(file_, &file_bytes);
+  state.max_links = file_bytes / 4 + 1024;
   if (H5Lvisit(file_, H5_INDEX_NAME, H5_ITER_NATIVE, VisitLink, &state) < 0) {
+    if (state.too_many) {
+      throw FormatError(path_, "more links, or deeper ones, than the file can hold (corrupt)");
+    }
     throw FormatError(path_, "cannot list contents (truncated or corrupt file?)");
   }
   std::sort(state.groups.begin(), state.groups.end());
