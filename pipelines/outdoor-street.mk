@@ -7,8 +7,9 @@
 #   SR-SfM-init-fallback  SR-SfM init. with the GPS-noisy database poses, from scratch where they
 #                         register nothing (sfm-init-fallback.toml), 4dof at 8 m for those
 #   SR-SfM-init-gps       SR-SfM init. that adjusts the GPS-noisy database poses with the points,
-#                         each held at its geotag by a prior (sfm-init-gps.toml), P3P guided
-#                         by the points where its pose has too few inliers, the same fallback
+#                         each held at its geotag by a prior (sfm-init-gps.toml), the query
+#                         matched to the points directly and guided by them where P3P's pose
+#                         has too few inliers, the same fallback
 #   SR-SfM-init-gps-vs    the same, and where no query registers, again against database
 #                         features of affine-simulated views (thesis Sec. 2.3: chunklet-sift,
 #                         sfm-init-gps-vs.toml): queries looking across the street at facades

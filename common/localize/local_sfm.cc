@@ -106,6 +106,8 @@ void GuidedMatchOptions::Check() const {
   if (rounds < 1 || rounds > 10) throw UsageError("--guided-rounds must be in [1, 10]");
   if (!(max_angle_rad > 0 && max_angle_rad <= M_PI / 2))
     throw UsageError("--guided-max-angle must be in (0, pi/2] radians");
+  if (!(direct_ratio >= 0 && direct_ratio <= 1))
+    throw UsageError("--direct-matching-ratio must be 0 (off) or in (0, 1]");
 }
 
 namespace {
@@ -115,8 +117,11 @@ namespace {
 // in cells of the radius, so that a window touches at most 3 x 3 cells.
 class GuidedMatchIndex {
  public:
+  // (A radius of 0, direct matching only, bins the keypoints in 16 px cells, unused.)
   GuidedMatchIndex(const LocalProblem& problem, const ColmapModel& model, double radius_px)
-      : query_(problem.features->at(0)), camera_(*problem.cameras.at(0)), r_(radius_px) {
+      : query_(problem.features->at(0)),
+        camera_(*problem.cameras.at(0)),
+        r_(radius_px > 0 ? radius_px : 16) {
     std::map<std::string, size_t> index;
     for (size_t i = 1; i < problem.images.size(); ++i) index[problem.images[i]] = i;
     for (const auto& [id, image] : model.images) {
@@ -184,6 +189,61 @@ class GuidedMatchIndex {
     return out;
   }
 
+  // Direct 2D-3D matching: every query keypoint against every point (the nearest of its
+  // track's descriptors), ratio test between the two nearest points; one keypoint per point.
+  // Exhaustive: a local model holds hundreds to a few thousand observations, where the global
+  // model's ModelMatcher (global_model.h) searches millions of mean track descriptors by FLANN.
+  std::vector<std::pair<int, int64_t>> Direct(const GuidedMatchOptions& options) const {
+    const int dims = static_cast<int>(query_.descriptors.rows());
+    std::vector<int64_t> ids;
+    std::vector<int> first;  // per point, its first column in `tracks`
+    int columns = 0;
+    for (const auto& [point, track] : tracks_) columns += static_cast<int>(track.size());
+    Eigen::MatrixXf tracks(dims, columns);
+    int c = 0;
+    for (const auto& [point, track] : tracks_) {
+      ids.push_back(point);
+      first.push_back(c);
+      for (const Observation& o : track)
+        tracks.col(c++) = Unit(o.features->descriptors.col(o.keypoint));
+    }
+    first.push_back(c);
+    const float ratio2 = static_cast<float>(options.direct_ratio * options.direct_ratio);
+    const float max_distance2 = static_cast<float>(2 - 2 * std::cos(options.max_angle_rad));
+    std::map<int64_t, std::pair<float, int>> chosen;  // per point: the nearest keypoint
+    constexpr int kBlock = 256;
+    for (int begin = 0; begin < query_.size() && !ids.empty(); begin += kBlock) {
+      const int n = std::min(kBlock, query_.size() - begin);
+      Eigen::MatrixXf block(dims, n);
+      for (int k = 0; k < n; ++k) block.col(k) = Unit(query_.descriptors.col(begin + k));
+      const Eigen::MatrixXf similarity = block.transpose() * tracks;  // n x columns
+      for (int k = 0; k < n; ++k) {
+        float best = std::numeric_limits<float>::infinity(), second = best;
+        int best_p = -1;
+        for (size_t p = 0; p < ids.size(); ++p) {
+          const float distance =
+              2.f - 2.f * similarity.row(k).segment(first[p], first[p + 1] - first[p]).maxCoeff();
+          if (distance < best) {
+            second = best;
+            best = distance;
+            best_p = static_cast<int>(p);
+          } else if (distance < second) {
+            second = distance;
+          }
+        }
+        if (best_p < 0 || !(best <= max_distance2) ||
+            !(best < ratio2 * second || std::isinf(second)))
+          continue;
+        auto [it, inserted] = chosen.try_emplace(ids[best_p], best, begin + k);
+        if (!inserted && best < it->second.first) it->second = {best, begin + k};
+      }
+    }
+    std::vector<std::pair<int, int64_t>> out;
+    for (const auto& [point, choice] : chosen) out.emplace_back(choice.second, point);
+    std::sort(out.begin(), out.end());
+    return out;
+  }
+
  private:
   struct Observation {
     const LocalFeatures* features;
@@ -196,6 +256,13 @@ class GuidedMatchIndex {
     const double cx = std::clamp(pixel.x() / r_, 0.0, static_cast<double>(columns_ - 1));
     const double cy = std::clamp(pixel.y() / r_, 0.0, static_cast<double>(rows_ - 1));
     return {static_cast<int>(cx), static_cast<int>(cy)};
+  }
+
+  // A descriptor scaled to unit length (zero where it has none).
+  template <typename A>
+  static Eigen::VectorXf Unit(const A& a) {
+    const float norm = a.norm();
+    return norm > 0 ? Eigen::VectorXf(a / norm) : Eigen::VectorXf::Zero(a.size());
   }
 
   // Squared distance between unit descriptors, 2 - 2 cos(angle) (chunklet means are shorter
@@ -223,6 +290,12 @@ std::vector<std::pair<int, int64_t>> GuidedCorrespondences(const LocalProblem& p
                                                            const Rigid3d& cam_from_world,
                                                            const GuidedMatchOptions& options) {
   return GuidedMatchIndex(problem, model, options.radius_px).Match(cam_from_world, options);
+}
+
+std::vector<std::pair<int, int64_t>> DirectCorrespondences(const LocalProblem& problem,
+                                                           const ColmapModel& model,
+                                                           const GuidedMatchOptions& options) {
+  return GuidedMatchIndex(problem, model, options.radius_px).Direct(options);
 }
 
 bool RegisterQueryByPnp(const LocalProblem& problem, const AbsolutePoseOptions& options,
@@ -260,6 +333,48 @@ bool RegisterQueryByPnp(const LocalProblem& problem, const AbsolutePoseOptions& 
   attempt->pose = estimate();
   const std::set<std::pair<int, int64_t>> verified(links.begin(), links.end());
   std::optional<GuidedMatchIndex> index;  // built once, where a round runs
+  // Adds `found` to the links, new on both sides: a keypoint or a point already linked keeps
+  // its links, so that no feature or point is counted twice among the inliers. Then P3P again
+  // where something was added; the count added.
+  auto add = [&](const std::vector<std::pair<int, int64_t>>& found) {
+    std::set<int> keypoints;
+    std::set<int64_t> points;
+    for (const auto& [k, id] : links) {
+      keypoints.insert(k);
+      points.insert(id);
+    }
+    int added = 0;
+    for (const auto& [k, id] : found) {
+      if (keypoints.count(k) || points.count(id)) continue;
+      links.emplace_back(k, id);
+      keypoints.insert(k);
+      points.insert(id);
+      ++added;
+    }
+    std::sort(links.begin(), links.end());
+    if (added > 0) attempt->pose = estimate();
+    return added;
+  };
+  auto verified_inliers = [&] {
+    int count = 0;
+    for (size_t c = 0; c < links.size() && c < attempt->pose.inliers.size(); ++c)
+      if (attempt->pose.inliers[c] && verified.count(links[c])) ++count;
+    return count;
+  };
+  auto pose_inliers = [&] { return attempt->pose.status == "ok" ? attempt->pose.num_inliers : 0; };
+  // Direct matching where the verified matches give too little to guide from.
+  const int guide_from = guided.radius_px > 0 ? guided.min_inliers : min_inliers;
+  if (guided.direct_ratio > 0 && pose_inliers() < guide_from) {
+    DirectRound record;
+    record.inliers_before = pose_inliers();
+    index.emplace(problem, *triangulated, guided.radius_px);
+    const std::vector<std::pair<int, int64_t>> found = index->Direct(guided);
+    record.matches = static_cast<int>(found.size());
+    record.added = add(found);
+    record.inliers = pose_inliers();
+    record.verified_inliers = verified_inliers();
+    attempt->direct = record;
+  }
   // Guided matching from a pose that has some support but too little.
   for (int round = 0; guided.radius_px > 0 && round < guided.rounds; ++round) {
     const AbsolutePoseResult& pose = attempt->pose;
@@ -271,24 +386,9 @@ bool RegisterQueryByPnp(const LocalProblem& problem, const AbsolutePoseOptions& 
     if (!index) index.emplace(problem, *triangulated, guided.radius_px);
     const std::vector<std::pair<int, int64_t>> found = index->Match(pose.cam_from_world, guided);
     record.matches = static_cast<int>(found.size());
-    // New on both sides: a keypoint or a point already linked keeps its links, so that no
-    // feature or point is counted twice among the inliers.
-    std::set<int> keypoints;
-    std::set<int64_t> points;
-    for (const auto& [k, id] : links) {
-      keypoints.insert(k);
-      points.insert(id);
-    }
-    for (const auto& [k, id] : found) {
-      if (keypoints.count(k) || points.count(id)) continue;
-      links.emplace_back(k, id);
-      ++record.added;
-    }
-    std::sort(links.begin(), links.end());
-    if (record.added > 0) attempt->pose = estimate();
+    record.added = add(found);
     record.inliers = attempt->pose.num_inliers;
-    for (size_t c = 0; c < links.size() && c < attempt->pose.inliers.size(); ++c)
-      if (attempt->pose.inliers[c] && verified.count(links[c])) ++record.verified_inliers;
+    record.verified_inliers = verified_inliers();
     attempt->guided.push_back(record);
     if (record.added == 0 || record.inliers <= record.inliers_before) break;
   }

@@ -167,13 +167,24 @@ struct MapperAttempt {
 // match failed the ratio test among repeated structure, or fell on a database photo whose
 // pair was not verified, although the point is seen. The acceptance stays min_pnp_inliers.
 // Measured on street captures: docs/OUTDOOR.md, "Pose-guided matching".
+//
+// The first half of active search, direct 2D-3D matching (Sattler et al., Sec. 3), where the
+// verified matches give too little to guide from (fewer than min_inliers inliers, or no pose):
+// with direct_ratio > 0 every query keypoint is matched by descriptor to all of the model's
+// points (a point's distance: the nearest of its track's descriptors), kept where the nearest
+// point is within max_angle_rad and nearer than direct_ratio times the second nearest point
+// (one keypoint per point: the nearest); these join the verified correspondences (keypoints
+// and points already linked keep their links) and P3P-LO-RANSAC runs again, then guided
+// matching from its pose. What it finds: query features matched to database photos whose pairs
+// were too weak to verify one by one, together enough for a pose.
 struct GuidedMatchOptions {
   double radius_px = 0;        // 0 = off
   int min_inliers = 6;         // of the pose guided from
   double ratio = 0.8;          // within the window
-  double max_angle_rad = 0.7;  // between unit descriptors
+  double max_angle_rad = 0.7;  // between unit descriptors (guided and direct)
   int rounds = 2;
-  void Check() const;  // throws UsageError
+  double direct_ratio = 0;  // 0 = off
+  void Check() const;       // throws UsageError
 };
 
 struct LocalSfmOptions {
@@ -241,9 +252,20 @@ struct GuidedRound {
 };
 
 // The p3p registrar's attempt on one query.
+// Direct 2D-3D matching, where it ran: its matches, those new, and P3P's inliers before and
+// after.
+struct DirectRound {
+  int inliers_before = 0;
+  int matches = 0;
+  int added = 0;
+  int inliers = 0;
+  int verified_inliers = 0;  // of them, correspondences from the verified matches
+};
+
 struct QueryPnp {
   int correspondences = 0;  // (query keypoint, triangulated point) pairs through the matches
   AbsolutePoseResult pose;  // the last estimate (after guided matching, where it ran)
+  std::optional<DirectRound> direct;
   std::vector<GuidedRound> guided;
   double seconds = 0;
 };
@@ -253,7 +275,8 @@ struct QueryPnp {
 // matched to several points gives each. Then P3P-LO-RANSAC; when it gives a pose with
 // `min_inliers` or more, the query joins `triangulated` (its keypoints, inliers linked to their
 // points) and true is returned.
-// With guided.radius_px > 0, guided matching as GuidedMatchOptions says.
+// With guided.direct_ratio > 0 direct matching, with guided.radius_px > 0 guided matching, as
+// GuidedMatchOptions says.
 bool RegisterQueryByPnp(const LocalProblem& problem, const AbsolutePoseOptions& options,
                         int min_inliers, ColmapModel* triangulated, QueryPnp* attempt,
                         const GuidedMatchOptions& guided = {});
@@ -264,6 +287,11 @@ bool RegisterQueryByPnp(const LocalProblem& problem, const AbsolutePoseOptions& 
 std::vector<std::pair<int, int64_t>> GuidedCorrespondences(const LocalProblem& problem,
                                                            const ColmapModel& model,
                                                            const Rigid3d& cam_from_world,
+                                                           const GuidedMatchOptions& options);
+// The direct 2D-3D correspondences (query keypoint, point id) of `model`'s points
+// (GuidedMatchOptions: direct_ratio and max_angle_rad).
+std::vector<std::pair<int, int64_t>> DirectCorrespondences(const LocalProblem& problem,
+                                                           const ColmapModel& model,
                                                            const GuidedMatchOptions& options);
 
 // The outcome of the reconstruction:

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <fstream>
+#include <set>
 
 #include <gtest/gtest.h>
 
@@ -268,6 +269,18 @@ ColmapModel SceneModel(const Scene& s, const LocalProblem& problem, int query) {
   return model;
 }
 
+// The query joined `model` at `truth` (< 1 mm, 0.01 deg), each inlier keypoint linked once.
+void ExpectRegisteredAtTruth(const ColmapModel& model, const Rigid3d& truth,
+                             const QueryPnp& attempt) {
+  const ColmapImage* q = model.FindImage("query.jpg");
+  ASSERT_NE(q, nullptr);
+  EXPECT_LT(PositionError(truth, q->cam_from_world), 1e-3);
+  EXPECT_LT(RotationErrorDeg(truth, q->cam_from_world), 0.01);
+  int observations = 0;
+  model.MeanReprojectionError(*q, &observations);
+  EXPECT_EQ(observations, attempt.pose.num_inliers) << "each keypoint and point once";
+}
+
 // Pose-guided matching (GuidedMatchOptions): a query verified with one database photo on only
 // 8 keypoints (the registrar asks for 12) is not registered without it; with it, the points
 // projected at P3P's 8-inlier pose find their query keypoints by descriptor, and the query
@@ -319,13 +332,7 @@ TEST(LocalSfm, GuidedMatchingRegistersAQueryWithTooFewVerifiedMatches) {
   // Every other scene point the query sees and some database photo sees.
   EXPECT_GT(attempt.guided[0].added, 100);
   EXPECT_EQ(attempt.guided.back().inliers, attempt.pose.num_inliers);
-  const ColmapImage* q = with.FindImage("query.jpg");
-  ASSERT_NE(q, nullptr);
-  EXPECT_LT(PositionError(s.poses[query], q->cam_from_world), 1e-3);
-  EXPECT_LT(RotationErrorDeg(s.poses[query], q->cam_from_world), 0.01);
-  int observations = 0;
-  with.MeanReprojectionError(*q, &observations);
-  EXPECT_EQ(observations, attempt.pose.num_inliers) << "each keypoint and point once";
+  ExpectRegisteredAtTruth(with, s.poses[query], attempt);
 
   // The window's ratio test: keypoint 0 of the query gets a twin 2 px away.
   std::vector<LocalFeatures>& features = local.features;
@@ -365,6 +372,69 @@ TEST(LocalSfm, GuidedMatchingRegistersAQueryWithTooFewVerifiedMatches) {
   EXPECT_THROW(bad.Check(), UsageError);
   bad = {};
   bad.max_angle_rad = 2;
+  EXPECT_THROW(bad.Check(), UsageError);
+}
+
+// Direct 2D-3D matching (GuidedMatchOptions::direct_ratio): a query verified on 3 keypoints
+// (too few for P3P) is matched by descriptor to all of the model's points and registers at the
+// true pose; a keypoint whose descriptor lies halfway between two points' fails the ratio
+// test; without it (ratio 0) nothing registers, and bad ratios are refused.
+TEST(LocalSfm, DirectMatchingRegistersAQueryWithoutEnoughVerifiedMatches) {
+  const Scene s = MakeScene(6);
+  const int query = 3;
+  SceneLocalProblem local(s, query);
+  for (LocalFeatures& f : local.features) {  // SIFT-like sparse descriptors, as above
+    f.descriptors = f.descriptors.array().cube();
+    f.descriptors.colwise().normalize();
+  }
+  const ColmapModel model = SceneModel(s, local.problem, query);
+  LocalPair pair;
+  pair.a = 0;
+  pair.b = 1;  // db/0.jpg
+  const std::vector<int32_t> all = TrueMatches(s, query, 0);
+  pair.inliers.matches0.assign(all.size(), -1);
+  for (size_t k = 0, kept = 0; k < all.size() && kept < 3; ++k)
+    if (all[k] >= 0) pair.inliers.matches0[k] = all[k], ++kept;
+  local.pairs = {pair};
+  AbsolutePoseOptions pnp;
+  GuidedMatchOptions options;
+  ColmapModel without = model, with = model;
+  QueryPnp attempt;
+  EXPECT_FALSE(RegisterQueryByPnp(local.problem, pnp, 12, &without, &attempt, options));
+  EXPECT_EQ(attempt.correspondences, 3);
+  EXPECT_FALSE(attempt.direct);
+
+  options.direct_ratio = 0.8;
+  attempt = {};
+  ASSERT_TRUE(RegisterQueryByPnp(local.problem, pnp, 12, &with, &attempt, options));
+  ASSERT_TRUE(attempt.direct);
+  EXPECT_EQ(attempt.direct->inliers_before, 0);
+  EXPECT_GT(attempt.direct->added, 150);
+  EXPECT_EQ(attempt.direct->inliers, attempt.pose.num_inliers);
+  EXPECT_TRUE(attempt.guided.empty()) << "guided matching is off";
+  ExpectRegisteredAtTruth(with, s.poses[query], attempt);
+
+  // Every correspondence is the true one; a keypoint halfway between two points is refused.
+  LocalFeatures& f = local.features[0];
+  const int n = f.size();
+  const int a = s.point_of_keypoint[query][0], b = s.point_of_keypoint[query][1];
+  f.keypoints.conservativeResize(n + 1, 2);
+  f.keypoints.row(n) = f.keypoints.row(2);
+  f.descriptors.conservativeResize(Eigen::NoChange, n + 1);
+  f.descriptors.col(n) = (f.descriptors.col(0) + f.descriptors.col(1)).normalized();
+  const auto found = DirectCorrespondences(local.problem, model, options);
+  EXPECT_GT(found.size(), 150u);
+  std::set<int64_t> points;
+  for (const auto& [k, point] : found) {
+    EXPECT_NE(k, n) << "between points " << a << " and " << b;
+    if (k < n) EXPECT_EQ(point, s.point_of_keypoint[query][k]);
+    EXPECT_TRUE(points.insert(point).second) << "one keypoint per point";
+  }
+
+  GuidedMatchOptions bad;
+  bad.direct_ratio = 1.5;
+  EXPECT_THROW(bad.Check(), UsageError);
+  bad.direct_ratio = -0.1;
   EXPECT_THROW(bad.Check(), UsageError);
 }
 

@@ -227,6 +227,13 @@ nlohmann::json ReconstructOne(const Context& ctx, const std::string& query, cons
                   {"correspondences", pnp.correspondences},
                   {"inliers", pnp.pose.num_inliers},
                   {"iterations", pnp.pose.iterations}};
+    if (const auto& d = pnp.direct) {
+      rec["pnp"]["direct"] = {{"inliers_before", d->inliers_before},
+                              {"matches", d->matches},
+                              {"added", d->added},
+                              {"inliers", d->inliers},
+                              {"verified_inliers", d->verified_inliers}};
+    }
     if (!pnp.guided.empty()) {
       nlohmann::json rounds = nlohmann::json::array();
       for (const GuidedRound& g : pnp.guided)
@@ -335,6 +342,10 @@ void LocalReconstructOptions::Check() const {
                                         registrar != QueryRegistrar::kColmap),
               "--guided-matching-px needs --variant sfm-init and --registrar p3p or "
               "colmap-then-p3p (it guides vloc's P3P registrar)");
+  CheckOption(guided.direct_ratio == 0 || (variant == LocalReconstructVariant::kSfmInit &&
+                                           registrar != QueryRegistrar::kColmap),
+              "--direct-matching-ratio needs --variant sfm-init and --registrar p3p or "
+              "colmap-then-p3p (it feeds vloc's P3P registrar)");
   CheckOption(!mapper_init.empty(), "--mapper-init needs at least one ANGLE/INLIERS/FORWARD");
   for (const std::string& text : mapper_init) ParseMapperInit(text);
   for (const std::string& text : mapper_options) ParseMapperOption(text);
@@ -390,6 +401,11 @@ void AddSfmOptions(CLI::App& app, LocalReconstructOptions* o) {
       ->capture_default_str();
   app.add_option("--guided-rounds", o->guided.rounds,
                  "guided matching: rounds at most, each from the last pose")
+      ->capture_default_str();
+  app.add_option("--direct-matching-ratio", o->guided.direct_ratio,
+                 "sfm-init, p3p registrar: where the verified matches give P3P too few "
+                 "inliers to guide from, match every query keypoint to the model's points by "
+                 "descriptor with this ratio test, then P3P again (0 = off)")
       ->capture_default_str();
   app.add_option("--mapper-init", o->mapper_init,
                  "sfm: the mapper's initial-pair settings per attempt, ANGLE/INLIERS/FORWARD "
