@@ -365,7 +365,7 @@ bool RegisterQueryByPnp(const LocalProblem& problem, const AbsolutePoseOptions& 
   // Direct matching where the verified matches give too little to guide from.
   const int guide_from = guided.radius_px > 0 ? guided.min_inliers : min_inliers;
   if (guided.direct_ratio > 0 && pose_inliers() < guide_from) {
-    DirectRound record;
+    GuidedRound record;
     record.inliers_before = pose_inliers();
     index.emplace(problem, *triangulated, guided.radius_px);
     const std::vector<std::pair<int, int64_t>> found = index->Direct(guided);

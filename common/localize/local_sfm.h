@@ -241,31 +241,21 @@ void ImportColmapWorkspace(const LocalProblem& problem, GeometryModel geometry, 
 // thread count, then options.mapper_options.
 std::vector<std::string> ColmapMapperFlags(const LocalSfmOptions& options);
 
-// One round of guided matching: the correspondences it added (not among those before) and
-// P3P's inliers on all of them afterwards.
+// One round of guided (or direct) matching: the correspondences it added (not among those
+// before) and P3P's inliers on all of them afterwards.
 struct GuidedRound {
   int inliers_before = 0;
-  int matches = 0;           // guided (query keypoint, point) pairs found in the windows
+  int matches = 0;           // (query keypoint, point) pairs found (guided: in the windows)
   int added = 0;             // of them, new correspondences
   int inliers = 0;           // after P3P-LO-RANSAC on the union
   int verified_inliers = 0;  // of them, correspondences from the verified matches
 };
 
 // The p3p registrar's attempt on one query.
-// Direct 2D-3D matching, where it ran: its matches, those new, and P3P's inliers before and
-// after.
-struct DirectRound {
-  int inliers_before = 0;
-  int matches = 0;
-  int added = 0;
-  int inliers = 0;
-  int verified_inliers = 0;  // of them, correspondences from the verified matches
-};
-
 struct QueryPnp {
   int correspondences = 0;  // (query keypoint, triangulated point) pairs through the matches
   AbsolutePoseResult pose;  // the last estimate (after guided matching, where it ran)
-  std::optional<DirectRound> direct;
+  std::optional<GuidedRound> direct;  // direct 2D-3D matching, where it ran
   std::vector<GuidedRound> guided;
   double seconds = 0;
 };

@@ -105,6 +105,28 @@ std::pair<std::string, std::string> RecordRegistration(const LocalSfmResult& res
   return {"registered", ""};
 }
 
+// The p3p registrar's attempt as recorded ("pnp", docs/FORMATS.md).
+nlohmann::json PnpRecord(const QueryPnp& pnp) {
+  auto round = [](const GuidedRound& g) {
+    return nlohmann::json{{"inliers_before", g.inliers_before},
+                          {"matches", g.matches},
+                          {"added", g.added},
+                          {"inliers", g.inliers},
+                          {"verified_inliers", g.verified_inliers}};
+  };
+  nlohmann::json rec = {{"status", pnp.pose.status},
+                        {"correspondences", pnp.correspondences},
+                        {"inliers", pnp.pose.num_inliers},
+                        {"iterations", pnp.pose.iterations}};
+  if (pnp.direct) rec["direct"] = round(*pnp.direct);
+  if (!pnp.guided.empty()) {
+    nlohmann::json rounds = nlohmann::json::array();
+    for (const GuidedRound& g : pnp.guided) rounds.push_back(round(g));
+    rec["guided"] = rounds;
+  }
+  return rec;
+}
+
 // One query's local model (vloc.local_models record, docs/FORMATS.md): selection, matching and
 // reconstruction by common/localize/local_sfm.h, then the query's registration. The database
 // features come from `db_file`; rerank's verified matches are reused where `matches_file` is
@@ -223,27 +245,7 @@ nlohmann::json ReconstructOne(const Context& ctx, const std::string& query, cons
   if (result.pnp) {
     // Recorded also where a mapper fallback after it failed: the P3P attempt stays visible.
     const QueryPnp& pnp = *result.pnp;
-    rec["pnp"] = {{"status", pnp.pose.status},
-                  {"correspondences", pnp.correspondences},
-                  {"inliers", pnp.pose.num_inliers},
-                  {"iterations", pnp.pose.iterations}};
-    if (const auto& d = pnp.direct) {
-      rec["pnp"]["direct"] = {{"inliers_before", d->inliers_before},
-                              {"matches", d->matches},
-                              {"added", d->added},
-                              {"inliers", d->inliers},
-                              {"verified_inliers", d->verified_inliers}};
-    }
-    if (!pnp.guided.empty()) {
-      nlohmann::json rounds = nlohmann::json::array();
-      for (const GuidedRound& g : pnp.guided)
-        rounds.push_back({{"inliers_before", g.inliers_before},
-                          {"matches", g.matches},
-                          {"added", g.added},
-                          {"inliers", g.inliers},
-                          {"verified_inliers", g.verified_inliers}});
-      rec["pnp"]["guided"] = rounds;
-    }
+    rec["pnp"] = PnpRecord(pnp);
     seconds["pnp"] = pnp.seconds;  // part of the reconstruction's
   }
   if (sfm_init) rec["points_triangulated"] = result.points_triangulated;
