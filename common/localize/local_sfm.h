@@ -169,7 +169,8 @@ struct MapperAttempt {
 // Measured on street captures: docs/OUTDOOR.md, "Pose-guided matching".
 //
 // The first half of active search, direct 2D-3D matching (Sattler et al., Sec. 3), where the
-// verified matches give too little to guide from (fewer than min_inliers inliers, or no pose):
+// verified matches give too little to guide from (fewer than min_inliers inliers, or no pose;
+// with guided matching off, fewer than the registrar accepts):
 // with direct_ratio > 0 every query keypoint is matched by descriptor to all of the model's
 // points (a point's distance: the nearest of its track's descriptors), kept where the nearest
 // point is within max_angle_rad and nearer than direct_ratio times the second nearest point
