@@ -21,7 +21,9 @@ for f in "$r/rerank.txt" "$r/rerank.matches.h5" "$r/rerank.sr.txt" "$run/sift-qu
   [[ -s "$f" ]] || { echo "missing $f: run make -f Makefile.eval DATASET=$dataset OUT=$out PIPELINES=\"outdoor outdoor-sfm-init\" first" >&2; exit 2; }
 done
 mkdir -p "$work"
-rows=(colmap:"--registrar colmap" p3p-huber:"--registrar p3p --pnp-refine-cauchy-px 0"
+# The P3P rows keep the preset's guided and direct matching; image_registrator has neither.
+rows=(colmap:"--registrar colmap --guided-matching-px 0 --direct-matching-ratio 0"
+      p3p-huber:"--registrar p3p --pnp-refine-cauchy-px 0"
       p3p:"--registrar p3p" colmap-then-p3p:"--registrar colmap-then-p3p"
       p3p+2view:"--registrar p3p --two-view-tracks")
 methods=()
