@@ -6,6 +6,7 @@
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
+#include <limits>
 #include <mutex>
 
 #include "common/util/error.h"
@@ -339,8 +340,9 @@ std::vector<std::string> H5File::GroupsWithDataset(const std::string& dataset_na
   std::lock_guard<std::recursive_mutex> lock(H5Mutex());
   VisitState state{dataset_name, {}};
   hsize_t file_bytes = 0;  // the file's logical size, written or not yet flushed
-  H5Fget_filesize(file_, &file_bytes);
-  state.max_links = file_bytes / 4 + 1024;
+  state.max_links = H5Fget_filesize(file_, &file_bytes) >= 0
+                        ? file_bytes / 4 + 1024
+                        : std::numeric_limits<uint64_t>::max();  // size unknown: no bound
   if (H5Lvisit(file_, H5_INDEX_NAME, H5_ITER_NATIVE, VisitLink, &state) < 0) {
     if (state.too_many) {
       throw FormatError(path_, "more links, or deeper ones, than the file can hold (corrupt)");

@@ -132,8 +132,11 @@ class GuidedMatchIndex {
       for (size_t k = 0; k < image.point3d_ids.size(); ++k) {
         const int64_t point = image.point3d_ids[k];
         if (point < 0 || static_cast<int>(k) >= features.size()) continue;
-        if (auto p = model.points.find(point); p != model.points.end())
-          tracks_[point].push_back({&features, static_cast<int>(k), &p->second.xyz});
+        if (auto p = model.points.find(point); p != model.points.end()) {
+          Track& track = tracks_[point];
+          track.xyz = &p->second.xyz;
+          track.observations.push_back({&features, static_cast<int>(k)});
+        }
       }
     }
     columns_ = std::max(1, static_cast<int>(std::ceil(camera_.width / r_)) + 1);
@@ -154,8 +157,7 @@ class GuidedMatchIndex {
     // Per query keypoint: the nearest point that chose it, by descriptor distance.
     std::map<int, std::pair<float, int64_t>> chosen;
     for (const auto& [point, track] : tracks_) {
-      const std::optional<Eigen::Vector2d> projected =
-          camera_.Project(cam_from_world * *track.front().xyz);
+      const std::optional<Eigen::Vector2d> projected = camera_.Project(cam_from_world * *track.xyz);
       if (!projected || !camera_.IsInside(*projected)) continue;
       const auto [cx, cy] = CellOf(*projected);
       // The two nearest keypoints (by descriptor) within the radius.
@@ -166,7 +168,7 @@ class GuidedMatchIndex {
           for (const int k : cells_[static_cast<size_t>(y) * columns_ + x]) {
             if ((pixels_[k] - *projected).squaredNorm() > r_ * r_) continue;
             float distance = std::numeric_limits<float>::infinity();
-            for (const Observation& o : track)
+            for (const Observation& o : track.observations)
               distance = std::min(distance, UnitDistance2(query_.descriptors.col(k),
                                                           o.features->descriptors.col(o.keypoint)));
             if (distance < best) {
@@ -198,13 +200,14 @@ class GuidedMatchIndex {
     std::vector<int64_t> ids;
     std::vector<int> first;  // per point, its first column in `tracks`
     int columns = 0;
-    for (const auto& [point, track] : tracks_) columns += static_cast<int>(track.size());
+    for (const auto& [point, track] : tracks_)
+      columns += static_cast<int>(track.observations.size());
     Eigen::MatrixXf tracks(dims, columns);
     int c = 0;
     for (const auto& [point, track] : tracks_) {
       ids.push_back(point);
       first.push_back(c);
-      for (const Observation& o : track)
+      for (const Observation& o : track.observations)
         tracks.col(c++) = Unit(o.features->descriptors.col(o.keypoint));
     }
     first.push_back(c);
@@ -248,7 +251,10 @@ class GuidedMatchIndex {
   struct Observation {
     const LocalFeatures* features;
     int keypoint;
-    const Eigen::Vector3d* xyz;  // the point's
+  };
+  struct Track {
+    const Eigen::Vector3d* xyz = nullptr;  // the point's
+    std::vector<Observation> observations;
   };
 
   // (Clamped before the cast: keypoints far outside the image fall into the border cells.)
@@ -277,7 +283,7 @@ class GuidedMatchIndex {
   const LocalFeatures& query_;
   const Camera& camera_;
   double r_;
-  std::map<int64_t, std::vector<Observation>> tracks_;
+  std::map<int64_t, Track> tracks_;
   int columns_ = 1, rows_ = 1;
   std::vector<std::vector<int>> cells_;
   std::vector<Eigen::Vector2d> pixels_;
