@@ -221,6 +221,7 @@ nlohmann::json GenerationParameters(const SynthOptions& options) {
     parameters["depth_format"] = NameOf(DepthFormatNames(), options.depth_format);
   if (options.accelerometer_sigma_deg >= 0)
     parameters["accelerometer_sigma_deg"] = options.accelerometer_sigma_deg;
+  if (options.queries > 0) parameters["queries"] = options.queries;
   if (options.scene == "panoramas") {
     parameters["panorama_pairs"] = options.panorama_pairs;
     parameters["panorama_width"] = options.panorama_width;
@@ -244,6 +245,7 @@ void WriteReadme(const fs::path& root, const GeneratedScene& scene, const SynthO
         << (options.accelerometer_sigma_deg >= 0
                 ? " --accelerometer-sigma-deg " + FormatDouble(options.accelerometer_sigma_deg)
                 : std::string())
+        << (options.queries > 0 ? " --queries " + std::to_string(options.queries) : std::string())
         << " --output <folder>\n\n"
         << "The same command gives byte-identical files.\n\n"
         << "| part | what |\n|---|---|\n"
@@ -413,6 +415,10 @@ void SynthOptions::Check() const {
               "--db-gps-sigma-m must be in [0, 1000], --db-heading-sigma-deg and "
               "--db-tilt-sigma-deg in [0, 90]");
   CheckOption(threads >= 0 && threads <= 256, "--threads must be 0..256");
+  CheckOption(queries >= 0 && queries <= 100000 &&
+                  (queries == 0 || scene == "city" || scene == "street" || scene == "building"),
+              "--queries must be in [0, 100000] and applies to the city, street and building "
+              "scenes");
   CheckOption(std::isfinite(accelerometer_sigma_deg) && accelerometer_sigma_deg <= 90,
               "--accelerometer-sigma-deg must be <= 90 (negative: no accelerometer)");
   CheckOption(std::abs(origin_latitude) <= 80 && std::abs(origin_longitude) <= 180,
@@ -445,6 +451,10 @@ void AddSynthOptions(CLI::App& app, SynthOptions* o) {
                  "panoramas: width in pixels, height half of it (0 = the size's: 512, 1024, "
                  "2048; the thesis's are 2896)")
       ->capture_default_str();
+  app.add_option("--queries", o->queries,
+                 "city, street, building: queries generated (0 = the size's: building small "
+                 "100, city small 150); the database does not depend on it")
+      ->capture_default_str();
   app.add_option("--gps-sigma-m", o->gps_sigma_m,
                  "query GPS prior sigma (or disc radius), metres (negative: none)")
       ->capture_default_str();
@@ -474,7 +484,8 @@ void AddSynthOptions(CLI::App& app, SynthOptions* o) {
       ->capture_default_str();
 }
 
-GeneratedScene GenerateScene(const std::string& scene, const std::string& size, uint64_t seed) {
+GeneratedScene GenerateScene(const std::string& scene, const std::string& size, uint64_t seed,
+                             int num_queries) {
   GeneratedScene out;
   if (scene == "city" || scene == "street") {
     const CityOptions city_options = scene == "city" ? CityPreset(size) : StreetCityPreset(size);
@@ -488,13 +499,15 @@ GeneratedScene GenerateScene(const std::string& scene, const std::string& size, 
                    {"buildings", city.num_buildings},
                    {"streets", city.streets.size()}};
     if (scene == "city") {
-      const CityPlanOptions plan = CityPlanPreset(size);
+      CityPlanOptions plan = CityPlanPreset(size);
+      if (num_queries > 0) plan.num_queries = num_queries;
       out.views = PlanCity(city, plan, DeriveSeed(seed, 2));
       out.summary["pano_spacing_m"] = plan.pano_spacing_m;
       out.summary["cutouts_per_pano"] =
           static_cast<int>(360 / plan.yaw_step_deg) * plan.pitches_deg.size();
     } else {
-      const StreetPlanOptions plan = StreetPlanPreset(size);
+      StreetPlanOptions plan = StreetPlanPreset(size);
+      if (num_queries > 0) plan.num_queries = num_queries;
       out.views = PlanStreet(city, plan, DeriveSeed(seed, 2));
       out.summary["photo_spacing_m"] = plan.photo_spacing_m;
       out.summary["heading_jitter_deg"] = plan.heading_jitter_deg;
@@ -502,7 +515,9 @@ GeneratedScene GenerateScene(const std::string& scene, const std::string& size, 
   } else {
     BuildingOptions building_options = BuildingPreset(size);
     const Building building = BuildBuilding(building_options, DeriveSeed(seed, 1));
-    out.views = PlanBuilding(building, BuildingPlanPreset(size), DeriveSeed(seed, 2));
+    BuildingPlanOptions plan = BuildingPlanPreset(size);
+    if (num_queries > 0) plan.num_queries = num_queries;
+    out.views = PlanBuilding(building, plan, DeriveSeed(seed, 2));
     out.database_mesh = building.database_mesh;
     out.query_mesh = building.query_mesh;
     out.summary = building.summary;
@@ -614,7 +629,7 @@ int RunSynth(const SynthOptions& options, const nlohmann::json& resolved_options
 
   VLOC_LOG(Info) << "building " << options.scene << " (" << options.size << ", seed "
                  << options.seed << ")";
-  GeneratedScene scene = GenerateScene(options.scene, options.size, options.seed);
+  GeneratedScene scene = GenerateScene(options.scene, options.size, options.seed, options.queries);
   SetDepthFormat(&scene, options.depth_format);
   provenance.AddPhaseSeconds("scene", timer.Seconds());
   VLOC_LOG(Info) << scene.views.size() << " views, " << scene.database_mesh.triangles().size()

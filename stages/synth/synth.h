@@ -53,6 +53,10 @@ struct SynthOptions {
   // panoramas: pairs rendered (0 = the size's: 6, 20, 50).
   int panorama_pairs = 0;
   int panorama_width = 0;  // 0 = the size's (512, 1024, 2048)
+  // city, street, building: queries generated (0 = the size's). Queries are drawn one after
+  // another from the plan's random stream after the database, so the database is the same
+  // for every count and the first N queries of a larger count are those of count N.
+  int queries = 0;
   // Standard deviation of the queries' GPS prior, metres (negative: no prior); with
   // gps_prior_disc the radius of a prior uniform in a disc (thesis Sec. 3.5.2: 50 m).
   double gps_sigma_m = 50.0;
@@ -93,7 +97,9 @@ struct GeneratedScene {
   nlohmann::json label_classes;
 };
 
-GeneratedScene GenerateScene(const std::string& scene, const std::string& size, uint64_t seed);
+// num_queries: 0 = the size's.
+GeneratedScene GenerateScene(const std::string& scene, const std::string& size, uint64_t seed,
+                             int num_queries = 0);
 
 // Names the scene's depth maps for `format` ("<view>.depth.png" or "<view>.depth").
 void SetDepthFormat(GeneratedScene* scene, DepthFormat format);

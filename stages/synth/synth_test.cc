@@ -483,5 +483,30 @@ TEST(SynthSlants, WrittenHomographiesWarpImageOneOntoTheOthers) {
   }
 }
 
+// --queries N: the database does not change, and the first queries of a larger count are
+// those of the smaller one (so a benchmark with more queries extends the small one's).
+TEST(SynthScenes, MoreQueriesKeepTheDatabaseAndTheFirstQueries) {
+  for (const char* scene_name : {"city", "street", "building"}) {
+    const GeneratedScene base = GenerateScene(scene_name, "tiny", 1);
+    int base_queries = 0;
+    for (const View& v : base.views) base_queries += v.part == ViewPart::kQuery;
+    ASSERT_GT(base_queries, 0) << scene_name;
+    const GeneratedScene more = GenerateScene(scene_name, "tiny", 1, base_queries + 5);
+    int more_queries = 0;
+    for (const View& v : more.views) more_queries += v.part == ViewPart::kQuery;
+    EXPECT_EQ(more_queries, base_queries + 5) << scene_name;
+    std::map<std::string, const View*> by_name;
+    for (const View& v : more.views) by_name[v.name] = &v;
+    for (const View& v : base.views) {
+      ASSERT_TRUE(by_name.count(v.name)) << scene_name << " " << v.name;
+      const View& w = *by_name[v.name];
+      EXPECT_EQ(w.seed, v.seed) << v.name;
+      EXPECT_EQ(w.cam_from_world.rotation.coeffs(), v.cam_from_world.rotation.coeffs()) << v.name;
+      EXPECT_EQ(w.cam_from_world.translation, v.cam_from_world.translation) << v.name;
+      EXPECT_EQ(w.camera.params, v.camera.params) << v.name;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace vloc::synth
