@@ -1,7 +1,10 @@
 #!/usr/bin/python3
 """The street-capture targets (docs/OUTDOOR.md, "Street captures"): per method, the share of
 queries whose pose came from a local model (not the SR fallback: the details' source), the
-median 2D position error over all queries and over those, and the recall at 5 m / 5 deg (2D);
+median 2D position error over all queries and over those, the share from a local model and
+within 25 m of the truth (the right place: a local model at a wrong place retrieval gave can
+register too; 25 m is the selection radius around the anchor), and the recall at 5 m / 5 deg
+(2D);
 the local-model share again for queries viewed alike by a database photo (one within 10 m looks
 within 30 deg of their direction) and for those looking across the street; against the
 database GPS noise (the 2D distance between each database photo's geotagged pose,
@@ -104,7 +107,8 @@ def main():
     reference = read_poses(os.path.join(dataset, "ground_truth", "query_poses.txt"))
     print(f"database GPS noise (2D, {len(noise)} photos): median {statistics.median(noise):.2f} m")
     alike = viewed_alike(dataset, reference)
-    print(f"{'method':<28} {'local model':>11} {'median 2D m':>11} {'(local) m':>9} {'5 m, 5 deg':>10}"
+    print(f"{'method':<28} {'local model':>11} {'< 25 m':>7} {'median 2D m':>11} {'(local) m':>9}"
+          f" {'5 m, 5 deg':>10}"
           f"  local model: {len(alike)} along / {len(reference) - len(alike)} across")
     for arg in sys.argv[2:]:
         label, spec = arg.split("=", 1)
@@ -133,7 +137,9 @@ def main():
             hits += e < 5 and rotation_error_deg(poses[name], ref) < 5
         n = len(reference)
         local = statistics.median(local_errors) if local_errors else math.nan
-        print(f"{label:<28} {100 * len(local_errors) / n:>10.1f}% {statistics.median(errors):>11.2f}"
+        right = sum(e < 25 for e in local_errors)
+        print(f"{label:<28} {100 * len(local_errors) / n:>10.1f}% {100 * right / n:>6.1f}%"
+              f" {statistics.median(errors):>11.2f}"
               f" {local:>9.2f} {100 * hits / n:>9.1f}%  {local_alike:>4} / {len(alike)}"
               f" {len(local_errors) - local_alike:>4} / {n - len(alike)}")
     for path in models:

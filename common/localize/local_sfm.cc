@@ -426,20 +426,36 @@ std::vector<std::string> SelectLocalImages(const std::vector<std::string>& short
                                            const LocalSelectionOptions& options,
                                            const std::optional<Eigen::Vector3d>& anchor_axis) {
   const double min_cos = std::cos(options.max_view_angle_deg * M_PI / 180);
+  // The distance of a usable image to the anchor, or nothing.
+  auto usable = [&](const DatabaseImage& image) -> std::optional<double> {
+    if (!image.position || !image.camera || (options.require_pose && !image.pose)) return {};
+    const double d = (image.position->head<2>() - anchor_centre.head<2>()).norm();
+    if (d > options.radius_m) return {};
+    if (options.max_view_angle_deg > 0 && anchor_axis && image.pose) {
+      const Eigen::Vector3d axis = image.pose->rotation.conjugate() * Eigen::Vector3d::UnitZ();
+      if (axis.dot(anchor_axis->normalized()) < min_cos) return {};
+    }
+    return d;
+  };
   std::vector<std::string> selected;
   int considered = 0;
   for (const std::string& name : shortlist) {
     if (considered++ >= options.top_n || static_cast<int>(selected.size()) >= options.max_images)
       break;
     auto found = database.find(name);
-    if (found == database.end()) continue;
-    const DatabaseImage& image = found->second;
-    if (!image.position || !image.camera || (options.require_pose && !image.pose)) continue;
-    if ((image.position->head<2>() - anchor_centre.head<2>()).norm() > options.radius_m) continue;
-    if (options.max_view_angle_deg > 0 && anchor_axis && image.pose) {
-      const Eigen::Vector3d axis = image.pose->rotation.conjugate() * Eigen::Vector3d::UnitZ();
-      if (axis.dot(anchor_axis->normalized()) < min_cos) continue;
-    }
+    if (found != database.end() && usable(found->second)) selected.push_back(name);
+  }
+  const int fill = std::min(options.spatial_fill, options.max_images);
+  if (static_cast<int>(selected.size()) >= fill) return selected;
+  const std::set<std::string> taken(selected.begin(), selected.end());
+  std::vector<std::pair<double, std::string>> others;
+  for (const auto& [name, image] : database) {
+    if (taken.count(name)) continue;
+    if (auto d = usable(image)) others.emplace_back(*d, name);
+  }
+  std::sort(others.begin(), others.end());
+  for (const auto& [d, name] : others) {
+    if (static_cast<int>(selected.size()) >= fill) break;
     selected.push_back(name);
   }
   return selected;

@@ -66,12 +66,18 @@ struct LocalSelectionOptions {
   // out (0 = off): on a street, photos of the opposite walking direction see the facades
   // mirrored, and their matches (repeated windows) fold the local model onto itself.
   double max_view_angle_deg = 0;
+  // Where the shortlist gives fewer than this many images (0 = off), the database's other
+  // images that pass the same tests are added, nearest to the anchor first, up to this many:
+  // near a street's end or a corner few photos look the anchor's way, and retrieval ranks some
+  // of them beyond top_n.
+  int spatial_fill = 0;
 };
 
 // The database images among the first top_n entries of `shortlist` (re-ranked order) that have
 // a position and a camera (and a pose if required) and lie within radius_m of `anchor_centre`
 // in the x-y plane (and, with max_view_angle_deg and `anchor_axis`, the anchor's world viewing
-// direction, look the same way); at most max_images, in shortlist order.
+// direction, look the same way); at most max_images, in shortlist order; then, with
+// spatial_fill, the nearest others that pass the same tests.
 std::vector<std::string> SelectLocalImages(
     const std::vector<std::string>& shortlist, const std::map<std::string, DatabaseImage>& database,
     const Eigen::Vector3d& anchor_centre, const LocalSelectionOptions& options,

@@ -73,6 +73,25 @@ TEST(LocalSfm, SelectionKeepsShortlistOrderRadiusAndCaps) {
   EXPECT_EQ(SelectLocalImages(shortlist, database, Eigen::Vector3d::Zero(), options,
                               -Eigen::Vector3d::UnitX()),
             (std::vector<std::string>{"near_no_pose", "near_b"}));
+
+  // Spatial fill: a shortlist that gives fewer than 3 images near the anchor is completed from
+  // the database, nearest first, with the same tests (radius, view angle, camera): near_d is in
+  // no shortlist; near_no_camera, far and near_b (looking away) stay out.
+  options.max_view_angle_deg = 60;
+  options.spatial_fill = 3;
+  add("near_d", 7, true);
+  const std::vector<std::string> short_list = {"near_c"};
+  EXPECT_EQ(SelectLocalImages(short_list, database, Eigen::Vector3d::Zero(), options,
+                              Eigen::Vector3d::UnitZ()),
+            (std::vector<std::string>{"near_c", "near_a", "near_no_pose"}));
+  options.spatial_fill = 4;
+  EXPECT_EQ(SelectLocalImages(short_list, database, Eigen::Vector3d::Zero(), options,
+                              Eigen::Vector3d::UnitZ()),
+            (std::vector<std::string>{"near_c", "near_a", "near_no_pose", "near_d"}));
+  options.spatial_fill = 1;  // the shortlist gives enough: nothing added
+  EXPECT_EQ(SelectLocalImages(short_list, database, Eigen::Vector3d::Zero(), options,
+                              Eigen::Vector3d::UnitZ()),
+            (std::vector<std::string>{"near_c"}));
   EXPECT_EQ(SelectLocalImages(shortlist, database, Eigen::Vector3d::Zero(), options).size(), 4u)
       << "no anchor axis: no filter";
 }

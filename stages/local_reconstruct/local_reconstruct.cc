@@ -157,6 +157,7 @@ nlohmann::json ReconstructOne(const Context& ctx, const std::string& query, cons
   selection.max_images = options.max_images;
   selection.require_pose = sfm_init;
   selection.max_view_angle_deg = options.max_view_angle_deg;
+  selection.spatial_fill = options.spatial_fill;
   std::vector<std::string> images = {query};
   if (auto shortlist = ctx.shortlists.find(query); shortlist != ctx.shortlists.end()) {
     const Eigen::Vector3d anchor_axis =
@@ -371,6 +372,7 @@ void LocalReconstructOptions::Check() const {
   CheckOption(radius_m > 0, "--radius-m must be > 0");
   CheckOption(max_view_angle_deg >= 0 && max_view_angle_deg <= 180,
               "--max-view-angle-deg must be in [0, 180]");
+  CheckOption(spatial_fill >= 0, "--spatial-fill must be >= 0");
   CheckOption(threads >= 0, "--threads must be >= 0");
   CheckOption(colmap_threads == -1 || colmap_threads >= 1, "--colmap-threads must be -1 or >= 1");
   match.Check();
@@ -556,6 +558,11 @@ void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
   app.add_option("--max-view-angle-deg", o->max_view_angle_deg,
                  "leave out database images of known orientation looking more than this away "
                  "from the anchor pose (0 = any)")
+      ->capture_default_str();
+  app.add_option("--spatial-fill", o->spatial_fill,
+                 "where the shortlist gives fewer database images near the anchor than this, "
+                 "add the database's nearest others (same radius and view angle) up to it "
+                 "(0 = off)")
       ->capture_default_str();
   app.add_option("--min-pair-inliers", o->min_pair_inliers, "inliers to import a pair")
       ->capture_default_str();
