@@ -84,6 +84,8 @@ expect_exit 2 "$LR" "${LR_ARGS[@]}" --variant sfm --direct-matching-ratio 0.8 -o
 expect_contains "$ERR" "--direct-matching-ratio needs" "direct matching without sfm-init refused"
 expect_exit 2 "$LR" "${LR_ARGS[@]}" --variant sfm-init --registrar p3p --direct-matching-ratio 1.2 -o "$WORK/lr/p.jsonl"
 expect_lines "$ERR" 1 "a direct-matching ratio above 1: one line"
+expect_exit 2 "$LR" "${LR_ARGS[@]}" --variant sfm-init --spatial-fill -1 -o "$WORK/lr/p.jsonl"
+expect_contains "$ERR" "--spatial-fill must be >= 0" "a negative spatial fill refused"
 printf '#!/bin/sh\n[ "$1" = help ] && exit 0\necho "F1213 something broke" >&2; exit 3\n' >"$WORK/fakecolmap"
 chmod +x "$WORK/fakecolmap"
 expect_exit 1 "$LR" "${LR_ARGS[@]}" -o "$WORK/lr/y.jsonl" --colmap "$WORK/fakecolmap" --shard 0/6
