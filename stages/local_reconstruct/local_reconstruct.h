@@ -120,10 +120,10 @@ struct LocalReconstructOptions {
   int top_n = 200;                // shortlist entries considered (thesis: top-200)
   double radius_m = 25;           // around the anchor pose (thesis: 25 m)
   double max_view_angle_deg = 0;  // from the anchor's viewing direction (0 = any)
-  int spatial_fill = 0;  // fill thin selections from the database near the anchor (0 = off)
-  int max_images = 20;            // database images per local model
-  int min_pair_inliers = 15;      // a database pair with fewer inliers is not imported
-  int min_observations = 12;      // query registrations with fewer 2D-3D inliers are rejected
+  int spatial_fill = 0;       // fill thin selections from the database near the anchor (0 = off)
+  int max_images = 20;        // database images per local model
+  int min_pair_inliers = 15;  // a database pair with fewer inliers is not imported
+  int min_observations = 12;  // query registrations with fewer 2D-3D inliers are rejected
   QueryRegistrar registrar = QueryRegistrar::kColmap;  // sfm-init: who registers the query
   bool two_view_tracks = false;  // sfm-init: triangulate points seen by two images too
   // sfm-init, p3p registrar: pose-guided matching where P3P's pose has too few inliers
