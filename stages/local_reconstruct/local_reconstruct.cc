@@ -432,6 +432,58 @@ void AddSfmOptions(CLI::App& app, LocalReconstructOptions* o) {
                "scratch (--mapper-init) for vloc-geo-register");
 }
 
+// The rgbd variant's depth and dense-matching options.
+void AddRgbdOptions(CLI::App& app, LocalReconstructOptions* o) {
+  app.add_option("--min-depth-m", o->rgbd.lift.min_depth_m, "rgbd: smallest valid depth, m")
+      ->capture_default_str();
+  app.add_option("--max-depth-m", o->rgbd.lift.max_depth_m,
+                 "rgbd: largest valid depth, m (0 = no limit)")
+      ->capture_default_str();
+  app.add_option("--depth-png-scale", o->rgbd.lift.png_scale,
+                 "rgbd: metres per unit of 16-bit PNG depth maps")
+      ->capture_default_str();
+  app.add_flag("--mutual,!--no-mutual", o->rgbd.match.mutual,
+               "rgbd sparse: mutual nearest neighbours only");
+  app.add_option("--dense-coarse-stride-px", o->rgbd.dense.coarse_stride_px,
+                 "rgbd dense: coarse grid step (must match the extracted dense features)")
+      ->capture_default_str();
+  app.add_option("--dense-coarse-width-px", o->rgbd.dense.coarse_width_px,
+                 "rgbd dense: coarse region width")
+      ->capture_default_str();
+  app.add_option("--dense-fine-stride-px", o->rgbd.dense.fine_stride_px,
+                 "rgbd dense: fine grid step")
+      ->capture_default_str();
+  app.add_option("--dense-fine-width-px", o->rgbd.dense.fine_width_px,
+                 "rgbd dense: fine region width")
+      ->capture_default_str();
+  app.add_option("--dense-contrast", o->rgbd.dense.min_contrast,
+                 "rgbd dense: mean gradient below which a fine region is not described")
+      ->capture_default_str();
+  app.add_option("--dense-min-similarity", o->rgbd.dense.min_coarse_similarity,
+                 "rgbd dense: coarse matches below this cosine similarity are dropped")
+      ->capture_default_str();
+  app.add_option("--dense-fine-radius-px", o->rgbd.dense.fine_radius_px,
+                 "rgbd dense: fine search window half-size around a coarse match (0 = the coarse "
+                 "stride)")
+      ->capture_default_str();
+  app.add_option("--dense-warp-rounds", o->rgbd.warp_rounds,
+                 "rgbd dense RootSIFT: rounds of pose refinement with the database image warped "
+                 "into the query at the candidate's pose (0 = off)")
+      ->capture_default_str();
+  app.add_option("--dense-warp-radius-px", o->rgbd.warp_radius_px,
+                 "rgbd dense RootSIFT: search radius around each query cell in the warp, px "
+                 "(later rounds: half, at least 2)")
+      ->capture_default_str();
+  app.add_option("--dense-model", o->dense_model,
+                 "rgbd dense: a network (ONNX, ...) whose two feature maps replace dense RootSIFT");
+  app.add_option("--dense-layers", o->dense_layers, "rgbd dense: COARSE,FINE output layer names")
+      ->delimiter(',');
+  app.add_option("--dense-max-image-side", o->dense_network.max_image_side,
+                 "rgbd dense network: downscale its input to this longer side (0 = no)")
+      ->capture_default_str();
+  app.add_flag("--dense-bgr", o->dense_network.bgr, "rgbd dense network: feed B, G, R");
+}
+
 }  // namespace
 
 void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
@@ -498,54 +550,7 @@ void AddLocalReconstructOptions(CLI::App& app, LocalReconstructOptions* o) {
   app.add_option("--pnp-confidence", o->rgbd.pnp.confidence,
                  "rgbd, sfm-init p3p: RANSAC confidence")
       ->capture_default_str();
-  app.add_option("--min-depth-m", o->rgbd.lift.min_depth_m, "rgbd: smallest valid depth, m")
-      ->capture_default_str();
-  app.add_option("--max-depth-m", o->rgbd.lift.max_depth_m,
-                 "rgbd: largest valid depth, m (0 = no limit)")
-      ->capture_default_str();
-  app.add_option("--depth-png-scale", o->rgbd.lift.png_scale,
-                 "rgbd: metres per unit of 16-bit PNG depth maps")
-      ->capture_default_str();
-  app.add_flag("--mutual,!--no-mutual", o->rgbd.match.mutual,
-               "rgbd sparse: mutual nearest neighbours only");
-  app.add_option("--dense-coarse-stride-px", o->rgbd.dense.coarse_stride_px,
-                 "rgbd dense: coarse grid step (must match the extracted dense features)")
-      ->capture_default_str();
-  app.add_option("--dense-coarse-width-px", o->rgbd.dense.coarse_width_px,
-                 "rgbd dense: coarse region width")
-      ->capture_default_str();
-  app.add_option("--dense-fine-stride-px", o->rgbd.dense.fine_stride_px,
-                 "rgbd dense: fine grid step")
-      ->capture_default_str();
-  app.add_option("--dense-fine-width-px", o->rgbd.dense.fine_width_px,
-                 "rgbd dense: fine region width")
-      ->capture_default_str();
-  app.add_option("--dense-contrast", o->rgbd.dense.min_contrast,
-                 "rgbd dense: mean gradient below which a fine region is not described")
-      ->capture_default_str();
-  app.add_option("--dense-min-similarity", o->rgbd.dense.min_coarse_similarity,
-                 "rgbd dense: coarse matches below this cosine similarity are dropped")
-      ->capture_default_str();
-  app.add_option("--dense-fine-radius-px", o->rgbd.dense.fine_radius_px,
-                 "rgbd dense: fine search window half-size around a coarse match (0 = the coarse "
-                 "stride)")
-      ->capture_default_str();
-  app.add_option("--dense-warp-rounds", o->rgbd.warp_rounds,
-                 "rgbd dense RootSIFT: rounds of pose refinement with the database image warped "
-                 "into the query at the candidate's pose (0 = off)")
-      ->capture_default_str();
-  app.add_option("--dense-warp-radius-px", o->rgbd.warp_radius_px,
-                 "rgbd dense RootSIFT: search radius around each query cell in the warp, px "
-                 "(later rounds: half, at least 2)")
-      ->capture_default_str();
-  app.add_option("--dense-model", o->dense_model,
-                 "rgbd dense: a network (ONNX, ...) whose two feature maps replace dense RootSIFT");
-  app.add_option("--dense-layers", o->dense_layers, "rgbd dense: COARSE,FINE output layer names")
-      ->delimiter(',');
-  app.add_option("--dense-max-image-side", o->dense_network.max_image_side,
-                 "rgbd dense network: downscale its input to this longer side (0 = no)")
-      ->capture_default_str();
-  app.add_flag("--dense-bgr", o->dense_network.bgr, "rgbd dense network: feed B, G, R");
+  AddRgbdOptions(app, o);
   app.add_flag("--transitive", o->transitive, "match database pairs only via the query");
   app.add_option("--transitive-min-matches", o->transitive_min_matches,
                  "query matches each image of a database pair needs (--transitive)")
