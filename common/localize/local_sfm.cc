@@ -424,7 +424,9 @@ std::vector<std::string> SelectLocalImages(const std::vector<std::string>& short
                                            const std::map<std::string, DatabaseImage>& database,
                                            const Eigen::Vector3d& anchor_centre,
                                            const LocalSelectionOptions& options,
-                                           const std::optional<Eigen::Vector3d>& anchor_axis) {
+                                           const std::optional<Eigen::Vector3d>& anchor_axis,
+                                           int* filled) {
+  if (filled) *filled = 0;
   const double min_cos = std::cos(options.max_view_angle_deg * M_PI / 180);
   // The distance of a usable image to the anchor, or nothing.
   auto usable = [&](const DatabaseImage& image) -> std::optional<double> {
@@ -457,6 +459,7 @@ std::vector<std::string> SelectLocalImages(const std::vector<std::string>& short
   for (const auto& [d, name] : others) {
     if (static_cast<int>(selected.size()) >= fill) break;
     selected.push_back(name);
+    if (filled) ++*filled;
   }
   return selected;
 }

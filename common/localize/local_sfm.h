@@ -78,10 +78,11 @@ struct LocalSelectionOptions {
 // in the x-y plane (and, with max_view_angle_deg and `anchor_axis`, the anchor's world viewing
 // direction, look the same way); at most max_images, in shortlist order; then, with
 // spatial_fill, the nearest others that pass the same tests.
+// `filled`, when given, receives how many of them spatial_fill added.
 std::vector<std::string> SelectLocalImages(
     const std::vector<std::string>& shortlist, const std::map<std::string, DatabaseImage>& database,
     const Eigen::Vector3d& anchor_centre, const LocalSelectionOptions& options,
-    const std::optional<Eigen::Vector3d>& anchor_axis = std::nullopt);
+    const std::optional<Eigen::Vector3d>& anchor_axis = std::nullopt, int* filled = nullptr);
 
 // A verified pair of the local problem.
 struct LocalPair {

@@ -85,9 +85,11 @@ TEST(LocalSfm, SelectionKeepsShortlistOrderRadiusAndCaps) {
                               Eigen::Vector3d::UnitZ()),
             (std::vector<std::string>{"near_c", "near_a", "near_no_pose"}));
   options.spatial_fill = 4;
+  int filled = -1;
   EXPECT_EQ(SelectLocalImages(short_list, database, Eigen::Vector3d::Zero(), options,
-                              Eigen::Vector3d::UnitZ()),
+                              Eigen::Vector3d::UnitZ(), &filled),
             (std::vector<std::string>{"near_c", "near_a", "near_no_pose", "near_d"}));
+  EXPECT_EQ(filled, 3);
   options.spatial_fill = 1;  // the shortlist gives enough: nothing added
   EXPECT_EQ(SelectLocalImages(short_list, database, Eigen::Vector3d::Zero(), options,
                               Eigen::Vector3d::UnitZ()),

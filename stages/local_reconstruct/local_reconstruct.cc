@@ -159,14 +159,17 @@ nlohmann::json ReconstructOne(const Context& ctx, const std::string& query, cons
   selection.max_view_angle_deg = options.max_view_angle_deg;
   selection.spatial_fill = options.spatial_fill;
   std::vector<std::string> images = {query};
+  int filled = 0;
   if (auto shortlist = ctx.shortlists.find(query); shortlist != ctx.shortlists.end()) {
     const Eigen::Vector3d anchor_axis =
         anchor->second.rotation.conjugate() * Eigen::Vector3d::UnitZ();
-    for (std::string& db : SelectLocalImages(shortlist->second, ctx.database,
-                                             CameraCenter(anchor->second), selection, anchor_axis))
+    for (std::string& db :
+         SelectLocalImages(shortlist->second, ctx.database, CameraCenter(anchor->second), selection,
+                           anchor_axis, &filled))
       images.push_back(std::move(db));
   }
   rec["images_selected"] = static_cast<int>(images.size()) - 1;
+  if (filled > 0) rec["images_filled"] = filled;
   if (images.size() < 3)
     return finish("too_few_images", "fewer than 2 database images near the anchor");
   auto query_camera = ctx.query_cameras.find(query);
