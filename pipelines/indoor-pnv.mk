@@ -8,3 +8,6 @@ METHODS += DenseNV=$(RUN)/indoor-dense/verify-nv.txt DensePNV=$(RUN)/indoor-dens
 # DensePNV scored by the upper quartile of its cells (vloc's: configs/verify/densepnv-q75.toml).
 METHODS += DensePNV-q75=$(RUN)/indoor-dense/verify-pnv-q75.txt
 $(eval $(call verify_rule,pnv-q75,densepnv-q75,normals))
+# The SparsePE candidates verified by DensePNV (beside indoor-pv's SparsePE-PV; docs/INDOOR.md).
+METHODS += SparsePE-PNV=$(RUN)/indoor-sparse/verify-pnv.txt
+$(eval $(call verify_rule,pnv,densepnv,normals,sparse))

@@ -34,7 +34,7 @@ done
 # pose for every query, the details carry the normal scores, the graph links scans.
 expect_exit 0 "${MK[@]}" DATASET="$WORK/data/building-tiny" \
   PIPELINES="indoor-dense indoor-pv indoor-pnv indoor-semantic indoor-graph"
-for row in DensePV DenseNV DensePNV DensePV+S DensePNV+S DensePV-graph DensePNV-graph; do
+for row in DensePV DenseNV DensePNV SparsePE-PV SparsePE-PNV DensePV+S DensePNV+S DensePV-graph DensePNV-graph; do
   CHECKS=$((CHECKS + 1))
   awk -v r="$row" '$1 == r && $NF == "16/16" {found = 1} END {exit !found}' "$RUN/report/table.txt" ||
     fail "$row row with 16/16 localized missing: $(cat "$RUN/report/table.txt")"
