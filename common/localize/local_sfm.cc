@@ -428,14 +428,16 @@ std::vector<std::string> SelectLocalImages(const std::vector<std::string>& short
                                            int* filled) {
   if (filled) *filled = 0;
   const double min_cos = std::cos(options.max_view_angle_deg * M_PI / 180);
+  const std::optional<Eigen::Vector3d> axis_unit =
+      anchor_axis ? std::optional<Eigen::Vector3d>(anchor_axis->normalized()) : std::nullopt;
   // The distance of a usable image to the anchor, or nothing.
   auto usable = [&](const DatabaseImage& image) -> std::optional<double> {
     if (!image.position || !image.camera || (options.require_pose && !image.pose)) return {};
     const double d = (image.position->head<2>() - anchor_centre.head<2>()).norm();
     if (d > options.radius_m) return {};
-    if (options.max_view_angle_deg > 0 && anchor_axis && image.pose) {
+    if (options.max_view_angle_deg > 0 && axis_unit && image.pose) {
       const Eigen::Vector3d axis = image.pose->rotation.conjugate() * Eigen::Vector3d::UnitZ();
-      if (axis.dot(anchor_axis->normalized()) < min_cos) return {};
+      if (axis.dot(*axis_unit) < min_cos) return {};
     }
     return d;
   };

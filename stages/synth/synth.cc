@@ -1,5 +1,6 @@
 #include "stages/synth/synth.h"
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <memory>
@@ -526,6 +527,14 @@ GeneratedScene GenerateScene(const std::string& scene, const std::string& size, 
   std::sort(out.views.begin(), out.views.end(), [](const View& a, const View& b) {
     return std::tie(a.part, a.name) < std::tie(b.part, b.name);
   });
+  if (num_queries > 0) {
+    const auto made = std::count_if(out.views.begin(), out.views.end(),
+                                    [](const View& v) { return v.part == ViewPart::kQuery; });
+    // The planners stop after a bounded number of rejected positions: say so, not fewer queries.
+    if (made < num_queries)
+      throw Error("--queries " + std::to_string(num_queries) + ": the scene has room for only " +
+                  std::to_string(made) + " query positions");
+  }
   out.summary["triangles"] = out.database_mesh.triangles().size();
   out.summary["texture_mb"] = out.database_mesh.TextureBytes() / 1e6;
   return out;
