@@ -201,4 +201,17 @@ LocalFeatures DenseRootSiftFeatures(const DenseSiftField& field, int stride_px,
   return f;
 }
 
+LocalFeatures KeepTexturedRegions(const LocalFeatures& features, const cv::Mat& gray,
+                                  int region_width_px, double contrast_threshold) {
+  const DenseSiftField field(gray, region_width_px);
+  std::vector<int> kept;
+  float d[128];
+  for (int k = 0; k < features.size(); ++k) {
+    const int x = static_cast<int>(std::lround(features.keypoints(k, 0)));
+    const int y = static_cast<int>(std::lround(features.keypoints(k, 1)));
+    if (field.DescribeSift(x, y, contrast_threshold, d)) kept.push_back(k);
+  }
+  return SelectFeatures(features, kept);
+}
+
 }  // namespace vloc

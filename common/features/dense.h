@@ -74,4 +74,11 @@ LocalFeatures DenseRootSiftFeatures(const cv::Mat& gray, int stride_px, int regi
 LocalFeatures DenseRootSiftFeatures(const DenseSiftField& field, int stride_px,
                                     double contrast_threshold = 5e-5);
 
+// The features whose region of `region_width_px` around the keypoint lies inside the image and
+// has a mean gradient of at least `contrast_threshold` (DenseSiftField's test): dense RootSIFT's
+// blank-region test applied to another dense descriptor's grid (a network's feature maps,
+// common/localize/dense_network.h), so that blank walls give no matches there either.
+LocalFeatures KeepTexturedRegions(const LocalFeatures& features, const cv::Mat& gray,
+                                  int region_width_px, double contrast_threshold);
+
 }  // namespace vloc

@@ -33,26 +33,6 @@ cv::Mat PadSpherical(const cv::Mat& image, int pad) {
   return out;
 }
 
-LocalFeatures Select(const LocalFeatures& f, const std::vector<int>& keep) {
-  LocalFeatures out;
-  const int n = static_cast<int>(keep.size());
-  out.keypoints.resize(n, 2);
-  out.descriptors.resize(f.descriptors.rows(), n);
-  out.scores.resize(n);
-  out.scales.resize(n);
-  out.orientations.resize(n);
-  for (int i = 0; i < n; ++i) {
-    out.keypoints.row(i) = f.keypoints.row(keep[i]);
-    out.descriptors.col(i) = f.descriptors.col(keep[i]);
-    out.scores[i] = f.scores[keep[i]];
-    out.scales[i] = f.scales[keep[i]];
-    out.orientations[i] = f.orientations[keep[i]];
-  }
-  out.image_width = f.image_width;
-  out.image_height = f.image_height;
-  return out;
-}
-
 }  // namespace
 
 void PanoramaRectificationOptions::Check() const {
@@ -157,7 +137,7 @@ LocalFeatures ExtractPanoramaSift(const cv::Mat& gray, const SiftOptions& sift,
   std::stable_sort(order.begin(), order.end(),
                    [&](int a, int b) { return all.scores[a] > all.scores[b]; });
   if (sift.max_keypoints > 0 && total > sift.max_keypoints) order.resize(sift.max_keypoints);
-  return Select(all, order);
+  return SelectFeatures(all, order);
 }
 
 }  // namespace vloc

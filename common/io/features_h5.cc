@@ -48,6 +48,27 @@ void WriteVector(H5File& file, const std::string& path, const Eigen::VectorXf& v
 
 }  // namespace
 
+LocalFeatures SelectFeatures(const LocalFeatures& f, const std::vector<int>& keep) {
+  LocalFeatures out;
+  const int n = static_cast<int>(keep.size());
+  out.keypoints.resize(n, 2);
+  out.descriptors.resize(f.descriptors.rows(), n);
+  if (f.scores.size() > 0) out.scores.resize(n);
+  if (f.scales.size() > 0) out.scales.resize(n);
+  if (f.orientations.size() > 0) out.orientations.resize(n);
+  for (int i = 0; i < n; ++i) {
+    const int k = keep[i];
+    out.keypoints.row(i) = f.keypoints.row(k);
+    out.descriptors.col(i) = f.descriptors.col(k);
+    if (f.scores.size() > 0) out.scores[i] = f.scores[k];
+    if (f.scales.size() > 0) out.scales[i] = f.scales[k];
+    if (f.orientations.size() > 0) out.orientations[i] = f.orientations[k];
+  }
+  out.image_width = f.image_width;
+  out.image_height = f.image_height;
+  return out;
+}
+
 void LocalFeatures::Check() const {
   const Eigen::Index n = keypoints.rows();
   auto fail = [&](const char* what, Eigen::Index got) {

@@ -55,6 +55,10 @@ struct LocalFeatures {
   void Check() const;
 };
 
+// The keypoints `keep` (indices, in that order) of `f`, with their descriptors and the optional
+// per-keypoint arrays that `f` has.
+LocalFeatures SelectFeatures(const LocalFeatures& f, const std::vector<int>& keep);
+
 struct Matches {
   std::vector<int32_t> matches0;        // for each keypoint of image 0: index in image 1 or -1
   std::vector<float> matching_scores0;  // same length (may be empty)

@@ -95,6 +95,33 @@ TEST(DenseNetwork, FeatureMapCellsAreKeypointsAtTheirFootprintCentres) {
   EXPECT_THROW(FeatureMapToLocalFeatures(cv::Mat(3, 3, CV_32F), 10, 10), Error);
 }
 
+TEST(DenseNetwork, BlankRegionsOfAFeatureMapAreDropped) {
+  // A 1 x 1 x 6 x 8 map over a 128 x 96 image (16 px cells); the image is textured on its left
+  // half and blank on its right half.
+  const int size[4] = {1, 1, 6, 8};
+  cv::Mat blob(4, size, CV_32F, cv::Scalar(1));
+  const LocalFeatures all = FeatureMapToLocalFeatures(blob, 128, 96);
+  ASSERT_EQ(all.size(), 48);
+  cv::Mat gray(96, 128, CV_8U, cv::Scalar(128));
+  Texture(64, 96, 3).copyTo(gray(cv::Rect(0, 0, 64, 96)));
+  const LocalFeatures kept = KeepTexturedRegions(all, gray, 16, 0.003);
+  // Kept: cells whose 16 px region lies inside the image and touches the texture; the cells of
+  // the blank half whose region sees no gradient are dropped.
+  ASSERT_GT(kept.size(), 12);
+  ASSERT_LT(kept.size(), 48);
+  ASSERT_EQ(kept.descriptors.cols(), kept.size());
+  ASSERT_EQ(kept.scales.size(), kept.size());
+  for (int k = 0; k < kept.size(); ++k) EXPECT_LT(kept.keypoints(k, 0), 72.0f);
+  // A 48 px region: the cells within 24 px of the border are dropped too.
+  const LocalFeatures wide = KeepTexturedRegions(all, gray, 48, 0.003);
+  for (int k = 0; k < wide.size(); ++k) {
+    EXPECT_GE(wide.keypoints(k, 0), 23.5f);
+    EXPECT_GE(wide.keypoints(k, 1), 23.5f);
+    EXPECT_LE(wide.keypoints(k, 1), 72.5f);
+  }
+  EXPECT_GT(wide.size(), 0);
+}
+
 TEST(DenseNetwork, NormalOutputsBecomeUnitNormalMapsOfTheImage) {
   // A 1 x 3 x 2 x 2 output over a 20 x 10 image: left cells (0, 0, -2) (a wall, unnormalized),
   // right cells (0, -1, 0) (the floor); the bottom-right cell is zero.

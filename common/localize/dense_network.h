@@ -10,7 +10,9 @@
 // mean/std, RGB/BGR). A feature map of C x H x W over an image of w x h pixels gives H x W
 // cells; cell (i, j) is a keypoint at the centre of its footprint, ((j + 0.5) w / W - 0.5,
 // (i + 0.5) h / H - 0.5) in hloc pixels of the original image, with the L2-normalized C-vector
-// as its descriptor (cells with a zero vector are dropped). `scales` holds the cell size.
+// as its descriptor (cells with a zero vector are dropped). `scales` holds the cell size. The
+// stages then drop the cells whose region is blank (KeepTexturedRegions, common/features/
+// dense.h), and with one layer (--dense-layers COARSE) the fine level is dense RootSIFT.
 
 #include <filesystem>
 #include <memory>

@@ -51,7 +51,7 @@ struct RgbdLocalizeOptions {
   int min_inliers = 12;     // a candidate pose with fewer PnP inliers is "weak": not chosen
   MatchOptions match;       // sparse matcher (mutual NN, no ratio test: set by the stage)
   DenseMatchOptions dense;  // dense matcher
-  // Dense RootSIFT: rounds of refinement by warping (0 = off), the first searching
+  // Dense matching: rounds of refinement by warping (0 = off), the first searching
   // +-warp_radius_px around every query cell, later ones half that (at least 2).
   int warp_rounds = 0;
   int warp_radius_px = 4;
@@ -66,7 +66,10 @@ struct RgbdLocalizeOptions {
 struct MatchView {
   LocalFeatures features;
   LocalFeatures fine;  // dense only
-  cv::Mat gray;        // dense RootSIFT with warp refinement, database side: the image
+  cv::Mat gray;        // dense with warp refinement, database side: the image
+  // Dense with warp refinement and a network's levels, query side: the fine dense RootSIFT
+  // cells searched for in the warp (without a network the warp searches `fine`).
+  LocalFeatures warp_cells;
 };
 
 // The outcome for one database image, as recorded in the pose-candidates artifact:

@@ -104,7 +104,9 @@ class Describer {
             bow_.Describe(ExtractSift(ReadImage(path, ColorMode::kGray), bow_.sift).descriptors);
         return;
       case FeatureKind::kDenseNet:
-        r->local = std::move(dense_network_->Describe(ReadImage(path, ColorMode::kRgb)).at(0));
+        r->local = KeepTexturedRegions(
+            dense_network_->Describe(ReadImage(path, ColorMode::kRgb)).at(0),
+            ReadImage(path, ColorMode::kGray), options_.dense_width_px, options_.dense_contrast);
         return;
       case FeatureKind::kDenseSift:
         r->local =
@@ -268,10 +270,11 @@ void AddExtractOptions(CLI::App& app, ExtractOptions* o) {
       ->capture_default_str();
   app.add_option("--dense-layer", o->dense_layer, "dense-net: the feature map's layer name");
   app.add_option("--dense-contrast", o->dense_contrast,
-                 "dense-sift: mean gradient below which a region is not described")
+                 "dense-sift, dense-net: mean gradient below which a region is not described")
       ->capture_default_str();
   app.add_option("--dense-width-px", o->dense_width_px,
-                 "dense-sift: region width, px (multiple of 8)")
+                 "dense-sift: region width, px (multiple of 8); dense-net: the width of the "
+                 "region around each cell that the contrast test looks at")
       ->capture_default_str();
   app.add_option_function<std::string>(
          "--dnn-size", [o](const std::string& v) { ParseSize(v, &o->learned); },

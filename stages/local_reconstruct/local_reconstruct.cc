@@ -365,12 +365,13 @@ void LocalReconstructOptions::Check() const {
               "--database-pose-sigma-m needs --variant sfm-init --registrar p3p (the query is "
               "registered into the adjusted model, which image_registrator does not see)");
   CheckOption(
-      dense_model.empty() || (variant == LocalReconstructVariant::kRgbd &&
-                              rgbd.matcher == RgbdMatcher::kDense && dense_layers.size() == 2),
-      "--dense-model needs --variant rgbd --matcher dense and --dense-layers COARSE,FINE");
+      dense_model.empty() ||
+          (variant == LocalReconstructVariant::kRgbd && rgbd.matcher == RgbdMatcher::kDense &&
+           (dense_layers.size() == 1 || dense_layers.size() == 2)),
+      "--dense-model needs --variant rgbd --matcher dense and --dense-layers COARSE[,FINE]");
   if (!dense_model.empty()) dense_network.Check();
-  CheckOption(rgbd.warp_rounds == 0 || (rgbd.matcher == RgbdMatcher::kDense && dense_model.empty()),
-              "--dense-warp-rounds needs --matcher dense with dense RootSIFT (not --dense-model)");
+  CheckOption(rgbd.warp_rounds == 0 || rgbd.matcher == RgbdMatcher::kDense,
+              "--dense-warp-rounds needs --matcher dense");
   CheckOption(top_n >= 1 && max_images >= 2, "--top-n must be >= 1 and --max-images >= 2");
   CheckOption(radius_m > 0, "--radius-m must be > 0");
   CheckOption(max_view_angle_deg >= 0 && max_view_angle_deg <= 180,
@@ -470,7 +471,7 @@ void AddRgbdOptions(CLI::App& app, LocalReconstructOptions* o) {
                  "stride)")
       ->capture_default_str();
   app.add_option("--dense-warp-rounds", o->rgbd.warp_rounds,
-                 "rgbd dense RootSIFT: rounds of pose refinement with the database image warped "
+                 "rgbd dense: rounds of pose refinement with the database image warped "
                  "into the query at the candidate's pose (0 = off)")
       ->capture_default_str();
   app.add_option("--dense-warp-radius-px", o->rgbd.warp_radius_px,
@@ -479,7 +480,9 @@ void AddRgbdOptions(CLI::App& app, LocalReconstructOptions* o) {
       ->capture_default_str();
   app.add_option("--dense-model", o->dense_model,
                  "rgbd dense: a network (ONNX, ...) whose two feature maps replace dense RootSIFT");
-  app.add_option("--dense-layers", o->dense_layers, "rgbd dense: COARSE,FINE output layer names")
+  app.add_option("--dense-layers", o->dense_layers,
+                 "rgbd dense: COARSE,FINE output layer names (COARSE alone: the fine level is "
+                 "dense RootSIFT)")
       ->delimiter(',');
   app.add_option("--dense-max-image-side", o->dense_network.max_image_side,
                  "rgbd dense network: downscale its input to this longer side (0 = no)")

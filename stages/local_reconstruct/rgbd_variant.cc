@@ -31,21 +31,36 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// The dense levels of an image: with a network both levels from it, else the coarse level as
-// read (`view->features`) and the fine dense RootSIFT computed here.
+// The dense levels of an image: with a network its levels (cells whose coarse or fine region is
+// blank dropped, as dense RootSIFT drops them), else the coarse level as read
+// (`view->features`); the fine level is the network's second one, or dense RootSIFT computed
+// here. With refinement by warping the database side keeps its grey image, and where the fine
+// level is a network's the query side also gets the fine dense RootSIFT that the warp rounds
+// search for (`view->warp_cells`).
 void DenseLevels(const fs::path& image, const RgbdLocalizeOptions& rgbd, DenseNetworkPool* network,
                  bool database, MatchView* view) {
   const DenseMatchOptions& dense = rgbd.dense;
+  const bool warp = rgbd.warp_rounds > 0;
+  const cv::Mat gray = ReadImage(image, ColorMode::kGray);
+  bool network_fine = false;
   if (network) {
-    std::vector<LocalFeatures> levels = network->Describe(ReadImage(image, ColorMode::kRgb));
-    view->features = std::move(levels.at(0));
-    view->fine = std::move(levels.at(1));
-    return;
+    const std::vector<LocalFeatures> levels = network->Describe(ReadImage(image, ColorMode::kRgb));
+    view->features =
+        KeepTexturedRegions(levels.at(0), gray, dense.coarse_width_px, dense.min_contrast);
+    network_fine = levels.size() > 1;
+    if (network_fine)
+      view->fine = KeepTexturedRegions(levels[1], gray, dense.fine_width_px, dense.min_contrast);
+    if (network_fine && !warp) return;
   }
-  cv::Mat gray = ReadImage(image, ColorMode::kGray);
-  view->fine =
-      DenseRootSiftFeatures(gray, dense.fine_stride_px, dense.fine_width_px, dense.min_contrast);
-  if (database && rgbd.warp_rounds > 0) view->gray = std::move(gray);
+  if (!network_fine || !database) {
+    LocalFeatures cells =
+        DenseRootSiftFeatures(gray, dense.fine_stride_px, dense.fine_width_px, dense.min_contrast);
+    if (!network_fine)
+      view->fine = std::move(cells);
+    else if (warp)
+      view->warp_cells = std::move(cells);
+  }
+  if (database && warp) view->gray = gray;
 }
 
 // Everything the per-query work reads, loaded once.

@@ -175,6 +175,23 @@ expect_exit 0 "$BIN/evaluate/vloc-evaluate" --dataset "$WORK/data/selfquery" --t
   --method Net=$WORK/net/lr.poses.txt -o "$WORK/net/report"
 CHECKS=$((CHECKS + 1))
 grep -q '^Net *100.0 *100.0 *100.0' "$WORK/net/report/table.txt" || fail "network: easy case at 0.25 m: $(cat "$WORK/net/report/table.txt")"
+# The network's matches refined by warping (the warp searches dense RootSIFT query cells).
+expect_exit 0 "$LR" "${NET_ARGS[@]}" -o "$WORK/net/lr-warp.jsonl" --dense-model "$WORK/dense.onnx" \
+  --dense-layers coarse,fine --dense-warp-rounds 2
+/usr/bin/python3 - "$WORK/net/lr-warp.jsonl" <<'PY' || fail "network + warp: every chosen candidate refined"
+import json, sys
+records = [json.loads(l) for l in open(sys.argv[1]) if not l.startswith("#")]
+chosen = [r["candidates"][r["best"]] for r in records if "best" in r]
+assert len(chosen) == 6, len(chosen)
+assert all(c["warp"]["rounds"] >= 1 and c["warp"]["inliers"] >= 12 for c in chosen), chosen
+PY
+# The network's coarse level alone: the fine level is dense RootSIFT.
+expect_exit 0 "$LR" "${NET_ARGS[@]}" -o "$WORK/net/lr-coarse.jsonl" --dense-model "$WORK/dense.onnx" \
+  --dense-layers coarse
+CHECKS=$((CHECKS + 1))
+[[ $(grep -c '"status":"localized"' "$WORK/net/lr-coarse.jsonl") == 6 ]] || fail "network coarse level: 6 localized"
+expect_exit 2 "$LR" "${NET_ARGS[@]}" -o "$WORK/net/bad.jsonl" --dense-model "$WORK/dense.onnx" \
+  --dense-layers coarse,fine,coarse
 expect_exit 1 "$LR" "${NET_ARGS[@]}" -o "$WORK/net/bad.jsonl" --dense-model "$WORK/dense.onnx" \
   --dense-layers coarse,conv9 --log-level error
 expect_lines "$ERR" 1 "unknown layer: one line"
@@ -276,6 +293,4 @@ expect_exit 2 "$LR" "${ARGS[@]}" --dataset "$WORK/data/selfquery" -o "$WORK/x.js
   --variant sfm --correspondences "$WORK/x-corr"
 expect_exit 2 "$LR" "${ARGS[@]}" --dataset "$WORK/data/selfquery" -o "$WORK/x.jsonl" \
   --dense-warp-rounds 2
-expect_exit 2 "$LR" "${NET_ARGS[@]}" -o "$WORK/x.jsonl" --dense-model "$WORK/dense.onnx" \
-  --dense-layers coarse,fine --dense-warp-rounds 2
 finish
