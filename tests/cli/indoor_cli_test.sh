@@ -200,6 +200,19 @@ expect_exit 2 "$LR" "${NET_ARGS[@]}" -o "$WORK/net/bad.jsonl" --dense-model "$WO
 expect_exit 2 "$EXTRACT" --dataset "$WORK/data/selfquery" --part query --feature dense-net \
   --model "$WORK/dense.onnx" -o "$WORK/net/x.h5"
 
+# The learned pipeline with the tiny network: both rows, the easy case at 0.25 m; without
+# DENSE_NET make refuses in one line.
+expect_exit 0 "${MK[@]}" DATASET="$WORK/data/selfquery" PIPELINES="indoor-learned" \
+  DENSE_NET="$WORK/dense.onnx"
+for row in DensePE-learned DensePE-learned-warp; do
+  CHECKS=$((CHECKS + 1))
+  awk -v r=$row '$1 == r && $2 == "100.0" && $NF == "6/6" {found = 1} END {exit !found}' \
+    "$WORK/out/selfquery-tiny/report/table.txt" ||
+    fail "$row: easy case: $(cat "$WORK/out/selfquery-tiny/report/table.txt")"
+done
+expect_exit 2 "${MK[@]}" DATASET="$WORK/data/selfquery" PIPELINES="indoor-learned"
+expect_contains "$ERR" "indoor-learned needs DENSE_NET" "learned pipeline without a network"
+
 # DensePV on the easy case: the verified pose of each query is its own database view.
 expect_exit 0 "${MK[@]}" DATASET="$WORK/data/selfquery" PIPELINES="indoor-dense indoor-pv"
 bad=$(awk -F, '$1 == "DensePV" && !($3 == 1 && $4 < 0.05 && $5 < 1.0)' "$SELF" | wc -l)
