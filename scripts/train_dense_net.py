@@ -23,7 +23,8 @@ LoFTR's: it is what mutual nearest neighbours reward):
   fine    every sampled (reference) point of A against the fine cells of B within +-6 cells
           (24 px) of where it lands: the window that coarse-to-fine matching searches.
 Deterministic for a seed on one thread; needs /usr/bin/python3 with python3-torch, python3-onnx
-and python3-opencv (Debian). Runs on CPU: 2 cores train the default in about 20 minutes.
+and python3-opencv (Debian). Runs on CPU: 3000 steps of 4 homography pairs took 13 minutes on
+2 cores, 3000 steps of 2 homography + 2 3D pairs 32 minutes (beside other work).
 
 Outputs: NET.onnx (input "image": 1 x 3 x H x W RGB in [0, 1] normalized by ImageNet's mean and
 std, as vloc's learned preprocessing does with --dense-mean/--dense-std left at their
@@ -333,7 +334,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--dataset", required=True, help="kapture dataset whose mapping images train")
     ap.add_argument("--output", required=True, help="NET.onnx to write")
-    ap.add_argument("--steps", type=int, default=1500)
+    ap.add_argument("--steps", type=int, default=3000)
     ap.add_argument("--batch", type=int, default=4, help="pairs per step")
     ap.add_argument("--crop", default="192x256", help="HxW of the training crops")
     ap.add_argument("--lr", type=float, default=1e-3)

@@ -1,24 +1,26 @@
 #!/usr/bin/env bash
 # DensePE with a learned dense descriptor (docs/INDOOR.md, "A learned dense descriptor"): a
-# training building of another seed (vloc-synth --seed 2: other rooms, belongings and posters
-# than the evaluated seed 1), a two-level network trained on its database images on the CPU
-# (scripts/train_dense_net.py), then SparsePE, DensePE and the learned rows through
-# Makefile.eval on building-small, and the candidate oracle of each.
-#   bash bench/localize/indoor_learned.sh [STEPS=3000] [OUT=out]   (about 30 minutes on 2 cores)
+# training building of another seed (vloc-synth --seed 2 --queries 300: other rooms, belongings
+# and posters than the evaluated seed 1), a two-level network trained on the CPU on its
+# database images (homography pairs) and on its queries against the database images that see
+# their reference points (3D pairs; scripts/train_dense_net.py), then SparsePE, DensePE and the
+# learned rows through Makefile.eval on building-small, and the candidate oracle of each.
+#   bash bench/localize/indoor_learned.sh [STEPS=3000] [OUT=out]   (about 50 minutes on 2 cores)
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
 steps="${1:-3000}"
 out="${2:-out}"
 cd "$root"
 make -f Makefile.eval build >/dev/null
-train="data/building-small-seed2"
+train="data/building-small-seed2-q300"
 if [[ ! -f "$train/synth.json" ]]; then
-  build/stages/synth/vloc-synth --scene building --size small --seed 2 -o "$train"
+  build/stages/synth/vloc-synth --scene building --size small --seed 2 --queries 300 -o "$train"
 fi
 net="$out/dense-net/dense-seed2-$steps.onnx"
 mkdir -p "$(dirname "$net")"
 if [[ ! -f "$net" ]]; then
-  /usr/bin/python3 scripts/train_dense_net.py --dataset "$train" --output "$net" --steps "$steps"
+  /usr/bin/python3 scripts/train_dense_net.py --dataset "$train" --output "$net" --steps "$steps" \
+    --batch 2 --pairs-3d 2
 fi
 make -f Makefile.eval DATASET=data/building-small OUT="$out" DENSE_NET="$net" \
   PIPELINES="indoor-sparse indoor-dense indoor-warp indoor-learned"
