@@ -241,6 +241,23 @@ def cell_centres(rows, cols, stride):
     return np.stack([(xs.ravel() + 0.5) * stride - 0.5, (ys.ravel() + 0.5) * stride - 0.5], 1)
 
 
+def fine_window_loss(da, fb, land, window, temperature):
+    """Descriptors da (C x n) of points of A against the fine cells of B (fb, C x h x w) within
+    +-window cells of where they land (hloc pixels); the target is the cell they land in."""
+    rb, cbf = fb.shape[1:]
+    fbn = F.normalize(fb, dim=0)
+    cx = np.floor((land[:, 0] + 0.5) / 4).astype(int)
+    cy = np.floor((land[:, 1] + 0.5) / 4).astype(int)
+    offs = np.arange(-window, window + 1)
+    gy = np.clip(cy[:, None, None] + offs[None, :, None], 0, rb - 1)
+    gx = np.clip(cx[:, None, None] + offs[None, None, :], 0, cbf - 1)
+    flat = torch.from_numpy((gy * cbf + gx).reshape(len(land), -1))
+    cand = fbn.reshape(fbn.shape[0], -1)[:, flat]  # C x n x k
+    sim = torch.einsum("cn,cnk->nk", da, cand) / temperature
+    centre = (2 * window + 1) * window + window  # the window's centre: the cell it lands in
+    return F.cross_entropy(sim, torch.full((len(land),), centre, dtype=torch.long))
+
+
 def pair_loss(ca, fa, cb, fb, Hc, vb, crop, rng, temperature, fine_points, window):
     ch, cw = crop
     # Coarse: A's cells landing inside B (on valid pixels) against all of B's cells.
@@ -276,27 +293,13 @@ def pair_loss(ca, fa, cb, fb, Hc, vb, crop, rng, temperature, fine_points, windo
         ok = vb[li[:, 1], li[:, 0]] > 0
         pts, land = pts[ok], land[ok]
     if len(pts) >= 4:
-        da = sample(fa, pts, 4, crop)  # C x n
-        rb, cbf = fb.shape[1:]
-        fbn = F.normalize(fb, dim=0)
-        cx = np.floor((land[:, 0] + 0.5) / 4).astype(int)
-        cy = np.floor((land[:, 1] + 0.5) / 4).astype(int)
-        offs = np.arange(-window, window + 1)
-        gy = np.clip(cy[:, None, None] + offs[None, :, None], 0, rb - 1)
-        gx = np.clip(cx[:, None, None] + offs[None, None, :], 0, cbf - 1)
-        flat = torch.from_numpy((gy * cbf + gx).reshape(len(pts), -1))
-        cand = fbn.reshape(fbn.shape[0], -1)[:, flat]  # C x n x k
-        sim = torch.einsum("cn,cnk->nk", da, cand) / temperature
-        # The target cell: the window's centre (the cell where the point lands).
-        centre = (2 * window + 1) * window + window
-        losses.append(F.cross_entropy(sim, torch.full((len(pts),), centre, dtype=torch.long)))
+        losses.append(fine_window_loss(sample(fa, pts, 4, crop), fb, land, window, temperature))
     return sum(losses) / len(losses) if losses else None
 
 
 def pair_loss_3d(ca, fa, cb, fb, pa, pb, size_a, size_b, temperature, window):
     """Reference points pa of image A (hloc pixels) seen at pb in image B."""
     rb, cbc = cb.shape[1:]
-    rf, cbf = fb.shape[1:]
     m = window * 4
     h, w = size_b
     keep = (pb[:, 0] >= m) & (pb[:, 0] < w - m) & (pb[:, 1] >= m) & (pb[:, 1] < h - m)
@@ -309,17 +312,7 @@ def pair_loss_3d(ca, fa, cb, fb, pa, pb, size_a, size_b, temperature, window):
     db = F.normalize(cb.reshape(cb.shape[0], -1), dim=0)
     target = torch.from_numpy(((pb[:, 1] + 0.5) // 16 * cbc + (pb[:, 0] + 0.5) // 16).astype(int))
     losses.append(F.cross_entropy(da.t() @ db / temperature, target))
-    da = sample(fa, pa, 4, size_a)
-    fbn = F.normalize(fb, dim=0)
-    cx = np.floor((pb[:, 0] + 0.5) / 4).astype(int)
-    cy = np.floor((pb[:, 1] + 0.5) / 4).astype(int)
-    offs = np.arange(-window, window + 1)
-    gy = np.clip(cy[:, None, None] + offs[None, :, None], 0, rf - 1)
-    gx = np.clip(cx[:, None, None] + offs[None, None, :], 0, cbf - 1)
-    cand = fbn.reshape(fbn.shape[0], -1)[:, torch.from_numpy((gy * cbf + gx).reshape(len(pa), -1))]
-    sim = torch.einsum("cn,cnk->nk", da, cand) / temperature
-    centre = (2 * window + 1) * window + window
-    losses.append(F.cross_entropy(sim, torch.full((len(pa),), centre, dtype=torch.long)))
+    losses.append(fine_window_loss(sample(fa, pa, 4, size_a), fb, pb, window, temperature))
     return sum(losses) / len(losses)
 
 
