@@ -39,11 +39,15 @@ import os
 import sys
 import time
 
-import cv2
-import numpy as np
-import torch
-import torch.nn as nn
-import torch.nn.functional as F
+try:
+    import cv2
+    import numpy as np
+    import torch
+    import torch.nn as nn
+    import torch.nn.functional as F
+except ImportError as e:
+    sys.exit(f"train_dense_net: {e.name} is missing: run it with /usr/bin/python3 and "
+             "apt-get install python3-torch python3-onnx python3-opencv")
 
 MEAN = (0.485, 0.456, 0.406)
 STD = (0.229, 0.224, 0.225)

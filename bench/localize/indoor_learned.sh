@@ -12,6 +12,9 @@ steps="${1:-3000}"
 out="${2:-out}"
 cd "$root"
 make -f Makefile.eval build >/dev/null
+# The trainer's one package beyond the project's (scripts/packages.txt): Debian's PyTorch, CPU.
+/usr/bin/python3 -c "import torch" 2>/dev/null ||
+  { apt-get install -y python3-torch >/dev/null || sudo apt-get install -y python3-torch >/dev/null; }
 train="data/building-small-seed2-q300"
 if [[ ! -f "$train/synth.json" ]]; then
   build/stages/synth/vloc-synth --scene building --size small --seed 2 --queries 300 -o "$train"
