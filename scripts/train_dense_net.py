@@ -230,7 +230,7 @@ def project(H, pts):
     return p[:, :2] / p[:, 2:3]
 
 
-def sample(fmap, pts, stride, size):
+def sample(fmap, pts, size):
     """Bilinear descriptors of a C x h x w map at pixel points (hloc pixels, centre = +0.5)."""
     h, w = size
     g = torch.from_numpy(pts.astype(np.float32)).clone()
@@ -297,7 +297,7 @@ def pair_loss(ca, fa, cb, fb, Hc, vb, crop, rng, temperature, fine_points, windo
         ok = vb[li[:, 1], li[:, 0]] > 0
         pts, land = pts[ok], land[ok]
     if len(pts) >= 4:
-        losses.append(fine_window_loss(sample(fa, pts, 4, crop), fb, land, window, temperature))
+        losses.append(fine_window_loss(sample(fa, pts, crop), fb, land, window, temperature))
     return sum(losses) / len(losses) if losses else None
 
 
@@ -312,11 +312,11 @@ def pair_loss_3d(ca, fa, cb, fb, pa, pb, size_a, size_b, temperature, window):
     if len(pa) < 4:
         return None
     losses = []
-    da = sample(ca, pa, 16, size_a)
+    da = sample(ca, pa, size_a)
     db = F.normalize(cb.reshape(cb.shape[0], -1), dim=0)
     target = torch.from_numpy(((pb[:, 1] + 0.5) // 16 * cbc + (pb[:, 0] + 0.5) // 16).astype(int))
     losses.append(F.cross_entropy(da.t() @ db / temperature, target))
-    losses.append(fine_window_loss(sample(fa, pa, 4, size_a), fb, pb, window, temperature))
+    losses.append(fine_window_loss(sample(fa, pa, size_a), fb, pb, window, temperature))
     return sum(losses) / len(losses)
 
 
@@ -345,7 +345,14 @@ def main():
     ap.add_argument("--threads", type=int, default=0, help="0 = all cores")
     ap.add_argument("--minutes", type=float, default=0, help="stop after this long (0 = no limit)")
     args = ap.parse_args()
-    ch, cw = (int(v) for v in args.crop.lower().split("x"))
+    try:
+        ch, cw = (int(v) for v in args.crop.lower().split("x"))
+    except ValueError:
+        sys.exit(f"train_dense_net: --crop must be HxW (e.g. 192x256), not {args.crop!r}")
+    if (args.steps < 1 or args.batch < 0 or args.pairs_3d < 0 or args.batch + args.pairs_3d < 1
+            or ch < 64 or cw < 64 or ch % 16 or cw % 16):
+        sys.exit("train_dense_net: needs --steps >= 1, --batch + --pairs-3d >= 1 and a crop of "
+                 "multiples of 16 px, at least 64")
     torch.manual_seed(args.seed)
     torch.set_num_threads(args.threads or os.cpu_count())
     rng = np.random.default_rng(args.seed)
@@ -360,8 +367,12 @@ def main():
         images.append(cv2.cvtColor(im, cv2.COLOR_BGR2RGB))
     pairs_3d, database = [], []
     if args.pairs_3d:
-        database = read_database(args.dataset)
-        pairs_3d = index_3d_pairs(args.dataset, database)
+        try:
+            database = read_database(args.dataset)
+            pairs_3d = index_3d_pairs(args.dataset, database)
+        except (OSError, KeyError, IndexError, ValueError, StopIteration) as e:
+            sys.exit(f"train_dense_net: {args.dataset}: unreadable kapture records or reference "
+                     f"points ({type(e).__name__}: {e})")
         if not pairs_3d:
             sys.exit("train_dense_net: no query-database pair sees enough reference points")
         print(f"train_dense_net: {len(pairs_3d)} 3D query-database pairs "
@@ -380,11 +391,10 @@ def main():
         model.train()
         batch = [make_pair(rng, images[rng.integers(len(images))], (ch, cw))
                  for _ in range(args.batch)]
-        xa = torch.stack([to_tensor(a) for a, _, _, _ in batch])
-        xb = torch.stack([to_tensor(b) for _, b, _, _ in batch])
-        ca, fa = model(xa)
-        cb, fb = model(xb)
         losses = []
+        if batch:
+            ca, fa = model(torch.stack([to_tensor(a) for a, _, _, _ in batch]))
+            cb, fb = model(torch.stack([to_tensor(b) for _, b, _, _ in batch]))
         for i, (_, _, Hc, vb) in enumerate(batch):
             loss = pair_loss(ca[i], fa[i], cb[i], fb[i], Hc, vb, (ch, cw), rng,
                              args.temperature, args.fine_points, args.window)

@@ -203,7 +203,11 @@ LocalFeatures DenseRootSiftFeatures(const DenseSiftField& field, int stride_px,
 
 LocalFeatures KeepTexturedRegions(const LocalFeatures& features, const cv::Mat& gray,
                                   int region_width_px, double contrast_threshold) {
-  const DenseSiftField field(gray, region_width_px);
+  return KeepTexturedRegions(features, DenseSiftField(gray, region_width_px), contrast_threshold);
+}
+
+LocalFeatures KeepTexturedRegions(const LocalFeatures& features, const DenseSiftField& field,
+                                  double contrast_threshold) {
   std::vector<int> kept;
   float d[128];
   for (int k = 0; k < features.size(); ++k) {

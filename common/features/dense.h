@@ -80,5 +80,8 @@ LocalFeatures DenseRootSiftFeatures(const DenseSiftField& field, int stride_px,
 // common/localize/dense_network.h), so that blank walls give no matches there either.
 LocalFeatures KeepTexturedRegions(const LocalFeatures& features, const cv::Mat& gray,
                                   int region_width_px, double contrast_threshold);
+// The same with the field of that region width already computed.
+LocalFeatures KeepTexturedRegions(const LocalFeatures& features, const DenseSiftField& field,
+                                  double contrast_threshold);
 
 }  // namespace vloc

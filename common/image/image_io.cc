@@ -98,6 +98,27 @@ void CheckDecoded(const fs::path& path, OIIO::ImageInput& input) {
   VLOC_LOG(Warning) << path.string() << ": " << message;
 }
 
+// lround(0.299 R + 0.587 G + 0.114 B) in double of the first three of `channels` interleaved
+// 8-bit channels, through per-channel tables of the same products (the same sums, so the same
+// bytes as computing them per pixel).
+cv::Mat GrayFromColour(const cv::Mat& raw, int channels) {
+  static const auto tables = [] {
+    std::array<std::array<double, 256>, 3> t{};
+    for (int v = 0; v < 256; ++v) t[0][v] = 0.299 * v, t[1][v] = 0.587 * v, t[2][v] = 0.114 * v;
+    return t;
+  }();
+  cv::Mat out(raw.rows, raw.cols, CV_8UC1);
+  for (int y = 0; y < raw.rows; ++y) {
+    const uint8_t* src = raw.ptr<uint8_t>(y);
+    uint8_t* dst = out.ptr<uint8_t>(y);
+    for (int x = 0; x < raw.cols; ++x, src += channels) {
+      dst[x] = static_cast<uint8_t>(
+          std::lround(tables[0][src[0]] + tables[1][src[1]] + tables[2][src[2]]));
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
 cv::Mat ReadImage(const fs::path& path, ColorMode mode) {
@@ -116,8 +137,8 @@ cv::Mat ReadImage(const fs::path& path, ColorMode mode) {
   const int colour_channels = channels >= 3 ? 3 : 1;  // drop alpha
   cv::Mat out;
   if (mode == ColorMode::kGray) {
-    out.create(raw.rows, raw.cols, CV_8UC1);
     if (colour_channels == 1) {
+      out.create(raw.rows, raw.cols, CV_8UC1);
       for (int y = 0; y < raw.rows; ++y) {
         const uint8_t* src = raw.ptr<uint8_t>(y);
         uint8_t* dst = out.ptr<uint8_t>(y);
@@ -125,21 +146,7 @@ cv::Mat ReadImage(const fs::path& path, ColorMode mode) {
       }
       return out;
     }
-    // lround(0.299 R + 0.587 G + 0.114 B) in double, through per-channel tables of the same
-    // products (the same sums, so the same bytes as computing them per pixel).
-    static const auto tables = [] {
-      std::array<std::array<double, 256>, 3> t{};
-      for (int v = 0; v < 256; ++v) t[0][v] = 0.299 * v, t[1][v] = 0.587 * v, t[2][v] = 0.114 * v;
-      return t;
-    }();
-    for (int y = 0; y < raw.rows; ++y) {
-      const uint8_t* src = raw.ptr<uint8_t>(y);
-      uint8_t* dst = out.ptr<uint8_t>(y);
-      for (int x = 0; x < raw.cols; ++x, src += channels) {
-        dst[x] = static_cast<uint8_t>(
-            std::lround(tables[0][src[0]] + tables[1][src[1]] + tables[2][src[2]]));
-      }
-    }
+    return GrayFromColour(raw, channels);
   } else {
     out.create(raw.rows, raw.cols, CV_8UC3);
     for (int y = 0; y < raw.rows; ++y) {
@@ -151,6 +158,11 @@ cv::Mat ReadImage(const fs::path& path, ColorMode mode) {
     }
   }
   return out;
+}
+
+cv::Mat GrayFromRgb(const cv::Mat& rgb) {
+  if (rgb.type() != CV_8UC3) throw Error("GrayFromRgb needs an 8-bit RGB image");
+  return GrayFromColour(rgb, 3);
 }
 
 ImageSize ReadImageSize(const fs::path& path) {

@@ -29,6 +29,9 @@ struct ImageSize {
 // Reads an 8-bit image (JPEG, PNG, TIFF, ...), converting to the requested colour mode and
 // 16-bit data down to 8 bits. Throws Error naming the file if it is missing or undecodable.
 cv::Mat ReadImage(const std::filesystem::path& path, ColorMode mode = ColorMode::kRgb);
+// The grey image ReadImage(path, ColorMode::kGray) gives of the RGB image ReadImage(path) gives
+// (the same bytes): one decode for both. Throws Error for another type than CV_8UC3.
+cv::Mat GrayFromRgb(const cv::Mat& rgb);
 // Header only: no pixel decoding.
 ImageSize ReadImageSize(const std::filesystem::path& path);
 // Writes CV_8UC1/CV_8UC3 (RGB), CV_16UC1 or CV_16UC3 (RGB); the format follows the extension.

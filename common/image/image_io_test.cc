@@ -58,6 +58,9 @@ TEST(ImageIo, GreyIsTheRoundedLumaOfTheRgbRead) {
       wrong += gray.at<uint8_t>(y, x) != std::lround(0.299 * p[0] + 0.587 * p[1] + 0.114 * p[2]);
     }
   EXPECT_EQ(wrong, 0);
+  // GrayFromRgb of the RGB read is the grey read, byte for byte (one decode for both).
+  EXPECT_EQ(cv::norm(GrayFromRgb(rgb), gray, cv::NORM_INF), 0);
+  EXPECT_THROW(GrayFromRgb(gray), Error);
 }
 
 TEST(ImageIo, MissingAndCorruptFilesAreClearErrors) {

@@ -250,7 +250,7 @@ PoseCandidate EstimateCandidatePose(const MatchView& query, const Camera& query_
       // Later rounds start from a pose within a pixel or two: half the search radius.
       const int radius =
           round == 0 ? options.warp_radius_px : std::max(2, options.warp_radius_px / 2);
-      WarpCorrespondences(query.warp_cells.size() > 0 ? query.warp_cells : query.fine, warp,
+      WarpCorrespondences(query.network_fine ? query.warp_cells : query.fine, warp,
                           options.dense.fine_width_px, radius, options.dense.min_contrast, &warp2d,
                           &warp3d);
       std::vector<Eigen::Vector2d> normalized;

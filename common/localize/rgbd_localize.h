@@ -67,8 +67,9 @@ struct MatchView {
   LocalFeatures features;
   LocalFeatures fine;  // dense only
   cv::Mat gray;        // dense with warp refinement, database side: the image
-  // Dense with warp refinement and a network's levels, query side: the fine dense RootSIFT
-  // cells searched for in the warp (without a network the warp searches `fine`).
+  // Dense: `fine` is a network's level (not dense RootSIFT). Then, with warp refinement, the
+  // query side's fine dense RootSIFT cells searched for in the warp are `warp_cells`.
+  bool network_fine = false;
   LocalFeatures warp_cells;
 };
 

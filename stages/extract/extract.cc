@@ -103,11 +103,12 @@ class Describer {
         r->bow =
             bow_.Describe(ExtractSift(ReadImage(path, ColorMode::kGray), bow_.sift).descriptors);
         return;
-      case FeatureKind::kDenseNet:
-        r->local = KeepTexturedRegions(
-            dense_network_->Describe(ReadImage(path, ColorMode::kRgb)).at(0),
-            ReadImage(path, ColorMode::kGray), options_.dense_width_px, options_.dense_contrast);
+      case FeatureKind::kDenseNet: {
+        const cv::Mat rgb = ReadImage(path, ColorMode::kRgb);
+        r->local = KeepTexturedRegions(dense_network_->Describe(rgb).at(0), GrayFromRgb(rgb),
+                                       options_.dense_width_px, options_.dense_contrast);
         return;
+      }
       case FeatureKind::kDenseSift:
         r->local =
             DenseRootSiftFeatures(ReadImage(path, ColorMode::kGray), options_.dense_stride_px,

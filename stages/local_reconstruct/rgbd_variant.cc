@@ -41,26 +41,29 @@ void DenseLevels(const fs::path& image, const RgbdLocalizeOptions& rgbd, DenseNe
                  bool database, MatchView* view) {
   const DenseMatchOptions& dense = rgbd.dense;
   const bool warp = rgbd.warp_rounds > 0;
-  const cv::Mat gray = ReadImage(image, ColorMode::kGray);
-  bool network_fine = false;
-  if (network) {
-    const std::vector<LocalFeatures> levels = network->Describe(ReadImage(image, ColorMode::kRgb));
-    view->features =
-        KeepTexturedRegions(levels.at(0), gray, dense.coarse_width_px, dense.min_contrast);
-    network_fine = levels.size() > 1;
-    if (network_fine)
-      view->fine = KeepTexturedRegions(levels[1], gray, dense.fine_width_px, dense.min_contrast);
-    if (network_fine && !warp) return;
-  }
-  if (!network_fine || !database) {
-    LocalFeatures cells =
+  if (!network) {
+    cv::Mat gray = ReadImage(image, ColorMode::kGray);
+    view->fine =
         DenseRootSiftFeatures(gray, dense.fine_stride_px, dense.fine_width_px, dense.min_contrast);
-    if (!network_fine)
-      view->fine = std::move(cells);
-    else if (warp)
-      view->warp_cells = std::move(cells);
+    if (database && warp) view->gray = std::move(gray);
+    return;
   }
-  if (database && warp) view->gray = gray;
+  const cv::Mat rgb = ReadImage(image, ColorMode::kRgb);
+  cv::Mat gray = GrayFromRgb(rgb);
+  const std::vector<LocalFeatures> levels = network->Describe(rgb);
+  view->features =
+      KeepTexturedRegions(levels.at(0), gray, dense.coarse_width_px, dense.min_contrast);
+  view->network_fine = levels.size() > 1;
+  // The fine field serves the network's fine cells' contrast test and the dense RootSIFT cells.
+  const DenseSiftField fine_field(gray, dense.fine_width_px);
+  if (view->network_fine)
+    view->fine = KeepTexturedRegions(levels[1], fine_field, dense.min_contrast);
+  if (!view->network_fine || (warp && !database)) {
+    LocalFeatures cells =
+        DenseRootSiftFeatures(fine_field, dense.fine_stride_px, dense.min_contrast);
+    (view->network_fine ? view->warp_cells : view->fine) = std::move(cells);
+  }
+  if (database && warp) view->gray = std::move(gray);
 }
 
 // Everything the per-query work reads, loaded once.
